@@ -1,0 +1,66 @@
+"""Small array helpers shared by every module: validated vectors, read-only copies, cross-product matrices."""
+
+from __future__ import annotations
+
+from contextlib import AbstractContextManager
+from functools import cache
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import ThreadpoolController
+
+from .exceptions import InvalidContact
+
+FloatArray = NDArray[np.float64]
+
+
+def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception] = InvalidContact) -> FloatArray:
+    """Return ``value`` as a finite float vector of shape ``(size,)``, or raise ``error`` saying what came.
+
+    Parameters
+    ----------
+    value
+        Anything numpy can read as an array.
+    name
+        The name used in the message (``"position"``...).
+    size
+        Expected length.
+    error
+        Exception class raised on a bad value (a subclass of :class:`~egws.exceptions.InvalidInput`).
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exn:
+        raise error(f"{name} must be {size} numbers, got {value!r}") from exn
+    if arr.shape != (size,):
+        raise error(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise error(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def frozen(arr: ArrayLike, dtype: type = float) -> np.ndarray:
+    """Read-only copy of ``arr`` with the given dtype (for arrays stored in frozen dataclasses)."""
+    out = np.array(arr, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+def skew(v: FloatArray) -> FloatArray:
+    r"""Cross-product matrix :math:`[v]_\times` with :math:`[v]_\times u = v \times u`, shape (3, 3)."""
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+@cache
+def _controller() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+def single_threaded_blas() -> AbstractContextManager[object]:
+    """Context in which BLAS runs on one thread.
+
+    The products of egws are small ((1200, 6) by (6, 500)); waking BLAS worker threads for them costs several
+    times the product itself, so the ray-shooting pipeline runs them on the calling thread.
+    """
+    return _controller().limit(limits=1, user_api="blas")

@@ -1,0 +1,197 @@
+r"""Point contacts with Coulomb friction: validation, tangent frames, linearised cones and contact wrench maps.
+
+A contact force :math:`f \in \mathbb{R}^3` [N] applied by a finger at the point :math:`p` [m] of the object exerts,
+about a reference point :math:`r` [m], the wrench
+
+.. math::
+
+    w = \begin{bmatrix} f \\ (p - r) \times f \end{bmatrix} = G(p, r) f, \qquad
+    G(p, r) = \begin{bmatrix} I_3 \\ [p - r]_\times \end{bmatrix} \in \mathbb{R}^{6 \times 3},
+
+in [N] and [N*m]. The force is limited by the friction cone
+:math:`\|f_t\| \le \mu f_n` around the inward normal :math:`n` and by the largest normal force the finger can
+apply there, ``max_force`` (the paper's :math:`f_{c,\max}`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .arrays import FloatArray, as_vector, frozen, skew
+from .exceptions import InvalidContact
+
+
+def tangent_basis(normal: FloatArray, tangent: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    r"""Two unit tangents :math:`t_1, t_2` with :math:`(t_1, t_2, n)` a right-handed orthonormal frame.
+
+    When ``tangent`` is given, :math:`t_1` is its projection on the tangent plane. Otherwise :math:`t_1` is the
+    projection of the coordinate axis least aligned with :math:`n` (the first such axis on ties), so that for an
+    axis-aligned normal the pyramid edges lie along the other two axes.
+
+    Parameters
+    ----------
+    normal
+        Unit normal, shape (3,).
+    tangent
+        Optional reference direction, shape (3,), not parallel to the normal.
+    """
+    if tangent is None:
+        axis = np.zeros(3)
+        axis[int(np.argmin(np.abs(normal)))] = 1.0
+    else:
+        axis = tangent
+    t1 = axis - float(axis @ normal) * normal
+    norm = float(np.linalg.norm(t1))
+    if norm < 1e-9:
+        raise InvalidContact(f"tangent must not be parallel to the normal, got tangent {axis.tolist()}")
+    t1 = t1 / norm
+    t2 = np.cross(normal, t1)
+    return t1, t2
+
+
+@dataclass(frozen=True)
+class Contact:
+    r"""A frictional point contact between a finger and the object.
+
+    Parameters
+    ----------
+    position
+        Contact point :math:`p` on the object surface [m], shape (3,), in the object frame.
+    normal
+        Inward unit normal :math:`n` (pointing into the object, the direction the finger pushes), shape (3,);
+        normalised on input.
+    friction
+        Coulomb coefficient :math:`\mu \ge 0` (dimensionless).
+    max_force
+        Largest normal force :math:`f_{c,\max} > 0` [N] the finger can apply at this contact.
+    link
+        Optional name of the hand link that touches the object.
+    tangent
+        Optional reference tangent direction fixing the orientation of the linearised cone (see
+        :func:`tangent_basis`); it makes the pyramid follow the contact under rigid motions.
+
+    Raises
+    ------
+    InvalidContact
+        Wrong shape, NaN or infinite values, a zero normal, :math:`\mu < 0` or ``max_force <= 0``.
+    """
+
+    position: FloatArray
+    normal: FloatArray
+    friction: float
+    max_force: float
+    link: str | None = None
+    tangent: FloatArray | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        position = as_vector(self.position, "position")
+        normal = as_vector(self.normal, "normal")
+        length = float(np.linalg.norm(normal))
+        if length < 1e-12:
+            raise InvalidContact(f"normal must be a non-zero vector, got {normal.tolist()}")
+        normal = normal / length
+        friction = _positive_scalar(self.friction, "friction", allow_zero=True)
+        max_force = _positive_scalar(self.max_force, "max_force", allow_zero=False)
+        if self.link is not None and not isinstance(self.link, str):
+            raise InvalidContact(f"link must be a string or None, got {self.link!r}")
+        tangent = None if self.tangent is None else frozen(as_vector(self.tangent, "tangent"))
+        if tangent is not None:
+            tangent_basis(normal, tangent)  # rejects a tangent parallel to the normal
+        object.__setattr__(self, "position", frozen(position))
+        object.__setattr__(self, "normal", frozen(normal))
+        object.__setattr__(self, "friction", friction)
+        object.__setattr__(self, "max_force", max_force)
+        object.__setattr__(self, "tangent", tangent)
+
+    def frame(self) -> tuple[FloatArray, FloatArray]:
+        """Tangents :math:`(t_1, t_2)` of this contact, each of shape (3,)."""
+        return tangent_basis(self.normal, self.tangent)
+
+    def pyramid_edges(self, edges: int = 8) -> FloatArray:
+        r"""Edges of the linearised friction cone, shape (edges, 3) [N].
+
+        .. math::
+
+            e_k = f_{c,\max}\,\bigl(n + \mu (\cos\theta_k\, t_1 + \sin\theta_k\, t_2)\bigr), \qquad
+            \theta_k = 2 \pi k / M,
+
+        every edge has normal component ``max_force`` and lies on the Coulomb cone, so the pyramid is inscribed
+        in it. With :math:`\mu = 0` all edges coincide with :math:`f_{c,\max} n`.
+        """
+        if not isinstance(edges, int | np.integer) or edges < 3:
+            raise InvalidContact(f"cone_edges must be an integer >= 3, got {edges!r}")
+        t1, t2 = self.frame()
+        theta = 2.0 * np.pi * np.arange(edges) / edges
+        tangential = np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2
+        return self.max_force * (self.normal + self.friction * tangential)
+
+    def wrench_map(self, reference: FloatArray) -> FloatArray:
+        r"""Contact wrench map :math:`G(p, r)`, shape (6, 3): force [N] to wrench [N; N*m] about ``reference``."""
+        return np.vstack([np.eye(3), skew(self.position - reference)])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (metres, newtons)."""
+        out: dict[str, Any] = {
+            "position": self.position.tolist(),
+            "normal": self.normal.tolist(),
+            "friction": self.friction,
+            "max_force": self.max_force,
+        }
+        if self.link is not None:
+            out["link"] = self.link
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Contact:
+        """Build a contact from a mapping with keys position, normal, friction, max_force (and optional link)."""
+        if not isinstance(data, dict):
+            raise InvalidContact(
+                f"a contact must be an object with position, normal, friction, max_force, got {data!r}"
+            )
+        missing = [key for key in ("position", "normal", "friction", "max_force") if key not in data]
+        if missing:
+            raise InvalidContact(f"contact is missing {', '.join(missing)}: got keys {sorted(data)}")
+        unknown = sorted(set(data) - {"position", "normal", "friction", "max_force", "link", "tangent"})
+        if unknown:
+            raise InvalidContact(f"contact has unknown keys {unknown}")
+        return cls(
+            position=data["position"],
+            normal=data["normal"],
+            friction=data["friction"],
+            max_force=data["max_force"],
+            link=data.get("link"),
+            tangent=data.get("tangent"),
+        )
+
+
+def _positive_scalar(value: Any, name: str, *, allow_zero: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InvalidContact(f"{name} must be a number, got {value!r}")
+    number = float(value)
+    bound_ok = number >= 0.0 if allow_zero else number > 0.0
+    if not np.isfinite(number) or not bound_ok:
+        expected = ">= 0" if allow_zero else "> 0"
+        raise InvalidContact(f"{name} must be finite and {expected}, got {number!r}")
+    return number
+
+
+def check_contacts(contacts: Sequence[Contact]) -> tuple[Contact, ...]:
+    """Return ``contacts`` as a tuple after checking it holds at least one :class:`Contact` and nothing else."""
+    if isinstance(contacts, Contact):
+        contacts = [contacts]
+    items = tuple(contacts)
+    if not items:
+        raise InvalidContact("at least one contact is needed, got none")
+    for k, item in enumerate(items):
+        if not isinstance(item, Contact):
+            raise InvalidContact(f"contact {k} must be an egws.Contact, got {type(item).__name__}")
+    return items
+
+
+def contact_wrench_maps(contacts: Sequence[Contact], reference: FloatArray) -> FloatArray:
+    """Stack of the contact wrench maps, shape (k, 6, 3), about ``reference`` [m]."""
+    return np.stack([c.wrench_map(reference) for c in contacts])

@@ -1,0 +1,69 @@
+"""Exceptions and warnings of egws: one root, :class:`EgwsError`, and specific subclasses."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class EgwsError(Exception):
+    """Root of every error raised by egws on purpose."""
+
+
+class InvalidInput(EgwsError, ValueError):
+    """A value handed to egws has the wrong shape, type or range."""
+
+
+class InvalidContact(InvalidInput):
+    """A contact has a bad position, normal, friction coefficient or force bound."""
+
+
+class InvalidMesh(InvalidInput):
+    """A mesh cannot be read, is empty, holds non-finite vertices, or has no facet of positive area."""
+
+
+class InvalidHand(InvalidInput):
+    """A hand model (URDF, torque limits, finger chains) cannot be used as given."""
+
+
+class LinkNotFound(InvalidHand, KeyError):
+    """A link or frame named by the caller is not in the model.
+
+    Parameters
+    ----------
+    name
+        The name that was asked for.
+    available
+        The names the model does have.
+    """
+
+    def __init__(self, name: str, available: Iterable[str], kind: str = "link") -> None:
+        self.name = name
+        self.available = sorted(available)
+        self.kind = kind
+        shown = ", ".join(self.available[:40]) + (" ..." if len(self.available) > 40 else "")
+        super().__init__(f"{kind} {name!r} is not in the model; available: {shown}")
+
+    def __str__(self) -> str:  # KeyError would otherwise print the repr of the message
+        return str(self.args[0])
+
+
+class SolverFailed(EgwsError):
+    """An optimisation problem did not reach a usable solution.
+
+    Parameters
+    ----------
+    problem
+        Which problem failed (for example ``"ray LP"``).
+    status
+        The status reported by cvxpy / the solver (for example ``"infeasible_inaccurate"``).
+    """
+
+    def __init__(self, problem: str, status: str, detail: str = "") -> None:
+        self.problem = problem
+        self.status = status
+        msg = f"{problem}: solver returned status {status!r}"
+        super().__init__(msg + (f" ({detail})" if detail else ""))
+
+
+class EgwsWarning(UserWarning):
+    """Something was accepted but handled by a documented fallback (for example an open mesh)."""
