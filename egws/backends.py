@@ -17,7 +17,7 @@ import numpy as np
 
 from .arrays import FloatArray
 from .contacts import contact_wrench_maps
-from .gws import GraspWrenchSpace, torque_scaling
+from .gws import ForceLimits, GraspWrenchSpace, torque_scaling
 from .solvers import solve
 
 METHODS: tuple[str, ...] = ("hull", "lp", "conic")
@@ -80,17 +80,21 @@ def scales_lp(gws: GraspWrenchSpace, W: FloatArray) -> FloatArray:
     return out
 
 
-def scales_conic(gws: GraspWrenchSpace, W: FloatArray, cap: float | None = None) -> FloatArray:
+def scales_conic(
+    gws: GraspWrenchSpace, W: FloatArray, *, limits: ForceLimits | None = None, cap: float | None = None
+) -> FloatArray:
     r"""Exact Coulomb cones, every facet in one separable second-order cone program.
 
     .. math::
 
         \max \sum_f s_f \quad\text{s.t.}\quad \sum_i G_i f_{f,i} = -s_f w_f,\quad
-        \|f_{f,i,t}\| \le \mu_i f_{f,i,n},\quad 0 \le s_f \le \bar s,
+        \|f_{f,i,t}\| \le \mu_i f_{f,i,n},\quad \ell \le L(f_{f,\cdot}) \le u,\quad 0 \le s_f \le \bar s,
 
-    with :math:`\sum_i f_{f,i,n} / f_{c,\max,i} \le 1` for ``"l1"`` or :math:`f_{f,i,n} \le f_{c,\max,i}` for
-    ``"linf"``. The blocks share no variable, so maximising the sum maximises every :math:`s_f`. The cap
-    :math:`\bar s` keeps the problem bounded; a scale that reaches it is reported as ``inf``.
+    where the linear force limits :math:`L` are :math:`\sum_i f_{f,i,n} / f_{c,\max,i} \le 1` for ``"l1"``,
+    :math:`f_{f,i,n} \le f_{c,\max,i}` for ``"linf"``, or any :class:`~egws.gws.ForceLimits` (joint torques of
+    a coupled hand). The blocks share no variable, so maximising the sum maximises every :math:`s_f`. The cap
+    :math:`\bar s` keeps the problem bounded when some push is carried by the structure at no cost (a force in
+    the null space of the finger Jacobians); a scale that reaches it is reported as ``inf``.
 
     Parameters
     ----------
@@ -98,8 +102,10 @@ def scales_conic(gws: GraspWrenchSpace, W: FloatArray, cap: float | None = None)
         The grasp wrench space whose contacts, aggregation and torque scaling are used (not its pyramid).
     W
         Torque-scaled task wrenches, shape (F, 6).
+    limits
+        Linear force limits; default those of ``gws.aggregation``.
     cap
-        Upper bound :math:`\bar s` [N]; default ten times the largest force the contacts can sum to.
+        Upper bound :math:`\bar s` [N]; default 100 times the largest force the contacts' bounds sum to.
 
     Raises
     ------
@@ -108,15 +114,11 @@ def scales_conic(gws: GraspWrenchSpace, W: FloatArray, cap: float | None = None)
     """
     contacts = gws.contacts
     F, k = len(W), len(contacts)
+    limits = ForceLimits.of(gws.aggregation, contacts) if limits is None else limits
     if cap is None:
-        cap = 10.0 * sum(c.max_force * np.sqrt(1.0 + c.friction**2) for c in contacts)
-    scaled_maps = contact_wrench_maps(contacts, gws.reference) * torque_scaling(gws.torque_length)[None, :, None]
-    frames = [c.frame() for c in contacts]
-    Gn = np.stack([scaled_maps[i] @ c.normal for i, c in enumerate(contacts)])  # (k, 6)
-    Gt1 = np.stack([scaled_maps[i] @ frames[i][0] for i in range(k)])
-    Gt2 = np.stack([scaled_maps[i] @ frames[i][1] for i in range(k)])
+        cap = 100.0 * sum(c.max_force * np.sqrt(1.0 + c.friction**2) for c in contacts)
+    Gn, Gt1, Gt2 = _frame_wrenches(gws)
     mu = np.array([c.friction for c in contacts])
-    fmax = np.array([c.max_force for c in contacts])
 
     s = cp.Variable(F)
     fn = cp.Variable((F, k), nonneg=True)
@@ -133,15 +135,27 @@ def scales_conic(gws: GraspWrenchSpace, W: FloatArray, cap: float | None = None)
         s >= 0,
         s <= cap,
     ]
-    if gws.aggregation == "l1":
-        constraints.append(fn @ (1.0 / fmax) <= 1.0)
-    else:
-        constraints.append(fn <= np.tile(fmax, (F, 1)))
+    limited = fn @ limits.normal + t1 @ limits.tangent1 + t2 @ limits.tangent2  # (F, r)
+    upper, lower = np.isfinite(limits.upper), np.isfinite(limits.lower)
+    if upper.any():
+        constraints.append(limited[:, np.flatnonzero(upper)] <= np.tile(limits.upper[upper], (F, 1)))
+    if lower.any():
+        constraints.append(limited[:, np.flatnonzero(lower)] >= np.tile(limits.lower[lower], (F, 1)))
     problem = cp.Problem(cp.Maximize(cp.sum(s)), constraints)
     solve(problem, name="conic ray SOCP")
     values = np.clip(np.asarray(s.value, dtype=float), 0.0, None)
     values[values >= cap * (1.0 - 1e-6)] = np.inf
     return values
+
+
+def _frame_wrenches(gws: GraspWrenchSpace) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Torque-scaled wrenches of a unit force along each contact's normal, t1 and t2, each of shape (k, 6)."""
+    maps = contact_wrench_maps(gws.contacts, gws.reference) * torque_scaling(gws.torque_length)[None, :, None]
+    frames = [c.frame() for c in gws.contacts]
+    Gn = np.stack([maps[i] @ c.normal for i, c in enumerate(gws.contacts)])
+    Gt1 = np.stack([maps[i] @ frames[i][0] for i in range(len(frames))])
+    Gt2 = np.stack([maps[i] @ frames[i][1] for i in range(len(frames))])
+    return Gn, Gt1, Gt2
 
 
 def conic_force_closure(gws: GraspWrenchSpace) -> bool:
@@ -158,28 +172,21 @@ def conic_force_closure(gws: GraspWrenchSpace) -> bool:
     with force closure iff :math:`t^* > 0` (for :math:`\mu_i = 0` the cone is the normal ray and only
     :math:`f_{i,n} > 0` is asked).
     """
-    contacts = gws.contacts
-    scaled_maps = contact_wrench_maps(contacts, gws.reference) * torque_scaling(gws.torque_length)[None, :, None]
-    columns = []
-    for i, c in enumerate(contacts):
-        columns.append(scaled_maps[i] @ c.normal)
-        if c.friction > 0.0:
-            columns.extend(scaled_maps[i] @ t for t in c.frame())
-    span = np.column_stack(columns)
+    Gn, Gt1, Gt2 = _frame_wrenches(gws)
+    mu = np.array([c.friction for c in gws.contacts])
+    rubbing = mu > 0.0
+    span = np.vstack([Gn, Gt1[rubbing], Gt2[rubbing]])
     sing = np.linalg.svd(span, compute_uv=False)
     if len(sing) < 6 or sing[5] <= 1e-9 * sing[0]:
         return False
-    k = len(contacts)
-    fn = cp.Variable(k)
-    tang = cp.Variable((k, 2))
-    t = cp.Variable()
-    resultant = 0
-    constraints = [fn <= 1.0, fn >= t]
-    for i, c in enumerate(contacts):
-        t1, t2 = c.frame()
-        resultant = resultant + scaled_maps[i] @ (c.normal * fn[i] + t1 * tang[i, 0] + t2 * tang[i, 1])
-        constraints.append(cp.SOC(c.friction * (fn[i] - t), tang[i]))
-    constraints.append(resultant == 0)
+    k = len(gws.contacts)
+    fn, f1, f2, t = cp.Variable(k), cp.Variable(k), cp.Variable(k), cp.Variable()
+    constraints = [
+        Gn.T @ fn + Gt1.T @ f1 + Gt2.T @ f2 == 0,
+        cp.SOC(cp.multiply(mu, fn - t), cp.vstack([f1, f2]), axis=0),
+        fn >= t,
+        fn <= 1.0,
+    ]
     problem = cp.Problem(cp.Maximize(t), constraints)
     solve(problem, name="force-closure SOCP")
     return float(t.value) > 1e-7

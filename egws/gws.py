@@ -116,3 +116,62 @@ class GraspWrenchSpace:
     def scale(self, wrenches: FloatArray) -> FloatArray:
         """Torque-scaled copies of ``wrenches`` [N; N*m], shape (N, 6)."""
         return np.asarray(wrenches) * torque_scaling(self.torque_length)
+
+
+@dataclass(frozen=True)
+class ForceLimits:
+    r"""Linear limits on the contact forces of an exact-cone wrench set.
+
+    With each contact force written in its frame, :math:`f_i = f_{n,i} n_i + f_{1,i} t_{1,i} + f_{2,i} t_{2,i}`,
+    the set is :math:`\{\sum_i G_i f_i : \|f_{t,i}\| \le \mu_i f_{n,i},\ \ell \le \sum_i (N_i f_{n,i} +
+    T^1_i f_{1,i} + T^2_i f_{2,i}) \le u\}`, with rows :math:`N_i, T^1_i, T^2_i` of the matrices below. The l1 and
+    linf aggregations are the special cases :meth:`l1` and :meth:`linf`; the coupled hand model of
+    :mod:`egws.bounds` puts every finger's joint torques :math:`\sum_i J_i^T f_i` between its limits.
+
+    Attributes
+    ----------
+    normal, tangent1, tangent2
+        Coefficients of :math:`f_n`, :math:`f_1`, :math:`f_2` of each contact, shape (k, r) each.
+    lower, upper
+        Bounds, shape (r,); ``-inf`` / ``inf`` where absent. Zero forces must satisfy them strictly
+        (:math:`\ell < 0 < u`), so that force closure depends on the cones only.
+    """
+
+    normal: FloatArray
+    tangent1: FloatArray
+    tangent2: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+
+    def __post_init__(self) -> None:
+        k, r = np.shape(self.normal)
+        for name in ("tangent1", "tangent2"):
+            if np.shape(getattr(self, name)) != (k, r):
+                raise InvalidInput(f"{name} must have shape ({k}, {r}), got {np.shape(getattr(self, name))}")
+        for name in ("lower", "upper"):
+            if np.shape(getattr(self, name)) != (r,):
+                raise InvalidInput(f"{name} must have shape ({r},), got {np.shape(getattr(self, name))}")
+        if not (np.all(np.asarray(self.lower) < 0.0) and np.all(np.asarray(self.upper) > 0.0)):
+            raise InvalidInput("force limits must admit zero force strictly (lower < 0 < upper)")
+        for name in ("normal", "tangent1", "tangent2", "lower", "upper"):
+            object.__setattr__(self, name, frozen(getattr(self, name)))
+
+    @classmethod
+    def l1(cls, contacts: tuple[Contact, ...]) -> ForceLimits:
+        r""":math:`\sum_i f_{n,i} / f_{c,\max,i} \le 1`."""
+        k = len(contacts)
+        normal = np.array([[1.0 / c.max_force] for c in contacts])
+        return cls(normal, np.zeros((k, 1)), np.zeros((k, 1)), np.array([-np.inf]), np.array([1.0]))
+
+    @classmethod
+    def linf(cls, contacts: tuple[Contact, ...]) -> ForceLimits:
+        r""":math:`f_{n,i} \le f_{c,\max,i}` for every contact."""
+        k = len(contacts)
+        upper = np.array([c.max_force for c in contacts])
+        return cls(np.eye(k), np.zeros((k, k)), np.zeros((k, k)), np.full(k, -np.inf), upper)
+
+    @classmethod
+    def of(cls, aggregation: Aggregation, contacts: tuple[Contact, ...]) -> ForceLimits:
+        """The limits of an aggregation (``"l1"`` or ``"linf"``)."""
+        return cls.l1(contacts) if aggregation == "l1" else cls.linf(contacts)
+

@@ -1,0 +1,1 @@
+../../../urdf/barrett_bh8.urdf
