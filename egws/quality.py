@@ -32,7 +32,7 @@ from .arrays import FloatArray, as_vector, frozen, single_threaded_blas
 from .backends import METHODS, conic_force_closure, scales_conic, scales_hull, scales_lp
 from .contacts import Contact, check_contacts
 from .exceptions import InvalidInput
-from .gws import GraspWrenchSpace, check_aggregation
+from .gws import ForceLimits, GraspWrenchSpace, check_aggregation
 from .mesh import MeshLike, load_object
 from .polytope import DegenerateHull, Polytope
 from .tws import hull_facets, task_wrench_space
@@ -161,6 +161,7 @@ def grasp_quality(
     torque_length: float | None = None,
     prune: bool = False,
     metrics: bool = True,
+    limits: ForceLimits | None = None,
 ) -> QualityResult:
     r"""Quality Q of a grasp: ray shooting from every facet's task wrench to the grasp wrench space boundary.
 
@@ -190,6 +191,10 @@ def grasp_quality(
         Compute Ferrari-Canny epsilon and the GWS volume from the linearised hull. With ``"linf"`` that hull is
         a Minkowski sum whose facet count grows quickly with the contacts (seconds for four contacts); pass
         ``False`` to skip it with ``"lp"`` or ``"conic"`` (epsilon and volume are then ``nan``).
+    limits
+        Linear limits on the contact forces replacing the aggregation's normal-force bounds, for example the
+        shared joint torques of :func:`egws.bounds.coupled_limits`; ``method="conic"`` only. Epsilon and volume
+        still describe the pyramid set of ``gws``.
 
     Returns
     -------
@@ -204,7 +209,7 @@ def grasp_quality(
         The LP or SOCP solver failed (``"lp"`` and ``"conic"`` only).
     """
     with single_threaded_blas():
-        return _evaluate(mesh, contacts, reference, gws, cone_edges, method, torque_length, prune, metrics)
+        return _evaluate(mesh, contacts, reference, gws, cone_edges, method, torque_length, prune, metrics, limits)
 
 
 def _evaluate(
@@ -217,6 +222,7 @@ def _evaluate(
     torque_length: float | None,
     prune: bool,
     metrics: bool,
+    limits: ForceLimits | None,
 ) -> QualityResult:
     start = time.perf_counter()
     obj = load_object(mesh)
@@ -224,6 +230,8 @@ def _evaluate(
     aggregation = check_aggregation(gws)
     check_method(method)
     edges = check_cone_edges(cone_edges)
+    if limits is not None and method != "conic":
+        raise InvalidInput(f"force limits need method='conic', got method={method!r}")
     ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
     length = obj.default_torque_length(ref) if torque_length is None else float(torque_length)
     tws = task_wrench_space(obj, ref)
@@ -248,7 +256,7 @@ def _evaluate(
     elif method == "lp":
         forces[rows] = scales_lp(space, W[rows])
     else:
-        forces[rows] = scales_conic(space, W[rows])
+        forces[rows] = scales_conic(space, W[rows], limits=limits)
     after_rays = time.perf_counter()
 
     if method == "conic":

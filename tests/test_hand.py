@@ -65,7 +65,7 @@ def in_palm(hand: Hand, frame: str, q: np.ndarray) -> np.ndarray:
 
 def test_barrett_urdf_loads_without_warnings(caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture) -> None:
     path = barrett_urdf_path()
-    assert path == REPO / "urdf" / "barrett_bh8.urdf"
+    assert path.resolve() == (REPO / "urdf" / "barrett_bh8.urdf").resolve()  # the package data is a link to it
     with warnings.catch_warnings(), caplog.at_level(logging.WARNING):
         warnings.simplefilter("error")
         model = pin.buildModelFromUrdf(str(path))
