@@ -1,0 +1,266 @@
+"""The egws command line: demo and quality output (table and JSON), and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from egws import grasp_quality
+from egws.cli import DEMO_CONTACTS, main, read_contacts
+from egws.objects import object_path
+
+RESULT_KEYS = {
+    "q",
+    "force_closure",
+    "reason",
+    "weakest_facet",
+    "weakest_facets",
+    "weakest_point",
+    "direction",
+    "facet_count",
+    "method",
+    "gws",
+    "cone_edges",
+    "epsilon",
+    "volume",
+    "torque_length",
+    "skipped_facets",
+    "time_s",
+}
+
+
+def run(argv: list[str]) -> tuple[int, str]:
+    out = io.StringIO()
+    code = main(argv, out=out)
+    return code, out.getvalue()
+
+
+def run_json(argv: list[str]) -> dict:
+    code, text = run(argv)
+    assert code == 0
+    assert text.endswith("\n") and text.count("\n") == 1  # one JSON object on one line
+    return json.loads(text)
+
+
+def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and "Traceback" not in captured.out
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("egws: error: ")
+    return lines[0]
+
+
+def write_contacts(tmp_path: Path, data: object, name: str = "contacts.json") -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return path
+
+
+# --- successful runs ------------------------------------------------------------------------------------------
+
+
+def test_demo_table() -> None:
+    code, text = run(["demo"])
+    assert code == 0
+    assert "force closure" in text
+    assert "weakest facet" in text
+    assert "1200 facets; method hull, gws l1, 8 cone edges" in text
+    result = grasp_quality(object_path("box"), read_contacts(DEMO_CONTACTS))
+    assert f"Q               {result.q:.6g} N" in text
+
+
+def test_demo_json() -> None:
+    data = run_json(["demo", "--json"])
+    assert set(data) == RESULT_KEYS
+    assert data["facet_count"] == 1200
+    assert data["force_closure"] is True and data["reason"] is None
+    result = grasp_quality(object_path("box"), read_contacts(DEMO_CONTACTS))
+    assert data["q"] == pytest.approx(result.q, rel=1e-12)
+    assert data["weakest_facet"] == result.weakest_facet
+
+
+def test_entry_point_runs_as_a_module() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "egws.cli", "demo", "--json"], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    data = json.loads(proc.stdout)
+    assert set(data) == RESULT_KEYS and data["q"] > 0.0
+
+
+def test_quality_json_with_facets(vector: dict) -> None:
+    data = run_json(
+        ["quality", "--mesh", str(vector["mesh"]), "--contacts", str(vector["contacts_path"]), "--json", "--facets"]
+    )
+    assert set(data) == RESULT_KEYS | {"facet_forces"}
+    assert len(data["facet_forces"]) == data["facet_count"] == 48
+    result = grasp_quality(vector["mesh"], vector["contacts"])
+    np.testing.assert_allclose(data["facet_forces"], result.facet_forces, rtol=1e-12)
+    assert data["q"] == pytest.approx(result.q, rel=1e-12)
+
+
+def test_quality_json_facets_null_where_not_finite(tmp_path: Path, vector: dict) -> None:
+    """A zero-area facet (index 2 of the OBJ) has no force: JSON null there, numbers elsewhere."""
+    box = trimesh.creation.box(extents=[0.06] * 3)
+    faces = np.insert(np.asarray(box.faces), 2, [0, 0, 1], axis=0)
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in box.vertices] + [
+        f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces
+    ]
+    mesh = tmp_path / "box_with_sliver.obj"
+    mesh.write_text("\n".join(lines) + "\n")
+    data = run_json(["quality", "--mesh", str(mesh), "--contacts", str(vector["contacts_path"]), "--json", "--facets"])
+    assert len(data["facet_forces"]) == 13
+    assert data["facet_forces"][2] is None
+    assert all(isinstance(v, float) for k, v in enumerate(data["facet_forces"]) if k != 2)
+    assert data["skipped_facets"] == [2]
+
+
+def test_quality_table_with_facets(vector: dict) -> None:
+    code, text = run(["quality", "--mesh", str(vector["mesh"]), "--contacts", str(vector["contacts_path"]), "--facets"])
+    assert code == 0
+    assert "facet  force [N]" in text
+    rows = text.split("facet  force [N]\n")[1].strip().splitlines()
+    assert len(rows) == 48 and rows[0].split()[0] == "0"
+
+
+def test_quality_method_lp(vector: dict) -> None:
+    data = run_json(
+        [
+            "quality",
+            "--mesh",
+            str(vector["mesh"]),
+            "--contacts",
+            str(vector["contacts_path"]),
+            "--json",
+            "--method",
+            "lp",
+        ]
+    )
+    assert data["method"] == "lp"
+    result = grasp_quality(vector["mesh"], vector["contacts"], method="lp")
+    assert data["q"] == pytest.approx(result.q, rel=1e-9)
+    assert data["weakest_facet"] == result.weakest_facet
+
+
+def test_quality_torque_length(vector: dict) -> None:
+    """--torque-length changes L (and epsilon) but not Q."""
+    argv = ["quality", "--mesh", str(vector["mesh"]), "--contacts", str(vector["contacts_path"]), "--json"]
+    default = run_json(argv)
+    custom = run_json(argv + ["--torque-length", "0.2"])
+    assert default["torque_length"] == pytest.approx(0.03, rel=1e-12)
+    assert custom["torque_length"] == 0.2
+    assert custom["q"] == pytest.approx(default["q"], rel=1e-9)
+    assert custom["epsilon"] != pytest.approx(default["epsilon"], rel=1e-3)
+
+
+# --- errors ---------------------------------------------------------------------------------------------------
+
+
+def test_missing_mesh_file(tmp_path: Path, vector: dict, capsys) -> None:
+    missing = tmp_path / "missing.obj"
+    code, text = run(["quality", "--mesh", str(missing), "--contacts", str(vector["contacts_path"])])
+    assert code == 2 and text == ""
+    assert one_error_line(capsys) == f"egws: error: mesh file not found: {missing}"
+
+
+def test_missing_contacts_file(tmp_path: Path, vector: dict, capsys) -> None:
+    missing = tmp_path / "missing.json"
+    code, _ = run(["quality", "--mesh", str(vector["mesh"]), "--contacts", str(missing)])
+    assert code == 2
+    assert one_error_line(capsys) == f"egws: error: contacts file not found: {missing}"
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ('{"contacts": [', "is not valid JSON: "),
+        ("[]", 'expected an object {"contacts": [...]}, got list'),
+        ('{"contacts": 3}', 'expected an object {"contacts": [...]}'),
+        (
+            '{"contacts": [{"position": [0, 0], "normal": [1, 0, 0], "friction": 0.5, "max_force": 1}]}',
+            "contact 0: position must have shape (3,), got (2,)",
+        ),
+        (
+            '{"contacts": [{"position": [0, 0, 0], "normal": [1, 0, 0], "friction": -1, "max_force": 1}]}',
+            "contact 0: friction must be finite and >= 0, got -1.0",
+        ),
+        ('{"contacts": [{"position": [0, 0, 0], "normal": [1, 0, 0]}]}', "contact 0: contact is missing friction"),
+        ('{"contacts": [7]}', "contact 0: a contact must be an object"),
+        ('{"contacts": []}', "at least one contact is needed, got none"),
+    ],
+    ids=[
+        "bad-json",
+        "top-level-list",
+        "contacts-not-a-list",
+        "bad-shape",
+        "bad-friction",
+        "missing-keys",
+        "not-an-object",
+        "empty",
+    ],
+)
+def test_bad_contacts_file(tmp_path: Path, vector: dict, capsys, content: str, message: str) -> None:
+    path = tmp_path / "contacts.json"
+    path.write_text(content)
+    code, _ = run(["quality", "--mesh", str(vector["mesh"]), "--contacts", str(path)])
+    assert code == 2
+    assert message in one_error_line(capsys)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason='egws bug: read_contacts reports type(data) for a "contacts" value that is not a list, so '
+    '{"contacts": 3} says "got dict" instead of naming the int',
+)
+def test_contacts_not_a_list_names_what_came(tmp_path: Path, vector: dict, capsys) -> None:
+    path = write_contacts(tmp_path, {"contacts": 3})
+    run(["quality", "--mesh", str(vector["mesh"]), "--contacts", str(path)])
+    assert "int" in one_error_line(capsys)
+
+
+def test_unreadable_mesh(tmp_path: Path, vector: dict, capsys) -> None:
+    mesh = tmp_path / "broken.ply"
+    mesh.write_text("ply\nbroken")
+    code, _ = run(["quality", "--mesh", str(mesh), "--contacts", str(vector["contacts_path"])])
+    assert code == 2
+    assert one_error_line(capsys).startswith(f"egws: error: cannot read mesh {mesh}: ")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["demo", "--method", "qhull"], "argument --method: invalid choice: 'qhull'"),
+        (["demo", "--gws", "l2"], "argument --gws: invalid choice: 'l2'"),
+        (["demo", "--cone-edges", "many"], "argument --cone-edges: invalid int value: 'many'"),
+        (["quality", "--contacts", "c.json"], "the following arguments are required: --mesh"),
+        (["polish"], "argument COMMAND: invalid choice: 'polish'"),
+    ],
+)
+def test_bad_arguments(capsys, argv: list[str], message: str) -> None:
+    with pytest.raises(SystemExit) as info:
+        run(argv)
+    assert info.value.code == 2
+    line = one_error_line(capsys)
+    assert message in line
+    assert line.endswith("(see 'egws --help')")
+
+
+def test_bad_cone_edges_value(capsys) -> None:
+    code, _ = run(["demo", "--cone-edges", "2"])
+    assert code == 2
+    assert one_error_line(capsys) == "egws: error: cone_edges must be an integer >= 3, got 2"
+
+
+def test_no_command_prints_help(capsys) -> None:
+    code, _ = run([])
+    assert code == 2
+    assert "usage: egws" in capsys.readouterr().err
