@@ -1,0 +1,423 @@
+"""Tests of egws.closing: palm poses, preshapes, the closing simulation and the contacts it finds."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import trimesh
+
+from egws.closing import (
+    DEFAULT_TOLERANCE,
+    ClosingScene,
+    FingerClosing,
+    Grasp,
+    Preshape,
+    barrett_preshape,
+    check_pose,
+    close_grasp,
+    flexion_preshape,
+    hand_pose,
+    preshape_names,
+    standoff_pose,
+)
+from egws.contacts import Contact
+from egws.exceptions import InvalidInput
+from egws.hand import BARRETT_DISTAL_RATIO, Hand, allegro_right_hand, barrett_hand
+from egws.mesh import load_object
+from egws.objects import CUP_RADIUS, SECTIONS, object_path
+
+REPO = Path(__file__).resolve().parents[1]
+TOL = DEFAULT_TOLERANCE
+DOWN = (0.0, 0.0, -1.0)  # approach from +z: the palm is above the object and moves down
+
+
+@pytest.fixture(scope="module")
+def barrett() -> Hand:
+    return barrett_hand()
+
+
+@pytest.fixture(scope="module")
+def allegro() -> Hand:
+    return allegro_right_hand()
+
+
+@pytest.fixture(scope="module")
+def scenes(barrett: Hand) -> dict[str, ClosingScene]:
+    return {name: ClosingScene(barrett, object_path(name)) for name in ("box", "cylinder", "cup")}
+
+
+# ------------------------------------------------------------------------------------------ independent checks
+
+
+def coal_link_distances(hand: Hand, scene: ClosingScene, grasp: Grasp) -> dict[str, float]:
+    """Signed distance of every link to the object, placed from ``grasp.base_pose`` and ``hand.forward``."""
+    obj = scene.obj
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(obj.faces), len(obj.vertices))
+    bvh.addVertices(np.asarray(obj.vertices))
+    bvh.addTriangles(np.asarray(obj.faces))
+    bvh.endModel()
+    hand.forward(grasp.q)
+    base = pin.SE3(np.array(grasp.base_pose))
+    out: dict[str, float] = {}
+    for k, g in enumerate(hand.geometry.geometryObjects):
+        res = coal.DistanceResult()
+        d = coal.distance(
+            bvh, pin.SE3.Identity(), g.geometry, base * hand.geometry_data.oMg[k], coal.DistanceRequest(), res
+        )
+        link = hand.model.frames[g.parentFrame].name
+        out[link] = min(out.get(link, math.inf), d)
+    return out
+
+
+def sampled_depth(hand: Hand, scene: ClosingScene, grasp: Grasp) -> float:
+    """Deepest point of the hand's primitive surfaces inside the object (trimesh signed distance, > 0 inside)."""
+    hand.forward(grasp.q)
+    points = []
+    for k, g in enumerate(hand.geometry.geometryObjects):
+        shape = g.geometry
+        if isinstance(shape, coal.Box):
+            prim = trimesh.creation.box(extents=2.0 * np.asarray(shape.halfSide)).subdivide().subdivide()
+        elif isinstance(shape, coal.Cylinder):
+            prim = trimesh.creation.cylinder(radius=shape.radius, height=2.0 * shape.halfLength, sections=24)
+            prim = prim.subdivide()
+        elif isinstance(shape, coal.Sphere):
+            prim = trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
+        else:
+            raise AssertionError(f"unexpected collision shape {type(shape).__name__}")
+        T = np.array(grasp.base_pose) @ hand.geometry_data.oMg[k].homogeneous
+        points.append(prim.vertices @ T[:3, :3].T + T[:3, 3])
+    mesh = scene.obj.to_trimesh()
+    return float(np.max(trimesh.proximity.signed_distance(mesh, np.vstack(points))))
+
+
+def check_grasp(hand: Hand, scene: ClosingScene, grasp: Grasp, *, sample: bool = False) -> None:
+    """Contacts on the surface and on their facet, inward facet normals, no penetration, joints in limits."""
+    obj = scene.obj
+    mesh = obj.to_trimesh()
+    assert grasp.contacts
+    points = np.array([c.position for c in grasp.contacts])
+    _, gap, _ = trimesh.proximity.closest_point(mesh, points)
+    assert np.all(gap < 1e-6)
+    for c in grasp.contacts:
+        on_facet = trimesh.triangles.closest_point(np.asarray(obj.vertices)[obj.faces[c.facet]][None], c.position[None])
+        assert np.linalg.norm(on_facet[0] - c.position) < 1e-9
+        assert float(c.normal @ obj.normals[c.facet]) == pytest.approx(-1.0, abs=1e-12)
+        assert -TOL <= c.distance <= TOL
+        assert c.finger == (None if hand.finger_of(c.link) is None else hand.finger_of(c.link).name)
+    distances = coal_link_distances(hand, scene, grasp)
+    assert min(distances.values()) > -TOL
+    for c in grasp.contacts:
+        assert distances[c.link] == pytest.approx(c.distance, abs=1e-9)
+    if sample:
+        assert sampled_depth(hand, scene, grasp) < TOL
+    assert hand.joints_outside_limits(grasp.q) == ()
+    assert grasp.joint_positions == hand.q_to_dict(grasp.q)
+
+
+def check_barrett_coupling(grasp: Grasp, barrett: Hand) -> None:
+    """distal >= proximal / 3 always; distal == proximal / 3 while the proximal link is free."""
+    j = grasp.joint_positions
+    upper = dict(zip(barrett.joint_names, barrett.q_upper, strict=True))
+    for k in (1, 2, 3):
+        prox, dist = j[f"f{k}_proximal"], j[f"f{k}_distal"]
+        assert dist >= prox * BARRETT_DISTAL_RATIO - 1e-12
+        proximal_free = f"f{k}_proximal_link" not in grasp.links and prox < upper[f"f{k}_proximal"]
+        if proximal_free:
+            assert dist == pytest.approx(prox * BARRETT_DISTAL_RATIO, abs=1e-12)
+
+
+def close_and_check(
+    scene: ClosingScene, preshape: str, approach: tuple[float, float, float], roll: float = 0.0, *, sample: bool = False
+) -> Grasp:
+    """Close the Barrett at :meth:`ClosingScene.approach_pose`, then run :func:`check_grasp` and the coupling check."""
+    grasp = scene.close(preshape, scene.approach_pose(preshape, approach, roll))
+    check_grasp(scene.hand, scene, grasp, sample=sample)
+    check_barrett_coupling(grasp, scene.hand)
+    return grasp
+
+
+# ------------------------------------------------------------------------------------------ poses
+
+
+def test_hand_pose_conventions() -> None:
+    T = hand_pose((0.1, 0.2, 0.3), (0.0, 0.0, -2.0))
+    np.testing.assert_allclose(T[:3, :3], [[1, 0, 0], [0, -1, 0], [0, 0, -1]], atol=1e-15)
+    np.testing.assert_allclose(T[:3, 3], (0.1, 0.2, 0.3))
+    side = hand_pose((0, 0, 0), (-1.0, 0.0, 0.0))
+    np.testing.assert_allclose(side[:3, :3], [[0, 0, -1], [1, 0, 0], [0, -1, 0]], atol=1e-15)
+    rolled = hand_pose((0, 0, 0), DOWN, math.pi / 2)
+    np.testing.assert_allclose(rolled[:3, 0], T[:3, 1], atol=1e-15)  # x turns onto the former y
+    np.testing.assert_allclose(rolled[:3, 2], T[:3, 2])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        P = hand_pose(rng.normal(size=3), rng.normal(size=3), rng.uniform(-4, 4))
+        check_pose(P)
+    assert not T.flags.writeable
+
+
+def test_standoff_pose_places_palm_plane_off_the_support() -> None:
+    """Box 0.06 x 0.06 x 0.10 centred: from +z the support is h = 0.05, so the palm sits at z = 0.05 + s."""
+    box = load_object(object_path("box"))
+    T = standoff_pose(box, DOWN, standoff=0.02)
+    np.testing.assert_allclose(T[:3, 3], (0.0, 0.0, 0.07), atol=1e-12)
+    np.testing.assert_allclose(T[:3, 2], DOWN)
+    side = standoff_pose(box, (0.0, -1.0, 0.0), standoff=0.0)
+    np.testing.assert_allclose(side[:3, 3], (0.0, 0.03, 0.0), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("matrix", "message"),
+    [
+        (np.eye(3), "shape (3, 3)"),
+        (np.where(np.eye(4) == 1, np.nan, 0.0), "finite"),
+        (np.vstack([np.eye(4)[:3], [0.0, 0.0, 1.0, 1.0]]), "last row"),
+        (np.diag([1.0, 2.0, 1.0, 1.0]), "not orthonormal"),
+        (np.diag([1.0, 1.0, -1.0, 1.0]), "determinant -1"),
+    ],
+)
+def test_bad_pose_rejected(scenes: dict[str, ClosingScene], matrix: np.ndarray, message: str) -> None:
+    with pytest.raises(InvalidInput, match=re.escape(message)):
+        scenes["box"].close("pinch", matrix)
+
+
+def test_bad_pose_arguments() -> None:
+    with pytest.raises(InvalidInput, match="non-zero"):
+        hand_pose((0, 0, 0), (0, 0, 0))
+    with pytest.raises(InvalidInput, match=re.escape("shape (3,)")):
+        hand_pose((0, 0), DOWN)
+    with pytest.raises(InvalidInput, match="roll must be finite"):
+        hand_pose((0, 0, 0), DOWN, math.inf)
+
+
+# ------------------------------------------------------------------------------------------ preshapes
+
+
+def test_unknown_preshape_lists_valid_names(scenes: dict[str, ClosingScene]) -> None:
+    pose = standoff_pose(scenes["box"].obj, DOWN)
+    with pytest.raises(InvalidInput, match="valid names: pinch, spherical, cylindrical, flexion"):
+        scenes["box"].close("power", pose)
+    assert preshape_names() == ("pinch", "spherical", "cylindrical", "flexion")
+    with pytest.raises(InvalidInput, match="unknown Barrett preshape"):
+        barrett_preshape("flexion")
+
+
+def test_barrett_preshapes_match_hand_constants(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    spreads = {"pinch": math.pi / 2, "spherical": math.pi / 3, "cylindrical": 0.0}
+    for name, spread in spreads.items():
+        shape = barrett_preshape(name)
+        assert shape.spread == spread
+        q0 = barrett.q_to_dict(scenes["box"].start_configuration(name))
+        assert q0["f1_spread"] == q0["f2_spread"] == spread
+        assert all(q0[j] == 0.0 for j in q0 if not j.endswith("spread"))
+        closing = {c.finger: c for c in shape.closing}
+        assert set(closing) == ({"f1", "f2"} if name == "pinch" else {"f1", "f2", "f3"})
+        assert closing["f1"].rates == (1.0, BARRETT_DISTAL_RATIO)
+
+
+def test_preshape_validation(scenes: dict[str, ClosingScene], allegro: Hand) -> None:
+    pose = standoff_pose(scenes["box"].obj, DOWN)
+    with pytest.raises(InvalidInput, match="does not fit hand"):
+        ClosingScene(allegro, object_path("box")).close("pinch", pose)
+    too_far = Preshape("x", None, {"f1_spread": 4.0}, ())
+    with pytest.raises(InvalidInput, match="outside the joint limits"):
+        scenes["box"].close(too_far, pose)
+    wrong_joint = Preshape("x", None, {}, (FingerClosing("f1", ("f2_proximal",), (1.0,)),))
+    with pytest.raises(InvalidInput, match="not a joint of finger 'f1'"):
+        scenes["box"].close(wrong_joint, pose)
+    with pytest.raises(InvalidInput, match="lacks; fingers: f1, f2, f3"):
+        scenes["box"].close(Preshape("x", None, {}, (FingerClosing("f9", ("a",), (1.0,)),)), pose)
+    with pytest.raises(InvalidInput, match="one rate per joint"):
+        FingerClosing("f1", ("f1_proximal", "f1_distal"), (1.0,))
+    with pytest.raises(InvalidInput, match="non-zero"):
+        FingerClosing("f1", ("f1_proximal",), (0.0,))
+
+
+# ------------------------------------------------------------------------------------------ closing
+
+
+def test_box_pinch_from_above(scenes: dict[str, ClosingScene]) -> None:
+    """Pinch (t_shape, 90 deg): palm above the box, approach -z; F1 (palm -x) and F2 (+x) squeeze x = -+0.03."""
+    grasp = close_and_check(scenes["box"], "pinch", DOWN, sample=True)
+    assert grasp.reason is None
+    assert grasp.fingers_in_contact == ("f1", "f2")
+    assert dict(grasp.finger_stops) == {"f1": "contact", "f2": "contact", "f3": "idle"}
+    by_finger = {c.finger: c for c in grasp.contacts}
+    assert by_finger["f1"].position[0] == pytest.approx(-0.03, abs=1e-9)
+    np.testing.assert_allclose(by_finger["f1"].normal, (1.0, 0.0, 0.0), atol=1e-12)
+    assert by_finger["f2"].position[0] == pytest.approx(0.03, abs=1e-9)
+    np.testing.assert_allclose(by_finger["f2"].normal, (-1.0, 0.0, 0.0), atol=1e-12)
+    assert grasp.joint_positions["f3_proximal"] == grasp.joint_positions["f3_distal"] == 0.0
+    assert grasp.preshape == "pinch"
+    np.testing.assert_array_equal(grasp.pose, scenes["box"].approach_pose("pinch", DOWN))
+
+
+@pytest.mark.parametrize(
+    ("name", "preshape", "approach", "roll"),
+    [
+        ("cylinder", "spherical", DOWN, 0.0),
+        # approach -x, roll 90 deg: palm y = -world y, so the fingers wrap around the upright cylinder
+        ("cylinder", "cylindrical", (-1.0, 0.0, 0.0), math.pi / 2),
+        ("cup", "spherical", DOWN, 0.0),
+    ],
+)
+def test_three_fingers_on_the_side(
+    scenes: dict[str, ClosingScene], name: str, preshape: str, approach: tuple[float, float, float], roll: float
+) -> None:
+    """Every finger touches the curved side (the cup: its outer wall), pushing horizontally toward the axis."""
+    grasp = close_and_check(scenes[name], preshape, approach, roll, sample=name == "cup")
+    assert grasp.reason is None
+    assert set(grasp.fingers_in_contact) == {"f1", "f2", "f3"}
+    for c in grasp.contacts:
+        assert abs(c.normal[2]) < 1e-9
+        assert float(c.normal[:2] @ -c.position[:2]) > 0.0
+        if name == "cup":  # between the facet chords and the outer radius
+            radius = float(np.hypot(*c.position[:2]))
+            assert CUP_RADIUS * math.cos(math.pi / SECTIONS) - 1e-9 <= radius <= CUP_RADIUS + 1e-9
+
+
+def test_torque_switch_distal_keeps_closing(scenes: dict[str, ClosingScene]) -> None:
+    """Palm against the box's +x face: the proximal links touch first, then the distal joints close alone."""
+    grasp = close_and_check(scenes["box"], "cylindrical", (-1.0, 0.0, 0.0), sample=True)
+    for k in (1, 2, 3):
+        assert f"f{k}_proximal_link" in grasp.links
+        assert f"f{k}_distal_link" in grasp.links
+        assert grasp.joint_positions[f"f{k}_distal"] > grasp.joint_positions[f"f{k}_proximal"] / 3 + 0.05
+
+
+def test_tighter_tolerance_and_smaller_step(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["box"]
+    pose = scene.approach_pose("pinch", DOWN)
+    grasp = scene.close("pinch", pose, step=math.radians(0.1), tolerance=1e-6)
+    assert all(0.0 < c.distance <= 1e-6 for c in grasp.contacts)
+    coarse = scene.close("pinch", pose)
+    np.testing.assert_allclose(grasp.q, coarse.q, atol=2e-3)
+
+
+def test_far_pose_reports_no_contact(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    grasp = scenes["box"].close("spherical", hand_pose((0.0, 0.0, 1.0), DOWN))
+    assert grasp.contacts == ()
+    assert grasp.reason == "no contact: the hand closed on nothing"
+    assert set(grasp.finger_stops.values()) == {"joint limits"}
+    j = grasp.joint_positions
+    assert j["f1_proximal"] == pytest.approx(math.radians(140))
+    assert j["f1_distal"] == pytest.approx(math.radians(48))  # past 140/3 deg: the distal closed alone at the end
+
+
+def test_palm_contact(barrett: Hand) -> None:
+    """A 6 mm cube 0.05 mm in front of the palm plate, in the gap between the knuckles: the palm touches."""
+    scene = ClosingScene(barrett, trimesh.creation.box(extents=(0.006, 0.006, 0.006)))
+    grasp = scene.close("pinch", hand_pose((0.0, -0.0155, 0.00305), DOWN))
+    assert grasp.links == ("bh_base_link",)
+    (palm,) = grasp.contacts
+    assert palm.finger is None
+    assert palm.distance == pytest.approx(5e-5, abs=1e-9)
+    np.testing.assert_allclose(palm.normal, (0.0, 0.0, -1.0), atol=1e-12)
+    assert grasp.reason is not None and "one body only (palm)" in grasp.reason
+    check_grasp(barrett, scene, grasp)
+
+
+def test_links_touching_at_the_start_are_contacts(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["box"]
+    grasp = scene.close("pinch", scene.approach_pose("pinch", DOWN, clearance=TOL / 2))
+    knuckles = [c for c in grasp.contacts if c.link.endswith("_knuckle")]
+    assert knuckles
+    for c in knuckles:
+        assert c.distance == pytest.approx(TOL / 2, abs=1e-7)
+        np.testing.assert_allclose(c.normal, (0.0, 0.0, -1.0), atol=1e-12)
+    check_grasp(barrett, scene, grasp)
+
+
+def test_approach_pose_clearance(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["cup"]
+    for clearance in (1e-3, 5e-3):
+        pose = scene.approach_pose("spherical", DOWN, clearance=clearance)
+        gaps = scene.link_distances(scene.start_configuration("spherical"), pose)
+        assert min(gaps.values()) == pytest.approx(clearance, abs=1e-6)
+        np.testing.assert_allclose(pose[:2, 3], 0.0, atol=1e-12)
+
+
+def test_start_intersection_is_rejected(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["box"]
+    with pytest.raises(InvalidInput, match="intersects the object at the start pose"):
+        scene.close("pinch", hand_pose((0.0, 0.0, 0.04), DOWN))
+    big = ClosingScene(barrett, trimesh.creation.box(extents=(2.0, 2.0, 2.0)))
+    with pytest.raises(InvalidInput, match="inside the object"):
+        big.close("pinch", hand_pose((0.0, 0.0, 0.0), DOWN))
+
+
+def test_bad_closing_arguments(scenes: dict[str, ClosingScene]) -> None:
+    pose = standoff_pose(scenes["box"].obj, DOWN)
+    for kwargs, message in (
+        ({"step": 0.0}, "must be > 0"),
+        ({"tolerance": -1e-4}, "must be > 0"),
+        ({"tolerance": math.nan}, "finite"),
+        ({"max_steps": 0}, "max_steps"),
+    ):
+        with pytest.raises(InvalidInput, match=message):
+            scenes["box"].close("pinch", pose, **kwargs)
+
+
+def test_max_steps_sets_reason(scenes: dict[str, ClosingScene]) -> None:
+    grasp = scenes["box"].close("spherical", hand_pose((0.0, 0.0, 1.0), DOWN), max_steps=1)
+    assert set(grasp.finger_stops.values()) == {"max_steps"}
+    assert grasp.reason is not None and "max_steps reached" in grasp.reason
+
+
+def test_close_grasp_matches_scene(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["box"]
+    pose = scene.approach_pose("spherical", DOWN)
+    once = close_grasp(barrett, object_path("box"), "spherical", pose)
+    again = scene.close(barrett_preshape("spherical"), pose)
+    np.testing.assert_array_equal(once.q, again.q)
+    assert once.links == again.links
+
+
+def test_to_contacts(scenes: dict[str, ClosingScene]) -> None:
+    scene = scenes["box"]
+    grasp = scene.close("pinch", scene.approach_pose("pinch", DOWN))
+    contacts = grasp.to_contacts(0.5, [4.0, 2.0])
+    assert all(isinstance(c, Contact) for c in contacts)
+    assert [c.max_force for c in contacts] == [4.0, 2.0]
+    assert [c.link for c in contacts] == list(grasp.links)
+    np.testing.assert_allclose(contacts[0].normal, grasp.contacts[0].normal)
+    assert len(grasp.to_contacts(0.5, 1.0)) == 2
+    with pytest.raises(InvalidInput, match=re.escape("one value per contact, shape (2,), got (3,)")):
+        grasp.to_contacts(0.5, [1.0, 2.0, 3.0])
+    hand_point = grasp.hand_point(grasp.contacts[0])
+    expected = np.linalg.solve(grasp.base_pose, np.append(grasp.contacts[0].position, 1.0))[:3]
+    np.testing.assert_allclose(hand_point, expected, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------ other hands
+
+
+def test_allegro_closes_on_the_box(allegro: Hand) -> None:
+    """Hand-independent closing: the Allegro (palm normal +x of palm_link, fingers along its z) beside the box."""
+    scene = ClosingScene(allegro, object_path("box"))
+    preshape = flexion_preshape(allegro, start={"joint_12.0": 1.396})  # thumb opposed
+    assert {c.finger: c.joints for c in preshape.closing}["link_15.0"] == ("joint_13.0", "joint_14.0", "joint_15.0")
+    grasp = scene.close(preshape, hand_pose((-0.055, 0.0, -0.03), (0.0, 0.0, 1.0)))
+    assert grasp.reason is None
+    assert len(grasp.fingers_in_contact) >= 3
+    assert "link_15.0" in grasp.fingers_in_contact  # the thumb
+    check_grasp(allegro, scene, grasp)
+
+
+# ------------------------------------------------------------------------------------------ docs
+
+
+def test_docs_examples_run(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
+    text = (REPO / "docs" / "closing.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    monkeypatch.chdir(REPO)
+    for block in blocks:
+        exec(compile(block, "docs/closing.md", "exec"), {})
+    assert "f1_distal_link" in capsys.readouterr().out
