@@ -29,7 +29,10 @@ def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception]
         Exception class raised on a bad value (a subclass of :class:`~egws.exceptions.InvalidInput`).
     """
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":  # strings, booleans and objects are not coordinates
+            raise TypeError(raw.dtype)
+        arr = raw.astype(float)
     except (TypeError, ValueError) as exn:
         raise error(f"{name} must be {size} numbers, got {value!r}") from exn
     if arr.shape != (size,):

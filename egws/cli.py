@@ -49,8 +49,14 @@ def read_contacts(path: str | Path) -> list[Contact]:
         raise CliError(f"cannot read contacts file {file}: {exn}") from exn
     except json.JSONDecodeError as exn:
         raise CliError(f"contacts file {file} is not valid JSON: {exn.msg} at line {exn.lineno}") from exn
-    if not isinstance(data, dict) or not isinstance(data.get("contacts"), list):
-        raise InvalidContact(f'{file}: expected an object {{"contacts": [...]}}, got {type(data).__name__}')
+    if not isinstance(data, dict) or "contacts" not in data:
+        what = f"an object with keys {sorted(data)}" if isinstance(data, dict) else type(data).__name__
+        raise InvalidContact(f'{file}: expected an object {{"contacts": [...]}}, got {what}')
+    if not isinstance(data["contacts"], list):
+        raise InvalidContact(
+            f'{file}: expected an object {{"contacts": [...]}} whose "contacts" is a list, '
+            f"got {type(data['contacts']).__name__}"
+        )
     contacts = []
     for k, item in enumerate(data["contacts"]):
         try:

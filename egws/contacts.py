@@ -53,7 +53,7 @@ def tangent_basis(normal: FloatArray, tangent: FloatArray | None = None) -> tupl
     return t1, t2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Contact:
     r"""A frictional point contact between a finger and the object.
 
@@ -107,6 +107,25 @@ class Contact:
         object.__setattr__(self, "max_force", max_force)
         object.__setattr__(self, "tangent", tangent)
 
+    def _key(self) -> tuple[object, ...]:
+        tangent = None if self.tangent is None else tuple(self.tangent.tolist())
+        return (
+            tuple(self.position.tolist()),
+            tuple(self.normal.tolist()),
+            self.friction,
+            self.max_force,
+            self.link,
+            tangent,
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Contact):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
     def frame(self) -> tuple[FloatArray, FloatArray]:
         """Tangents :math:`(t_1, t_2)` of this contact, each of shape (3,)."""
         return tangent_basis(self.normal, self.tangent)
@@ -143,6 +162,8 @@ class Contact:
         }
         if self.link is not None:
             out["link"] = self.link
+        if self.tangent is not None:
+            out["tangent"] = self.tangent.tolist()
         return out
 
     @classmethod

@@ -155,11 +155,12 @@ def compute_polytope(points: FloatArray, *, include_origin: bool = True) -> Poly
         vertices = P[[int(np.argmax(y)), int(np.argmin(y))]]
         volume = float(b.sum()) if d == 1 else 0.0
     else:
-        hull = convex_hull(Y)
+        hull, joggled = convex_hull(Y)
         # Qhull triangulates non-simplicial facets: keep one row per distinct hyperplane.
         equations = _distinct_rows(hull.equations, np.append(np.ones(k), scale))
         A = equations[:, :-1]
-        b = -equations[:, -1]
+        # A joggled (QJ) hull's offsets belong to the perturbed points: take the exact support of the real ones.
+        b = (Y[hull.vertices] @ A.T).max(axis=0) if joggled else -equations[:, -1]
         vertices = P[hull.vertices]
         volume = float(hull.volume) if k == d else 0.0
     return Polytope(
@@ -210,7 +211,7 @@ def _vertices(points: FloatArray) -> FloatArray:
     Y = centred @ basis
     if k == 1:
         return points[[int(np.argmin(Y[:, 0])), int(np.argmax(Y[:, 0]))]]
-    return points[convex_hull(Y).vertices]
+    return points[convex_hull(Y)[0].vertices]
 
 
 def _distinct_rows(rows: FloatArray, units: FloatArray) -> FloatArray:
@@ -233,14 +234,20 @@ def _span_basis(P: FloatArray, scale: float) -> FloatArray:
     return vt[:k].T if k < P.shape[1] else np.eye(P.shape[1])
 
 
-def convex_hull(Y: FloatArray) -> ConvexHull:
-    """Qhull hull of full-dimensional points ``Y`` (n, k); one joggled retry, then :class:`DegenerateHull`."""
+def convex_hull(Y: FloatArray) -> tuple[ConvexHull, bool]:
+    """Qhull hull of full-dimensional points ``Y`` (n, k) and whether it had to be joggled (one ``QJ`` retry).
+
+    Raises
+    ------
+    DegenerateHull
+        Qhull failed twice.
+    """
     try:
-        return ConvexHull(Y)
+        return ConvexHull(Y), False
     except QhullError:
         pass
     try:
-        return ConvexHull(Y, qhull_options="QJ")
+        return ConvexHull(Y, qhull_options="QJ"), True
     except QhullError as exn:
         first = str(exn).strip().splitlines()[0] if str(exn).strip() else "Qhull error"
         raise DegenerateHull(f"Qhull could not build the hull of {len(Y)} points in {Y.shape[1]}-D: {first}") from exn

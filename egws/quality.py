@@ -143,6 +143,15 @@ def check_method(method: str) -> str:
     return method
 
 
+def check_length(value: Any, name: str = "torque_length") -> float:
+    """Return ``value`` as a finite length > 0 [m], else raise :class:`~egws.exceptions.InvalidInput`."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InvalidInput(f"{name} must be a number [m], got {value!r}")
+    if not np.isfinite(value) or value <= 0:
+        raise InvalidInput(f"{name} must be a finite length > 0 [m], got {value!r}")
+    return float(value)
+
+
 def check_cone_edges(cone_edges: Any) -> int:
     """Return ``cone_edges`` as an int >= 3, else raise :class:`~egws.exceptions.InvalidInput`."""
     if isinstance(cone_edges, bool) or not isinstance(cone_edges, int | np.integer) or cone_edges < 3:
@@ -233,7 +242,7 @@ def _evaluate(
     if limits is not None and method != "conic":
         raise InvalidInput(f"force limits need method='conic', got method={method!r}")
     ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
-    length = obj.default_torque_length(ref) if torque_length is None else float(torque_length)
+    length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
     tws = task_wrench_space(obj, ref)
     space = GraspWrenchSpace.build(items, ref, aggregation, edges, length)
     W = space.scale(tws.wrenches)
@@ -278,10 +287,10 @@ def _evaluate(
     point = None if weakest_facet is None else frozen(obj.centroids[weakest_facet])
     if polytope is not None:
         epsilon, volume = polytope.inscribed_radius(), polytope.volume
-    elif metrics:  # the hull is degenerate: no ball fits, no volume
-        epsilon, volume = 0.0, 0.0
-    else:
+    if not metrics:
         epsilon, volume = float("nan"), float("nan")
+    elif polytope is None:  # the hull is degenerate: no ball fits, no volume
+        epsilon, volume = 0.0, 0.0
     end = time.perf_counter()
     return QualityResult(
         q=q,

@@ -74,7 +74,7 @@ def hull_facets(wrenches: FloatArray, valid: np.ndarray) -> np.ndarray:
     """
     candidates = np.flatnonzero(valid)
     try:
-        hull = convex_hull(wrenches[candidates])
+        hull, _ = convex_hull(wrenches[candidates])
     except DegenerateHull:
         return candidates
     vertex_points = wrenches[candidates[hull.vertices]]

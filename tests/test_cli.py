@@ -216,11 +216,6 @@ def test_bad_contacts_file(tmp_path: Path, vector: dict, capsys, content: str, m
     assert message in one_error_line(capsys)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason='egws bug: read_contacts reports type(data) for a "contacts" value that is not a list, so '
-    '{"contacts": 3} says "got dict" instead of naming the int',
-)
 def test_contacts_not_a_list_names_what_came(tmp_path: Path, vector: dict, capsys) -> None:
     path = write_contacts(tmp_path, {"contacts": 3})
     run(["quality", "--mesh", str(vector["mesh"]), "--contacts", str(path)])

@@ -60,11 +60,6 @@ def test_bad_contact_raises_invalid_contact_with_exact_message(kwargs: dict, mes
     assert isinstance(info.value, InvalidInput)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="egws bug: vector fields go through np.asarray(dtype=float), so strings and bools are accepted "
-    "in position/normal/tangent although friction/max_force reject them",
-)
 def test_vector_fields_reject_strings_and_bools() -> None:
     for field in ("position", "normal", "tangent"):
         for value in (["1", "0", "1"], [True, False, True]):
@@ -95,12 +90,6 @@ def test_contact_arrays_are_copies() -> None:
     assert c.position[0] == P0[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="egws bug: Contact is a frozen dataclass with ndarray fields, so == raises ValueError "
-    "('truth value of an array ... is ambiguous') and hash() raises TypeError",
-    raises=(ValueError, TypeError),
-)
 def test_contacts_compare_and_hash_as_values() -> None:
     a = Contact(P0, N0, 0.5, 1.0)
     b = Contact(list(P0), list(N0), 0.5, 1.0)
@@ -265,10 +254,6 @@ def test_to_dict_round_trip_without_tangent() -> None:
     assert (again.friction, again.max_force, again.link) == (c.friction, c.max_force, c.link)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="egws bug: Contact.to_dict drops `tangent` (from_dict accepts it), so a round trip re-orients the pyramid",
-)
 def test_to_dict_round_trip_keeps_the_pyramid() -> None:
     c = Contact(P0, N0, 0.5, 2.0, tangent=[1.0, 1.0, 0.0])
     np.testing.assert_allclose(Contact.from_dict(c.to_dict()).pyramid_edges(4), c.pyramid_edges(4), atol=1e-15)

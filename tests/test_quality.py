@@ -461,12 +461,6 @@ def test_bad_input(box, random_grasps, kwargs: dict, error: type, message: str) 
     assert isinstance(info.value, InvalidInput)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="egws bug: grasp_quality does float(torque_length) unchecked, so a non-number leaks numpy/python's "
-    "ValueError instead of InvalidInput",
-)
 def test_torque_length_that_is_not_a_number(box, random_grasps) -> None:
     with pytest.raises(InvalidInput, match="^torque_length must be"):
         grasp_quality(box, random_grasps[0], torque_length="long")  # type: ignore[arg-type]
