@@ -312,13 +312,15 @@ def barrett_preshape(name: str) -> Preshape:
     =============== ============== ====== ==================================================================
     grasp           BH8 preshape   spread fingers that close
     =============== ============== ====== ==================================================================
-    ``pinch``       ``t_shape``    90 deg F1 and F2, which face each other; F3 idle (flat, flexion 0)
+    ``pinch``       ``t_shape``    90 deg F1, F2, F3: F1 and F2 face each other, F3 closes across them
     ``spherical``   ``circle``     60 deg F1, F2, F3, 120 deg apart
     ``cylindrical`` ``two_opp_one`` 0 deg F1, F2 side by side, opposing F3
     =============== ============== ====== ==================================================================
 
-    Both spread joints start at the spread angle, every flexion joint at 0; each closing finger drives its
-    proximal joint at rate 1 and its distal joint at 1/3 (:data:`~egws.hand.BARRETT_DISTAL_RATIO`).
+    Both spread joints start at the spread angle, every flexion joint at 0; each finger drives its proximal joint
+    at rate 1 and its distal joint at 1/3 (:data:`~egws.hand.BARRETT_DISTAL_RATIO`). Two point contacts can
+    never hold an object (it spins about the line through them), so the pinch closes F3 too: the paper's pinch
+    grasps are force closure. For a two-finger pinch, build a :class:`Preshape` with F3 left out of ``closing``.
 
     Parameters
     ----------
@@ -339,14 +341,12 @@ def barrett_preshape(name: str) -> Preshape:
         raise InvalidInput(f"unknown Barrett preshape {name!r}; valid names: {', '.join(BARRETT_GRASP_PRESHAPES)}")
     bh8 = BARRETT_GRASP_PRESHAPES[name]
     spread = BARRETT_SPREAD_PRESHAPES[bh8]
-    fingers = (1, 2) if name == "pinch" else (1, 2, 3)
-    idle = " F3 idle at flexion 0." if name == "pinch" else ""
     return Preshape(
         name=name,
         spread=spread,
         start={"f1_spread": spread, "f2_spread": spread},
-        closing=tuple(_barrett_finger(k) for k in fingers),
-        description=f"Barrett {bh8} (spread {math.degrees(spread):.0f} deg).{idle}",
+        closing=tuple(_barrett_finger(k) for k in (1, 2, 3)),
+        description=f"Barrett {bh8} (spread {math.degrees(spread):.0f} deg), every finger closing.",
     )
 
 

@@ -217,7 +217,7 @@ def test_barrett_preshapes_match_hand_constants(scenes: dict[str, ClosingScene],
         assert q0["f1_spread"] == q0["f2_spread"] == spread
         assert all(q0[j] == 0.0 for j in q0 if not j.endswith("spread"))
         closing = {c.finger: c for c in shape.closing}
-        assert set(closing) == ({"f1", "f2"} if name == "pinch" else {"f1", "f2", "f3"})
+        assert set(closing) == {"f1", "f2", "f3"}
         assert closing["f1"].rates == (1.0, BARRETT_DISTAL_RATIO)
 
 
@@ -243,17 +243,19 @@ def test_preshape_validation(scenes: dict[str, ClosingScene], allegro: Hand) -> 
 
 
 def test_box_pinch_from_above(scenes: dict[str, ClosingScene]) -> None:
-    """Pinch (t_shape, 90 deg): palm above the box, approach -z; F1 (palm -x) and F2 (+x) squeeze x = -+0.03."""
+    """Pinch (t_shape, 90 deg): palm above the box, approach -z; F1 (palm -x) and F2 (+x) squeeze x = -+0.03,
+    F3 closes across them onto the -y face."""
     grasp = close_and_check(scenes["box"], "pinch", DOWN, sample=True)
     assert grasp.reason is None
-    assert grasp.fingers_in_contact == ("f1", "f2")
-    assert dict(grasp.finger_stops) == {"f1": "contact", "f2": "contact", "f3": "idle"}
+    assert grasp.fingers_in_contact == ("f1", "f2", "f3")
+    assert dict(grasp.finger_stops) == {"f1": "contact", "f2": "contact", "f3": "contact"}
     by_finger = {c.finger: c for c in grasp.contacts}
     assert by_finger["f1"].position[0] == pytest.approx(-0.03, abs=1e-9)
     np.testing.assert_allclose(by_finger["f1"].normal, (1.0, 0.0, 0.0), atol=1e-12)
     assert by_finger["f2"].position[0] == pytest.approx(0.03, abs=1e-9)
     np.testing.assert_allclose(by_finger["f2"].normal, (-1.0, 0.0, 0.0), atol=1e-12)
-    assert grasp.joint_positions["f3_proximal"] == grasp.joint_positions["f3_distal"] == 0.0
+    assert by_finger["f3"].position[1] == pytest.approx(-0.03, abs=1e-9)
+    np.testing.assert_allclose(by_finger["f3"].normal, (0.0, 1.0, 0.0), atol=1e-12)
     assert grasp.preshape == "pinch"
     np.testing.assert_array_equal(grasp.pose, scenes["box"].approach_pose("pinch", DOWN))
 
@@ -382,14 +384,14 @@ def test_close_grasp_matches_scene(scenes: dict[str, ClosingScene], barrett: Han
 def test_to_contacts(scenes: dict[str, ClosingScene]) -> None:
     scene = scenes["box"]
     grasp = scene.close("pinch", scene.approach_pose("pinch", DOWN))
-    contacts = grasp.to_contacts(0.5, [4.0, 2.0])
+    contacts = grasp.to_contacts(0.5, [4.0, 2.0, 3.0])
     assert all(isinstance(c, Contact) for c in contacts)
-    assert [c.max_force for c in contacts] == [4.0, 2.0]
+    assert [c.max_force for c in contacts] == [4.0, 2.0, 3.0]
     assert [c.link for c in contacts] == list(grasp.links)
     np.testing.assert_allclose(contacts[0].normal, grasp.contacts[0].normal)
-    assert len(grasp.to_contacts(0.5, 1.0)) == 2
-    with pytest.raises(InvalidInput, match=re.escape("one value per contact, shape (2,), got (3,)")):
-        grasp.to_contacts(0.5, [1.0, 2.0, 3.0])
+    assert len(grasp.to_contacts(0.5, 1.0)) == 3
+    with pytest.raises(InvalidInput, match=re.escape("one value per contact, shape (3,), got (2,)")):
+        grasp.to_contacts(0.5, [1.0, 2.0])
     hand_point = grasp.hand_point(grasp.contacts[0])
     expected = np.linalg.solve(grasp.base_pose, np.append(grasp.contacts[0].position, 1.0))[:3]
     np.testing.assert_allclose(hand_point, expected, atol=1e-12)
