@@ -39,7 +39,7 @@ SECTIONS = 29
 
 #: Points on the deformed ellipsoid, semi-axes [m] and seed of the arbitrary object.
 ARBITRARY_POINTS = 155
-ARBITRARY_SEMI_AXES = (0.042, 0.033, 0.027)
+ARBITRARY_SEMI_AXES = (0.067, 0.053, 0.043)
 ARBITRARY_SEED = 7
 
 #: Decimals of the vertex coordinates [m] in the generated meshes and the OBJ files.
@@ -179,7 +179,7 @@ def cup() -> trimesh.Trimesh:
 
 
 def arbitrary() -> trimesh.Trimesh:
-    r"""Build the irregular convex blob, about 0.084 x 0.066 x 0.054 m, 306 triangles.
+    r"""Build the irregular convex blob, about 0.133 x 0.106 x 0.086 m, 306 triangles.
 
     The convex hull of 155 points :math:`p_k = s(u_k)\, \mathrm{diag}(0.042, 0.033, 0.027)\, u_k` [m] on a
     smoothly deformed ellipsoid, with unit directions :math:`u_k` from a Fibonacci sphere jittered in the

@@ -137,7 +137,7 @@ def test_arbitrary_is_an_irregular_convex_blob(meshes):
     mesh = meshes["arbitrary"]
     assert len(mesh.vertices) == objects.ARBITRARY_POINTS  # every point is a hull vertex: 2 * 155 - 4 facets
     assert mesh.is_convex
-    assert np.all((mesh.extents > 0.05) & (mesh.extents < 0.09))
+    np.testing.assert_allclose(mesh.extents, (0.133, 0.106, 0.086), atol=1e-3)  # as documented
     assert np.ptp(mesh.extents) > 0.02  # not a sphere
     # not mirror-symmetric about x = 0: the egg term moves the bounds off centre
     assert abs(mesh.bounds.sum(axis=0)[0]) > 1e-4
