@@ -8,7 +8,7 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 import numpy as np
 
@@ -17,6 +17,11 @@ from .contacts import Contact
 from .exceptions import EgwsError, InvalidContact, InvalidInput
 from .gws import AGGREGATIONS
 from .quality import QualityResult, grasp_quality
+
+if TYPE_CHECKING:
+    from .analyzer import GraspQuality
+    from .gravity import GravityResult
+    from .reproduce import CaseResult
 
 DEMO_CONTACTS = Path(__file__).parent / "data" / "demo" / "box_pinch_contacts.json"
 
@@ -145,6 +150,220 @@ def cmd_demo(args: argparse.Namespace, out: TextIO) -> int:
     return _run_quality(args, out, object_path("box"), DEMO_CONTACTS)
 
 
+def _numbers(text: str, count: int, what: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",")]
+    except ValueError as exn:
+        raise CliError(f"{what} must be {count} comma-separated numbers, got {text!r}") from exn
+    if len(values) != count or not all(np.isfinite(values)):
+        raise CliError(f"{what} must be {count} finite comma-separated numbers, got {text!r}")
+    return values
+
+
+def _read_pose(text: str) -> np.ndarray:
+    """A 4x4 pose from 16 comma-separated numbers (row-major) or a JSON file holding a 4x4 list."""
+    path = Path(text)
+    if path.suffix == ".json" or path.is_file():
+        try:
+            matrix = np.asarray(json.loads(path.read_text()), dtype=float)
+        except FileNotFoundError as exn:
+            raise CliError(f"pose file not found: {path}") from exn
+        except (OSError, ValueError, TypeError) as exn:
+            raise CliError(f"pose file {path} must hold a 4x4 JSON list of numbers: {exn}") from exn
+        if matrix.shape != (4, 4):
+            raise CliError(f"pose file {path} must hold a 4x4 matrix, got shape {matrix.shape}")
+        return matrix
+    return np.array(_numbers(text, 16, "--pose")).reshape(4, 4)
+
+
+def _load_hand(name: str, torque_limit: float | None):
+    from .hand import Hand, allegro_right_hand, barrett_hand
+
+    if torque_limit is not None and (not np.isfinite(torque_limit) or torque_limit <= 0):
+        raise CliError(f"--torque-limit must be finite and > 0 [N*m], got {torque_limit}")
+    if name == "barrett":
+        return barrett_hand(torque_limits=torque_limit)
+    if name == "allegro":
+        return allegro_right_hand(torque_limits=torque_limit)
+    if not Path(name).is_file():
+        raise CliError(f"--hand must be barrett, allegro or a URDF file, got {name!r}")
+    return Hand.from_urdf(name, torque_limit)
+
+
+def _object_path(name: str) -> Path:
+    from .objects import PAPER_OBJECTS, object_path
+
+    if name in PAPER_OBJECTS:
+        return object_path(name)
+    path = Path(name)
+    if not path.is_file():
+        raise CliError(f"--object must be one of {', '.join(PAPER_OBJECTS)} or a mesh file, got {name!r}")
+    return path
+
+
+def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: dict[str, float]) -> dict[str, Any]:
+    """The JSON object of ``egws evaluate --json``: the quality, the grasp and its contacts, object frame."""
+    out = evaluation.quality.to_dict()
+    out["reason"] = evaluation.reason
+    out.update(
+        object_path=str(object_path),
+        joint_positions=hand_joints,
+        hand_pose=np.asarray(evaluation.grasp.pose).tolist(),
+        contacts=[
+            {"link": c.link, "position": c.position.tolist(), "normal": c.normal.tolist(), "max_force": c.max_force}
+            for c in evaluation.contacts
+        ],
+        left_out=list(evaluation.left_out),
+        time_s=evaluation.timings["total"] + evaluation.timings.get("closing", 0.0),
+        timings=dict(evaluation.timings),
+    )
+    return out
+
+
+def cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
+    import time
+
+    from .analyzer import GraspAnalyzer
+
+    hand = _load_hand(args.hand, args.torque_limit)
+    path = _object_path(args.object)
+    analyzer = GraspAnalyzer(
+        hand,
+        path,
+        friction=args.friction,
+        gws=args.gws,
+        cone_edges=args.cone_edges,
+        method=args.method,
+        force_model=args.force_model,
+    )
+    if args.pose is not None:
+        pose = _read_pose(args.pose)
+    else:
+        approach = _numbers(args.approach, 3, "--approach")
+        pose = np.array(analyzer.scene.approach_pose(args.grasp, approach, np.radians(args.roll)))
+    if args.offset is not None:
+        pose[:3, 3] += _numbers(args.offset, 3, "--offset")
+    start = time.perf_counter()
+    grasp = analyzer.close(args.grasp, pose)
+    closing = time.perf_counter() - start
+    evaluation = analyzer.evaluate(grasp)
+    evaluation.timings["closing"] = closing
+    gravity = None
+    if args.mass is not None or args.gravity is not None:
+        direction = None if args.gravity is None else np.array(_numbers(args.gravity, 3, "--gravity"))
+        gravity = analyzer.gravity(evaluation, args.mass, direction)
+    if args.json:
+        data = evaluation_dict(evaluation, path, dict(grasp.joint_positions))
+        if gravity is not None:
+            data.update(gravity.to_dict())
+        json.dump(data, out)
+        out.write("\n")
+        return 0
+    out.write(format_table(evaluation.quality, f"{hand.name} {args.grasp} grasp of {path}") + "\n")
+    if evaluation.reason and not evaluation.force_closure:
+        out.write(f"  reason          {evaluation.reason}\n")
+    out.write("  contacts        link                      position [m]                 max_force [N]\n")
+    for c in evaluation.contacts:
+        out.write(f"                  {c.link:24s}  {_vector(c.position)}  {c.max_force:8.3f}\n")
+    for note in evaluation.left_out:
+        out.write(f"  left out        {note}\n")
+    if gravity is not None:
+        out.write(format_gravity(gravity) + "\n")
+    stages = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in evaluation.timings.items() if k != "total")
+    out.write(f"  stages [ms]     {stages}\n")
+    return 0
+
+
+def format_gravity(gravity: GravityResult) -> str:
+    """Lines of the table for a gravity check."""
+    lines = [f"  gravity         direction {_vector(gravity.gravity_direction, 3)} (object frame)"]
+    lines.append(f"  allowable mass  {gravity.allowable_mass:.4g} kg along it")
+    if gravity.mass is not None:
+        verdict = "holds" if (gravity.safety_factor or 0.0) >= 1.0 else "DROPS IT"
+        lines.append(f"  safety factor   {gravity.safety_factor:.4g} for {gravity.mass:g} kg ({verdict})")
+    worst = "-" if gravity.worst_gravity_direction is None else _vector(gravity.worst_gravity_direction, 3)
+    lines.append(f"  worst case      {gravity.worst_allowable_mass:.4g} kg, gravity along {worst}")
+    return "\n".join(lines)
+
+
+def _progress(enabled: bool, total: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, disable=not enabled, file=sys.stderr, unit="grasp", leave=False)
+
+
+def reproduce_table(results: Sequence[CaseResult]) -> str:
+    """The paper's Tables 1 and 2 with our values (first line of a row) and the paper's (second line)."""
+    header = (
+        f"{'table':5s} {'object':9s} {'grasp':9s} {'contacts':8s} {'':5s} {'Q [N]':>10s} {'meshes':>6s} "
+        f"{'time [s]':>9s}   {'X':>7s} {'Y':>7s} {'Z':>7s} {'Rx':>7s} {'Ry':>7s} {'Rz':>7s}"
+    )
+    lines = [header, "-" * len(header)]
+    for r in results:
+        row = r.to_dict()
+        direction = row["direction"] or [float("nan")] * 6
+        head = f"{row['table']:<5d} {row['object']:9s} {row['grasp']:9s} {row['contacts']:8s}"
+        lines.append(
+            f"{head} {'ours':5s} {row['q']:10.4g} {row['facet_count']:6d} {row['time_s']:9.4f}   "
+            + " ".join(f"{v:7.3f}" for v in direction)
+        )
+        paper = row["paper"]
+        lines.append(
+            f"{'':5s} {'':9s} {'':9s} {'':8s} {'paper':5s} {paper['q']:10.4g} {paper['facet_count']:6d} "
+            f"{paper['time_s']:9.4f}   " + " ".join(f"{v:7.3f}" for v in paper["direction"])
+        )
+    return "\n".join(lines)
+
+
+def cmd_reproduce(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws reproduce``: the paper's Tables 1 and 2 on our Barrett hand and objects."""
+    from .reproduce import CASES, run_cases
+
+    interactive = sys.stderr.isatty() and not args.json
+    results = []
+    with _progress(interactive, len(CASES)) as bar:
+        for result in run_cases(progress=lambda case: bar.set_description(case.label)):
+            results.append(result)
+            bar.update()
+    if args.out is not None:
+        write_pictures(results, Path(args.out), out if not args.json else None)
+    if args.json:
+        json.dump({"rows": [r.to_dict() for r in results]}, out)
+        out.write("\n")
+        return 0
+    out.write("Barrett BH8, +-1 N*m on every joint, friction 0.5; Q by ray shooting (hull, l1, 8 cone edges)\n")
+    out.write(reproduce_table(results) + "\n")
+    return 0
+
+
+def write_pictures(results: Sequence[CaseResult], directory: Path, log: TextIO | None) -> list[Path]:
+    """One picture per reproduced case (the paper's Figures 5 and 6) and a bar chart of Q, ours vs the paper's."""
+    from .hand import barrett_hand
+    from .objects import object_path
+    from .plotting import plot_q_comparison, render_grasp
+    from .reproduce import FRICTION, TORQUE_LIMIT
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exn:
+        raise CliError(f"cannot create the output directory {directory}: {exn}") from exn
+    hand = barrett_hand(torque_limits=TORQUE_LIMIT)
+    written = []
+    for r in results:
+        c = r.case
+        name = f"table{c.table}_{c.object}_{c.grasp}_{c.contacts}.png"
+        written.append(
+            render_grasp(hand, object_path(c.object), r.evaluation, directory / name, friction=FRICTION, title=c.label)
+        )
+    rows = [{"label": r.case.label, "q": r.evaluation.q, "paper_q": r.case.paper.q} for r in results]
+    written.append(plot_q_comparison(rows, directory / "q_ours_vs_paper.png"))
+    if log is not None:
+        for path in written:
+            log.write(f"wrote {path}\n")
+    return written
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``egws`` command."""
     parser = _Parser(
@@ -164,6 +383,56 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="evaluate a shipped example: a three-finger pinch on a box")
     _add_quality_options(demo)
     demo.set_defaults(handler=cmd_demo)
+
+    evaluate = commands.add_parser("evaluate", help="close a hand on an object and evaluate the grasp")
+    evaluate.add_argument("--object", required=True, help="box, cylinder, cup, arbitrary or a mesh file [m]")
+    evaluate.add_argument("--grasp", required=True, help="preshape: pinch, spherical, cylindrical or flexion")
+    evaluate.add_argument("--hand", default="barrett", help="barrett (default), allegro or a URDF file")
+    evaluate.add_argument(
+        "--approach",
+        default="0,0,-1",
+        metavar="X,Y,Z",
+        help="approach direction of the palm in the object frame (default 0,0,-1: from above)",
+    )
+    evaluate.add_argument("--roll", type=float, default=0.0, metavar="DEG", help="roll about the approach [deg]")
+    evaluate.add_argument("--offset", default=None, metavar="X,Y,Z", help="shift of the palm from the pose [m]")
+    evaluate.add_argument(
+        "--pose",
+        default=None,
+        metavar="POSE",
+        help="palm pose in the object frame: 16 comma-separated numbers (row-major 4x4) or a JSON file",
+    )
+    evaluate.add_argument(
+        "--torque-limit",
+        type=float,
+        default=1.0,
+        metavar="TAU",
+        help="torque limit of every joint [N*m] (default 1.0, the paper's)",
+    )
+    evaluate.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    evaluate.add_argument(
+        "--force-model",
+        choices=("paper", "coupled"),
+        default="paper",
+        help="per-contact bounds (paper) or shared finger torques (coupled, needs --method conic)",
+    )
+    evaluate.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation (default l1)")
+    evaluate.add_argument("--cone-edges", type=int, default=8, metavar="M", help="pyramid edges (default 8)")
+    evaluate.add_argument("--method", choices=METHODS, default="hull", help="backend (default hull)")
+    evaluate.add_argument("--mass", type=float, default=None, metavar="KG", help="object mass [kg]: gravity check")
+    evaluate.add_argument(
+        "--gravity",
+        default=None,
+        metavar="X,Y,Z",
+        help="gravity direction in the object frame (default 0,0,-1: the objects stand upright)",
+    )
+    evaluate.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluate.set_defaults(handler=cmd_evaluate)
+
+    reproduce = commands.add_parser("reproduce", help="the paper's Tables 1 and 2 with our values beside")
+    reproduce.add_argument("--json", action="store_true", help='print {"rows": [...]}')
+    reproduce.add_argument("--out", default=None, metavar="DIR", help="write a picture per case and a bar chart")
+    reproduce.set_defaults(handler=cmd_reproduce)
     return parser
 
 
@@ -186,6 +455,9 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     except (CliError, EgwsError) as exn:
         sys.stderr.write(f"egws: error: {exn}\n")
         return 2 if isinstance(exn, CliError | InvalidInput) else 1
+    except BrokenPipeError:  # the reader went away (egws ... | head): not an error of ours
+        sys.stderr.close()
+        return 0
     finally:
         warnings.showwarning = previous
 

@@ -1,0 +1,188 @@
+import json
+
+import numpy as np
+import pytest
+
+import egws
+from egws.analyzer import GraspAnalyzer
+from egws.bounds import ForceBoundLP, box_maximum, normal_force_gain
+from egws.cli import main
+from egws.hand import barrett_hand
+from egws.objects import object_path
+from egws.reproduce import CASES, run_cases
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return barrett_hand(torque_limits=1.0)
+
+
+@pytest.fixture(scope="module")
+def cup(hand):
+    return GraspAnalyzer(hand, object_path("cup"), friction=0.5)
+
+
+@pytest.fixture(scope="module")
+def cup_grasp(cup):
+    return cup.close("spherical", cup.scene.approach_pose("spherical", [0, 0, -1]))
+
+
+def test_evaluate_bounds_every_contact_by_its_finger_torques(cup, cup_grasp, hand):
+    """Each max_force is eq. (4) for the contact's finger Jacobian at the contact point, in the hand's frame."""
+    result = cup.evaluate(cup_grasp)
+    assert result.force_closure and result.q > 0
+    assert len(result.contacts) == 3 and {c.finger for c in result.contacts} == {"f1", "f2", "f3"}
+    rotation = cup_grasp.base_pose[:3, :3]
+    for contact, raw in zip(result.contacts, cup_grasp.contacts, strict=True):
+        finger = hand.finger_of(contact.link)
+        J = hand.contact_jacobian(cup_grasp.q, contact.link, cup_grasp.hand_point(raw))
+        gain = normal_force_gain(J, rotation.T @ contact.normal)
+        cols = list(finger.v_indices)
+        assert contact.max_force == pytest.approx(box_maximum(gain, hand.tau_min[cols], hand.tau_max[cols]), rel=1e-6)
+    # the quality is exactly grasp_quality on those contacts
+    direct = egws.grasp_quality(
+        cup.object, [egws.Contact(c.position, c.normal, 0.5, c.max_force) for c in result.contacts]
+    )
+    assert direct.q == pytest.approx(result.q, rel=1e-12)
+
+
+def test_q_scales_linearly_with_the_torque_limits(hand, cup_grasp):
+    """f_c,max is linear in the torque box, and Q in the force bounds: doubling every limit doubles Q."""
+    one = GraspAnalyzer(hand, object_path("cup"), torque_limits=1.0).evaluate(cup_grasp)
+    two = GraspAnalyzer(hand, object_path("cup"), torque_limits=2.0).evaluate(cup_grasp)
+    assert two.q == pytest.approx(2.0 * one.q, rel=1e-6)
+
+
+def test_coupled_model_runs_and_is_force_closure(hand, cup_grasp):
+    coupled = GraspAnalyzer(hand, object_path("cup"), method="conic", force_model="coupled").evaluate(cup_grasp)
+    assert coupled.force_closure and coupled.q > 0
+    with pytest.raises(egws.InvalidInput, match="needs method='conic'"):
+        GraspAnalyzer(hand, object_path("cup"), force_model="coupled")
+
+
+def test_a_pose_that_misses_gives_q_zero_with_a_reason(cup):
+    pose = np.array(cup.scene.approach_pose("spherical", [0, 0, -1]))
+    pose[:3, 3] += [0.5, 0.0, 0.0]  # half a metre to the side
+    result = cup.evaluate(cup.close("spherical", pose))
+    assert result.q == 0.0 and not result.force_closure
+    assert "no contact" in result.reason
+
+
+def test_bad_arguments(hand):
+    with pytest.raises(egws.InvalidInput, match="force_model must be one of paper, coupled"):
+        GraspAnalyzer(hand, object_path("box"), force_model="magic")
+    with pytest.raises(egws.InvalidContact, match="friction"):
+        GraspAnalyzer(hand, object_path("box"), friction=-0.1)
+    with pytest.raises(egws.InvalidInput, match="palm_max_force"):
+        GraspAnalyzer(hand, object_path("box"), palm_max_force=0.0)
+
+
+def test_allegro_runs_the_whole_pipeline():
+    from egws.closing import flexion_preshape, hand_pose
+    from egws.hand import allegro_right_hand
+
+    allegro = allegro_right_hand(torque_limits=0.5)
+    analyzer = GraspAnalyzer(allegro, object_path("box"), friction=0.8)
+    preshape = flexion_preshape(allegro, start={"joint_12.0": 1.3})
+    # palm_link's +x is the palm normal and its z runs along the fingers (see docs/closing.md)
+    pose = hand_pose([-0.075, 0.0, 0.0], [0.0, 0.0, 1.0])
+    grasp = analyzer.close(preshape, pose)
+    result = analyzer.evaluate(grasp)
+    assert result.contacts, grasp.reason
+    assert all(c.max_force > 0 for c in result.contacts)
+    assert np.isfinite(result.q) and result.q >= 0.0
+
+
+def test_reproduce_keeps_the_papers_finding():
+    """The marginal pinch is orders of magnitude weaker than the stable one (the paper: 0.0016 vs 1.82)."""
+    rows = {(r.case.table, r.case.object, r.case.grasp, r.case.contacts): r for r in run_cases()}
+    assert len(rows) == len(CASES) == 7
+    assert all(r.evaluation.force_closure for r in rows.values())
+    stable = rows[2, "box", "pinch", "stable"].evaluation.q
+    marginal = rows[2, "box", "pinch", "marginal"].evaluation.q
+    assert 0 < marginal < stable / 100
+    for r in rows.values():
+        assert r.to_dict()["facet_count"] == r.case.paper.meshes  # our meshes have the paper's facet counts
+
+
+def test_cli_evaluate_json(capsys):
+    assert main(["evaluate", "--object", "cup", "--grasp", "spherical", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in (
+        "q",
+        "force_closure",
+        "weakest_facet",
+        "weakest_point",
+        "direction",
+        "facet_count",
+        "time_s",
+        "object_path",
+        "joint_positions",
+        "hand_pose",
+        "contacts",
+    ):
+        assert key in data
+    assert data["facet_count"] == 1740 and data["object_path"].endswith("cup.obj")
+    assert set(data["joint_positions"]) >= {"f1_spread", "f1_proximal", "f3_distal"}
+    assert np.asarray(data["hand_pose"]).shape == (4, 4)
+    assert {"link", "position", "normal", "max_force"} <= set(data["contacts"][0])
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--object", "sphere", "--grasp", "pinch"], "--object must be one of box, cylinder, cup, arbitrary"),
+        (["--object", "box", "--grasp", "fist"], "unknown preshape 'fist'"),
+        (["--object", "box", "--grasp", "pinch", "--approach", "0,0"], "--approach must be 3"),
+        (["--object", "box", "--grasp", "pinch", "--pose", "1,2,3"], "--pose must be 16"),
+        (["--object", "box", "--grasp", "pinch", "--torque-limit", "-1"], "--torque-limit must be finite and > 0"),
+        (["--object", "box", "--grasp", "pinch", "--hand", "nohand.urdf"], "--hand must be barrett, allegro"),
+    ],
+)
+def test_cli_evaluate_bad_input(capsys, argv, message):
+    assert main(["evaluate", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("egws: error:") and message in err[0]
+
+
+def test_cli_reproduce_json(capsys):
+    assert main(["reproduce", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert [(r["table"], r["object"], r["grasp"], r["contacts"]) for r in rows] == [
+        (c.table, c.object, c.grasp, c.contacts) for c in CASES
+    ]
+    for r in rows:
+        assert len(r["direction"]) == 6 and set(r["paper"]) == {"q", "facet_count", "time_s", "direction"}
+
+
+def test_force_bound_lp_is_reused_across_contacts():
+    lp = ForceBoundLP()
+    J = np.array([[0.1, 0.0], [0.0, 0.1], [0.0, 0.0]])
+    lp.max_normal_force(J, np.array([1.0, 0, 0]), -np.ones(2), np.ones(2))
+    lp.max_normal_force(J, np.array([0, 1.0, 0]), -np.ones(2), np.ones(2))
+    assert len(lp._problems) == 1
+
+
+def test_cli_evaluate_gravity(capsys):
+    assert main(["evaluate", "--object", "cup", "--grasp", "spherical", "--mass", "0.3", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["gravity_direction"] == [0.0, 0.0, -1.0] and data["mass"] == 0.3
+    assert data["safety_factor"] == pytest.approx(data["allowable_mass"] / 0.3)
+    assert 0 < data["worst_allowable_mass"] <= data["allowable_mass"]
+    assert np.linalg.norm(data["worst_gravity_direction"]) == pytest.approx(1.0)
+    assert main(["evaluate", "--object", "cup", "--grasp", "spherical", "--gravity", "0,0,0"]) == 2
+    assert "gravity direction must be a non-zero vector" in capsys.readouterr().err
+
+
+def test_gravity_conic_lies_between_the_pyramids(cup, cup_grasp):
+    """Exact cones hold at least what the inscribed pyramid holds, at most what the circumscribed one does."""
+    from egws.analyzer import grasp_wrench_space
+    from egws.gravity import gravity_load
+
+    evaluation = cup.evaluate(cup_grasp)
+    inscribed = grasp_wrench_space(cup, evaluation)
+    conic = gravity_load(inscribed, [0, 0, -1], method="conic", worst=False).allowable_mass
+    pyramid = gravity_load(inscribed, [0, 0, -1], worst=False).allowable_mass
+    wider = GraspAnalyzer(cup.hand, cup.object, friction=0.5 / np.cos(np.pi / 8))
+    outer = gravity_load(grasp_wrench_space(wider, wider.evaluate(cup_grasp)), [0, 0, -1], worst=False)
+    assert pyramid <= conic * (1 + 1e-6) and conic <= outer.allowable_mass * (1 + 1e-6)

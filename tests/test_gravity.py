@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+import egws
+from egws.gravity import STANDARD_GRAVITY, gravity_load, zero_torque_inscribed_radius
+from egws.gws import GraspWrenchSpace
+
+
+def _face_centre_grasp(gws: str = "l1", mu: float = 0.5, force: float = 2.0) -> GraspWrenchSpace:
+    axes = np.vstack([np.eye(3), -np.eye(3)])
+    contacts = tuple(egws.Contact(0.03 * e, -e, mu, force) for e in axes)
+    return GraspWrenchSpace.build(contacts, np.zeros(3), gws, 4, 0.03)
+
+
+@pytest.mark.parametrize(("gws", "method"), [("l1", "hull"), ("l1", "conic"), ("linf", "conic")])
+def test_gravity_down_on_the_face_centre_grasp(gws, method):
+    """Six face-centre contacts of max_force F = 2 N and mu = 0.5 (mu < 1). Gravity along -z needs the resultant
+    +z with zero torque: the -z face contact pushes up with its normal force, up to F (the l1 budget binds, friction
+    adds less per unit of budget); with independent bounds (linf) the four side contacts add mu F each through
+    friction, paired so that their torques cancel: F (1 + 4 mu) = 3F. The pyramid (hull) has edges along the
+    axes here, so it reaches the same values as the exact cones."""
+    grasp = _face_centre_grasp(gws)
+    result = gravity_load(grasp, [0, 0, -1], mass=0.1, method=method, worst=(gws == "l1"))
+    expected = 2.0 if gws == "l1" else 2.0 * (1 + 4 * 0.5)
+    assert result.allowable_mass * STANDARD_GRAVITY == pytest.approx(expected, rel=1e-6)
+    assert result.safety_factor == pytest.approx(result.allowable_mass / 0.1)
+
+
+def test_worst_direction_matches_sampling_and_the_hull():
+    rng = np.random.default_rng(0)
+    contacts = (
+        egws.Contact([0.03, 0.015, 0.01], [-1, 0, 0], 0.5, 1.5),
+        egws.Contact([0.03, -0.015, 0.01], [-1, 0, 0], 0.5, 1.5),
+        egws.Contact([-0.03, 0.0, 0.0], [1, 0, 0], 0.5, 2.5),
+    )
+    grasp = GraspWrenchSpace.build(contacts, np.zeros(3), "l1", 8, 0.03)
+    worst, direction = zero_torque_inscribed_radius(grasp)
+    assert direction is not None and worst > 0
+    # the worst direction reaches the radius exactly ...
+    assert gravity_load(grasp, direction).allowable_mass * STANDARD_GRAVITY == pytest.approx(worst, rel=1e-9)
+    # ... and no sampled direction does better than it
+    samples = rng.normal(size=(4000, 3))
+    samples /= np.linalg.norm(samples, axis=1, keepdims=True)
+    W = grasp.scale(np.hstack([samples, np.zeros((4000, 3))]))
+    sampled = grasp.polytope.scales(-W)
+    assert sampled.min() >= worst * (1 - 1e-9)
+    assert sampled.min() <= worst * 1.05
+
+
+def test_not_force_closure_gives_zero_and_bad_input_is_rejected():
+    contacts = (egws.Contact([0.03, 0, 0], [-1, 0, 0], 0.5, 1.0), egws.Contact([-0.03, 0, 0], [1, 0, 0], 0.5, 1.0))
+    grasp = GraspWrenchSpace.build(contacts, np.zeros(3), "l1", 8, 0.03)
+    result = gravity_load(grasp, [0, 0, -1], mass=0.2)
+    assert result.worst_allowable_mass == 0.0 and result.worst_gravity_direction is None
+    with pytest.raises(egws.InvalidInput, match="non-zero"):
+        gravity_load(grasp, [0, 0, 0])
+    with pytest.raises(egws.InvalidInput, match="mass must be finite"):
+        gravity_load(grasp, [0, 0, -1], mass=-1.0)
+    with pytest.raises(egws.InvalidInput, match="shape"):
+        gravity_load(grasp, [0, -1])
