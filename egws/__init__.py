@@ -1,9 +1,12 @@
 """egws: grasp quality from the extended grasp wrench space of a torque-limited robot hand.
 
-Pipeline: object mesh -> contacts (with force bounds) -> grasp wrench space -> task wrench space -> ray shooting
--> Q [N], the weakest facet and the direction of the weakest push.
+Pipeline: hand URDF + object mesh -> preshape and closing -> contacts -> force bounds from the joint torque limits
+-> grasp wrench space -> task wrench space -> ray shooting -> Q [N], the weakest facet and the direction of the
+weakest push, and the gravity margin.
 """
 
+from .analyzer import GraspAnalyzer, GraspQuality
+from .closing import ClosingScene, Grasp, close_grasp, hand_pose, standoff_pose
 from .contacts import Contact
 from .exceptions import (
     EgwsError,
@@ -15,7 +18,9 @@ from .exceptions import (
     LinkNotFound,
     SolverFailed,
 )
-from .gws import GraspWrenchSpace
+from .gravity import GravityResult, gravity_load
+from .gws import ForceLimits, GraspWrenchSpace
+from .hand import Hand, allegro_right_hand, barrett_hand
 from .mesh import ObjectModel, load_object
 from .polytope import DegenerateHull
 from .quality import QualityResult, grasp_quality
@@ -24,11 +29,18 @@ from .tws import TaskWrenchSpace, task_wrench_space
 __version__ = "0.1.0"
 
 __all__ = [
+    "ClosingScene",
     "Contact",
     "DegenerateHull",
     "EgwsError",
     "EgwsWarning",
+    "ForceLimits",
+    "Grasp",
+    "GraspAnalyzer",
+    "GraspQuality",
     "GraspWrenchSpace",
+    "GravityResult",
+    "Hand",
     "InvalidContact",
     "InvalidHand",
     "InvalidInput",
@@ -39,7 +51,13 @@ __all__ = [
     "SolverFailed",
     "TaskWrenchSpace",
     "__version__",
+    "allegro_right_hand",
+    "barrett_hand",
+    "close_grasp",
     "grasp_quality",
+    "gravity_load",
+    "hand_pose",
     "load_object",
+    "standoff_pose",
     "task_wrench_space",
 ]

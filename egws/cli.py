@@ -7,6 +7,7 @@ import json
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
@@ -19,8 +20,9 @@ from .gws import AGGREGATIONS
 from .quality import QualityResult, grasp_quality
 
 if TYPE_CHECKING:
-    from .analyzer import GraspQuality
+    from .analyzer import GraspAnalyzer, GraspQuality
     from .gravity import GravityResult
+    from .hand import Hand
     from .reproduce import CaseResult
 
 DEMO_CONTACTS = Path(__file__).parent / "data" / "demo" / "box_pinch_contacts.json"
@@ -220,8 +222,17 @@ def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: di
     return out
 
 
-def cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
-    """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
+@dataclass(frozen=True)
+class _GraspRun:
+    hand: Hand
+    analyzer: GraspAnalyzer
+    object_path: Path
+    evaluation: GraspQuality
+    gravity: GravityResult | None
+
+
+def _run_grasp(args: argparse.Namespace) -> _GraspRun:
+    """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked)."""
     import time
 
     from .analyzer import GraspAnalyzer
@@ -253,6 +264,34 @@ def cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
     if args.mass is not None or args.gravity is not None:
         direction = None if args.gravity is None else np.array(_numbers(args.gravity, 3, "--gravity"))
         gravity = analyzer.gravity(evaluation, args.mass, direction)
+    return _GraspRun(hand, analyzer, path, evaluation, gravity)
+
+
+def _render(run: _GraspRun, target: str, title: str) -> Path:
+    from .plotting import render_grasp
+
+    return render_grasp(
+        run.hand, run.analyzer.object, run.evaluation, target, friction=run.analyzer.friction, title=title
+    )
+
+
+def cmd_render(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws render``: close a hand on an object and draw the grasp coloured by the facets' forces."""
+    run = _run_grasp(args)
+    path = _render(run, args.out, f"{run.hand.name} {args.grasp} grasp of {run.object_path.name}")
+    out.write(f"wrote {path} (Q = {run.evaluation.q:.4g} N)\n")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
+    run = _run_grasp(args)
+    hand, path, evaluation, gravity = run.hand, run.object_path, run.evaluation, run.gravity
+    grasp = evaluation.grasp
+    if args.plot is not None:
+        picture = _render(run, args.plot, f"{hand.name} {args.grasp} grasp of {path.name}")
+        if not args.json:
+            out.write(f"wrote {picture}\n")
     if args.json:
         data = evaluation_dict(evaluation, path, dict(grasp.joint_positions))
         if gravity is not None:
@@ -364,6 +403,50 @@ def write_pictures(results: Sequence[CaseResult], directory: Path, log: TextIO |
     return written
 
 
+def _add_grasp_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--object", required=True, help="box, cylinder, cup, arbitrary or a mesh file [m]")
+    parser.add_argument("--grasp", required=True, help="preshape: pinch, spherical, cylindrical or flexion")
+    parser.add_argument("--hand", default="barrett", help="barrett (default), allegro or a URDF file")
+    parser.add_argument(
+        "--approach",
+        default="0,0,-1",
+        metavar="X,Y,Z",
+        help="approach direction of the palm in the object frame (default 0,0,-1: from above)",
+    )
+    parser.add_argument("--roll", type=float, default=0.0, metavar="DEG", help="roll about the approach [deg]")
+    parser.add_argument("--offset", default=None, metavar="X,Y,Z", help="shift of the palm from the pose [m]")
+    parser.add_argument(
+        "--pose",
+        default=None,
+        metavar="POSE",
+        help="palm pose in the object frame: 16 comma-separated numbers (row-major 4x4) or a JSON file",
+    )
+    parser.add_argument(
+        "--torque-limit",
+        type=float,
+        default=1.0,
+        metavar="TAU",
+        help="torque limit of every joint [N*m] (default 1.0, the paper's)",
+    )
+    parser.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    parser.add_argument(
+        "--force-model",
+        choices=("paper", "coupled"),
+        default="paper",
+        help="per-contact bounds (paper) or shared finger torques (coupled, needs --method conic)",
+    )
+    parser.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation (default l1)")
+    parser.add_argument("--cone-edges", type=int, default=8, metavar="M", help="pyramid edges (default 8)")
+    parser.add_argument("--method", choices=METHODS, default="hull", help="backend (default hull)")
+    parser.add_argument("--mass", type=float, default=None, metavar="KG", help="object mass [kg]: gravity check")
+    parser.add_argument(
+        "--gravity",
+        default=None,
+        metavar="X,Y,Z",
+        help="gravity direction in the object frame (default 0,0,-1: the objects stand upright)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``egws`` command."""
     parser = _Parser(
@@ -385,49 +468,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(handler=cmd_demo)
 
     evaluate = commands.add_parser("evaluate", help="close a hand on an object and evaluate the grasp")
-    evaluate.add_argument("--object", required=True, help="box, cylinder, cup, arbitrary or a mesh file [m]")
-    evaluate.add_argument("--grasp", required=True, help="preshape: pinch, spherical, cylindrical or flexion")
-    evaluate.add_argument("--hand", default="barrett", help="barrett (default), allegro or a URDF file")
-    evaluate.add_argument(
-        "--approach",
-        default="0,0,-1",
-        metavar="X,Y,Z",
-        help="approach direction of the palm in the object frame (default 0,0,-1: from above)",
-    )
-    evaluate.add_argument("--roll", type=float, default=0.0, metavar="DEG", help="roll about the approach [deg]")
-    evaluate.add_argument("--offset", default=None, metavar="X,Y,Z", help="shift of the palm from the pose [m]")
-    evaluate.add_argument(
-        "--pose",
-        default=None,
-        metavar="POSE",
-        help="palm pose in the object frame: 16 comma-separated numbers (row-major 4x4) or a JSON file",
-    )
-    evaluate.add_argument(
-        "--torque-limit",
-        type=float,
-        default=1.0,
-        metavar="TAU",
-        help="torque limit of every joint [N*m] (default 1.0, the paper's)",
-    )
-    evaluate.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
-    evaluate.add_argument(
-        "--force-model",
-        choices=("paper", "coupled"),
-        default="paper",
-        help="per-contact bounds (paper) or shared finger torques (coupled, needs --method conic)",
-    )
-    evaluate.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation (default l1)")
-    evaluate.add_argument("--cone-edges", type=int, default=8, metavar="M", help="pyramid edges (default 8)")
-    evaluate.add_argument("--method", choices=METHODS, default="hull", help="backend (default hull)")
-    evaluate.add_argument("--mass", type=float, default=None, metavar="KG", help="object mass [kg]: gravity check")
-    evaluate.add_argument(
-        "--gravity",
-        default=None,
-        metavar="X,Y,Z",
-        help="gravity direction in the object frame (default 0,0,-1: the objects stand upright)",
-    )
+    _add_grasp_options(evaluate)
+    evaluate.add_argument("--plot", default=None, metavar="PNG", help="also draw the grasp into this PNG file")
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
     evaluate.set_defaults(handler=cmd_evaluate)
+
+    render = commands.add_parser("render", help="close a hand on an object and draw the grasp (PNG)")
+    _add_grasp_options(render)
+    render.add_argument("--out", required=True, metavar="PNG", help="the picture to write")
+    render.set_defaults(handler=cmd_render)
 
     reproduce = commands.add_parser("reproduce", help="the paper's Tables 1 and 2 with our values beside")
     reproduce.add_argument("--json", action="store_true", help='print {"rows": [...]}')

@@ -186,3 +186,25 @@ def test_gravity_conic_lies_between_the_pyramids(cup, cup_grasp):
     wider = GraspAnalyzer(cup.hand, cup.object, friction=0.5 / np.cos(np.pi / 8))
     outer = gravity_load(grasp_wrench_space(wider, wider.evaluate(cup_grasp)), [0, 0, -1], worst=False)
     assert pyramid <= conic * (1 + 1e-6) and conic <= outer.allowable_mass * (1 + 1e-6)
+
+
+def test_cli_pictures(tmp_path, capsys):
+    png = b"\x89PNG\r\n\x1a\n"
+    assert (
+        main(["render", "--object", "box", "--grasp", "pinch", "--roll", "90", "--out", str(tmp_path / "a.png")]) == 0
+    )
+    assert (tmp_path / "a.png").read_bytes()[:8] == png
+    assert "wrote" in capsys.readouterr().out
+    plot = tmp_path / "b.png"
+    assert main(["evaluate", "--object", "cup", "--grasp", "spherical", "--plot", str(plot), "--json"]) == 0
+    json.loads(capsys.readouterr().out)  # --json output stays one JSON object
+    assert plot.read_bytes()[:8] == png
+    assert main(["render", "--object", "box", "--grasp", "pinch", "--out", str(tmp_path / "no" / "dir" / "c.png")]) == 2
+    assert "cannot write the picture" in capsys.readouterr().err
+
+
+def test_cli_reproduce_out(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert len(written) == len(CASES) + 1 and "q_ours_vs_paper.png" in written
+    assert "table2_box_pinch_marginal.png" in written
