@@ -174,4 +174,3 @@ class ForceLimits:
     def of(cls, aggregation: Aggregation, contacts: tuple[Contact, ...]) -> ForceLimits:
         """The limits of an aggregation (``"l1"`` or ``"linf"``)."""
         return cls.l1(contacts) if aggregation == "l1" else cls.linf(contacts)
-
