@@ -14,6 +14,7 @@ import trimesh
 
 from egws import Contact, load_object
 from egws.cli import read_contacts
+from egws.hand import Hand, allegro_right_hand, barrett_hand
 
 #: The public test vector (README.md there); override with EGWS_VECTORS when it lives elsewhere.
 VECTORS = Path(os.environ.get("EGWS_VECTORS", "/work/shared/reference/vectors"))
@@ -95,3 +96,15 @@ def random_grasps() -> list[list[Contact]]:
         if space.closure_polytope.contains_origin_strictly():
             grasps.append(contacts)
     return grasps
+
+
+@pytest.fixture(scope="session")
+def barrett() -> Hand:
+    """The Barrett BH8 with its URDF efforts (shared by the hand and closing tests)."""
+    return barrett_hand()
+
+
+@pytest.fixture(scope="session")
+def allegro() -> Hand:
+    """The right Allegro hand of example-robot-data."""
+    return allegro_right_hand()

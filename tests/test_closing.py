@@ -28,23 +28,13 @@ from egws.closing import (
 )
 from egws.contacts import Contact
 from egws.exceptions import InvalidInput
-from egws.hand import BARRETT_DISTAL_RATIO, Hand, allegro_right_hand, barrett_hand
+from egws.hand import BARRETT_DISTAL_RATIO, Hand
 from egws.mesh import load_object
 from egws.objects import CUP_RADIUS, SECTIONS, object_path
 
 REPO = Path(__file__).resolve().parents[1]
 TOL = DEFAULT_TOLERANCE
 DOWN = (0.0, 0.0, -1.0)  # approach from +z: the palm is above the object and moves down
-
-
-@pytest.fixture(scope="module")
-def barrett() -> Hand:
-    return barrett_hand()
-
-
-@pytest.fixture(scope="module")
-def allegro() -> Hand:
-    return allegro_right_hand()
 
 
 @pytest.fixture(scope="module")

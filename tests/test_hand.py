@@ -19,10 +19,8 @@ from egws.hand import (
     BARRETT_SPREAD_PRESHAPES,
     Finger,
     Hand,
-    allegro_right_hand,
     allegro_urdf_path,
     barrett_coupled_q,
-    barrett_hand,
     barrett_urdf_path,
     example_robot_data_dir,
 )
@@ -39,16 +37,6 @@ BARRETT_JOINTS = (
     "f3_distal",
 )
 TIPS = ("f1_tip", "f2_tip", "f3_tip")
-
-
-@pytest.fixture(scope="module")
-def barrett() -> Hand:
-    return barrett_hand()
-
-
-@pytest.fixture(scope="module")
-def allegro() -> Hand:
-    return allegro_right_hand()
 
 
 def random_q(hand: Hand, rng: np.random.Generator) -> np.ndarray:
