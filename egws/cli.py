@@ -115,6 +115,7 @@ def _add_quality_options(parser: argparse.ArgumentParser) -> None:
         help="torque-scaling length [m] for epsilon and volume (default: Dex-Net's, from the mesh)",
     )
     parser.add_argument("--facets", action="store_true", help="also print every facet's force (JSON: facet_forces)")
+    parser.add_argument("--plot", default=None, metavar="PNG", help="also draw the object coloured by facet forces")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -128,6 +129,14 @@ def _run_quality(args: argparse.Namespace, out: TextIO, mesh: str | Path, contac
         method=args.method,
         torque_length=args.torque_length,
     )
+    if args.plot is not None:
+        from .plotting import render_quality
+
+        picture = render_quality(
+            mesh, result, contacts, args.plot, title=f"{Path(mesh).name}: {len(contacts)} contacts"
+        )
+        if not args.json:
+            out.write(f"wrote {picture}\n")
     if args.json:
         json.dump(result.to_dict(facets=args.facets), out)
         out.write("\n")

@@ -259,3 +259,9 @@ def test_no_command_prints_help(capsys) -> None:
     code, _ = run([])
     assert code == 2
     assert "usage: egws" in capsys.readouterr().err
+
+
+def test_demo_plot_writes_a_png(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "demo.png"
+    code, _ = run(["demo", "--plot", str(target)])
+    assert code == 0 and target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
