@@ -84,7 +84,12 @@ def format_table(result: QualityResult, title: str = "") -> str:
     lines = [title] if title else []
     status = "force closure" if result.force_closure else f"Q = 0: {result.reason}"
     lines.append(f"  Q               {result.q:.6g} N   ({status})")
-    if result.weakest_facet is not None:
+    evaluated = int(np.count_nonzero(~np.isnan(result.facet_forces)))
+    if result.weakest_facet is not None and len(result.weakest_facets) == evaluated > 1:
+        lines.append(
+            f"  weakest facet   none: all {evaluated} facets tie at {result.facet_forces[result.weakest_facet]:.4g} N"
+        )
+    elif result.weakest_facet is not None:
         ties = len(result.weakest_facets)
         tied = f" (tied with {ties - 1} more)" if ties > 1 else ""
         lines.append(f"  weakest facet   {result.weakest_facet}{tied} at {_vector(result.weakest_point)} m")

@@ -46,7 +46,7 @@ class GravityResult:
     gravity_direction
         Unit direction of gravity in the object frame, shape (3,).
     allowable_mass
-        :math:`m_{\\max}` along that direction [kg] (``inf`` if the grasp holds any weight that way).
+        :math:`m_{\max}` along that direction [kg] (``inf`` if the grasp holds any weight that way).
     mass
         The object's mass [kg], or ``None`` when not given.
     safety_factor

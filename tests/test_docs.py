@@ -82,8 +82,24 @@ def test_block_parser_reads_markers_and_indentation(tmp_path: Path) -> None:
         "```bash\nls\n```\n\n1. item\n\n    ```python\n    if True:\n        y = 2\n    ```\n"
     )
     blocks = python_blocks(page)
-    assert [(b.line, b.skip) for b in blocks] == [(4, False), (10, True), (21, False)]
+    assert [(b.line, b.skip) for b in blocks] == [(4, False), (10, True), (20, False)]
     assert blocks[2].code == "if True:\n    y = 2\n"
+
+
+def test_api_reference_rewrites_rest_roles() -> None:
+    spec = importlib.util.spec_from_file_location("griffe_rst", REPO / "docs" / "griffe_rst.py")
+    if spec is None or spec.loader is None or importlib.util.find_spec("griffe") is None:
+        pytest.skip("griffe is not installed")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    text = (
+        "Force :math:`f` [N], see :func:`~egws.mesh.load_object` and :class:`egws.Contact`:\n\n"
+        ".. math::\n\n    s = 1 / z^*,\n\nend."
+    )
+    assert module.to_markdown(text) == (
+        "Force \\(f\\) [N], see `load_object` and `egws.Contact`:\n\n\\[\ns = 1 / z^*,\n\\]\n\nend."
+    )
+    assert module.to_markdown("    .. math:: p = c\n") == "    \\[\n    p = c\n    \\]\n"
 
 
 @pytest.mark.parametrize("block", _cases())

@@ -405,16 +405,3 @@ def test_barrett_coupled_q(barrett: Hand) -> None:
         barrett_coupled_q(barrett, 4.0, [0.0, 0.0, 0.0])
     with pytest.raises(InvalidInput, match=re.escape("proximal must have shape (3,), got (2,)")):
         barrett_coupled_q(barrett, 0.0, [0.0, 0.0])
-
-
-# ------------------------------------------------------------------------------------------ docs
-
-
-def test_docs_examples_run(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
-    text = (REPO / "docs" / "hands.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks
-    monkeypatch.chdir(REPO)
-    for block in blocks:
-        exec(compile(block, "docs/hands.md", "exec"), {})
-    assert capsys.readouterr().out

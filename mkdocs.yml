@@ -1,0 +1,65 @@
+site_name: egws
+site_description: Grasp quality from the extended grasp wrench space of a torque-limited robot hand
+docs_dir: docs
+exclude_docs: |
+  griffe_rst.py
+strict: true
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.details
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
+  - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            members_order: source
+            show_root_heading: true
+            show_if_no_docstring: false
+            extensions:
+              - docs/griffe_rst.py:ReSTRoles
+
+nav:
+  - Home: index.md
+  - Quickstart: quickstart.md
+  - The measure: measure.md
+  - Command line: cli.md
+  - Reproducing the paper: reproducing.md
+  - Hands: hands.md
+  - Closing: closing.md
+  - Objects: objects.md
+  - Gravity: gravity.md
+  - Performance: performance.md
+  - Limitations: limitations.md
+  - API reference: api.md
