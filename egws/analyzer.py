@@ -16,7 +16,7 @@ import numpy as np
 from .arrays import FloatArray, frozen
 from .bounds import PALM_MAX_FORCE, ContactKinematics, ForceBoundLP, contact_kinematics, coupled_limits
 from .closing import ClosingScene, Grasp, Preshape
-from .contacts import Contact
+from .contacts import Contact, check_friction
 from .exceptions import InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace, check_aggregation
@@ -150,10 +150,9 @@ class GraspAnalyzer:
             raise InvalidInput(f"force_model='coupled' needs method='conic', got method={method!r}")
         if not np.isfinite(palm_max_force) or palm_max_force <= 0:
             raise InvalidInput(f"palm_max_force must be finite and > 0 [N], got {palm_max_force!r}")
-        Contact([0, 0, 0], [0, 0, 1], friction, 1.0)  # validates the friction coefficient
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = load_object(mesh)
-        self.friction = float(friction)
+        self.friction = check_friction(friction)
         self.gws = check_aggregation(gws)
         self.cone_edges = check_cone_edges(cone_edges)
         self.method = check_method(method)
@@ -215,11 +214,8 @@ class GraspAnalyzer:
                 )
                 continue
             kinematics.append(kin)
-            evaluated.append(
-                EvaluatedContact(
-                    raw.link, frozen(contact.position), frozen(contact.normal), bound, finger and finger.name
-                )
-            )
+            owner = None if finger is None else finger.name
+            evaluated.append(EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), bound, owner))
         tick = time.perf_counter()
         contacts = [Contact(c.position, c.normal, self.friction, c.max_force, link=c.link) for c in evaluated]
         if contacts:

@@ -44,7 +44,7 @@ def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception]
 
 def frozen(arr: ArrayLike, dtype: type = float) -> np.ndarray:
     """Read-only copy of ``arr`` with the given dtype (for arrays stored in frozen dataclasses)."""
-    out = np.array(arr, dtype=dtype)
+    out: np.ndarray = np.array(arr, dtype=dtype)
     out.setflags(write=False)
     return out
 

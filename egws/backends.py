@@ -189,4 +189,4 @@ def conic_force_closure(gws: GraspWrenchSpace) -> bool:
     ]
     problem = cp.Problem(cp.Maximize(t), constraints)
     solve(problem, name="force-closure SOCP")
-    return float(t.value) > 1e-7
+    return t.value is not None and float(np.asarray(t.value)) > 1e-7

@@ -94,7 +94,7 @@ class Contact:
         if length < 1e-12:
             raise InvalidContact(f"normal must be a non-zero vector, got {normal.tolist()}")
         normal = normal / length
-        friction = _positive_scalar(self.friction, "friction", allow_zero=True)
+        friction = check_friction(self.friction)
         max_force = _positive_scalar(self.max_force, "max_force", allow_zero=False)
         if self.link is not None and not isinstance(self.link, str):
             raise InvalidContact(f"link must be a string or None, got {self.link!r}")
@@ -198,6 +198,11 @@ def _positive_scalar(value: Any, name: str, *, allow_zero: bool) -> float:
         expected = ">= 0" if allow_zero else "> 0"
         raise InvalidContact(f"{name} must be finite and {expected}, got {number!r}")
     return number
+
+
+def check_friction(value: Any) -> float:
+    r"""Return a Coulomb coefficient :math:`\mu \ge 0` as a float, or raise :class:`InvalidContact`."""
+    return _positive_scalar(value, "friction", allow_zero=True)
 
 
 def check_contacts(contacts: Sequence[Contact]) -> tuple[Contact, ...]:
