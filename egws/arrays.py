@@ -42,6 +42,20 @@ def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception]
     return arr
 
 
+def unit_vector(value: ArrayLike, name: str, error: type[Exception] = InvalidContact) -> FloatArray:
+    """Return ``value`` normalised, after checking it is a finite non-zero vector of shape (3,)."""
+    vector = as_vector(value, name, error=error)
+    norm = float(np.linalg.norm(vector))
+    if norm < 1e-12:
+        raise error(f"{name} must be a non-zero vector, got {vector.tolist()}")
+    return vector / norm
+
+
+def finite_or_none(value: float | None) -> float | None:
+    """``value`` as a float, or ``None`` when it is missing, infinite or NaN (JSON has no inf)."""
+    return None if value is None or not np.isfinite(value) else float(value)
+
+
 def frozen(arr: ArrayLike, dtype: type = float) -> np.ndarray:
     """Read-only copy of ``arr`` with the given dtype (for arrays stored in frozen dataclasses)."""
     out: np.ndarray = np.array(arr, dtype=dtype)

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import trimesh
 
-from .arrays import FloatArray, as_vector, frozen
+from .arrays import FloatArray, as_vector, frozen, unit_vector
 from .contacts import Contact, tangent_basis
 from .exceptions import InvalidInput, LinkNotFound
 from .hand import BARRETT_DISTAL_RATIO, BARRETT_PAPER_GRASPS, BARRETT_SPREAD_PRESHAPES, Hand
@@ -160,10 +160,8 @@ def hand_pose(
         Wrong shape or non-finite values, a zero approach vector or a non-finite roll.
     """
     p = as_vector(position, "position", error=InvalidInput)
-    a = _unit(approach, "approach")
-    rho = float(roll)
-    if not math.isfinite(rho):
-        raise InvalidInput(f"roll must be finite, got {roll!r}")
+    a = unit_vector(approach, "approach", error=InvalidInput)
+    rho = _finite(roll, "roll")
     t1, t2 = tangent_basis(a)
     x = math.cos(rho) * t1 + math.sin(rho) * t2
     T = np.eye(4)
@@ -212,7 +210,7 @@ def standoff_pose(
         Bad approach, roll or standoff (see :func:`hand_pose`); InvalidMesh for a bad mesh.
     """
     model = load_object(obj)
-    a = _unit(approach, "approach")
+    a = unit_vector(approach, "approach", error=InvalidInput)
     s = _finite(standoff, "standoff")
     c = np.asarray(model.center_of_mass)
     h = float(np.max((np.asarray(model.vertices) - c) @ -a))
@@ -748,7 +746,7 @@ class ClosingScene:
             Bad arguments, or the hand slides along the whole line without meeting the object.
         """
         plan = self._plan(preshape)
-        a = _unit(approach, "approach")
+        a = unit_vector(approach, "approach", error=InvalidInput)
         eps = _finite(clearance, "clearance")
         if eps < 0.0:
             raise InvalidInput(f"clearance must be >= 0, got {eps}")
@@ -1204,15 +1202,6 @@ def _reason(contacts: tuple[GraspContact, ...], stops: Mapping[str, str]) -> str
     if stuck:
         notes.append(f"max_steps reached before finger(s) {', '.join(stuck)} stopped")
     return "; ".join(notes) or None
-
-
-def _unit(vector: FloatArray | Sequence[float], name: str) -> FloatArray:
-    """A finite non-zero (3,) vector, normalised; InvalidInput otherwise."""
-    v = as_vector(vector, name, error=InvalidInput)
-    norm = float(np.linalg.norm(v))
-    if norm < 1e-12:
-        raise InvalidInput(f"{name} must be a non-zero vector, got {v.tolist()}")
-    return v / norm
 
 
 def _finite(value: float, name: str) -> float:

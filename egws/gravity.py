@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .arrays import FloatArray, as_vector, frozen
+from .arrays import FloatArray, finite_or_none, frozen, unit_vector
 from .backends import scales_conic
 from .exceptions import InvalidInput
 from .gws import GraspWrenchSpace
@@ -54,8 +54,8 @@ class GravityResult:
     worst_allowable_mass
         The smallest allowable mass over every gravity direction [kg].
     worst_gravity_direction
-        The direction that gives it, shape (3,), or ``None`` if the grasp is not force closure (then every
-        allowable mass is zero in some direction).
+        The direction that gives it, shape (3,); ``None`` when the grasp is not force closure (some direction
+        then holds nothing), when no facet bounds the zero-torque slice, or when the worst case was not asked.
     gravity
         The gravitational acceleration used [m/s^2].
     """
@@ -70,10 +70,7 @@ class GravityResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (``inf`` as ``None``)."""
-
-        def number(x: float | None) -> float | None:
-            return None if x is None or not np.isfinite(x) else float(x)
-
+        number = finite_or_none
         return {
             "gravity_direction": self.gravity_direction.tolist(),
             "mass": self.mass,
@@ -93,11 +90,18 @@ def gravity_wrench(direction: FloatArray) -> FloatArray:
 
 def check_direction(direction: ArrayLike, name: str = "gravity direction") -> FloatArray:
     """A unit 3-vector from ``direction``; a zero, NaN or wrongly shaped input raises InvalidInput."""
-    vector = as_vector(direction, name, error=InvalidInput)
-    norm = float(np.linalg.norm(vector))
-    if norm < 1e-12:
-        raise InvalidInput(f"{name} must be a non-zero vector, got {vector.tolist()}")
-    return vector / norm
+    return unit_vector(direction, name, error=InvalidInput)
+
+
+def check_mass(mass: float | None) -> float | None:
+    """``mass`` [kg] as a float (or ``None``); anything but a finite positive number raises InvalidInput."""
+    if mass is None:
+        return None
+    if isinstance(mass, bool) or not isinstance(mass, int | float | np.integer | np.floating):
+        raise InvalidInput(f"mass must be a number [kg], got {mass!r}")
+    if not np.isfinite(mass) or mass <= 0:
+        raise InvalidInput(f"mass must be finite and > 0 [kg], got {mass!r}")
+    return float(mass)
 
 
 def gravity_load(
@@ -138,8 +142,7 @@ def gravity_load(
     g_hat = check_direction(direction)
     if not np.isfinite(gravity) or gravity <= 0:
         raise InvalidInput(f"gravity must be finite and > 0 [m/s^2], got {gravity!r}")
-    if mass is not None and (not np.isfinite(mass) or mass <= 0):
-        raise InvalidInput(f"mass must be finite and > 0 [kg], got {mass!r}")
+    mass = check_mass(mass)
     if method not in ("hull", "conic"):
         raise InvalidInput(f"method must be 'hull' or 'conic' for the gravity load, got {method!r}")
     W = gws.scale(gravity_wrench(g_hat)[None, :])
@@ -163,6 +166,7 @@ def gravity_load(
 def gravity_load_nothing(direction: ArrayLike, mass: float | None = None) -> GravityResult:
     """The gravity result of a grasp that holds nothing: every allowable mass is zero."""
     g_hat = check_direction(direction)
+    mass = check_mass(mass)
     return GravityResult(frozen(g_hat), 0.0, mass, None if mass is None else 0.0, 0.0, None)
 
 

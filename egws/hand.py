@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .arrays import as_vector, frozen
 from .exceptions import InvalidHand, InvalidInput, LinkNotFound
 
 __all__ = [
@@ -250,8 +251,8 @@ class Hand:
         self._finger_of_link = {link: f for f in self._fingers for link in f.link_names}
         self._tau_min, self._tau_max = self._resolve_torque_limits(torque_limits)
 
-        self._q_lower = _readonly(model.lowerPositionLimit)
-        self._q_upper = _readonly(model.upperPositionLimit)
+        self._q_lower = frozen(model.lowerPositionLimit)
+        self._q_upper = frozen(model.upperPositionLimit)
 
     # ------------------------------------------------------------------------------------ construction
 
@@ -673,7 +674,7 @@ class Hand:
             ``q`` or ``point`` has the wrong shape or is not finite.
         """
         fid = self._link_id(link)
-        p = _check_vector(point, 3, "point")
+        p = as_vector(point, "point", 3, error=InvalidInput)
         finger = self._finger_of_link.get(link)
         if finger is None:
             joint = self._model.frames[fid].parentJoint
@@ -718,7 +719,7 @@ class Hand:
 
     def _check_q(self, q: np.ndarray | Sequence[float]) -> np.ndarray:
         """Validate a configuration: a finite float array of shape (nq,)."""
-        return _check_vector(q, self.nq, "q")
+        return as_vector(q, "q", self.nq, error=InvalidInput)
 
     def _build_fingers(self, tip_frames: Iterable[str] | None) -> tuple[Finger, ...]:
         """Build the finger chains from the palm's parent joint to each tip frame."""
@@ -806,7 +807,7 @@ class Hand:
                     f"it must be finite with tau_min <= 0 <= tau_max and tau_min < tau_max "
                     f"(an effort limit must be finite and > 0){hint}"
                 )
-        return _readonly(lo), _readonly(hi)
+        return frozen(lo), frozen(hi)
 
 
 # ------------------------------------------------------------------------------------------------ loaders
@@ -891,8 +892,8 @@ def barrett_coupled_q(
         ``hand`` lacks a Barrett joint name.
     """
     s = float(spread)
-    prox = _check_vector(proximal, 3, "proximal")
-    dist = prox * BARRETT_DISTAL_RATIO if distal is None else _check_vector(distal, 3, "distal")
+    prox = as_vector(proximal, "proximal", 3, error=InvalidInput)
+    dist = prox * BARRETT_DISTAL_RATIO if distal is None else as_vector(distal, "distal", 3, error=InvalidInput)
     values = {"f1_spread": s, "f2_spread": s}
     for k in range(3):
         values[f"f{k + 1}_proximal"] = float(prox[k])
@@ -905,23 +906,6 @@ def barrett_coupled_q(
 
 
 # ------------------------------------------------------------------------------------------------ helpers
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    """Copy ``a`` into a float array that cannot be written."""
-    out = np.array(a, dtype=float)
-    out.setflags(write=False)
-    return out
-
-
-def _check_vector(x: np.ndarray | Sequence[float], n: int, what: str) -> np.ndarray:
-    """Validate ``x`` as a finite float array of shape (n,); InvalidInput says expected and actual shape."""
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (n,):
-        raise InvalidInput(f"{what} must have shape ({n},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{what} must be finite, got {arr}")
-    return arr
 
 
 def _interval(value: float | tuple[float, float], what: str) -> tuple[float, float]:

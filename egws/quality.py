@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .arrays import FloatArray, as_vector, frozen, single_threaded_blas
+from .arrays import FloatArray, as_vector, finite_or_none, frozen, single_threaded_blas
 from .backends import METHODS, conic_force_closure, scales_conic, scales_hull, scales_lp
 from .contacts import Contact, check_contacts
 from .exceptions import InvalidInput
@@ -131,9 +131,7 @@ class QualityResult:
 
 
 def _json_number(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    return finite_or_none(value) if isinstance(value, float) else value
 
 
 def check_method(method: str) -> str:
