@@ -19,7 +19,7 @@ from .closing import ClosingScene, Grasp, Preshape
 from .contacts import Contact, check_friction
 from .exceptions import InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
-from .gws import GraspWrenchSpace, check_aggregation
+from .gws import ForceLimits, GraspWrenchSpace, check_aggregation
 from .hand import Hand, TorqueLimits
 from .mesh import MeshLike, ObjectModel, load_object
 from .quality import QualityResult, check_cone_edges, check_method, grasp_quality
@@ -48,6 +48,8 @@ class EvaluatedContact:
         analyzer's palm bound for the palm).
     finger
         Name of the finger owning the link, or ``None`` for the palm.
+    friction
+        Its Coulomb coefficient.
     """
 
     link: str
@@ -55,6 +57,11 @@ class EvaluatedContact:
     normal: FloatArray
     max_force: float
     finger: str | None
+    friction: float = 0.5
+
+    def to_contact(self) -> Contact:
+        """The contact as the quality pipeline takes it."""
+        return Contact(self.position, self.normal, self.friction, self.max_force, link=self.link)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
@@ -83,6 +90,8 @@ class GraspQuality:
         Contacts left out, with why (a link that cannot push along the normal).
     timings
         Seconds per stage: ``jacobians``, ``bounds``, ``quality``, ``total`` (and ``closing`` when known).
+    limits
+        The shared joint-torque limits of the coupled model (``None`` for the paper's per-contact bounds).
     """
 
     grasp: Grasp
@@ -90,6 +99,7 @@ class GraspQuality:
     quality: QualityResult
     left_out: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)
+    limits: ForceLimits | None = None
 
     @property
     def q(self) -> float:
@@ -176,13 +186,17 @@ class GraspAnalyzer:
         """Allowable mass of the evaluated grasp under gravity (default direction: -z of the object frame).
 
         The objects stand upright in their frame (z up), so the world's gravity is :math:`-z` there unless the
-        caller says otherwise; see :func:`egws.gravity.gravity_load`. A grasp without usable contacts holds
-        nothing: allowable masses are zero.
+        caller says otherwise; see :func:`egws.gravity.gravity_load`. The allowable mass along the direction uses
+        the analyzer's model: the pyramid hull, or with ``method="conic"`` the exact cones (and the coupled torque
+        limits of a coupled analyzer); the worst direction always comes from the pyramid hull. A grasp without
+        usable contacts holds nothing: allowable masses are zero.
         """
         g_hat = np.array([0.0, 0.0, -1.0]) if direction is None else direction
         if not evaluation.contacts:
             return gravity_load_nothing(g_hat, mass)
-        return gravity_load(grasp_wrench_space(self, evaluation), g_hat, mass)
+        method = "conic" if self.method == "conic" else "hull"
+        space = grasp_wrench_space(self, evaluation)
+        return gravity_load(space, g_hat, mass, method=method, limits=evaluation.limits)
 
     def evaluate(self, grasp: Grasp) -> GraspQuality:
         """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring)."""
@@ -194,14 +208,14 @@ class GraspAnalyzer:
         jacobian_time = bound_time = 0.0
         for raw in grasp.contacts:
             contact = Contact(raw.position, raw.normal, self.friction, 1.0, link=raw.link)
-            finger = self.hand.finger_of(raw.link)
             tick = time.perf_counter()
-            point = grasp.hand_point(raw)
-            J = self.hand.contact_jacobian(grasp.q, raw.link, point) if finger is not None else np.zeros((3, 0))
-            columns = finger.v_indices if finger is not None else ()
+            # raises InvalidHand for a link that joints of no finger move: the hand model lacks its tip frame
+            J = self.hand.contact_jacobian(grasp.q, raw.link, grasp.hand_point(raw))
+            finger = self.hand.finger_of(raw.link)
+            columns = () if finger is None else finger.v_indices
             kin = contact_kinematics(J, contact, rotation, columns)
             tock = time.perf_counter()
-            if finger is None:
+            if finger is None:  # the palm, or a link rigidly attached to it
                 bound = self.palm_max_force
             else:
                 idx = list(columns)
@@ -215,28 +229,34 @@ class GraspAnalyzer:
                 continue
             kinematics.append(kin)
             owner = None if finger is None else finger.name
-            evaluated.append(EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), bound, owner))
+            evaluated.append(
+                EvaluatedContact(
+                    raw.link, frozen(contact.position), frozen(contact.normal), bound, owner, self.friction
+                )
+            )
         tick = time.perf_counter()
-        contacts = [Contact(c.position, c.normal, self.friction, c.max_force, link=c.link) for c in evaluated]
-        if contacts:
-            limits = None
+        limits = None
+        if evaluated:
             if self.force_model == "coupled":
                 limits = coupled_limits(kinematics, self.hand.tau_min, self.hand.tau_max, self.palm_max_force)
             quality = grasp_quality(
-                self.object, contacts, gws=self.gws, cone_edges=self.cone_edges, method=self.method, limits=limits
+                self.object,
+                [c.to_contact() for c in evaluated],
+                gws=self.gws,
+                cone_edges=self.cone_edges,
+                method=self.method,
+                limits=limits,
             )
         else:
             quality = _no_contact_result(self.object, grasp.reason or "no contact that can push", self)
         end = time.perf_counter()
         timings = {"jacobians": jacobian_time, "bounds": bound_time, "quality": end - tick, "total": end - start}
-        return GraspQuality(grasp, tuple(evaluated), quality, tuple(left_out), timings)
+        return GraspQuality(grasp, tuple(evaluated), quality, tuple(left_out), timings, limits)
 
 
 def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> GraspWrenchSpace:
-    """The linearised GWS of an evaluated grasp, about the object's centre of mass, as its quality used it."""
-    contacts = tuple(
-        Contact(c.position, c.normal, analyzer.friction, c.max_force, link=c.link) for c in evaluation.contacts
-    )
+    """The linearised GWS of an evaluated grasp (its pyramids, aggregation, torque scaling) about the centre of mass."""
+    contacts = tuple(c.to_contact() for c in evaluation.contacts)
     if not contacts:
         raise InvalidInput("the grasp has no contact that can push: there is no grasp wrench space")
     return GraspWrenchSpace.build(

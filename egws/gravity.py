@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 from .arrays import FloatArray, finite_or_none, frozen, unit_vector
 from .backends import scales_conic
 from .exceptions import InvalidInput
-from .gws import GraspWrenchSpace
+from .gws import ForceLimits, GraspWrenchSpace
 
 #: Standard gravity [m/s^2].
 STANDARD_GRAVITY = 9.80665
@@ -112,6 +112,7 @@ def gravity_load(
     gravity: float = STANDARD_GRAVITY,
     method: str = "hull",
     worst: bool = True,
+    limits: ForceLimits | None = None,
 ) -> GravityResult:
     r"""Allowable mass along ``direction`` and over every direction (see the module docstring).
 
@@ -128,6 +129,9 @@ def gravity_load(
     method
         ``"hull"`` (the linearised GWS) or ``"conic"`` (exact cones for the given direction; the worst direction
         always comes from the hull's H-representation).
+    limits
+        Linear force limits for ``method="conic"`` (the coupled joint torques of :func:`egws.bounds.coupled_limits`);
+        default those of the GWS's aggregation.
     worst
         Also compute the worst direction (needs the GWS hull, costly for ``"linf"`` with many contacts); when
         ``False`` the worst fields are ``nan`` and ``None``.
@@ -143,13 +147,15 @@ def gravity_load(
     if not np.isfinite(gravity) or gravity <= 0:
         raise InvalidInput(f"gravity must be finite and > 0 [m/s^2], got {gravity!r}")
     mass = check_mass(mass)
+    if limits is not None and method != "conic":
+        raise InvalidInput(f"force limits need method='conic', got method={method!r}")
     if method not in ("hull", "conic"):
         raise InvalidInput(f"method must be 'hull' or 'conic' for the gravity load, got {method!r}")
     W = gws.scale(gravity_wrench(g_hat)[None, :])
     if method == "hull":
         scale = float(gws.polytope.scales(-W)[0])
     else:
-        scale = float(scales_conic(gws, W)[0])
+        scale = float(scales_conic(gws, W, limits=limits)[0])
     worst_scale, worst_direction = zero_torque_inscribed_radius(gws) if worst else (float("nan"), None)
     allowable = scale / gravity
     return GravityResult(
