@@ -1,4 +1,4 @@
-"""The ``egws`` command line: ``quality`` for a mesh and a contacts file, ``demo`` for a shipped example."""
+"""The ``egws`` command line: ``quality``, ``demo``, ``evaluate``, ``render`` and ``reproduce``."""
 
 from __future__ import annotations
 

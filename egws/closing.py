@@ -773,7 +773,10 @@ class ClosingScene:
             s -= gap
             if s < s_end:
                 raise InvalidInput(f"the hand slides past the object along approach {a.tolist()} without touching it")
-        return hand_pose(c - s * a, a, roll)
+        raise InvalidInput(
+            f"the approach along {a.tolist()} did not settle within {_MAX_APPROACH_ITERATIONS} distance queries "
+            f"(last gap {gap:.3g} m); pass an explicit pose"
+        )
 
     def close(
         self,

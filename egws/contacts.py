@@ -95,7 +95,7 @@ class Contact:
             raise InvalidContact(f"normal must be a non-zero vector, got {normal.tolist()}")
         normal = normal / length
         friction = check_friction(self.friction)
-        max_force = _positive_scalar(self.max_force, "max_force", allow_zero=False)
+        max_force = _positive_scalar(self.max_force, "max_force", allow_zero=False, largest=MAX_FORCE)
         if self.link is not None and not isinstance(self.link, str):
             raise InvalidContact(f"link must be a string or None, got {self.link!r}")
         tangent = None if self.tangent is None else frozen(as_vector(self.tangent, "tangent"))
@@ -189,7 +189,13 @@ class Contact:
         )
 
 
-def _positive_scalar(value: Any, name: str, *, allow_zero: bool) -> float:
+#: Largest accepted friction coefficient and normal-force bound [N]: beyond them a value is no physical contact,
+#: and its wrenches would swamp the others numerically.
+MAX_FRICTION = 1e3
+MAX_FORCE = 1e9
+
+
+def _positive_scalar(value: Any, name: str, *, allow_zero: bool, largest: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise InvalidContact(f"{name} must be a number, got {value!r}")
     number = float(value)
@@ -197,12 +203,14 @@ def _positive_scalar(value: Any, name: str, *, allow_zero: bool) -> float:
     if not np.isfinite(number) or not bound_ok:
         expected = ">= 0" if allow_zero else "> 0"
         raise InvalidContact(f"{name} must be finite and {expected}, got {number!r}")
+    if number > largest:
+        raise InvalidContact(f"{name} must be at most {largest:g}, got {number!r}")
     return number
 
 
 def check_friction(value: Any) -> float:
     r"""Return a Coulomb coefficient :math:`\mu \ge 0` as a float, or raise :class:`InvalidContact`."""
-    return _positive_scalar(value, "friction", allow_zero=True)
+    return _positive_scalar(value, "friction", allow_zero=True, largest=MAX_FRICTION)
 
 
 def check_contacts(contacts: Sequence[Contact]) -> tuple[Contact, ...]:

@@ -814,7 +814,7 @@ class Hand:
 
 
 def barrett_hand(torque_limits: TorqueLimits = None) -> Hand:
-    """Load the Barrett BH8 of egws (``urdf/barrett_bh8.urdf``); its URDF effort is 1 N*m on every joint.
+    """Load the Barrett BH8 of egws (:func:`barrett_urdf_path`); its URDF effort is 1 N*m on every joint.
 
     Parameters
     ----------

@@ -17,7 +17,7 @@ import trimesh
 from .arrays import FloatArray, frozen
 from .exceptions import EgwsWarning, InvalidMesh
 
-#: Facets whose area is below this fraction of the mean facet area are treated as zero-area (degenerate).
+#: A facet is zero-area (degenerate) when twice its area is below this fraction of the squared largest mesh extent.
 AREA_TOLERANCE = 1e-12
 
 
@@ -111,6 +111,8 @@ def load_object(mesh: MeshLike) -> ObjectModel:
     source: Path | None = None
     if isinstance(mesh, str | Path):
         source = Path(mesh)
+        if source.is_dir():
+            raise InvalidMesh(f"mesh path is a directory, not a file: {source}")
         if not source.is_file():
             raise InvalidMesh(f"mesh file not found: {source}")
         try:

@@ -181,7 +181,7 @@ def cup() -> trimesh.Trimesh:
 def arbitrary() -> trimesh.Trimesh:
     r"""Build the irregular convex blob, about 0.133 x 0.106 x 0.086 m, 306 triangles.
 
-    The convex hull of 155 points :math:`p_k = s(u_k)\, \mathrm{diag}(0.042, 0.033, 0.027)\, u_k` [m] on a
+    The convex hull of 155 points :math:`p_k = s(u_k)\, \mathrm{diag}(0.067, 0.053, 0.043)\, u_k` [m] on a
     smoothly deformed ellipsoid, with unit directions :math:`u_k` from a Fibonacci sphere jittered in the
     tangent plane by a seeded ``numpy.random.default_rng(7)`` and the egg-like, asymmetric scale
 

@@ -140,6 +140,8 @@ def compute_polytope(points: FloatArray, *, include_origin: bool = True) -> Poly
     """
     P = np.asarray(points, dtype=float)
     d = P.shape[1]
+    if not np.all(np.isfinite(P)):
+        raise DegenerateHull("the generating points are not finite (a force bound or friction overflowed)")
     if include_origin:
         P = np.vstack([P, np.zeros((1, d))])
     scale = float(np.linalg.norm(P, axis=1).max())
@@ -244,10 +246,10 @@ def convex_hull(Y: FloatArray) -> tuple[ConvexHull, bool]:
     """
     try:
         return ConvexHull(Y), False
-    except QhullError:
+    except (QhullError, ValueError):
         pass
     try:
         return ConvexHull(Y, qhull_options="QJ"), True
-    except QhullError as exn:
+    except (QhullError, ValueError) as exn:
         first = str(exn).strip().splitlines()[0] if str(exn).strip() else "Qhull error"
         raise DegenerateHull(f"Qhull could not build the hull of {len(Y)} points in {Y.shape[1]}-D: {first}") from exn

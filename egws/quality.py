@@ -37,6 +37,9 @@ from .mesh import MeshLike, load_object
 from .polytope import DegenerateHull, Polytope
 from .tws import hull_facets, task_wrench_space
 
+#: Accepted torque-scaling lengths, as multiples of the object's radius about the reference point.
+TORQUE_LENGTH_RANGE = (1e-6, 1e6)
+
 #: Facets whose scale is within this relative distance of Q are listed as tied weakest facets.
 TIE_TOLERANCE = 1e-6
 
@@ -80,6 +83,8 @@ class QualityResult:
         Zero-area facets, which carry no task wrench.
     timings
         Seconds spent per stage: ``tws``, ``gws`` (GWS and its hull), ``rays``, ``total``.
+    notes
+        What could not be computed beside Q (for example epsilon when the hull of the metrics failed).
     """
 
     q: float
@@ -99,6 +104,7 @@ class QualityResult:
     reference: FloatArray
     skipped_facets: tuple[int, ...] = ()
     timings: Mapping[str, float] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def facet_count(self) -> int:
@@ -123,6 +129,7 @@ class QualityResult:
             "volume": self.volume,
             "torque_length": self.torque_length,
             "skipped_facets": list(self.skipped_facets),
+            "notes": list(self.notes),
             "time_s": self.timings.get("total", float("nan")),
         }
         if facets:
@@ -241,6 +248,12 @@ def _evaluate(
         raise InvalidInput(f"force limits need method='conic', got method={method!r}")
     ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
     length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
+    size = float(np.max(np.linalg.norm(obj.vertices - ref, axis=1)))
+    if not TORQUE_LENGTH_RANGE[0] * size <= length <= TORQUE_LENGTH_RANGE[1] * size:
+        raise InvalidInput(
+            f"torque_length {length!r} m is not comparable to the object's size {size:.3g} m (accepted: "
+            f"{TORQUE_LENGTH_RANGE[0]:g} to {TORQUE_LENGTH_RANGE[1]:g} times it); torques would vanish or dominate"
+        )
     tws = task_wrench_space(obj, ref)
     space = GraspWrenchSpace.build(items, ref, aggregation, edges, length)
     W = space.scale(tws.wrenches)
@@ -249,11 +262,11 @@ def _evaluate(
 
     # Force closure of the pyramids is a property of the cones' image, the same for l1 and linf, so the small l1
     # hull decides it; the linf hull is built only when the hull backend or the metrics need it.
-    closure_hull, hull_problem = _try_polytope(lambda: space.closure_polytope)
+    closure_hull, closure_problem = _try_polytope(lambda: space.closure_polytope)
     polytope: Polytope | None = None
+    hull_problem: str | None = None
     if method == "hull" or metrics:
-        polytope, problem = _try_polytope(lambda: space.polytope)
-        hull_problem = hull_problem or (problem if method == "hull" else None)
+        polytope, hull_problem = _try_polytope(lambda: space.polytope)
     after_gws = time.perf_counter()
 
     forces = np.full(tws.facet_count, np.nan)
@@ -270,7 +283,13 @@ def _evaluate(
         closure = conic_force_closure(space)
     else:
         closure = closure_hull is not None and closure_hull.contains_origin_strictly()
-    reason = None if closure else _closure_reason(closure_hull, hull_problem, method)
+    notes: list[str] = []
+    if not closure:
+        reason: str | None = _closure_reason(closure_hull, closure_problem, method)
+    elif method == "hull" and polytope is None:
+        reason = f"Q unknown, reported as 0: Qhull could not build the grasp wrench space ({hull_problem})"
+    else:
+        reason = None
 
     weakest_facet: int | None = None
     ties: tuple[int, ...] = ()
@@ -283,12 +302,11 @@ def _evaluate(
     q = float(forces[weakest_facet]) if (closure and weakest_facet is not None) else 0.0
     direction = None if weakest_facet is None else frozen(tws.direction(weakest_facet))
     point = None if weakest_facet is None else frozen(obj.centroids[weakest_facet])
-    if polytope is not None:
+    epsilon, volume = float("nan"), float("nan")
+    if polytope is not None and metrics:
         epsilon, volume = polytope.inscribed_radius(), polytope.volume
-    if not metrics:
-        epsilon, volume = float("nan"), float("nan")
-    elif polytope is None:  # the hull is degenerate: no ball fits, no volume
-        epsilon, volume = 0.0, 0.0
+    elif metrics:
+        notes.append(f"epsilon and volume unavailable: {hull_problem}")
     end = time.perf_counter()
     return QualityResult(
         q=q,
@@ -307,6 +325,7 @@ def _evaluate(
         torque_length=length,
         reference=frozen(ref),
         skipped_facets=obj.skipped_facets,
+        notes=tuple(notes),
         timings={
             "tws": after_tws - start,
             "gws": after_gws - after_tws,
@@ -324,6 +343,7 @@ def _try_polytope(get: Callable[[], Polytope]) -> tuple[Polytope | None, str | N
 
 
 def _closure_reason(polytope: Polytope | None, hull_problem: str | None, method: str) -> str:
+    """Why a grasp is not force closure, from its l1 pyramid hull (or the exact-cone test)."""
     if method == "conic":
         return (
             "not force closure: the exact friction cones do not span every wrench "

@@ -16,8 +16,8 @@ from egws import Contact, load_object
 from egws.cli import read_contacts
 from egws.hand import Hand, allegro_right_hand, barrett_hand
 
-#: The public test vector (README.md there); override with EGWS_VECTORS when it lives elsewhere.
-VECTORS = Path(os.environ.get("EGWS_VECTORS", "/work/shared/reference/vectors"))
+#: The public test vector (a copy of shared/reference/vectors, README.md there); EGWS_VECTORS points elsewhere.
+VECTORS = Path(os.environ.get("EGWS_VECTORS", Path(__file__).parent / "data" / "vectors"))
 
 #: Half-extents [m] of the box used by the random grasps (12 facets, centred on its centre of mass).
 BOX_HALF = np.array([0.04, 0.03, 0.025])

@@ -90,7 +90,8 @@ def test_allegro_runs_the_whole_pipeline():
     result = analyzer.evaluate(grasp)
     assert result.contacts, grasp.reason
     assert all(c.max_force > 0 for c in result.contacts)
-    assert np.isfinite(result.q) and result.q >= 0.0
+    assert {c.finger for c in result.contacts} >= {"link_15.0", "link_3.0"}  # the thumb opposes a finger
+    assert result.force_closure and result.q > 0.0
 
 
 def test_reproduce_keeps_the_papers_finding():
@@ -208,3 +209,36 @@ def test_cli_reproduce_out(tmp_path, capsys):
     written = sorted(p.name for p in tmp_path.iterdir())
     assert len(written) == len(CASES) + 1 and "q_ours_vs_paper.png" in written
     assert "table2_box_pinch_marginal.png" in written
+
+
+def test_rigid_motion_of_object_and_hand_leaves_bounds_and_q_unchanged(hand, cup_grasp):
+    """Moving the object and the palm by the same rigid motion T changes no Jacobian product n . f: every
+    f_c,max and Q must stay the same (a frame mistake between the object and the hand root would show here)."""
+    import trimesh
+
+    rotation = trimesh.transformations.rotation_matrix(0.7, [0.3, -0.5, 0.8])
+    rotation[:3, 3] = [0.05, -0.02, 0.11]
+    mesh = trimesh.load(str(object_path("cup")), force="mesh", process=False)
+    moved = mesh.copy()
+    moved.apply_transform(rotation)
+    # exact cones: the pyramid's orientation follows the coordinate axes, so the hull's Q moves by about 1 % here
+    here = GraspAnalyzer(hand, mesh, friction=0.5, method="conic")
+    there = GraspAnalyzer(hand, moved, friction=0.5, method="conic")
+    pose = np.array(here.scene.approach_pose("spherical", [0, 0, -1]))
+    a = here.evaluate(here.close("spherical", pose))
+    b = there.evaluate(there.close("spherical", rotation @ pose))
+    assert [c.link for c in a.contacts] == [c.link for c in b.contacts]
+    for ca, cb in zip(a.contacts, b.contacts, strict=True):
+        np.testing.assert_allclose(rotation[:3, :3] @ ca.position + rotation[:3, 3], cb.position, atol=1e-9)
+        assert cb.max_force == pytest.approx(ca.max_force, rel=1e-8)
+    assert b.q == pytest.approx(a.q, rel=1e-5)
+
+
+def test_a_contact_on_a_link_of_no_finger_is_an_error(cup_grasp):
+    """A hand loaded without F3's tip frame cannot bound F3's contact: say so rather than treat it as the palm."""
+    from egws.hand import Hand, barrett_urdf_path
+
+    two_fingers = Hand.from_urdf(barrett_urdf_path(), 1.0, tip_frames=["f1_tip", "f2_tip"])
+    analyzer = GraspAnalyzer(two_fingers, object_path("cup"), friction=0.5)
+    with pytest.raises(egws.InvalidHand, match="of no finger"):
+        analyzer.evaluate(cup_grasp)

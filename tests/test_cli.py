@@ -22,6 +22,7 @@ RESULT_KEYS = {
     "reason",
     "weakest_facet",
     "weakest_facets",
+    "notes",
     "weakest_point",
     "direction",
     "facet_count",

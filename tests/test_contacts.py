@@ -257,3 +257,10 @@ def test_to_dict_round_trip_without_tangent() -> None:
 def test_to_dict_round_trip_keeps_the_pyramid() -> None:
     c = Contact(P0, N0, 0.5, 2.0, tangent=[1.0, 1.0, 0.0])
     np.testing.assert_allclose(Contact.from_dict(c.to_dict()).pyramid_edges(4), c.pyramid_edges(4), atol=1e-15)
+
+
+@pytest.mark.parametrize(("field", "value"), [("friction", 1e4), ("max_force", 1e10)])
+def test_unphysically_large_values_are_rejected(field: str, value: float) -> None:
+    values = {"position": [0, 0, 0], "normal": [0, 0, 1], "friction": 0.5, "max_force": 1.0, field: value}
+    with pytest.raises(InvalidContact, match=f"{field} must be at most"):
+        Contact(**values)

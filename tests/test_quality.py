@@ -474,3 +474,9 @@ def test_metrics_false(box, random_grasps, method: str) -> None:
     assert full.epsilon > 0.0 and full.volume > 0.0
     assert fast.q == full.q
     assert fast.weakest_facet == full.weakest_facet
+
+
+@pytest.mark.parametrize("length", [1e-12, 1e300])
+def test_torque_length_far_from_the_object_size_is_rejected(vector, length) -> None:
+    with pytest.raises(InvalidInput, match="not comparable to the object's size"):
+        grasp_quality(vector["mesh"], vector["contacts"], torque_length=length)
