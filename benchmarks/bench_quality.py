@@ -40,15 +40,16 @@ def main() -> None:
     rows = {}
     for gws, repeats in (("l1", args.repeats), ("linf", 5)):
         for method, reps in (("hull", repeats), ("conic", 5), ("lp", 3)):
-            egws.grasp_quality(box, contacts, gws=gws, method=method)  # warm-up (imports, cvxpy caches)
-            rows[gws, method] = median_time(
-                lambda gws=gws, method=method: egws.grasp_quality(box, contacts, gws=gws, method=method), reps
-            )
+            # linf lp / conic skip epsilon and volume, whose Minkowski hull is the hull backend's cost
+            options = {"gws": gws, "method": method, "metrics": gws == "l1" or method == "hull"}
+            egws.grasp_quality(box, contacts, **options)  # warm-up (imports, cvxpy caches)
+            rows[gws, method] = median_time(lambda options=options: egws.grasp_quality(box, contacts, **options), reps)
             seconds, result = rows[gws, method]
             stages = ", ".join(f"{k} {1e3 * v:.2f}" for k, v in result.timings.items() if k != "total")
+            metrics = "" if options["metrics"] else ", metrics off"
             print(
                 f"  gws {gws:4s} {method:5s}: median {1e3 * seconds:9.2f} ms over {reps:3d} runs  "
-                f"Q = {result.q:.6f} N  weakest facet {result.weakest_facet}  ({stages} ms)"
+                f"Q = {result.q:.6f} N  weakest facet {result.weakest_facet}  (last run: {stages} ms{metrics})"
             )
     for gws in ("l1", "linf"):
         lp, hull = rows[gws, "lp"][0], rows[gws, "hull"][0]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -49,7 +50,7 @@ def tangent_basis(normal: FloatArray, tangent: FloatArray | None = None) -> tupl
     if norm < 1e-9:
         raise InvalidContact(f"tangent must not be parallel to the normal, got tangent {axis.tolist()}")
     t1 = t1 / norm
-    t2 = np.cross(normal, t1)
+    t2 = skew(normal) @ t1  # normal x t1 (np.cross costs more than the rest of this function for one vector)
     return t1, t2
 
 
@@ -127,8 +128,13 @@ class Contact:
         return hash(self._key())
 
     def frame(self) -> tuple[FloatArray, FloatArray]:
-        """Tangents :math:`(t_1, t_2)` of this contact, each of shape (3,)."""
-        return tangent_basis(self.normal, self.tangent)
+        """Tangents :math:`(t_1, t_2)` of this contact, each of shape (3,) (computed once, read-only)."""
+        return self._frame
+
+    @cached_property
+    def _frame(self) -> tuple[FloatArray, FloatArray]:
+        t1, t2 = tangent_basis(self.normal, self.tangent)
+        return frozen(t1), frozen(t2)
 
     def pyramid_edges(self, edges: int = 8) -> FloatArray:
         r"""Edges of the linearised friction cone, shape (edges, 3) [N].
