@@ -77,6 +77,6 @@ def hull_facets(wrenches: FloatArray, valid: np.ndarray) -> np.ndarray:
         hull, _ = convex_hull(wrenches[candidates])
     except DegenerateHull:
         return candidates
-    vertex_points = wrenches[candidates[hull.vertices]]
-    keep = (np.abs(wrenches[candidates][:, None, :] - vertex_points[None, :, :]).max(axis=2) == 0).any(axis=1)
+    _, same = np.unique(wrenches[candidates], axis=0, return_inverse=True)  # facets with equal wrenches
+    keep = np.isin(same, same[hull.vertices])
     return candidates[keep]

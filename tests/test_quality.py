@@ -480,3 +480,13 @@ def test_metrics_false(box, random_grasps, method: str) -> None:
 def test_torque_length_far_from_the_object_size_is_rejected(vector, length) -> None:
     with pytest.raises(InvalidInput, match="not comparable to the object's size"):
         grasp_quality(vector["mesh"], vector["contacts"], torque_length=length)
+
+
+def test_hull_facets_keep_every_copy_of_a_vertex_wrench() -> None:
+    """Two facets with the same wrench: both are vertices of the TWS hull or neither is."""
+    rng = np.random.default_rng(5)
+    wrenches = rng.normal(size=(40, 6))
+    wrenches[7] = wrenches[3] = 10.0 * np.ones(6)  # far out: a vertex, twice
+    wrenches[11] = wrenches[12] = np.zeros(6)  # the centre: inside, twice
+    kept = set(hull_facets(wrenches, np.ones(40, dtype=bool)).tolist())
+    assert {3, 7} <= kept and not ({11, 12} & kept)
