@@ -246,6 +246,8 @@ def _evaluate(
     edges = check_cone_edges(cone_edges)
     if limits is not None and method != "conic":
         raise InvalidInput(f"force limits need method='conic', got method={method!r}")
+    if limits is not None and limits.normal.shape[0] != len(items):
+        raise InvalidInput(f"force limits must have one row per contact ({len(items)}), got {limits.normal.shape[0]}")
     ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
     length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
     size = float(np.max(np.linalg.norm(obj.vertices - ref, axis=1)))

@@ -94,3 +94,12 @@ def test_force_limits_must_admit_zero():
         ForceLimits(np.ones((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.array([0.0]), np.array([1.0]))
     with pytest.raises(egws.InvalidInput, match="must have shape"):
         ForceLimits(np.ones((2, 1)), np.zeros((1, 1)), np.zeros((2, 1)), np.array([-1.0]), np.array([1.0]))
+
+
+def test_limits_must_match_the_contacts(tmp_path):
+    import trimesh
+
+    contacts = _cube_face_contacts(0.03, 0.5)
+    box = trimesh.creation.box(extents=(0.06, 0.06, 0.06))
+    with pytest.raises(egws.InvalidInput, match="one row per contact"):
+        egws.grasp_quality(box, contacts, method="conic", limits=ForceLimits.linf(contacts[:2]))
