@@ -255,7 +255,13 @@ class GraspAnalyzer:
 
 
 def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> GraspWrenchSpace:
-    """The linearised GWS of an evaluated grasp (its pyramids, aggregation, torque scaling) about the centre of mass."""
+    """The linearised GWS of an evaluated grasp (its pyramids, aggregation, torque scaling) about the centre of mass.
+
+    It is the one its quality was computed on, with the hull already built; the analyzer's settings rebuild it
+    only for a result that does not carry it.
+    """
+    if evaluation.quality.space is not None:
+        return evaluation.quality.space
     contacts = tuple(c.to_contact() for c in evaluation.contacts)
     if not contacts:
         raise InvalidInput("the grasp has no contact that can push: there is no grasp wrench space")

@@ -85,6 +85,9 @@ class QualityResult:
         Seconds spent per stage: ``tws``, ``gws`` (GWS and its hull), ``rays``, ``total``.
     notes
         What could not be computed beside Q (for example epsilon when the hull of the metrics failed).
+    space
+        The linearised grasp wrench space the result was computed on (its hull cached), for follow-up queries
+        such as the gravity load.
     """
 
     q: float
@@ -105,6 +108,7 @@ class QualityResult:
     skipped_facets: tuple[int, ...] = ()
     timings: Mapping[str, float] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    space: GraspWrenchSpace | None = field(default=None, repr=False)
 
     @property
     def facet_count(self) -> int:
@@ -328,6 +332,7 @@ def _evaluate(
         reference=frozen(ref),
         skipped_facets=obj.skipped_facets,
         notes=tuple(notes),
+        space=space,
         timings={
             "tws": after_tws - start,
             "gws": after_gws - after_tws,
