@@ -77,6 +77,17 @@ def support(space: GraspWrenchSpace, U: np.ndarray) -> np.ndarray:
     return np.maximum(0.0, per_edge.max(axis=2)).sum(axis=1)
 
 
+def assert_support_minimum(space: GraspWrenchSpace, expected: float, seed: int) -> None:
+    """h(u) equals ``expected`` along the pure-torque diagonals u = (0, +-1, +-1, +-1)/sqrt(3), and no sampled
+    unit direction goes below it (epsilon = min_u h(u))."""
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    U = np.hstack([np.zeros((8, 3)), signs / math.sqrt(3.0)])
+    np.testing.assert_allclose(support(space, U), expected, rtol=1e-12)
+    R = np.random.default_rng(seed).normal(size=(20000, 6))
+    R /= np.linalg.norm(R, axis=1, keepdims=True)
+    assert support(space, R).min() >= expected - 1e-12
+
+
 # --- the six-contact cube -------------------------------------------------------------------------------------
 
 
@@ -141,12 +152,7 @@ def test_six_contact_cube_l1_epsilon(cube_space) -> None:
     assert result.epsilon == pytest.approx(expected, abs=1e-9)
     space = cube_space("l1", mu, force)
     assert space.polytope.inscribed_radius() == pytest.approx(result.epsilon, rel=1e-12)  # the facade's epsilon
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    U = np.hstack([np.zeros((8, 3)), signs / math.sqrt(3.0)])
-    np.testing.assert_allclose(support(space, U), expected, rtol=1e-12)
-    R = np.random.default_rng(0).normal(size=(20000, 6))
-    R /= np.linalg.norm(R, axis=1, keepdims=True)
-    assert support(space, R).min() >= expected - 1e-12
+    assert_support_minimum(space, expected, seed=0)
 
 
 def test_six_contact_cube_linf_epsilon(cube_space) -> None:
@@ -164,12 +170,7 @@ def test_six_contact_cube_linf_epsilon(cube_space) -> None:
     space = cube_space("linf", mu, force)
     assert space.polytope.contains_origin_strictly()
     assert space.polytope.inscribed_radius() == pytest.approx(expected, rel=1e-7)
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    U = np.hstack([np.zeros((8, 3)), signs / math.sqrt(3.0)])
-    np.testing.assert_allclose(support(space, U), expected, rtol=1e-12)
-    R = np.random.default_rng(1).normal(size=(20000, 6))
-    R /= np.linalg.norm(R, axis=1, keepdims=True)
-    assert support(space, R).min() >= expected - 1e-12
+    assert_support_minimum(space, expected, seed=1)
 
 
 def test_q_does_not_depend_on_the_torque_length(box, random_grasps) -> None:
