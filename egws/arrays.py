@@ -1,54 +1,20 @@
-"""Small array helpers shared by every module: validated vectors, read-only copies, cross-product matrices."""
+"""Small array helpers shared by every module: read-only copies, cross-product matrices, single-threaded BLAS.
+
+The vector checks live in :mod:`egws.validation`; ``as_vector`` and ``unit_vector`` are re-exported here.
+"""
 
 from __future__ import annotations
 
 from contextlib import AbstractContextManager
 from functools import cache
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from threadpoolctl import ThreadpoolController
+from numpy.typing import ArrayLike
 
-from .exceptions import InvalidContact
+from .validation import FloatArray, as_vector, unit_vector
 
-FloatArray = NDArray[np.float64]
-
-
-def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception] = InvalidContact) -> FloatArray:
-    """Return ``value`` as a finite float vector of shape ``(size,)``, or raise ``error`` saying what came.
-
-    Parameters
-    ----------
-    value
-        Anything numpy can read as an array.
-    name
-        The name used in the message (``"position"``...).
-    size
-        Expected length.
-    error
-        Exception class raised on a bad value (a subclass of :class:`~egws.exceptions.InvalidInput`).
-    """
-    try:
-        raw = np.asarray(value)
-        if raw.dtype.kind not in "iuf":  # strings, booleans and objects are not coordinates
-            raise TypeError(raw.dtype)
-        arr = raw.astype(float)
-    except (TypeError, ValueError) as exn:
-        raise error(f"{name} must be {size} numbers, got {value!r}") from exn
-    if arr.shape != (size,):
-        raise error(f"{name} must have shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise error(f"{name} must be finite, got {arr.tolist()}")
-    return arr
-
-
-def unit_vector(value: ArrayLike, name: str, error: type[Exception] = InvalidContact) -> FloatArray:
-    """Return ``value`` normalised, after checking it is a finite non-zero vector of shape (3,)."""
-    vector = as_vector(value, name, error=error)
-    norm = float(np.linalg.norm(vector))
-    if norm < 1e-12:
-        raise error(f"{name} must be a non-zero vector, got {vector.tolist()}")
-    return vector / norm
+__all__ = ["FloatArray", "as_vector", "finite_or_none", "frozen", "single_threaded_blas", "skew", "unit_vector"]
 
 
 def finite_or_none(value: float | None) -> float | None:
@@ -70,7 +36,9 @@ def skew(v: FloatArray) -> FloatArray:
 
 
 @cache
-def _controller() -> ThreadpoolController:
+def _controller() -> Any:
+    from threadpoolctl import ThreadpoolController  # imported on first use: it inspects every loaded library
+
     return ThreadpoolController()
 
 
