@@ -10,14 +10,16 @@ grasp is weaker, and that a pinch on marginal contact points has a Q orders of m
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
 
 from .analyzer import GraspAnalyzer, GraspQuality
 from .closing import Grasp
+from .exceptions import InvalidInput
 from .hand import Hand, barrett_hand
 from .objects import object_path
 
@@ -26,6 +28,12 @@ FRICTION = 0.5
 
 #: Joint torque limit of every joint [N*m], the paper's value.
 TORQUE_LIMIT = 1.0
+
+#: The last line of ``egws reproduce``: why our values are not the paper's.
+UNPUBLISHED = (
+    "The paper does not publish its object geometry, hand poses or friction: ours are chosen here, "
+    "so our values differ from the paper's; compare which grasp is weaker, not the numbers."
+)
 
 
 @dataclass(frozen=True)
@@ -230,3 +238,65 @@ def run_cases(
         grasp = analyzer.close(case.grasp, pose)
         closing = time.perf_counter() - start
         yield CaseResult(case, grasp, analyzer.evaluate(grasp), closing)
+
+
+def reproduce_table(results: Sequence[CaseResult]) -> str:
+    """The paper's Tables 1 and 2 with our values (first line of a row) and the paper's (second line)."""
+    header = (
+        f"{'table':5s} {'object':9s} {'grasp':9s} {'contacts':8s} {'':5s} {'Q [N]':>10s} {'meshes':>6s} "
+        f"{'time [s]':>9s}   {'X':>7s} {'Y':>7s} {'Z':>7s} {'Rx':>7s} {'Ry':>7s} {'Rz':>7s}"
+    )
+    lines = [header, "-" * len(header)]
+    for r in results:
+        row = r.to_dict()
+        direction = row["direction"] or [float("nan")] * 6
+        head = f"{row['table']:<5d} {row['object']:9s} {row['grasp']:9s} {row['contacts']:8s}"
+        lines.append(
+            f"{head} {'ours':5s} {row['q']:10.4g} {row['facet_count']:6d} {row['time_s']:9.4f}   "
+            + " ".join(f"{v:7.3f}" for v in direction)
+        )
+        paper = row["paper"]
+        lines.append(
+            f"{'':5s} {'':9s} {'':9s} {'':8s} {'paper':5s} {paper['q']:10.4g} {paper['facet_count']:6d} "
+            f"{paper['time_s']:9.4f}   " + " ".join(f"{v:7.3f}" for v in paper["direction"])
+        )
+    return "\n".join(lines)
+
+
+def write_pictures(results: Sequence[CaseResult], directory: Path, log: TextIO | None = None) -> list[Path]:
+    """One picture per reproduced case (the paper's Figures 5 and 6) and a bar chart of Q, ours vs the paper's.
+
+    Parameters
+    ----------
+    results
+        The reproduced cases (:func:`run_cases`).
+    directory
+        Where the pictures go; created if missing.
+    log
+        Where to write one ``wrote PATH`` line per picture (none when None).
+
+    Raises
+    ------
+    InvalidInput
+        The directory cannot be created or a picture cannot be written.
+    """
+    from .plotting import plot_q_comparison, render_grasp
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exn:
+        raise InvalidInput(f"cannot create the output directory {directory}: {exn}") from exn
+    hand = barrett_hand(torque_limits=TORQUE_LIMIT)
+    written = []
+    for r in results:
+        c = r.case
+        name = f"table{c.table}_{c.object}_{c.grasp}_{c.contacts}.png"
+        written.append(
+            render_grasp(hand, object_path(c.object), r.evaluation, directory / name, friction=FRICTION, title=c.label)
+        )
+    rows = [{"label": r.case.label, "q": r.evaluation.q, "paper_q": r.case.paper.q} for r in results]
+    written.append(plot_q_comparison(rows, directory / "q_ours_vs_paper.png"))
+    if log is not None:
+        for path in written:
+            log.write(f"wrote {path}\n")
+    return written

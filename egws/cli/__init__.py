@@ -1,0 +1,129 @@
+"""The ``egws`` command line: a parser built from the :data:`COMMANDS` registry, one module per command.
+
+Adding a command is one module (``HELP``, ``add_arguments(parser)``, ``run(args, out) -> int``) and one line in
+:data:`COMMANDS`. Command modules import their heavy dependencies inside ``run``, so ``egws --help`` stays fast.
+Bad input ends in one line on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import warnings
+from collections.abc import Sequence
+from typing import Any, TextIO
+
+from ..exceptions import EgwsError, SolverFailed
+from .common import CliError, Command, Parser, join_negative_values, value_options
+
+__all__ = ["COMMANDS", "CliError", "Command", "build_parser", "load_command", "main", "read_contacts"]
+
+#: Command name -> the module that implements it (``"module:NAME"``: the :class:`Command` ``NAME`` of the module).
+COMMANDS: dict[str, str] = {
+    "quality": "egws.cli.quality",
+    "demo": "egws.cli.quality:DEMO",
+    "evaluate": "egws.cli.evaluate",
+    "render": "egws.cli.evaluate:RENDER",
+    "reproduce": "egws.cli.reproduce",
+}
+
+#: Names this package exported when it was one module, now defined elsewhere (imported on first use).
+_MOVED = {
+    "read_contacts": "egws.io",
+    "DEMO_CONTACTS": "egws.io",
+    "format_table": "egws.cli.tables",
+    "format_gravity": "egws.cli.tables",
+    "evaluation_dict": "egws.cli.evaluate",
+    "reproduce_table": "egws.reproduce",
+    "write_pictures": "egws.reproduce",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def load_command(name: str) -> Command:
+    """The :class:`Command` registered as ``name`` in :data:`COMMANDS`."""
+    module_name, _, attribute = COMMANDS[name].partition(":")
+    module = importlib.import_module(module_name)
+    if attribute:
+        command: Command = getattr(module, attribute)
+        return command
+    return Command(module.HELP, module.add_arguments, module.run)
+
+
+def build_parser(commands: Sequence[str] | None = None) -> Parser:
+    """The argument parser of the ``egws`` command.
+
+    Parameters
+    ----------
+    commands
+        The commands whose options are declared (default every command); the others are listed with their help
+        but take no options, which keeps parsing one command fast.
+    """
+    from .. import __version__
+
+    parser = Parser(
+        prog="egws",
+        description="Grasp quality from the extended grasp wrench space (Q = the largest push on the weakest facet).",
+    )
+    parser.add_argument("--version", action="version", version=f"egws {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    wanted = set(COMMANDS if commands is None else commands)
+    for name in COMMANDS:
+        command = load_command(name)
+        sub = subparsers.add_parser(name, help=command.help, description=command.help)
+        if name in wanted:
+            command.add_arguments(sub)
+        sub.set_defaults(run=command.run)
+    return parser
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The command named on the command line: its first word that is not an option."""
+    return next((token for token in argv if not token.startswith("-")), None)
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+    sys.stderr.write(f"egws: warning: {message}\n")
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
+    """Entry point of the ``egws`` command.
+
+    Parameters
+    ----------
+    argv
+        The arguments, without the program name (default ``sys.argv[1:]``).
+    out
+        Where the command writes its result (default stdout).
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 2 bad input (one line on stderr), 1 a computation that failed.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    name = _command_of(argv)
+    parser = build_parser([name] if name in COMMANDS else [])
+    args = parser.parse_args(join_negative_values(argv, value_options(parser)))
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    previous = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        status: int = args.run(args, out or sys.stdout)
+        return status
+    except (EgwsError, MemoryError) as exn:
+        message = str(exn) if not isinstance(exn, MemoryError) else "out of memory; try a smaller problem"
+        sys.stderr.write(f"egws: error: {message}\n")
+        return 1 if isinstance(exn, SolverFailed | MemoryError) else 2
+    except BrokenPipeError:  # the reader went away (egws ... | head): not an error of ours
+        sys.stderr.close()
+        return 0
+    finally:
+        warnings.showwarning = previous

@@ -1,0 +1,252 @@
+"""Pieces every ``egws`` command shares: the command protocol, option groups, vector and pose parsing, errors.
+
+A command is a module (or a :class:`Command` object in one) with ``HELP: str``, ``add_arguments(parser)`` and
+``run(args, out) -> int``. Options whose value is a list of numbers (``--approach -1,0,0``) are declared with
+:func:`add_vector_option`; :func:`join_negative_values` lets their value start with a minus sign as typed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn, TextIO
+
+import numpy as np
+
+from ..exceptions import InvalidInput
+
+if TYPE_CHECKING:
+    from ..hand import Hand
+
+
+class CliError(InvalidInput):
+    """A problem with the command line's input, printed as one line (exit status 2)."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """One ``egws`` command: its one-line help, how it declares its options, and what it runs.
+
+    Attributes
+    ----------
+    help
+        One line for ``egws --help``.
+    add_arguments
+        Adds the command's options to its sub-parser.
+    run
+        Runs the command on the parsed arguments, writing to ``out``; returns the exit status.
+    """
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace, TextIO], int]
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line that points to ``egws --help``."""
+
+    def error(self, message: str) -> NoReturn:
+        """Exit with status 2 and one line on stderr."""
+        self.exit(2, f"egws: error: {message} (see 'egws --help')\n")
+
+
+# --- numbers typed on the command line ------------------------------------------------------------------------
+
+#: A value that starts like a negative number (``-1,0,0``, ``-.5``, ``-1e-3``), which argparse would take for an option.
+_NEGATIVE = re.compile(r"^-\.?\d")
+
+
+def value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """The long options of a parser (and of its sub-parsers) that take one value."""
+    found: set[str] = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                found |= value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            found.update(s for s in action.option_strings if s.startswith("--"))
+    return found
+
+
+def join_negative_values(argv: Sequence[str], options: set[str]) -> list[str]:
+    """Write ``--option -1,0,0`` as ``--option=-1,0,0`` so that argparse reads the value as typed.
+
+    Parameters
+    ----------
+    argv
+        The command line, without the program name.
+    options
+        The options that take one value (:func:`value_options`).
+    """
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        token = argv[k]
+        if token == "--":
+            return out + list(argv[k:])
+        if token in options and k + 1 < len(argv) and _NEGATIVE.match(argv[k + 1]):
+            out.append(f"{token}={argv[k + 1]}")
+            k += 2
+            continue
+        out.append(token)
+        k += 1
+    return out
+
+
+def numbers(text: str, count: int, what: str) -> list[float]:
+    """``count`` finite numbers from a comma-separated string such as ``"-1,0,0"``.
+
+    Raises
+    ------
+    CliError
+        The text is not ``count`` finite comma-separated numbers; the message names the option ``what``.
+    """
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",")]
+    except ValueError as exn:
+        raise CliError(f"{what} must be {count} comma-separated numbers, got {text!r}") from exn
+    if len(values) != count or not all(np.isfinite(values)):
+        raise CliError(f"{what} must be {count} finite comma-separated numbers, got {text!r}")
+    return values
+
+
+def add_vector_option(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup, flag: str, help: str, default: str | None = None
+) -> None:
+    """An option holding three comma-separated numbers (``X,Y,Z``); parse its value with :func:`numbers`."""
+    parser.add_argument(flag, default=default, metavar="X,Y,Z", help=help)
+
+
+def read_pose(text: str) -> np.ndarray:
+    """A (4, 4) pose from 16 comma-separated numbers (row-major) or a JSON file holding a 4x4 list."""
+    path = Path(text)
+    if path.suffix == ".json" or path.is_file():
+        try:
+            matrix = np.asarray(json.loads(path.read_text()), dtype=float)
+        except FileNotFoundError as exn:
+            raise CliError(f"pose file not found: {path}") from exn
+        except (OSError, ValueError, TypeError) as exn:
+            raise CliError(f"pose file {path} must hold a 4x4 JSON list of numbers: {exn}") from exn
+        if matrix.shape != (4, 4):
+            raise CliError(f"pose file {path} must hold a 4x4 matrix, got shape {matrix.shape}")
+        return matrix
+    return np.array(numbers(text, 16, "--pose")).reshape(4, 4)
+
+
+# --- option groups --------------------------------------------------------------------------------------------
+
+
+def add_wrench_options(parser: argparse.ArgumentParser) -> None:
+    """``--gws``, ``--cone-edges`` and ``--method``: how Q is computed."""
+    from ..backends import METHODS
+    from ..gws import AGGREGATIONS
+
+    group = parser.add_argument_group("quality options")
+    group.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation of the contacts (default l1)")
+    group.add_argument("--cone-edges", type=int, default=8, metavar="M", help="friction pyramid edges (default 8)")
+    group.add_argument("--method", choices=METHODS, default="hull", help="ray-shooting backend (default hull)")
+
+
+def add_output_options(parser: argparse.ArgumentParser, plot: bool = True) -> None:
+    """``--json`` (one JSON object on stdout) and, with ``plot``, ``--plot PNG``."""
+    group = parser.add_argument_group("output options")
+    if plot:
+        group.add_argument("--plot", default=None, metavar="PNG", help="also draw the picture into this file")
+    group.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def add_object_options(parser: argparse.ArgumentParser) -> None:
+    """``--object``: a paper object name or a mesh file."""
+    from ..objects import PAPER_OBJECTS
+
+    group = parser.add_argument_group("object options")
+    group.add_argument(
+        "--object", required=True, help=f"{', '.join(PAPER_OBJECTS)} or a mesh file (any format trimesh reads) [m]"
+    )
+
+
+def object_path(name: str) -> Path:
+    """The mesh file of ``--object``: a shipped paper object or an existing file."""
+    from ..objects import PAPER_OBJECTS
+    from ..objects import object_path as shipped
+
+    if name in PAPER_OBJECTS:
+        return shipped(name)
+    path = Path(name)
+    if not path.is_file():
+        raise CliError(f"--object must be one of {', '.join(PAPER_OBJECTS)} or a mesh file, got {name!r}")
+    return path
+
+
+def add_hand_options(parser: argparse.ArgumentParser) -> None:
+    """``--hand`` and ``--torque-limit``: which hand closes, and its joint torque limits."""
+    group = parser.add_argument_group("hand options")
+    group.add_argument("--hand", default="barrett", help="barrett (default), allegro or a URDF file")
+    group.add_argument(
+        "--torque-limit",
+        type=float,
+        default=1.0,
+        metavar="TAU",
+        help="torque limit of every joint [N*m] (default 1.0, the paper's)",
+    )
+
+
+def load_hand(args: argparse.Namespace) -> Hand:
+    """The hand of ``--hand`` with the torque limits of ``--torque-limit``."""
+    from ..hand import Hand, allegro_right_hand, barrett_hand
+
+    torque_limit = args.torque_limit
+    if torque_limit is not None and (not np.isfinite(torque_limit) or torque_limit <= 0):
+        raise CliError(f"--torque-limit must be finite and > 0 [N*m], got {torque_limit}")
+    if args.hand == "barrett":
+        return barrett_hand(torque_limits=torque_limit)
+    if args.hand == "allegro":
+        return allegro_right_hand(torque_limits=torque_limit)
+    if not Path(args.hand).is_file():
+        raise CliError(f"--hand must be barrett, allegro or a URDF file, got {args.hand!r}")
+    return Hand.from_urdf(args.hand, torque_limit)
+
+
+def add_grasp_options(parser: argparse.ArgumentParser) -> None:
+    """The preshape and where the palm starts: ``--grasp``, ``--approach``, ``--roll``, ``--offset``, ``--pose``."""
+    group = parser.add_argument_group("grasp options")
+    group.add_argument("--grasp", required=True, help="preshape: pinch, spherical, cylindrical or flexion")
+    add_vector_option(
+        group,
+        "--approach",
+        "approach direction of the palm in the object frame (default 0,0,-1: from above)",
+        default="0,0,-1",
+    )
+    group.add_argument("--roll", type=float, default=0.0, metavar="DEG", help="roll about the approach [deg]")
+    add_vector_option(group, "--offset", "shift of the palm from the pose [m], e.g. -0.01,0,0")
+    group.add_argument(
+        "--pose",
+        default=None,
+        metavar="POSE",
+        help="palm pose in the object frame: 16 comma-separated numbers (row-major 4x4) or a JSON file",
+    )
+
+
+def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--friction`` and ``--force-model``: the contacts a closed hand makes."""
+    group = parser.add_argument_group("contact options")
+    group.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    group.add_argument(
+        "--force-model",
+        choices=("paper", "coupled"),
+        default="paper",
+        help="per-contact bounds (paper) or shared finger torques (coupled, needs --method conic)",
+    )
+
+
+def add_gravity_options(parser: argparse.ArgumentParser) -> None:
+    """``--mass`` and ``--gravity``: the gravity check."""
+    group = parser.add_argument_group("gravity options")
+    group.add_argument("--mass", type=float, default=None, metavar="KG", help="object mass [kg]: gravity check")
+    add_vector_option(
+        group, "--gravity", "gravity direction in the object frame (default 0,0,-1: the objects stand upright)"
+    )

@@ -1,0 +1,176 @@
+"""``egws evaluate`` (close a hand on an object and print the grasp's quality) and ``egws render`` (draw it)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+from .common import (
+    Command,
+    add_contact_model_options,
+    add_grasp_options,
+    add_gravity_options,
+    add_hand_options,
+    add_object_options,
+    add_output_options,
+    add_wrench_options,
+    load_hand,
+    numbers,
+    object_path,
+    read_pose,
+)
+
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer, GraspQuality
+    from ..gravity import GravityResult
+    from ..hand import Hand
+
+HELP = "close a hand on an object and evaluate the grasp"
+
+
+def add_closing_options(parser: argparse.ArgumentParser) -> None:
+    """What both commands need: the object, the hand, the grasp, the contacts, Q's options and gravity."""
+    add_object_options(parser)
+    add_grasp_options(parser)
+    add_hand_options(parser)
+    add_contact_model_options(parser)
+    add_wrench_options(parser)
+    add_gravity_options(parser)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The closing options, ``--plot`` and ``--json``."""
+    add_closing_options(parser)
+    add_output_options(parser)
+
+
+@dataclass(frozen=True)
+class GraspRun:
+    """A grasp closed and evaluated from the command line's options."""
+
+    hand: Hand
+    analyzer: GraspAnalyzer
+    object_path: Path
+    evaluation: GraspQuality
+    gravity: GravityResult | None
+
+
+def run_grasp(args: argparse.Namespace) -> GraspRun:
+    """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked)."""
+    import time
+
+    from ..analyzer import GraspAnalyzer
+
+    hand = load_hand(args)
+    path = object_path(args.object)
+    analyzer = GraspAnalyzer(
+        hand,
+        path,
+        friction=args.friction,
+        gws=args.gws,
+        cone_edges=args.cone_edges,
+        method=args.method,
+        force_model=args.force_model,
+    )
+    if args.pose is not None:
+        pose = read_pose(args.pose)
+    else:
+        approach = numbers(args.approach, 3, "--approach")
+        pose = np.array(analyzer.scene.approach_pose(args.grasp, approach, np.radians(args.roll)))
+    if args.offset is not None:
+        pose[:3, 3] += numbers(args.offset, 3, "--offset")
+    start = time.perf_counter()
+    grasp = analyzer.close(args.grasp, pose)
+    closing = time.perf_counter() - start
+    evaluation = analyzer.evaluate(grasp)
+    evaluation.timings["closing"] = closing
+    gravity = None
+    if args.mass is not None or args.gravity is not None:
+        direction = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
+        gravity = analyzer.gravity(evaluation, args.mass, direction)
+    return GraspRun(hand, analyzer, path, evaluation, gravity)
+
+
+def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: dict[str, float]) -> dict[str, Any]:
+    """The JSON object of ``egws evaluate --json``: the quality, the grasp and its contacts, object frame."""
+    out = evaluation.quality.to_dict()
+    out["reason"] = evaluation.reason
+    out.update(
+        object_path=str(object_path),
+        joint_positions=hand_joints,
+        hand_pose=np.asarray(evaluation.grasp.pose).tolist(),
+        contacts=[
+            {"link": c.link, "position": c.position.tolist(), "normal": c.normal.tolist(), "max_force": c.max_force}
+            for c in evaluation.contacts
+        ],
+        left_out=list(evaluation.left_out),
+        time_s=evaluation.timings["total"] + evaluation.timings.get("closing", 0.0),
+        timings=dict(evaluation.timings),
+    )
+    return out
+
+
+def _render(run: GraspRun, target: str, title: str) -> Path:
+    from ..plotting import render_grasp
+
+    return render_grasp(
+        run.hand, run.analyzer.object, run.evaluation, target, friction=run.analyzer.friction, title=title
+    )
+
+
+def _title(run: GraspRun, args: argparse.Namespace, path: Path | str) -> str:
+    return f"{run.hand.name} {args.grasp} grasp of {path}"
+
+
+def run(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
+    from .tables import format_gravity, format_table, vector
+
+    grasp_run = run_grasp(args)
+    path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
+    if args.plot is not None:
+        picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name))
+        if not args.json:
+            out.write(f"wrote {picture}\n")
+    if args.json:
+        data = evaluation_dict(evaluation, path, dict(evaluation.grasp.joint_positions))
+        if gravity is not None:
+            data.update(gravity.to_dict())
+        json.dump(data, out)
+        out.write("\n")
+        return 0
+    out.write(format_table(evaluation.quality, _title(grasp_run, args, path)) + "\n")
+    if evaluation.reason and not evaluation.force_closure:
+        out.write(f"  reason          {evaluation.reason}\n")
+    out.write("  contacts        link                      position [m]                 max_force [N]\n")
+    for c in evaluation.contacts:
+        out.write(f"                  {c.link:24s}  {vector(c.position)}  {c.max_force:8.3f}\n")
+    for note in evaluation.left_out:
+        out.write(f"  left out        {note}\n")
+    if gravity is not None:
+        out.write(format_gravity(gravity) + "\n")
+    stages = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in evaluation.timings.items() if k != "total")
+    out.write(f"  stages [ms]     {stages}\n")
+    return 0
+
+
+def _add_render_arguments(parser: argparse.ArgumentParser) -> None:
+    add_closing_options(parser)
+    parser.add_argument("--out", required=True, metavar="PNG", help="the picture to write")
+
+
+def _run_render(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws render``: close a hand on an object and draw the grasp coloured by the facets' forces."""
+    grasp_run = run_grasp(args)
+    path = _render(grasp_run, args.out, _title(grasp_run, args, grasp_run.object_path.name))
+    out.write(f"wrote {path} (Q = {grasp_run.evaluation.q:.4g} N)\n")
+    return 0
+
+
+#: ``egws render``.
+RENDER = Command("close a hand on an object and draw the grasp (PNG)", _add_render_arguments, _run_render)
