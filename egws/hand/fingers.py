@@ -1,0 +1,179 @@
+"""Fingers: the kinematic chains from the palm frame to each tip frame, and frame lookups by name."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import pinocchio as pin
+
+from ..exceptions import InvalidHand, LinkNotFound
+
+__all__ = ["TIP_SUFFIX", "Finger", "build_fingers", "default_palm_frame", "frame_id", "link_id", "root_link"]
+
+#: Default tip frames are the links (or frames) whose names end in this suffix.
+TIP_SUFFIX = "_tip"
+
+#: The palm frame looked for first when none is named.
+DEFAULT_PALM = "palm"
+
+
+@dataclass(frozen=True)
+class Finger:
+    """One finger: the kinematic chain from the palm frame to a tip frame.
+
+    Parameters
+    ----------
+    name
+        Finger name: the tip frame's name without its ``_tip`` suffix (``"f1"``, ``"link_3.0"``).
+    tip_frame
+        Name of the fingertip frame.
+    joint_names
+        Actuated joints from the palm to the tip, in chain order (palm side first).
+    q_indices
+        Indices of those joints in the configuration vector ``q`` (nq,), one per joint for 1-coordinate
+        joints, two (cos, sin) for unbounded revolute joints.
+    v_indices
+        Indices of those joints in the velocity / torque vector (nv,), one per joint; these are the columns
+        of the hand Jacobian that belong to the finger, in ``joint_names`` order.
+    link_names
+        Links moved by the finger's joints and by no joint outside the finger (the tip frame's link included).
+    """
+
+    name: str
+    tip_frame: str
+    joint_names: tuple[str, ...]
+    q_indices: tuple[int, ...]
+    v_indices: tuple[int, ...]
+    link_names: tuple[str, ...]
+
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated joints of the finger (columns of its contact Jacobian)."""
+        return len(self.joint_names)
+
+
+def frame_id(model: pin.Model, frame: str) -> int:
+    """Return a frame index by name, a link (body frame) first.
+
+    Raises
+    ------
+    LinkNotFound
+        ``kind="frame"``, listing every frame of the model.
+    """
+    if model.existFrame(frame, pin.FrameType.BODY):
+        return int(model.getFrameId(frame, pin.FrameType.BODY))
+    if model.existFrame(frame):
+        return int(model.getFrameId(frame))
+    raise LinkNotFound(frame, {f.name for f in model.frames}, kind="frame")
+
+
+def link_id(model: pin.Model, link: str, links: Iterable[str]) -> int:
+    """Return the body-frame index of a link.
+
+    Raises
+    ------
+    LinkNotFound
+        ``kind="link"``, listing ``links``.
+    """
+    if not model.existFrame(link, pin.FrameType.BODY):
+        raise LinkNotFound(link, links, kind="link")
+    return int(model.getFrameId(link, pin.FrameType.BODY))
+
+
+def root_link(model: pin.Model) -> str:
+    """Return the URDF's root link: the first body frame attached to the universe (joint 0).
+
+    Raises
+    ------
+    InvalidHand
+        The model has no link fixed to the universe.
+    """
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY and f.parentJoint == 0:
+            return str(f.name)
+    raise InvalidHand(f"model {model.name!r} has no root link")
+
+
+def default_palm_frame(model: pin.Model) -> str:
+    """Return the palm frame used when none is named: ``"palm"`` when the model has it, else the root link."""
+    return DEFAULT_PALM if model.existFrame(DEFAULT_PALM) else root_link(model)
+
+
+def _default_tip_frames(model: pin.Model) -> list[str]:
+    """Links whose names end in ``_tip`` or, when there is none, frames whose names do, in model order."""
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name.endswith(TIP_SUFFIX)]
+    names = links or list(dict.fromkeys(f.name for f in model.frames if f.name.endswith(TIP_SUFFIX)))
+    if not names:
+        raise InvalidHand(
+            f"no frame name ends in {TIP_SUFFIX!r}; pass tip_frames=[...]; frames: "
+            + ", ".join(f.name for f in model.frames)
+        )
+    return names
+
+
+def build_fingers(model: pin.Model, palm_frame: str, tip_frames: Iterable[str] | None) -> tuple[Finger, ...]:
+    """Build the finger chains: the actuated joints between the palm's parent joint and each tip frame.
+
+    Parameters
+    ----------
+    model
+        The kinematic model.
+    palm_frame
+        The frame the fingers start from.
+    tip_frames
+        One tip frame per finger; default: the links (or frames) ending in ``_tip``, in model order.
+
+    Returns
+    -------
+    tuple of Finger
+        In tip-frame order.
+
+    Raises
+    ------
+    LinkNotFound
+        The palm or a tip frame is not in the model.
+    InvalidHand
+        No tip frame, a tip not downstream of the palm or rigidly attached to it, or two fingers sharing a joint.
+    """
+    palm_joint = model.frames[frame_id(model, palm_frame)].parentJoint
+    if tip_frames is None:
+        names = _default_tip_frames(model)
+    else:
+        names = list(tip_frames)
+        if not names:
+            raise InvalidHand("tip_frames is empty; a hand needs at least one fingertip frame")
+    palm_support = set(model.supports[palm_joint])
+    fingers: list[Finger] = []
+    owner: dict[int, str] = {}
+    for tip in names:
+        tip_joint = model.frames[frame_id(model, tip)].parentJoint
+        support = list(model.supports[tip_joint])
+        if palm_joint not in support:
+            raise InvalidHand(f"tip frame {tip!r} is not downstream of the palm frame {palm_frame!r}")
+        joints = [j for j in support if j not in palm_support and model.nvs[j] > 0]
+        if not joints:
+            raise InvalidHand(f"tip frame {tip!r} is rigidly attached to the palm: its finger has no joint")
+        for j in joints:
+            if j in owner:
+                raise InvalidHand(
+                    f"tip frames {owner[j]!r} and {tip!r} share joint {model.names[j]!r}; "
+                    "egws needs fingers with disjoint joint chains"
+                )
+            owner[j] = tip
+        q_idx: list[int] = []
+        for j in joints:
+            q_idx.extend(range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j]))
+        moved = set(joints)
+        finger_links = tuple(f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in moved)
+        fingers.append(
+            Finger(
+                name=tip.removesuffix(TIP_SUFFIX),
+                tip_frame=tip,
+                joint_names=tuple(model.names[j] for j in joints),
+                q_indices=tuple(q_idx),
+                v_indices=tuple(int(model.idx_vs[j]) for j in joints),
+                link_names=finger_links,
+            )
+        )
+    return tuple(fingers)

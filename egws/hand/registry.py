@@ -1,0 +1,124 @@
+"""The hands egws ships, by name (``HANDS``), and :func:`load_hand` for a name or any URDF file."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from ..exceptions import EgwsWarning, InvalidInput
+from .allegro import allegro_right_hand
+from .barrett import BARRETT_TORQUE_LIMIT, barrett_hand
+from .fingers import DEFAULT_PALM
+from .model import Hand
+from .torque import TorqueLimits
+from .urdf import urdf_file
+
+__all__ = ["DEFAULT", "HANDS", "HandSpec", "load_hand"]
+
+#: ``torque_limits=DEFAULT`` in :func:`load_hand`: the hand's :attr:`HandSpec.default_torque_limit`.
+DEFAULT: Literal["default"] = "default"
+
+#: ``torque_limits=URDF`` in :func:`load_hand`: the URDF effort limits (as ``None``).
+URDF: Literal["urdf"] = "urdf"
+
+
+@dataclass(frozen=True)
+class HandSpec:
+    """A hand egws knows by name.
+
+    Parameters
+    ----------
+    name
+        The name (``--hand NAME`` on the command line).
+    load
+        ``load(torque_limits) -> Hand``; ``torque_limits`` as in :meth:`Hand.from_urdf` (None: the URDF's).
+    description
+        One line for ``--help``.
+    default_torque_limit
+        Torque limit [N*m] used on every joint unless told otherwise, or None to keep the URDF's limits.
+    """
+
+    name: str
+    load: Callable[..., Hand]
+    description: str
+    default_torque_limit: float | None = None
+
+
+#: Shipped hands by name.  A new hand adds its module (``egws/hand/<name>.py``) and one entry here.
+HANDS: dict[str, HandSpec] = {
+    "barrett": HandSpec(
+        "barrett", barrett_hand, "Barrett BH8 (8 joints, 3 fingers), the paper's hand", BARRETT_TORQUE_LIMIT
+    ),
+    "allegro": HandSpec("allegro", allegro_right_hand, "right Allegro hand of example-robot-data (16 joints)", None),
+}
+
+
+def _limits(torque_limits: TorqueLimits | str, default: float | None) -> TorqueLimits:
+    """Translate ``DEFAULT`` / ``URDF`` into the limits :meth:`Hand.from_urdf` takes."""
+    if isinstance(torque_limits, str):
+        if torque_limits == DEFAULT:
+            return default
+        if torque_limits == URDF:
+            return None
+        raise InvalidInput(f"torque_limits must be a number, {DEFAULT!r} or {URDF!r}, got {torque_limits!r}")
+    return torque_limits
+
+
+def load_hand(
+    name_or_urdf_path: str | Path,
+    torque_limits: TorqueLimits | str = DEFAULT,
+    palm_frame: str | None = None,
+    tip_frames: Iterable[str] | None = None,
+) -> Hand:
+    """Load a shipped hand by name (a key of :data:`HANDS`) or a hand from a URDF file.
+
+    Parameters
+    ----------
+    name_or_urdf_path
+        ``"barrett"``, ``"allegro"`` (the keys of :data:`HANDS`) or the path of a URDF file.
+    torque_limits
+        ``"default"``: the hand's :attr:`HandSpec.default_torque_limit` (1 N*m for the Barrett, the URDF's
+        own limits for the others and for a URDF file); ``"urdf"`` or None: the URDF's limits; else as in
+        :meth:`Hand.from_urdf` (a value [N*m] for every joint, a dict, an array).
+    palm_frame
+        The frame the fingers start from.  Default: the hand's own; for a URDF file, ``"palm"`` when it has
+        that frame, else its root link (an :class:`~egws.exceptions.EgwsWarning` names the choice).
+    tip_frames
+        Fingertip frames; default: the hand's own, or the frames whose names end in ``_tip``.
+
+    Returns
+    -------
+    Hand
+        The hand (a shipped hand keeps its preshapes).
+
+    Raises
+    ------
+    InvalidInput
+        An unknown name that is not a path (the message lists the names).
+    InvalidHand
+        ``URDF file not found: PATH``, an unreadable URDF, a bad torque limit.
+    LinkNotFound
+        ``palm_frame`` or a tip frame is not in the model (the message lists the frames).
+    """
+    key = str(name_or_urdf_path)
+    spec = HANDS.get(key)
+    if spec is not None:
+        hand = spec.load(_limits(torque_limits, spec.default_torque_limit))
+        if palm_frame is None and tip_frames is None:
+            return hand
+        return hand.with_frames(palm_frame=palm_frame, tip_frames=tip_frames)
+    path = Path(name_or_urdf_path)
+    if path.suffix.lower() != ".urdf" and not path.exists() and len(path.parts) == 1:
+        raise InvalidInput(f"unknown hand {key!r}; valid names: {', '.join(HANDS)}, or the path of a URDF file")
+    hand = Hand.from_urdf(urdf_file(path), _limits(torque_limits, None), palm_frame=palm_frame, tip_frames=tip_frames)
+    if palm_frame is None and hand.palm_frame != DEFAULT_PALM:
+        warnings.warn(
+            f"{path} has no frame {DEFAULT_PALM!r}; using its root link {hand.palm_frame!r} as the palm "
+            "(choose another with palm_frame)",
+            EgwsWarning,
+            stacklevel=2,
+        )
+    return hand

@@ -1,0 +1,194 @@
+"""URDF files: where they are, the example-robot-data package directory, and loading them quietly into Pinocchio."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import pinocchio as pin
+
+from ..exceptions import InvalidHand
+
+__all__ = ["example_robot_data_dir", "load_urdf", "package_dirs", "packaged_urdf", "urdf_file"]
+
+
+def packaged_urdf(filename: str) -> Path:
+    """Return the path of a URDF shipped with egws.
+
+    The file is looked up first in the package data (``egws/data/urdf/<filename>``, for a wheel that bundles
+    it) and then in the repository's ``urdf/`` directory (source checkout or editable install).
+
+    Parameters
+    ----------
+    filename
+        The file name, for example ``"barrett_bh8.urdf"``.
+
+    Returns
+    -------
+    pathlib.Path
+        Absolute path of the file.
+
+    Raises
+    ------
+    FileNotFoundError
+        When neither location holds the file (an installation that ships no URDF).
+    """
+    package = Path(__file__).resolve().parents[1]
+    candidates = (package / "data" / "urdf" / filename, package.parent / "urdf" / filename)
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"{filename} not found; looked in: {', '.join(map(str, candidates))}")
+
+
+def example_robot_data_dir() -> Path:
+    """Return the package directory of the installed ``example-robot-data`` distribution.
+
+    This is ``<site-packages>/cmeel.prefix/share``, the directory to pass as ``package_dirs`` so that
+    ``package://example-robot-data/...`` URIs resolve.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``cmeel.prefix/share`` directory of the distribution.
+
+    Raises
+    ------
+    FileNotFoundError
+        When example-robot-data is not installed or holds no ``example-robot-data`` data directory.
+    """
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exn:
+        raise FileNotFoundError("the example-robot-data distribution is not installed") from exn
+    share = Path(str(dist.locate_file("cmeel.prefix/share")))
+    if not (share / "example-robot-data").is_dir():
+        raise FileNotFoundError(f"example-robot-data is installed but {share / 'example-robot-data'} is missing")
+    return share
+
+
+def package_dirs(dirs: str | Path | Iterable[str | Path] | None) -> list[str]:
+    """Normalise package directories (where ``package://`` URIs resolve) to strings.
+
+    Parameters
+    ----------
+    dirs
+        One directory, several, or None for the default: example-robot-data's (:func:`example_robot_data_dir`)
+        when that distribution is installed, else none.
+
+    Returns
+    -------
+    list of str
+        The directories.
+    """
+    if dirs is None:
+        try:
+            return [str(example_robot_data_dir())]
+        except FileNotFoundError:
+            return []
+    if isinstance(dirs, str | Path):
+        return [str(dirs)]
+    return [str(d) for d in dirs]
+
+
+def urdf_file(path: str | Path) -> Path:
+    """Return ``path`` as a Path after checking that it is an existing file.
+
+    Raises
+    ------
+    InvalidHand
+        ``URDF file not found: PATH`` (or ``... is a directory``).
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise InvalidHand(f"URDF file not found: {p} is a directory")
+    if not p.is_file():
+        raise InvalidHand(f"URDF file not found: {p}")
+    return p
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Redirect file descriptor 2 (where urdfdom's C++ parser prints) into a list of lines.
+
+    The list is filled when the context exits, so that a caller can quote the parser's own words in one
+    line.  When fd 2 cannot be redirected (no real descriptor), nothing is captured.
+    """
+    lines: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield lines
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode(errors="replace").splitlines())
+
+
+def _parser_error(lines: list[str]) -> str:
+    """The first message of urdfdom's ``Error:`` lines, or ''."""
+    for line in lines:
+        text = line.strip()
+        if text.startswith("Error:"):
+            return text.removeprefix("Error:").strip()
+    return ""
+
+
+def load_urdf(
+    path: str | Path, dirs: str | Path | Iterable[str | Path] | None = None
+) -> tuple[pin.Model, pin.GeometryModel]:
+    """Load the kinematic model and collision geometry of a URDF, keeping urdfdom's output off stderr.
+
+    Parameters
+    ----------
+    path
+        The URDF file.
+    dirs
+        Package directories for ``package://`` URIs (see :func:`package_dirs`).
+
+    Returns
+    -------
+    tuple
+        ``(model, geometry)``: the fixed-base ``pin.Model`` and its collision ``pin.GeometryModel``.
+
+    Raises
+    ------
+    InvalidHand
+        The file is missing, cannot be parsed (the message quotes the parser's first error on one line),
+        or its collision geometry cannot be loaded.
+    """
+    path = urdf_file(path)
+    resolved = package_dirs(dirs)
+    with _captured_stderr() as lines:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exn:
+            failure: Exception | None = exn
+        else:
+            failure = None
+    if failure is not None:
+        detail = _parser_error(lines) or str(failure)
+        raise InvalidHand(f"cannot parse URDF {path}: {detail}") from failure
+    with _captured_stderr() as lines:
+        try:
+            geometry = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=resolved)
+        except (RuntimeError, ValueError, OSError) as exn:
+            failure = exn
+    if failure is not None:
+        detail = _parser_error(lines) or str(failure)
+        raise InvalidHand(
+            f"cannot load the collision geometry of {path} (package_dirs={resolved}): {detail}"
+        ) from failure
+    return model, geometry
