@@ -192,3 +192,19 @@ def test_pictures_need_neither_pyplot_nor_a_display(tmp_path: Path) -> None:
     env["MPLBACKEND"] = "module://no_such_backend"
     subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True, timeout=60)
     read_png(tmp_path / "b.png")
+
+
+def test_q_zero_has_no_weakest_facet_and_says_why(tmp_path: Path, box: ObjectModel) -> None:
+    """Two opposed contacts on the box: Q = 0 (no torque about their line), 800 facets tie at s_f = 0 and 400 have
+    s_f > 0. The picture has no red facet (not 'facet 400, tied with 799 more' painted red) and says why."""
+    from egws.plotting.drawing import open_grasp_line, summary
+
+    contacts = [contact([0.03, 0.0, 0.0], [-1, 0, 0], 0.5, 2.0), contact([-0.03, 0.0, 0.0], [1, 0, 0], 0.5, 2.0)]
+    quality = grasp_quality(box, contacts)
+    assert quality.q == 0.0 and np.count_nonzero(quality.facet_forces > 0.0) == 400
+    pixels = read_png(render_quality(box, quality, contacts, tmp_path / "open.png", name="two fingers"))
+    assert red_pixels(pixels) == 0
+    line = open_grasp_line(quality, quality.reason)
+    assert line is not None and line.startswith("not force closure: ") and line.count("not force closure") == 1
+    assert "no weakest facet (Q = 0)" in summary(quality, (), [], [], quality.reason)
+    assert open_grasp_line(dataclasses.replace(quality, q=1.0), None) is None

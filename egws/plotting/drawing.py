@@ -1,0 +1,174 @@
+"""What a grasp picture draws on its 3-D axes: facet colours, contact cones, the weakest push, the camera, the text."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.colors import LogNorm, Normalize
+from mpl_toolkits.mplot3d import Axes3D
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+from ..arrays import FloatArray
+from ..contacts import Contact
+from ..mesh import ObjectModel
+from ..quality import QualityResult
+from .canvas import needs_log_scale
+from .geometry import direction, faces
+from .style import CMAP, CONTACT_COLOR, NAN_COLOR, SEGMENTS, VIEW_OFFSETS, WEAK_COLOR
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A contact as drawn: point [m], inward normal, force bound [N], friction (None: unknown) and label."""
+
+    position: FloatArray
+    normal: FloatArray
+    max_force: float
+    friction: float | None
+    label: str
+
+
+def short(link: str) -> str:
+    """A link name without its ``_link`` suffix, for labels."""
+    return link.removesuffix("_link")
+
+
+def facet_colors(forces: FloatArray) -> tuple[FloatArray, Normalize | None]:
+    """RGBA per facet, shape (F, 4), and the colour scale (None when no facet has a force)."""
+    colors = np.tile(NAN_COLOR, (len(forces), 1))
+    known = ~np.isnan(forces)
+    finite = forces[np.isfinite(forces)]
+    if not known.any():
+        return colors, None
+    top = float(finite.max()) if finite.size else 1.0
+    low = float(finite.min()) if finite.size else 0.0
+    norm: Normalize = (
+        LogNorm(low, top) if low > 0.0 and needs_log_scale(finite) else Normalize(low, top if top > low else low + 1.0)
+    )
+    capped = np.minimum(forces[known], top)
+    colors[known] = colormaps[CMAP](norm(capped))
+    return colors, norm
+
+
+def weak_facets(quality: QualityResult, forces: FloatArray) -> tuple[int, ...]:
+    """Facets drawn as weakest: the weakest and its ties.
+
+    None when Q = 0 (a grasp that is not force closure has no weakest facet: every facet it cannot resist ties at
+    zero), and none when every evaluated facet ties.
+    """
+    if quality.weakest_facet is None or quality.q == 0.0:
+        return ()
+    ties = quality.weakest_facets or (quality.weakest_facet,)
+    if len(ties) >= int(np.count_nonzero(~np.isnan(forces))) > 1:
+        return ()
+    return ties
+
+
+def open_grasp_line(quality: QualityResult, reason: str | None) -> str | None:
+    """The line under the title of a grasp with Q = 0: ``"not force closure: <reason>"`` (None when Q > 0)."""
+    if quality.q > 0.0:
+        return None
+    why = reason or quality.reason or "Q = 0"
+    return why if why.startswith("not force closure") else f"not force closure: {why}"
+
+
+def summary(
+    quality: QualityResult, weak: Sequence[int], markers: Sequence[Marker], info: Sequence[str], reason: str | None
+) -> str:
+    """The text box: hand and grasp, Q, the weakest facet (or why there is none), the contacts' force bounds."""
+    lines = list(info)
+    lines.append(f"Q       {quality.q:.4g} N")
+    if quality.q == 0.0:
+        lines.append("no weakest facet (Q = 0)")
+    elif weak:
+        lines.append(f"weakest facet {quality.weakest_facet}" + (f" (+{len(weak) - 1} tied)" if len(weak) > 1 else ""))
+    elif quality.weakest_facet is not None:
+        value = quality.facet_forces[quality.weakest_facet]
+        lines.append(f"every facet ties at s_f = {value:.3g} N")
+    if quality.q > 0.0 and (reason or not quality.force_closure):  # at Q = 0 the line under the title says why
+        lines.extend(textwrap.wrap(reason or quality.reason or "not force closure", 44))
+    if markers:
+        lines.append("f_max   " + ", ".join(f"{m.label} {m.max_force:.3g}" for m in markers) + " N")
+    return "\n".join(lines)
+
+
+def draw_contacts(ax: Axes3D, markers: Sequence[Marker], length: float, camera: FloatArray) -> list[FloatArray]:
+    """Each contact's cone (apex on the contact, opening outward) and normal force; returns the drawn points.
+
+    A contact on a surface facing the camera is drawn over the object; one facing away is drawn under it, so the
+    object hides it (the hand is translucent).
+    """
+    if not markers:
+        return []
+    biggest = max(m.max_force for m in markers)
+    drawn: list[FloatArray] = []
+    for m in markers:
+        z = 3.0 if faces(m.normal, camera) else 0.0
+        scale = length * max(m.max_force / biggest, 0.25)
+        tail = m.position - scale * m.normal
+        if m.friction is not None and m.friction > 0.0:
+            contact = Contact(m.position, m.normal, m.friction, 1.0)
+            rays = contact.pyramid_edges(SEGMENTS)
+            rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+            base = m.position - scale * rays
+            fans = [np.array([m.position, base[k], base[(k + 1) % len(base)]]) for k in range(len(base))]
+            cone = Poly3DCollection(fans, facecolors=(*CONTACT_COLOR, 0.18), edgecolors="none")
+            cone.set_zorder(z)
+            ax.add_collection3d(cone, autolim=False)
+            rim = Line3DCollection(
+                [[base[k], base[(k + 1) % len(base)]] for k in range(len(base))], colors=[CONTACT_COLOR], linewidths=1
+            )
+            rim.set_zorder(z)
+            ax.add_collection3d(rim, autolim=False)
+            drawn.append(base)
+        force = scale * m.normal
+        ax.quiver(*tail, *force, color=CONTACT_COLOR, linewidth=1.8, arrow_length_ratio=0.25, zorder=z + 0.1)
+        ax.scatter(*m.position, color="black", s=18, zorder=z + 0.2, depthshade=False)
+        ax.text(*tail, f" {m.label}", color="black", fontsize=9, zorder=z + 0.3)
+        drawn.append(tail[None])
+    return drawn
+
+
+def draw_weakest(
+    ax: Axes3D, obj: ObjectModel, quality: QualityResult, facet: int, length: float, camera: FloatArray
+) -> FloatArray:
+    """Outline of the weakest facet and the arrow of the weakest push ending on it; returns the arrow's tail."""
+    corners = np.asarray(obj.vertices)[np.asarray(obj.faces)[facet]]
+    loop = np.vstack([corners, corners[:1]])
+    ax.plot(*loop.T, color=WEAK_COLOR, linewidth=2.5, zorder=7)
+    point = np.asarray(quality.weakest_point if quality.weakest_point is not None else corners.mean(axis=0))
+    push = np.zeros(3) if quality.direction is None else np.asarray(quality.direction[:3], dtype=float)
+    if np.linalg.norm(push) < 1e-12:
+        push = -np.asarray(obj.normals[facet])
+    push = push / np.linalg.norm(push)
+    tail = point - length * push
+    ax.quiver(*tail, *(length * push), color=WEAK_COLOR, linewidth=3.0, arrow_length_ratio=0.22, zorder=8)
+    ax.scatter(*point, color=WEAK_COLOR, s=40, zorder=8, depthshade=False, edgecolors="white")
+    rightward = float(push @ np.cross([0.0, 0.0, 1.0], camera)) > 0.0  # the tail is on the left of the screen
+    label = f" weakest push \n {quality.facet_forces[facet]:.3g} N "
+    side = "right" if rightward else "left"
+    ax.text(*tail, label, color=WEAK_COLOR, fontsize=10, weight="bold", ha=side, ma=side, va="center", zorder=9)
+    return tail[None]
+
+
+def camera_view(obj: ObjectModel, quality: QualityResult, markers: Sequence[Marker]) -> tuple[float, float]:
+    """Camera (elevation, azimuth) [deg] that sees the weakest facet from the side and the most contacts.
+
+    The elevation follows the facet's normal, 20 to 60 deg above (or, for a facet facing down, below) the horizon;
+    the azimuth is the normal's turned by one of :data:`~egws.plotting.style.VIEW_OFFSETS`, the first that sees the
+    most contacts. Without a weakest facet (Q = 0) the camera looks from (25, -60) deg.
+    """
+    if quality.weakest_facet is None or quality.q == 0.0:
+        return 25.0, -60.0
+    normal = np.asarray(obj.normals[quality.weakest_facet])
+    elev = float(np.degrees(np.arcsin(np.clip(normal[2], -1.0, 1.0))))
+    elev = math.copysign(min(max(abs(elev), 20.0), 60.0), elev if abs(elev) > 45.0 else 1.0)
+    horizontal = normal[:2] if np.linalg.norm(normal[:2]) > 1e-6 else np.array([1.0, -1.0])
+    base = float(np.degrees(np.arctan2(horizontal[1], horizontal[0])))
+    seen = [sum(faces(m.normal, direction(elev, base + offset)) for m in markers) for offset in VIEW_OFFSETS]
+    return elev, base + VIEW_OFFSETS[int(np.argmax(seen))]

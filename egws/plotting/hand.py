@@ -1,0 +1,55 @@
+"""The hand as drawn: its collision geometry's surface polygons at a configuration, in the object frame."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..arrays import FloatArray
+from ..exceptions import InvalidInput
+from .geometry import shape_polygons
+
+if TYPE_CHECKING:
+    from ..hand import Hand
+
+
+def hand_polygons(hand: Hand, q: FloatArray | Sequence[float], base_pose: FloatArray) -> list[FloatArray]:
+    r"""Surface polygons of the hand's collision geometry at ``q``, in the object frame.
+
+    Geometry :math:`g` is placed at :math:`T_{OB}\, {}^{B}T_g(q)`, with :math:`T_{OB}` the hand root's pose in the
+    object frame (:attr:`egws.closing.Grasp.base_pose`). The hand's own ``data`` and ``geometry_data`` are left
+    untouched.
+
+    Parameters
+    ----------
+    hand
+        The hand.
+    q
+        Configuration, shape (nq,) [rad].
+    base_pose
+        :math:`T_{OB}`, shape (4, 4).
+
+    Returns
+    -------
+    list of ndarray
+        One (k, 3) array of vertices [m] per polygon; shapes other than boxes, cylinders, spheres, capsules and
+        cones give none.
+    """
+    import pinocchio as pin
+
+    config = np.asarray(q, dtype=float)
+    T_OB = np.asarray(base_pose, dtype=float)
+    if config.shape != (hand.nq,):
+        raise InvalidInput(f"q must have shape ({hand.nq},), got {config.shape}")
+    if T_OB.shape != (4, 4):
+        raise InvalidInput(f"base_pose must have shape (4, 4), got {T_OB.shape}")
+    data = hand.model.createData()
+    gdata = pin.GeometryData(hand.geometry)
+    pin.updateGeometryPlacements(hand.model, data, hand.geometry, gdata, config)
+    out: list[FloatArray] = []
+    for k, geometry in enumerate(hand.geometry.geometryObjects):
+        T = T_OB @ gdata.oMg[k].homogeneous
+        out.extend(poly @ T[:3, :3].T + T[:3, 3] for poly in shape_polygons(geometry.geometry))
+    return out
