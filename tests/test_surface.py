@@ -1,0 +1,266 @@
+"""Contacts against the surface (egws.surface): closed-form distances and pseudo-normals on a box, flipped
+normals refused or flipped, off-surface contacts and unit mix-ups refused with a message that says where."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import trimesh
+
+from egws import Contact, load_object
+from egws.exceptions import EgwsWarning, InvalidContact, InvalidInput
+from egws.objects import object_path
+from egws.surface import RELATIVE_TOLERANCE, check_contacts, closest_points, object_size
+
+#: Half-extents [m] of the test box (12 facets, centred on the origin).
+HALF = np.array([0.04, 0.03, 0.025])
+#: Its size L, the bounding-box diagonal [m]: 2 * sqrt(0.04^2 + 0.03^2 + 0.025^2) = 0.111803...
+SIZE = 2.0 * math.sqrt(0.04**2 + 0.03**2 + 0.025**2)
+
+
+@pytest.fixture(scope="module")
+def box():
+    return load_object(trimesh.creation.box(extents=2.0 * HALF))
+
+
+def contact(position, normal, **kw) -> Contact:
+    return Contact(position, normal, kw.pop("friction", 0.5), kw.pop("max_force", 2.0), **kw)
+
+
+def test_size_is_the_bounding_box_diagonal(box):
+    assert object_size(box) == pytest.approx(SIZE, rel=1e-12)
+
+
+def test_on_face_point_is_at_distance_zero_with_the_face_normal(box):
+    """(0.04, 0.01, 0.005) lies on the +x face: d = 0, q* = p, pseudo-normal (1, 0, 0)."""
+    p = np.array([0.04, 0.01, 0.005])
+    found = closest_points(box, [p])
+    assert found.distances[0] == pytest.approx(0.0, abs=1e-15)
+    np.testing.assert_allclose(found.points[0], p, atol=1e-15)
+    np.testing.assert_allclose(found.pseudo_normals[0], [1.0, 0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("h", [1e-4, 0.01, 1.0])
+def test_distance_above_a_face_is_the_height(box, h):
+    """p = (0.04 + h, -0.02, 0.01) projects onto the +x face: d = h, q* = (0.04, -0.02, 0.01), outside."""
+    found = closest_points(box, [[0.04 + h, -0.02, 0.01]])
+    assert found.distances[0] == pytest.approx(h, rel=1e-12)
+    np.testing.assert_allclose(found.points[0], [0.04, -0.02, 0.01], atol=1e-15)
+    assert found.outside[0]
+
+
+def test_distance_below_a_face_is_the_depth(box):
+    """p = (0.035, 0, 0) is 5 mm under the +x face and farther from every other face: d = 0.005, inside."""
+    found = closest_points(box, [[0.035, 0.0, 0.0]])
+    assert found.distances[0] == pytest.approx(0.005, rel=1e-12)
+    np.testing.assert_allclose(found.pseudo_normals[0], [1.0, 0.0, 0.0], atol=1e-12)
+    assert not found.outside[0]
+
+
+@pytest.mark.parametrize(("s", "t"), [(0.0, 0.0), (0.003, 0.004), (1e-3, 1e-3)])
+def test_beside_an_edge_the_distance_is_to_the_edge(box, s, t):
+    """p = (0.04 + s, 0.03 + t, 0.01) is nearest the edge x = 0.04, y = 0.03: d = sqrt(s^2 + t^2), the
+    pseudo-normal (each face spans pi around the edge) is (1, 1, 0) / sqrt(2)."""
+    found = closest_points(box, [[0.04 + s, 0.03 + t, 0.01]])
+    assert found.distances[0] == pytest.approx(math.hypot(s, t), abs=1e-15)
+    np.testing.assert_allclose(found.points[0], [0.04, 0.03, 0.01], atol=1e-15)
+    np.testing.assert_allclose(found.pseudo_normals[0], [math.sqrt(0.5), math.sqrt(0.5), 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (0.002, 0.003, 0.006)])
+def test_beside_a_vertex_the_distance_is_to_the_vertex(box, offset):
+    """p = corner + offset, offset >= 0: d = |offset|; the three faces span pi / 2 each at the corner (one or two
+    triangles each), so the angle-weighted pseudo-normal is (1, 1, 1) / sqrt(3)."""
+    found = closest_points(box, [HALF + np.array(offset)])
+    assert found.distances[0] == pytest.approx(float(np.linalg.norm(offset)), abs=1e-15)
+    np.testing.assert_allclose(found.points[0], HALF, atol=1e-15)
+    np.testing.assert_allclose(found.pseudo_normals[0], np.full(3, 1.0 / math.sqrt(3.0)), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["box", "cylinder", "cup", "arbitrary"])
+def test_closest_points_agree_with_brute_force(name):
+    """Against trimesh's point-triangle closest points over every facet, for points near and far."""
+    obj = load_object(object_path(name))
+    rng = np.random.default_rng(3)
+    points = np.vstack([rng.normal(scale=0.05, size=(20, 3)), rng.normal(scale=1.0, size=(5, 3))])
+    triangles = obj.vertices[obj.faces]
+    F = triangles.shape[0]
+    brute = np.array(
+        [
+            np.linalg.norm(trimesh.triangles.closest_point(triangles, np.repeat(p[None], F, 0)) - p, axis=1).min()
+            for p in points
+        ]
+    )
+    np.testing.assert_allclose(closest_points(obj, points).distances, brute, rtol=1e-9, atol=1e-15)
+
+
+# ----------------------------------------------------------------------------------------------- normals
+
+
+@pytest.mark.parametrize(
+    ("position", "normal"),
+    [
+        ((0.04, 0.01, 0.005), (-1.0, 0.0, 0.0)),  # face: the face's inward normal
+        ((0.04, 0.01, 0.005), (-1.0, 0.5, 0.2)),  # face: any direction with an inward component
+        ((0.04, 0.03, 0.01), (-1.0, 0.0, 0.0)),  # edge: either face's inward normal ...
+        ((0.04, 0.03, 0.01), (0.0, -1.0, 0.0)),
+        ((0.04, 0.03, 0.01), (-1.0, -1.0, 0.0)),  # ... or between them
+        ((0.04, 0.03, 0.025), (-1.0, -1.0, -1.0)),  # vertex
+        ((0.04, 0.03, 0.025), (0.0, 0.0, -1.0)),
+    ],
+)
+def test_inward_normals_are_accepted_unchanged(box, position, normal):
+    c = contact(position, normal)
+    checked, notes = check_contacts(box, (c,))
+    assert checked == (c,) and notes == ()
+
+
+@pytest.mark.parametrize(
+    ("position", "normal"),
+    [
+        ((0.04, 0.01, 0.005), (1.0, 0.0, 0.0)),
+        ((0.04, 0.03, 0.01), (1.0, 0.0, 0.0)),
+        ((0.04, 0.03, 0.01), (1.0, 1.0, 0.0)),
+        ((0.04, 0.03, 0.025), (1.0, 1.0, 1.0)),
+        ((0.04, 0.03, 0.025), (0.0, 0.0, 1.0)),
+        ((-0.04, 0.0, 0.0), (-1.0, 0.0, 0.0)),
+    ],
+)
+def test_outward_normals_are_refused_naming_the_contact(box, position, normal):
+    good = contact((0.0, 0.0, -0.025), (0.0, 0.0, 1.0))
+    with pytest.raises(InvalidContact, match=r"^contact 1: normal .* points out of the object") as info:
+        check_contacts(box, (good, contact(position, normal)))
+    assert "\n" not in str(info.value) and "flip_normals=True" in str(info.value)
+
+
+def test_every_flipped_normal_is_listed(box):
+    contacts = (
+        contact((0.04, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        contact((-0.04, 0.0, 0.0), (-1.0, 0.0, 0.0)),
+        contact((0.0, 0.03, 0.0), (0.0, 1.0, 0.0)),
+    )
+    with pytest.raises(InvalidContact, match=r"^contact 0: .*; contacts 1, 2 point out too$"):
+        check_contacts(box, contacts)
+
+
+def test_a_normal_tangent_to_the_surface_is_refused_even_when_flipping(box):
+    with pytest.raises(InvalidContact, match=r"^contact 0: normal \(0, 1, 0\) is tangent to the surface"):
+        check_contacts(box, (contact((0.04, 0.0, 0.0), (0.0, 1.0, 0.0)),), flip_normals=True)
+
+
+def test_flip_normals_reverses_only_the_outward_ones_with_a_note_and_a_warning(box):
+    inward = contact((0.04, 0.0, 0.0), (-1.0, 0.0, 0.0), link="f1")
+    outward = contact((-0.04, 0.01, 0.0), (-1.0, 0.2, 0.0), friction=0.3, max_force=4.0, link="f3", tangent=(0, 0, 1))
+    with pytest.warns(EgwsWarning, match=r"^contact 1: normal flipped to point into the object$"):
+        checked, notes = check_contacts(box, (inward, outward), flip_normals=True)
+    assert notes == ("contact 1: normal flipped to point into the object",)
+    assert checked[0] is inward
+    assert checked[1] == replace(outward, normal=-outward.normal)
+    np.testing.assert_allclose(checked[1].normal, -np.array([-1.0, 0.2, 0.0]) / math.hypot(1.0, 0.2))
+    assert (checked[1].friction, checked[1].max_force, checked[1].link) == (0.3, 4.0, "f3")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_contacts(box, checked) == (checked, ())  # the flipped grasp passes as it is
+
+
+def test_the_cup_wall_has_two_sides():
+    """On the inner wall of the cup (radius 0.035 m at mid height) the inward normal points away from the axis,
+    into the 5 mm wall; a finger on the outer wall (radius 0.04 m) pushes towards the axis."""
+    cup = load_object(object_path("cup"))
+    z = 0.0
+    inner, outer = np.array([0.035, 0.0, z]), np.array([0.04, 0.0, z])
+    # the 29-gon's flat facets lie inside the circle: project onto the surface first
+    inner, outer = closest_points(cup, [inner, outer]).points
+    check_contacts(cup, (contact(inner, (1.0, 0.0, 0.0)), contact(outer, (-1.0, 0.0, 0.0))))
+    with pytest.raises(InvalidContact, match="^contact 0: normal"):
+        check_contacts(cup, (contact(inner, (-1.0, 0.0, 0.0)),))
+
+
+# ------------------------------------------------------------------------------------------ off the surface
+
+
+def test_a_contact_one_metre_away_is_refused_saying_where(box):
+    """p = (1.04, 0, 0): d = 1 m = 8.944 L (L = 0.1118 m), tolerance 0.01 L = 0.001118 m."""
+    contacts = (contact((-0.04, 0.0, 0.0), (1.0, 0.0, 0.0)), contact((1.04, 0.0, 0.0), (-1.0, 0.0, 0.0)))
+    with pytest.raises(InvalidContact) as info:
+        check_contacts(box, contacts)
+    message = str(info.value)
+    assert message == (
+        "contact 1 at (1.04, 0, 0) m is 1 m outside the object's surface (8.94 x its size 0.1118 m), more than "
+        "the surface tolerance 0.001118 m"
+    )
+
+
+def test_a_contact_deep_inside_is_refused(box):
+    with pytest.raises(InvalidContact, match=r"^contact 0 at \(0, 0, 0\) m is 0.025 m inside the object's surface"):
+        check_contacts(box, (contact((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),))
+
+
+def test_the_default_tolerance_is_relative_to_the_size(box):
+    """Just inside 0.01 L is on the surface, just beyond it is not; an explicit tolerance [m] overrides it."""
+    eps = RELATIVE_TOLERANCE * SIZE
+    near = contact((0.04 + 0.99 * eps, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    far = contact((0.04 + 1.01 * eps, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    check_contacts(box, (near,))
+    with pytest.raises(InvalidContact, match=r"^contact 0 at .* more than the surface tolerance 0.001118 m$"):
+        check_contacts(box, (far,))
+    check_contacts(box, (far,), tolerance=2 * eps)
+    with pytest.raises(InvalidContact, match=r"more than the surface tolerance 0.0001 m$"):
+        check_contacts(box, (near,), tolerance=1e-4)
+    check_contacts(box, (contact((0.04, 0.0, 0.0), (-1.0, 0.0, 0.0)),), tolerance=0.0)
+
+
+@pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf"), "1mm"])
+def test_a_bad_tolerance_is_refused(box, bad):
+    with pytest.raises(InvalidInput, match="surface tolerance"):
+        check_contacts(box, (contact((0.04, 0.0, 0.0), (-1.0, 0.0, 0.0)),), tolerance=bad)
+
+
+# ----------------------------------------------------------------------------------------------- units
+
+
+def demo_contacts() -> tuple[Contact, ...]:
+    """The demo pinch on the shipped box (positions [m])."""
+    return (
+        contact((0.03, 0.015, 0.01), (-1.0, 0.0, 0.0)),
+        contact((0.03, -0.015, 0.01), (-1.0, 0.0, 0.0)),
+        contact((-0.03, 0.0, 0.0), (1.0, 0.0, 0.0)),
+    )
+
+
+def test_object_in_millimetres_with_contacts_in_metres_is_named():
+    box_m = load_object(object_path("box"))
+    box_mm = load_object(trimesh.Trimesh(box_m.vertices * 1000.0, box_m.faces, process=False))
+    check_contacts(box_m, demo_contacts())
+    with pytest.raises(InvalidContact) as info:
+        check_contacts(box_mm, demo_contacts())
+    message = str(info.value)
+    assert message.startswith("contact 0 at (0.03, 0.015, 0.01) m is ")
+    assert "the object looks like it is in millimetres and the contacts in metres" in message
+    assert "\n" not in message
+
+
+def test_contacts_in_millimetres_on_an_object_in_metres_is_named():
+    box_m = load_object(object_path("box"))
+    in_mm = tuple(replace(c, position=1000.0 * c.position) for c in demo_contacts())
+    with pytest.raises(InvalidContact, match="the object looks like it is in metres and the contacts in millimetres"):
+        check_contacts(box_m, in_mm)
+
+
+def test_a_unit_mix_up_is_named_when_the_contacts_are_not_exactly_on_the_scaled_surface():
+    """Contacts 'in metres' that are not on the box at all, but at the box's scale in metres, on a box in mm."""
+    box_mm = load_object(trimesh.creation.box(extents=2000.0 * HALF))
+    contacts = (contact((0.02, 0.01, 0.0), (-1.0, 0.0, 0.0)), contact((-0.03, 0.0, 0.01), (1.0, 0.0, 0.0)))
+    with pytest.raises(InvalidContact, match="the object looks like it is in millimetres and the contacts in metres"):
+        check_contacts(box_mm, contacts)
+
+
+def test_one_contact_off_is_not_called_a_unit_mix_up(box):
+    contacts = (contact((0.04, 0.0, 0.0), (-1.0, 0.0, 0.0)), contact((40.0, 0.0, 0.0), (-1.0, 0.0, 0.0)))
+    with pytest.raises(InvalidContact) as info:
+        check_contacts(box, contacts)
+    assert "looks like" not in str(info.value)
