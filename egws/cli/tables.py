@@ -24,7 +24,9 @@ def format_table(result: QualityResult, title: str = "") -> str:
     status = "force closure" if result.force_closure else f"Q = 0: {result.reason}"
     lines.append(f"  Q               {result.q:.6g} N   ({status})")
     evaluated = int(np.count_nonzero(~np.isnan(result.facet_forces)))
-    if result.weakest_facet is not None and len(result.weakest_facets) == evaluated > 1:
+    if result.q == 0.0:
+        lines.append("  weakest facet   none: Q = 0, the grasp is not force closure")
+    elif result.weakest_facet is not None and len(result.weakest_facets) == evaluated > 1:
         lines.append(
             f"  weakest facet   none: all {evaluated} facets tie at {result.facet_forces[result.weakest_facet]:.4g} N"
         )

@@ -19,7 +19,8 @@ def hand_polygons(hand: Hand, q: FloatArray | Sequence[float], base_pose: FloatA
     r"""Surface polygons of the hand's collision geometry at ``q``, in the object frame.
 
     Geometry :math:`g` is placed at :math:`T_{OB}\, {}^{B}T_g(q)`, with :math:`T_{OB}` the hand root's pose in the
-    object frame (:attr:`egws.closing.Grasp.base_pose`). The hand's own ``data`` and ``geometry_data`` are left
+    object frame (:attr:`egws.closing.Grasp.base_pose`) and :math:`{}^{B}T_g(q)` comes from a
+    :class:`~egws.hand.state.HandState` of its own (:meth:`egws.hand.Hand.state`), so the caller's states are left
     untouched.
 
     Parameters
@@ -37,19 +38,12 @@ def hand_polygons(hand: Hand, q: FloatArray | Sequence[float], base_pose: FloatA
         One (k, 3) array of vertices [m] per polygon; shapes other than boxes, cylinders, spheres, capsules and
         cones give none.
     """
-    import pinocchio as pin
-
-    config = np.asarray(q, dtype=float)
     T_OB = np.asarray(base_pose, dtype=float)
-    if config.shape != (hand.nq,):
-        raise InvalidInput(f"q must have shape ({hand.nq},), got {config.shape}")
     if T_OB.shape != (4, 4):
         raise InvalidInput(f"base_pose must have shape (4, 4), got {T_OB.shape}")
-    data = hand.model.createData()
-    gdata = pin.GeometryData(hand.geometry)
-    pin.updateGeometryPlacements(hand.model, data, hand.geometry, gdata, config)
+    placements = hand.state(q).geometry_placements  # a state of its own: the hand's is left untouched
     out: list[FloatArray] = []
-    for k, geometry in enumerate(hand.geometry.geometryObjects):
-        T = T_OB @ gdata.oMg[k].homogeneous
+    for placement, geometry in zip(placements, hand.geometry.geometryObjects, strict=True):
+        T = T_OB @ placement.homogeneous
         out.extend(poly @ T[:3, :3].T + T[:3, 3] for poly in shape_polygons(geometry.geometry))
     return out
