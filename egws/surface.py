@@ -273,6 +273,13 @@ def _vec(v: FloatArray) -> str:
     return "(" + ", ".join(f"{x + 0.0:.6g}" for x in v) + ")"  # + 0.0 prints -0.0 as 0
 
 
+def _listed(indices: np.ndarray, singular: str, plural: str) -> str:
+    """``"contact 3 is"`` or ``"contacts 1, 2 are"``: the contacts named, with the verb for their count."""
+    if indices.size == 1:
+        return f"contact {int(indices[0])} {singular}"
+    return f"contacts {', '.join(str(int(i)) for i in indices)} {plural}"
+
+
 def _unit_mixup(obj: ObjectModel, positions: FloatArray, tolerance: float) -> str:
     """Why every contact may be off the surface: a unit mix-up, or ``""`` if none is recognised."""
     surf = _surface(obj)
@@ -307,7 +314,7 @@ def _off_surface_message(
         f"({relative:.3g} x its size {surf.size:.4g} m), more than the surface tolerance {tolerance:.4g} m"
     )
     if off.size > 1:
-        message += f"; contacts {', '.join(str(int(i)) for i in off[1:])} are off it too"
+        message += f"; {_listed(off[1:], 'is', 'are')} off it too"
     if off.size == positions.shape[0]:
         mixup = _unit_mixup(obj, positions, tolerance)
         if mixup:
@@ -379,7 +386,7 @@ def check_contacts(
     flipped = np.flatnonzero(defined & (cosines > TANGENT_TOLERANCE))
     if flipped.size and not flip_normals:
         k = int(flipped[0])
-        others = f"; contacts {', '.join(str(int(i)) for i in flipped[1:])} point out too" if flipped.size > 1 else ""
+        others = f"; {_listed(flipped[1:], 'points', 'point')} out too" if flipped.size > 1 else ""
         raise InvalidContact(
             f"contact {k}: normal {_vec(normals[k])} points out of the object at {_vec(found.points[k])} m "
             f"(outward surface normal {_vec(found.pseudo_normals[k])}, cosine {cosines[k]:+.3g}); contact normals "

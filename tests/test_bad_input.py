@@ -1,0 +1,175 @@
+"""Fuzz-style tests of issue 9: random grasps sampled on the surface are accepted; the same grasps with one normal
+flipped, one contact moved off the surface, or the mesh in other units are refused, each saying which contact."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from egws import Contact, load_object
+from egws.exceptions import InvalidContact
+from egws.mesh import ObjectModel
+from egws.objects import object_path
+from egws.surface import RELATIVE_TOLERANCE, check_contacts, object_size
+
+SEEDS = range(6)
+
+
+def random_box(rng: np.random.Generator) -> trimesh.Trimesh:
+    """A box of edges 2 to 20 cm, rotated and moved up to 0.5 m away from the origin."""
+    mesh = trimesh.creation.box(extents=rng.uniform(0.02, 0.2, size=3))
+    mesh.apply_transform(_pose(rng))
+    return mesh
+
+
+def random_sphere(rng: np.random.Generator) -> trimesh.Trimesh:
+    """An icosphere (80 or 320 facets) of radius 1 to 10 cm, moved up to 0.5 m away from the origin."""
+    mesh = trimesh.creation.icosphere(subdivisions=int(rng.integers(1, 3)), radius=float(rng.uniform(0.01, 0.1)))
+    mesh.apply_transform(_pose(rng))
+    return mesh
+
+
+def _pose(rng: np.random.Generator) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+    pose[:3, 3] = rng.uniform(-0.5, 0.5, size=3)
+    return pose
+
+
+def objects() -> list[tuple[str, ObjectModel, bool]]:
+    """(label, object, convex) for the four shipped objects and random boxes and icospheres."""
+    found = [(name, load_object(object_path(name)), name != "cup") for name in ("box", "cylinder", "cup", "arbitrary")]
+    rng = np.random.default_rng(2026)
+    found += [(f"random box {k}", load_object(random_box(rng)), True) for k in range(3)]
+    found += [(f"random icosphere {k}", load_object(random_sphere(rng)), True) for k in range(3)]
+    return found
+
+
+OBJECTS = objects()
+IDS = [label for label, _, _ in OBJECTS]
+CONVEX = [case for case in OBJECTS if case[2]]
+
+
+def random_grasp(obj: ObjectModel, rng: np.random.Generator) -> tuple[tuple[Contact, ...], np.ndarray]:
+    """2 to 6 contacts at area-uniform random points of the surface, inward normals tilted by up to 60 degrees.
+
+    Returns the contacts and the outward normal of each contact's facet, shape (k, 3).
+    """
+    count = int(rng.integers(2, 7))
+    weights = np.where(obj.valid, obj.areas, 0.0)
+    facets = rng.choice(obj.facet_count, size=count, p=weights / weights.sum())
+    bary = rng.dirichlet(np.ones(3), size=count)
+    positions = np.einsum("kj,kjd->kd", bary, obj.vertices[obj.faces[facets]])
+    outward = obj.normals[facets]
+    contacts = []
+    for p, n in zip(positions, outward, strict=True):
+        tilt = rng.normal(size=3)
+        tilt -= (tilt @ n) * n
+        tilt *= math.tan(math.radians(rng.uniform(0.0, 60.0))) / max(np.linalg.norm(tilt), 1e-12)
+        contacts.append(Contact(p, -n + tilt, float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.5, 10.0))))
+    return tuple(contacts), outward
+
+
+def brute_force_distance(obj: ObjectModel, point: np.ndarray) -> float:
+    """Distance [m] from ``point`` to the nearest facet, by trimesh's point-triangle routine over every facet."""
+    triangles = obj.vertices[obj.faces[obj.valid]]
+    closest = trimesh.triangles.closest_point(triangles, np.repeat(point[None], len(triangles), axis=0))
+    return float(np.linalg.norm(closest - point, axis=1).min())
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), OBJECTS, ids=IDS)
+def test_grasps_on_the_surface_are_accepted_unchanged(label, obj, convex, seed):
+    contacts, _ = random_grasp(obj, np.random.default_rng(seed))
+    assert check_contacts(obj, contacts) == (contacts, ())
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), OBJECTS, ids=IDS)
+def test_one_flipped_normal_is_refused_or_flipped_back(label, obj, convex, seed):
+    rng = np.random.default_rng(100 + seed)
+    contacts, _ = random_grasp(obj, rng)
+    k = int(rng.integers(len(contacts)))
+    bad = list(contacts)
+    bad[k] = replace(contacts[k], normal=-contacts[k].normal)
+    with pytest.raises(InvalidContact, match=rf"^contact {k}: normal .* points out of the object"):
+        check_contacts(obj, tuple(bad))
+    with pytest.warns(UserWarning, match=rf"^contact {k}: normal flipped"):
+        fixed, notes = check_contacts(obj, tuple(bad), flip_normals=True)
+    assert notes == (f"contact {k}: normal flipped to point into the object",)
+    np.testing.assert_allclose([c.normal for c in fixed], [c.normal for c in contacts], atol=1e-15)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), OBJECTS, ids=IDS)
+def test_all_normals_flipped_is_refused(label, obj, convex, seed):
+    """The demo's failure: every normal negated gave the same Q as the correct grasp."""
+    contacts, _ = random_grasp(obj, np.random.default_rng(200 + seed))
+    flipped = tuple(replace(c, normal=-c.normal) for c in contacts)
+    rest = ", ".join(str(k) for k in range(1, len(contacts)))
+    others = f"contact {rest} points" if len(contacts) == 2 else f"contacts {rest} point"
+    with pytest.raises(InvalidContact, match=rf"^contact 0: normal .*; {others} out too$"):
+        check_contacts(obj, flipped)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), OBJECTS, ids=IDS)
+def test_a_contact_moved_off_the_surface_is_refused_saying_which(label, obj, convex, seed):
+    """Contact k moved along its facet's outward normal by h = 1.5 to 1000 tolerances. On a convex object its
+    distance is h exactly; on any object it is refused exactly when the brute-force distance exceeds the tolerance."""
+    rng = np.random.default_rng(300 + seed)
+    contacts, outward = random_grasp(obj, rng)
+    eps = RELATIVE_TOLERANCE * object_size(obj)
+    k = int(rng.integers(len(contacts)))
+    h = eps * 10.0 ** rng.uniform(math.log10(1.5), 3.0)
+    moved = contacts[k].position + h * outward[k]
+    true = brute_force_distance(obj, moved)
+    if convex:
+        assert true == pytest.approx(h, rel=1e-9)
+    bad = list(contacts)
+    bad[k] = replace(contacts[k], position=moved)
+    if true <= eps:  # the cup's cavity: the move can end near another wall
+        check_contacts(obj, tuple(bad))
+        return
+    with pytest.raises(InvalidContact) as info:
+        check_contacts(obj, tuple(bad))
+    message = str(info.value)
+    assert message.startswith(f"contact {k} at (")
+    assert f" m is {true:.4g} m " in message and f"surface tolerance {eps:.4g} m" in message
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), CONVEX, ids=[case[0] for case in CONVEX])
+def test_a_contact_moved_into_the_object_is_refused(label, obj, convex, seed):
+    """Contact k pushed 3 tolerances into a convex object (not the cup: its 5 mm wall is thinner than that on
+    both sides); refused as inside unless an edge is nearer than the tolerance (3 of the 48 cases)."""
+    rng = np.random.default_rng(400 + seed)
+    contacts, outward = random_grasp(obj, rng)
+    eps = RELATIVE_TOLERANCE * object_size(obj)
+    k = int(rng.integers(len(contacts)))
+    moved = contacts[k].position - 3.0 * eps * outward[k]
+    if brute_force_distance(obj, moved) <= eps:  # next to an edge the other face is closer
+        return
+    bad = list(contacts)
+    bad[k] = replace(contacts[k], position=moved)
+    with pytest.raises(InvalidContact, match=rf"^contact {k} at \(.*\) m is .* m inside the object's surface"):
+        check_contacts(obj, tuple(bad))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), OBJECTS, ids=IDS)
+def test_the_mesh_in_millimetres_is_named(label, obj, convex, seed):
+    """The object written in millimetres, the contacts in metres, and the reverse."""
+    contacts, _ = random_grasp(obj, np.random.default_rng(500 + seed))
+    in_mm = load_object(trimesh.Trimesh(obj.vertices * 1000.0, obj.faces, process=False))
+    with pytest.raises(InvalidContact, match="the object looks like it is in millimetres and the contacts in metres"):
+        check_contacts(in_mm, contacts)
+    contacts_mm = tuple(replace(c, position=c.position * 1000.0) for c in contacts)
+    with pytest.raises(InvalidContact, match="the object looks like it is in metres and the contacts in millimetres"):
+        check_contacts(obj, contacts_mm)
