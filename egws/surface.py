@@ -30,6 +30,7 @@ of a convex edge or vertex passes the test, and every such direction reversed fa
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 import weakref
 from dataclasses import dataclass, replace
@@ -65,6 +66,10 @@ UNIT_MIXUPS: tuple[tuple[float, str, str], ...] = (
     (1e-2, "metres", "centimetres"),
 )
 
+#: Factors of :data:`UNIT_MIXUPS` also suspected when the contacts are not on the rescaled surface but their RMS
+#: distance from the origin is within a factor 3 of the rescaled object's (a contact 1 m off a 6 cm box is not).
+SUSPECTED_FACTORS = (1000.0, 1e-3)
+
 #: How many objects keep their precomputed surface data (least recently used dropped first).
 CACHE_SIZE = 16
 
@@ -93,6 +98,7 @@ class _Surface:
 
 
 _CACHE: dict[int, tuple[weakref.ref[ObjectModel], _Surface]] = {}
+_CACHE_LOCK = threading.Lock()
 
 
 def _corner_angle(u: FloatArray, v: FloatArray) -> FloatArray:
@@ -135,14 +141,16 @@ def _build_surface(obj: ObjectModel) -> _Surface:
 def _surface(obj: ObjectModel) -> _Surface:
     """The object's precomputed surface data, built once per object (cached by identity, weakly)."""
     key = id(obj)
-    hit = _CACHE.pop(key, None)
-    if hit is not None and hit[0]() is obj:
-        _CACHE[key] = hit  # most recently used last
-        return hit[1]
+    with _CACHE_LOCK:
+        hit = _CACHE.pop(key, None)
+        if hit is not None and hit[0]() is obj:  # a dead reference means the id was reused by a new object
+            _CACHE[key] = hit  # most recently used last
+            return hit[1]
     data = _build_surface(obj)
-    _CACHE[key] = (weakref.ref(obj), data)
-    while len(_CACHE) > CACHE_SIZE:
-        del _CACHE[next(iter(_CACHE))]
+    with _CACHE_LOCK:
+        _CACHE[key] = (weakref.ref(obj), data)
+        while len(_CACHE) > CACHE_SIZE:
+            del _CACHE[next(iter(_CACHE))]
     return data
 
 
@@ -292,7 +300,7 @@ def _unit_mixup(obj: ObjectModel, positions: FloatArray, tolerance: float) -> st
     spread = float(np.sqrt(np.mean((positions * positions).sum(axis=1))))
     for factor, object_unit, contact_unit in UNIT_MIXUPS:
         ratio = spread * factor / surf.spread if surf.spread > 0.0 else 0.0
-        if 1.0 / 3.0 <= ratio <= 3.0:
+        if factor in SUSPECTED_FACTORS and 1.0 / 3.0 <= ratio <= 3.0:
             return (
                 f"the object looks like it is in {object_unit} and the contacts in {contact_unit} (the contacts "
                 f"lie about {factor:g} times too {'close to' if factor > 1 else 'far from'} the origin): give both "

@@ -70,7 +70,7 @@ def random_grasp(obj: ObjectModel, rng: np.random.Generator) -> tuple[tuple[Cont
     for p, n in zip(positions, outward, strict=True):
         tilt = rng.normal(size=3)
         tilt -= (tilt @ n) * n
-        tilt *= math.tan(math.radians(rng.uniform(0.0, 60.0))) / max(np.linalg.norm(tilt), 1e-12)
+        tilt *= math.tan(math.radians(rng.uniform(0.0, 60.0))) / max(float(np.linalg.norm(tilt)), 1e-12)
         contacts.append(Contact(p, -n + tilt, float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.5, 10.0))))
     return tuple(contacts), outward
 

@@ -264,3 +264,36 @@ def test_one_contact_off_is_not_called_a_unit_mix_up(box):
     with pytest.raises(InvalidContact) as info:
         check_contacts(box, contacts)
     assert "looks like" not in str(info.value)
+
+
+def test_all_contacts_far_off_are_not_called_a_unit_mix_up(box):
+    """Every contact 1 to 2 m off the 0.11 m box: far, but not 1000 times off, so no unit is blamed."""
+    contacts = (contact((1.04, 0.0, 0.0), (-1.0, 0.0, 0.0)), contact((-2.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
+    with pytest.raises(InvalidContact, match=r"^contact 0 at .*; contact 1 is off it too$"):
+        check_contacts(box, contacts)
+
+
+# ----------------------------------------------------------------------------------------------- meshes
+
+
+def test_zero_area_facets_are_not_part_of_the_surface(box):
+    """A zero-area facet (three collinear vertices, 1 m away) is kept by load_object but is no surface."""
+    tri = box.to_trimesh()
+    vertices = np.vstack([tri.vertices, [[1.0, 0.0, 0.0], [1.1, 0.0, 0.0], [1.2, 0.0, 0.0]]])
+    faces = np.vstack([tri.faces, [[8, 9, 10]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EgwsWarning)
+        padded = load_object(trimesh.Trimesh(vertices, faces, process=False))
+    assert not padded.valid[-1]
+    found = closest_points(padded, [[1.1, 0.0, 0.0]])
+    assert found.distances[0] == pytest.approx(1.1 - 0.04, rel=1e-12)
+    assert object_size(padded) == pytest.approx(SIZE, rel=1e-12)
+
+
+def test_surface_data_is_built_once_per_object(box):
+    from egws import surface
+
+    first = surface._surface(box)
+    assert surface._surface(box) is first
+    other = load_object(trimesh.creation.box(extents=2.0 * HALF))
+    assert surface._surface(other) is not first
