@@ -1,0 +1,111 @@
+r"""Evaluate many candidates in one call: one analyzer per worker process, one row per candidate, in input order.
+
+Everything that depends only on the hand and the object (hand model, collision model, the object's TWS and its
+pruning, the compiled force-bound problem) is built once per worker and reused for every candidate it gets. The
+rows depend only on the candidates and the settings, never on the worker count or the chunking: each candidate is
+evaluated on its own by an analyzer built from the same spec.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+
+from ..exceptions import InvalidInput
+from .candidates import Candidate
+from .engines import DEFAULT_TIMEOUT, chunk_size, make_engine
+from .evaluate import AnalyzerSpec, analyzer_for
+from .table import GraspTable, concat
+
+#: ``progress(done, total)``: called after each chunk with the candidates done so far and the total.
+Progress = Callable[[int, int], None]
+
+
+def evaluate_batch(
+    hand: str | Path,
+    object: str | Path,
+    candidates: Sequence[Candidate],
+    *,
+    torque_limit: float | str = "default",
+    friction: float = 0.5,
+    gws: str = "l1",
+    cone_edges: int = 8,
+    method: str = "hull",
+    force_model: str = "paper",
+    gravity: bool = True,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    timeout: float = DEFAULT_TIMEOUT,
+    progress: Progress | None = None,
+) -> GraspTable:
+    r"""Close and evaluate every candidate on the object; one row per candidate, failures included.
+
+    Parameters
+    ----------
+    hand
+        Hand name (``"barrett"``, ``"allegro"``, any :data:`egws.hand.registry.HANDS` key) or a URDF path: the
+        workers rebuild the hand from it.
+    object
+        Shipped object name (``"box"``, ``"cylinder"``, ``"cup"``, ``"arbitrary"``) or a mesh path.
+    candidates
+        The candidates (:func:`~egws.planning.sample_candidates`, or :class:`~egws.planning.Candidate` values).
+    torque_limit
+        Every joint's torque limit [N*m], ``"default"`` (the hand's own default) or ``"urdf"``.
+    friction, gws, cone_edges, method, force_model
+        As in :class:`~egws.analyzer.GraspAnalyzer`.
+    gravity
+        Also compute each grasp's allowable mass against gravity along -z [kg].
+    engine
+        ``"local"`` (worker processes on this machine) or ``"ray"`` (:data:`~egws.planning.engines.ENGINES`).
+    workers
+        Worker processes (``None``: one per CPU; 1: this process).
+    address, timeout
+        Ray cluster address and how long it has to answer [s] (ray engine only).
+    progress
+        Called after each chunk with (candidates done, total).
+
+    Returns
+    -------
+    GraspTable
+        One row per candidate in the order given: Q [N], status and reason, pose, joint positions, weakest
+        facet and direction, allowable mass, timings. The same rows whatever ``workers`` and ``engine``.
+
+    Raises
+    ------
+    InvalidInput
+        Unknown hand, object, preshape or engine, or bad settings (checked once, before any worker starts).
+    EngineUnavailable
+        The ray engine without Ray, or a cluster that does not answer.
+    """
+    spec = AnalyzerSpec(str(hand), str(object), torque_limit, friction, gws, cone_edges, method, force_model, gravity)
+    items = list(candidates)
+    if not items:
+        raise InvalidInput("candidates must hold at least one candidate")
+    check_preshapes(spec, (c.preshape for c in items))
+    with make_engine(engine, workers, address, timeout) as runner:
+        size = chunk_size(len(items), runner.workers)
+        tables = []
+        for table in runner.map((spec, chunk) for chunk in _chunks(items, size)):
+            tables.append(table)
+            if progress is not None:
+                progress(sum(len(t) for t in tables), len(items))
+    return concat(tables)
+
+
+def check_preshapes(spec: AnalyzerSpec, preshapes: Iterable[str]) -> None:
+    """Build the analyzer of ``spec`` in this process and resolve every preshape: bad input fails here, once.
+
+    Raises
+    ------
+    InvalidInput
+        An unknown hand, object or preshape, or bad analyzer settings.
+    """
+    scene = analyzer_for(spec).scene
+    for name in dict.fromkeys(preshapes):
+        scene.start_configuration(name)
+
+
+def _chunks(items: Sequence[Candidate], size: int) -> Iterator[Sequence[Candidate]]:
+    for start in range(0, len(items), size):
+        yield items[start : start + size]

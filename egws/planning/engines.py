@@ -1,0 +1,259 @@
+r"""Engines that run the chunks of a batch: ``"local"`` worker processes (the default) or a Ray cluster.
+
+An engine maps :func:`~egws.planning.evaluate.evaluate_chunk` over chunks of candidates and yields the chunks'
+tables in submission order, with at most a few chunks per worker in flight, so memory stays flat however many
+candidates there are. Engines are looked up by name in :data:`ENGINES`; Ray is imported only by its engine.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import socket
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+from urllib.parse import urlsplit
+
+from ..exceptions import EgwsError, InvalidInput
+from .candidates import Candidate
+from .evaluate import AnalyzerSpec, evaluate_chunk, warm_up
+from .table import GraspTable
+
+#: Chunks kept in flight per worker (enough to hide the hand-off, few enough to keep memory flat).
+IN_FLIGHT_PER_WORKER = 2
+
+#: Seconds to wait for a Ray address to accept a connection.
+DEFAULT_TIMEOUT = 10.0
+
+
+class EngineUnavailable(EgwsError):
+    """An engine cannot run here: its package is missing or its cluster does not answer."""
+
+
+class Engine(ABC):
+    """Runs :func:`~egws.planning.evaluate.evaluate_chunk` over chunks; a context manager that frees its workers.
+
+    Parameters
+    ----------
+    workers
+        Worker processes (``None``: one per CPU).
+    """
+
+    name: str = ""
+
+    def __init__(self, workers: int | None = None) -> None:
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+            raise InvalidInput(f"workers must be an integer >= 1, got {workers!r}")
+        self.workers = workers or os.cpu_count() or 1
+
+    def map(self, tasks: Iterable[tuple[AnalyzerSpec, Sequence[Candidate]]]) -> Iterator[GraspTable]:
+        """The table of every ``(spec, chunk)`` task, in order, with a bounded number of chunks in flight."""
+        pending: deque[Any] = deque()
+        window = IN_FLIGHT_PER_WORKER * self.workers
+        for spec, chunk in tasks:
+            pending.append(self.submit(spec, list(chunk)))
+            if len(pending) >= window:
+                yield self.result(pending.popleft())
+        while pending:
+            yield self.result(pending.popleft())
+
+    @abstractmethod
+    def submit(self, spec: AnalyzerSpec, chunk: list[Candidate]) -> Any:
+        """Start evaluating one chunk; returns a handle for :meth:`result`."""
+
+    @abstractmethod
+    def result(self, handle: Any) -> GraspTable:
+        """Wait for a chunk's table."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Free the workers (idempotent)."""
+
+    def __enter__(self) -> Engine:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+class LocalEngine(Engine):
+    """Worker processes on this machine (:class:`concurrent.futures.ProcessPoolExecutor`); no server to start.
+
+    One worker evaluates in the calling process. More start with the ``forkserver`` context where the platform
+    has it (the server imports egws once and forks each worker from it), else ``spawn``; never ``fork``, which
+    would copy the parent's threads and solver state. Each worker builds its analyzer once (process initializer).
+
+    Parameters
+    ----------
+    workers
+        Worker processes (``None``: one per CPU).
+    address, timeout
+        Accepted for a uniform signature; an address is refused (it is for :class:`RayEngine`).
+    context
+        ``"forkserver"`` or ``"spawn"`` (``None``: forkserver where available).
+    """
+
+    name = "local"
+
+    def __init__(
+        self,
+        workers: int | None = None,
+        address: str | None = None,
+        timeout: float = DEFAULT_TIMEOUT,
+        context: str | None = None,
+    ) -> None:
+        super().__init__(workers)
+        if address:
+            raise InvalidInput(f"an address is for the ray engine, not the local one (got {address!r})")
+        methods = multiprocessing.get_all_start_methods()
+        self.context = context or ("forkserver" if "forkserver" in methods else "spawn")
+        if self.context not in ("forkserver", "spawn") or self.context not in methods:
+            raise InvalidInput(f"context must be forkserver or spawn (available here: {', '.join(methods)})")
+        self._pool: Executor | None = None
+
+    def submit(self, spec: AnalyzerSpec, chunk: list[Candidate]) -> Any:
+        """Run in this process (one worker) or hand the chunk to the pool."""
+        if self.workers == 1:
+            return evaluate_chunk(spec, chunk)
+        if self._pool is None:
+            ctx = multiprocessing.get_context(self.context)
+            if self.context == "forkserver":
+                ctx.set_forkserver_preload(["egws.planning.evaluate"])
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=warm_up, initargs=(spec,))
+        return self._pool.submit(evaluate_chunk, spec, chunk)
+
+    def result(self, handle: Any) -> GraspTable:
+        """The table itself, or the future's result."""
+        if not isinstance(handle, Future):
+            return handle
+        try:
+            table: GraspTable = handle.result()
+        except BrokenProcessPool as exn:
+            raise EgwsError(
+                "a worker process died (out of memory, or a script that starts workers outside "
+                "`if __name__ == '__main__':`)"
+            ) from exn
+        return table
+
+    def close(self) -> None:
+        """Shut the pool down, cancelling chunks not started."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class RayEngine(Engine):
+    """The same chunks as Ray tasks, on an existing cluster or on a local one bound to 127.0.0.1.
+
+    Parameters
+    ----------
+    workers
+        CPUs of the local instance and chunks in flight (``None``: one per CPU).
+    address
+        An existing cluster (``host:port`` of its GCS, or ``ray://host:port`` for Ray Client); ``None`` starts
+        a local instance on the loopback interface, without dashboard, and stops it on :meth:`close`.
+    timeout
+        Seconds the address has to accept a TCP connection.
+
+    Raises
+    ------
+    EngineUnavailable
+        Ray is not installed, or nothing answers at ``address`` within ``timeout``.
+    """
+
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None, timeout: float = DEFAULT_TIMEOUT):
+        super().__init__(workers)
+        self._ray = import_ray()
+        self._started = False
+        if not self._ray.is_initialized():
+            if address:
+                check_address(address, timeout)
+                self._ray.init(address=address, log_to_driver=False)
+            else:
+                self._ray.init(
+                    address="local",
+                    num_cpus=self.workers,
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                    object_store_memory=80 * 1024**2,
+                    log_to_driver=False,
+                )
+            self._started = True
+        self._task = self._ray.remote(num_cpus=1)(evaluate_chunk)
+
+    def submit(self, spec: AnalyzerSpec, chunk: list[Candidate]) -> Any:
+        """Submit one Ray task."""
+        return self._task.remote(spec, chunk)
+
+    def result(self, handle: Any) -> GraspTable:
+        """``ray.get`` of the task, its failure re-raised as an :class:`EgwsError`."""
+        try:
+            return self._ray.get(handle)
+        except self._ray.exceptions.RayError as exn:
+            raise EgwsError(f"a Ray task failed: {str(exn).splitlines()[0]}") from exn
+
+    def close(self) -> None:
+        """Stop the local instance this engine started."""
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+
+
+def import_ray() -> Any:
+    """The ray module, imported on first use."""
+    try:
+        import ray
+    except ImportError as exn:
+        raise EngineUnavailable("the ray engine needs Ray: pip install 'ray[default]'") from exn
+    return ray
+
+
+def check_address(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
+    """Raise :class:`EngineUnavailable` unless ``host:port`` (or ``ray://host:port``) accepts a TCP connection."""
+    if address == "auto":
+        return
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError as exn:
+        raise InvalidInput(f"Ray address must be host:port, got {address!r}") from exn
+    if not host or port is None:
+        raise InvalidInput(f"Ray address must be host:port, got {address!r}")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exn:
+        raise EngineUnavailable(f"no Ray cluster answers at {address} within {timeout:g} s ({exn})") from exn
+
+
+#: Engines by name; ``make_engine`` builds one.
+ENGINES: dict[str, Callable[..., Engine]] = {"local": LocalEngine, "ray": RayEngine}
+
+
+def make_engine(
+    name: str = "local", workers: int | None = None, address: str | None = None, timeout: float = DEFAULT_TIMEOUT
+) -> Engine:
+    """The engine called ``name`` (:data:`ENGINES`) with ``workers`` processes.
+
+    Raises
+    ------
+    InvalidInput
+        An unknown engine, or an address for an engine that does not take one.
+    EngineUnavailable
+        See :class:`RayEngine`.
+    """
+    if name not in ENGINES:
+        raise InvalidInput(f"unknown engine {name!r}; available: {', '.join(ENGINES)}")
+    return ENGINES[name](workers=workers, address=address, timeout=timeout)
+
+
+def chunk_size(count: int, workers: int, largest: int = 64) -> int:
+    """Candidates per chunk: about four chunks per worker, between 1 and ``largest``."""
+    return max(1, min(largest, math.ceil(count / (4 * workers))))

@@ -1,0 +1,139 @@
+r"""Candidate sampling: approach directions evenly over the sphere, rolls, standoffs and lateral offsets.
+
+Directions come from a Fibonacci sphere turned by a random rotation drawn from the seed, so every seed gives an
+even cover and different seeds give different covers. Candidate :math:`k` of preshape :math:`p` draws its roll,
+standoff and offset from its own generator seeded with ``(seed, p, k)``: the same arguments give the same
+candidates on every machine, and any slice of them can be made alone (a dataset makes them chunk by chunk).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..contacts import tangent_basis
+from ..exceptions import InvalidInput
+from ..validation import check_count
+from .candidates import DEFAULT_STANDOFF, Candidate
+
+#: The golden angle [rad], the azimuth step of the Fibonacci sphere.
+GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def fibonacci_sphere(count: int, indices: np.ndarray | None = None) -> np.ndarray:
+    r"""Unit vectors spread evenly over the sphere (a Fibonacci lattice of ``count`` points).
+
+    Point :math:`i` has height :math:`z_i = 1 - (2i + 1)/n` and azimuth :math:`\phi_i = i\,\gamma` with the golden
+    angle :math:`\gamma = \pi (3 - \sqrt 5)`: the heights split the sphere into bands of equal area (Archimedes)
+    and the irrational azimuth step keeps neighbours about :math:`\sqrt{4\pi / n}` apart.
+
+    Parameters
+    ----------
+    count
+        Number of points :math:`n \ge 1` of the lattice.
+    indices
+        Which points :math:`i \in [0, n)` to return (default all, in order).
+
+    Returns
+    -------
+    numpy.ndarray
+        Unit vectors, shape (len(indices), 3).
+    """
+    n = check_count(count, "count")
+    i = np.arange(n, dtype=float) if indices is None else np.asarray(indices, dtype=float)
+    z = 1.0 - (2.0 * i + 1.0) / n
+    r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
+    phi = i * GOLDEN_ANGLE
+    return np.column_stack((r * np.cos(phi), r * np.sin(phi), z))
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A rotation matrix drawn uniformly from SO(3) (a unit quaternion from four normal deviates), shape (3, 3)."""
+    q = rng.standard_normal(4)
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def sample_candidates(
+    count: int,
+    preshapes: Sequence[str] = ("spherical",),
+    *,
+    seed: int = 0,
+    standoff: tuple[float, float] = (DEFAULT_STANDOFF, DEFAULT_STANDOFF),
+    max_offset: float = 0.0,
+    start: int = 0,
+    stop: int | None = None,
+) -> tuple[Candidate, ...]:
+    r"""``count`` candidates per preshape: approaches over the sphere, random rolls, standoffs and offsets.
+
+    For preshape :math:`p` the approach directions are the :func:`fibonacci_sphere` of ``count`` points turned by
+    the :func:`random_rotation` of the generator seeded with ``(seed, p)``. Candidate :math:`k` gets, from the
+    generator seeded with ``(seed, p, k)``, a roll :math:`\rho \sim U[0, 2\pi)`, a standoff
+    :math:`\epsilon \sim U[\epsilon_0, \epsilon_1]` and a lateral offset uniform over the disc of radius
+    :math:`r_{\max}` = ``max_offset`` in the plane normal to its approach :math:`a`:
+    :math:`o = r (\cos\theta\, t_1 + \sin\theta\, t_2)`, :math:`r = r_{\max}\sqrt{u}`, :math:`\theta \sim U[0, 2\pi)`,
+    :math:`(t_1, t_2)` the tangents of :func:`egws.contacts.tangent_basis`.
+
+    Parameters
+    ----------
+    count
+        Candidates per preshape, >= 1.
+    preshapes
+        Preshape names, at least one.
+    seed
+        Seed (an integer >= 0); the result depends only on the arguments.
+    standoff
+        Range :math:`[\epsilon_0, \epsilon_1]` [m] of the gap between hand and object at the start pose.
+    max_offset
+        Radius :math:`r_{\max}` [m] of the disc of lateral offsets (0: every approach line goes through the centre
+        of mass).
+    start, stop
+        Slice of the ``count * len(preshapes)`` candidates to make (default all): the same candidates as the
+        slice of the whole tuple.
+
+    Returns
+    -------
+    tuple of Candidate
+        Preshape by preshape, then in lattice order.
+
+    Raises
+    ------
+    InvalidInput
+        ``count`` < 1, no preshape, a negative seed, a bad standoff range or a negative offset radius.
+    """
+    n = check_count(count, "count")
+    names = tuple(preshapes)
+    if not names:
+        raise InvalidInput("preshapes must name at least one preshape")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InvalidInput(f"seed must be an integer >= 0, got {seed!r}")
+    lo, hi = (float(x) for x in standoff)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0.0 or hi < lo:
+        raise InvalidInput(f"standoff must be a range 0 <= low <= high [m], got {standoff!r}")
+    radius = float(max_offset)
+    if not math.isfinite(radius) or radius < 0.0:
+        raise InvalidInput(f"max_offset must be finite and >= 0 [m], got {max_offset!r}")
+    total = n * len(names)
+    first, last, _ = slice(start, stop).indices(total)
+    out: list[Candidate] = []
+    for p in range(first // n, (last - 1) // n + 1 if last > first else first // n):
+        k0, k1 = max(first - p * n, 0), min(last - p * n, n)
+        rotation = random_rotation(np.random.default_rng((int(seed), p)))
+        directions = fibonacci_sphere(n, np.arange(k0, k1)) @ rotation.T
+        for k, a in zip(range(k0, k1), directions, strict=True):
+            roll, gap, u, theta = np.random.default_rng((int(seed), p, k)).random(4)
+            offset = (0.0, 0.0, 0.0)
+            if radius > 0.0:
+                t1, t2 = tangent_basis(a)
+                angle = 2.0 * math.pi * theta
+                offset = tuple(radius * math.sqrt(u) * (math.cos(angle) * t1 + math.sin(angle) * t2))
+            out.append(Candidate(names[p], tuple(a), 2.0 * math.pi * roll, offset, lo + (hi - lo) * gap))
+    return tuple(out)
