@@ -1,4 +1,5 @@
-"""The egws command line: demo and quality output (table and JSON), and one-line errors for bad input."""
+"""The egws command line: demo and quality output (table and JSON), one-line errors for bad input, and options
+typed the way people type them (negative vectors, URDF hands and their frames, torque limits)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,10 @@ import pytest
 import trimesh
 
 from egws import grasp_quality
-from egws.cli import DEMO_CONTACTS, main, read_contacts
+from egws.cli import build_parser, main
+from egws.cli.common import join_negative_values, load_hand, value_options
+from egws.io import DEMO_CONTACTS, read_contacts
+from egws.io import write_contacts as save_contacts
 from egws.objects import object_path
 
 RESULT_KEYS = {
@@ -266,3 +270,138 @@ def test_demo_plot_writes_a_png(tmp_path: Path, capsys) -> None:
     target = tmp_path / "demo.png"
     code, _ = run(["demo", "--plot", str(target)])
     assert code == 0 and target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_contacts_file_round_trip(tmp_path: Path) -> None:
+    contacts = read_contacts(DEMO_CONTACTS)
+    again = read_contacts(save_contacts(tmp_path / "again.json", contacts))
+    assert [c.to_dict() for c in again] == [c.to_dict() for c in contacts]
+    assert main(["quality", "--mesh", str(object_path("box")), "--contacts", str(tmp_path / "again.json")]) == 0
+
+
+def test_python_dash_m_egws_works_like_egws() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "egws", "demo", "--json"], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["q"] == pytest.approx(run_json(["demo", "--json"])["q"], rel=1e-12)
+
+
+def test_help_lists_every_command_and_each_hands_preshapes(capsys) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in ("quality", "demo", "evaluate", "render", "reproduce"))
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--help"])
+    text = capsys.readouterr().out
+    assert "preshapes: pinch, spherical, cylindrical, flexion" in text  # the Barrett
+    assert "--palm-frame" in text and "--tip-frames" in text and "urdf|TAU" in text
+
+
+# --- options typed as people type them ------------------------------------------------------------------------
+
+
+def test_negative_vector_values_are_joined_to_their_option() -> None:
+    options = value_options(build_parser(["evaluate"]))
+    assert {"--approach", "--offset", "--gravity", "--pose", "--roll"} <= options and "--json" not in options
+    argv = ["evaluate", "--approach", "-1,0,0", "--offset", "-.01,0,0", "--roll", "-30", "--json", "--", "-1"]
+    assert join_negative_values(argv, options) == [
+        "evaluate",
+        "--approach=-1,0,0",
+        "--offset=-.01,0,0",
+        "--roll=-30",
+        "--json",
+        "--",
+        "-1",
+    ]
+
+
+def test_negative_vectors_parse_as_typed() -> None:
+    """``--offset -0.01,0,0 --gravity -1,0,0`` failed with 'expected one argument'; typed with '=' it worked."""
+    base = ["evaluate", "--object", "box", "--grasp", "pinch", "--roll", "90", "--json"]
+    typed = run_json([*base, "--offset", "-0.01,0,0", "--gravity", "-1,0,0", "--approach", "-0,0,-1"])
+    joined = run_json([*base, "--offset=-0.01,0,0", "--gravity=-1,0,0"])
+    assert typed["gravity_direction"] == [-1.0, 0.0, 0.0]
+    assert typed["q"] == pytest.approx(joined["q"], rel=1e-12) and typed["q"] > 0.0
+    np.testing.assert_allclose(typed["hand_pose"], joined["hand_pose"], atol=1e-12)
+
+
+def test_approach_from_minus_x_parses_as_typed() -> None:
+    data = run_json(["evaluate", "--object", "cylinder", "--grasp", "spherical", "--approach", "-1,0,0", "--json"])
+    pose = np.asarray(data["hand_pose"])
+    np.testing.assert_allclose(pose[:3, 2], [-1.0, 0.0, 0.0], atol=1e-12)  # the palm's z axis is the approach
+    assert pose[0, 3] > 0.03  # the palm starts on the +x side of the cylinder and moves toward -x
+
+
+def test_missing_urdf_is_named_in_the_users_words(tmp_path: Path, capsys) -> None:
+    missing = tmp_path / "hands" / "my_hand.urdf"
+    code, _ = run(["evaluate", "--object", "box", "--grasp", "flexion", "--hand", str(missing)])
+    assert code == 2
+    assert one_error_line(capsys).startswith(f"egws: error: URDF file not found: {missing}")
+    code, _ = run(["evaluate", "--object", "box", "--grasp", "flexion", "--hand", "shadow"])
+    assert code == 2 and "unknown hand 'shadow'" in one_error_line(capsys)
+
+
+def _hand(argv: list[str]):
+    args = build_parser(["evaluate"]).parse_args(["evaluate", "--object", "box", "--grasp", "flexion", *argv])
+    return load_hand(args)
+
+
+def test_urdf_hand_palm_and_tip_frames(capsys) -> None:
+    """The Allegro URDF of example-robot-data has no frame 'palm': --palm-frame names its palm, and a wrong name
+    gives one line that lists the frames there are."""
+    from egws.hand.allegro import ALLEGRO_RIGHT_TIP_FRAMES, allegro_urdf_path
+
+    urdf = str(allegro_urdf_path())
+    hand = _hand(["--hand", urdf, "--palm-frame", "palm_link", "--tip-frames", ",".join(ALLEGRO_RIGHT_TIP_FRAMES[:2])])
+    assert hand.palm_frame == "palm_link" and [f.tip_frame for f in hand.fingers] == list(ALLEGRO_RIGHT_TIP_FRAMES[:2])
+    code, _ = run(["evaluate", "--object", "box", "--grasp", "flexion", "--hand", urdf, "--palm-frame", "palm"])
+    assert code == 2
+    line = one_error_line(capsys)
+    assert "'palm' is not in the model; available: " in line and "link_3.0_tip" in line
+
+
+def test_torque_limit_defaults_to_each_hands_own() -> None:
+    """The Barrett gets the paper's 1 N*m; the Allegro keeps its URDF's 15 N*m unless told (urdf or a value)."""
+    np.testing.assert_allclose(_hand([]).tau_max, 1.0)
+    allegro = _hand(["--hand", "allegro"])
+    assert np.all(allegro.tau_max > 1.0)
+    np.testing.assert_allclose(_hand(["--hand", "allegro", "--torque-limit", "urdf"]).tau_max, allegro.tau_max)
+    np.testing.assert_allclose(_hand(["--hand", "allegro", "--torque-limit", "0.5"]).tau_max, 0.5)
+    np.testing.assert_allclose(_hand(["--torque-limit", "2"]).tau_max, 2.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [("-1", "--torque-limit must be finite and > 0 [N*m], got -1.0"), ("lots", "must be 'urdf' or a torque")],
+)
+def test_bad_torque_limit(capsys, value: str, message: str) -> None:
+    code, _ = run(["evaluate", "--object", "box", "--grasp", "pinch", "--torque-limit", value])
+    assert code == 2 and message in one_error_line(capsys)
+
+
+def test_q_zero_table_names_no_weakest_facet(tmp_path: Path) -> None:
+    """Two opposed contacts on the box resist no torque about their line: Q = 0 and no facet is the weakest (the
+    table used to say 'facet 400 (tied with 799 more)')."""
+    path = write_contacts(
+        tmp_path,
+        {
+            "contacts": [
+                {"position": [0.03, 0, 0], "normal": [-1, 0, 0], "friction": 0.5, "max_force": 2.0},
+                {"position": [-0.03, 0, 0], "normal": [1, 0, 0], "friction": 0.5, "max_force": 2.0},
+            ]
+        },
+    )
+    code, text = run(["quality", "--mesh", str(object_path("box")), "--contacts", str(path)])
+    assert code == 0
+    assert "weakest facet   none: Q = 0" in text and "tied with" not in text and "direction" not in text
+
+
+def test_reproduce_ends_with_why_its_values_differ() -> None:
+    code, text = run(["reproduce"])
+    assert code == 0
+    last = text.strip().splitlines()[-1]
+    assert "does not publish" in last and "geometry" in last and "poses" in last and "friction" in last
+    assert "differ" in last

@@ -13,7 +13,7 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 import numpy as np
 
@@ -47,7 +47,22 @@ class Command:
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose usage errors are one line that points to ``egws --help``."""
+    """An argument parser whose usage errors are one line that points to ``egws --help``.
+
+    ``help_sections`` holds functions that return text for the end of ``--help``; they run only when the help is
+    shown (listing the hands' preshapes loads the hands, which parsing a command line does not need).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+        self.help_sections: list[Callable[[], str]] = []
+
+    def format_help(self) -> str:
+        """The help, with the text of :attr:`help_sections` as its epilog."""
+        if self.help_sections:
+            self.epilog = "\n\n".join(section() for section in self.help_sections)
+        return super().format_help()
 
     def error(self, message: str) -> NoReturn:
         """Exit with status 2 and one line on stderr."""
@@ -183,38 +198,89 @@ def object_path(name: str) -> Path:
 
 
 def add_hand_options(parser: argparse.ArgumentParser) -> None:
-    """``--hand`` and ``--torque-limit``: which hand closes, and its joint torque limits."""
+    """``--hand``, ``--torque-limit``, ``--palm-frame`` and ``--tip-frames``; ``--help`` lists the hands' preshapes."""
+    from ..hand.registry import HANDS
+
     group = parser.add_argument_group("hand options")
-    group.add_argument("--hand", default="barrett", help="barrett (default), allegro or a URDF file")
+    group.add_argument("--hand", default="barrett", help=f"{', '.join(HANDS)} or a URDF file (default barrett)")
     group.add_argument(
         "--torque-limit",
-        type=float,
-        default=1.0,
-        metavar="TAU",
-        help="torque limit of every joint [N*m] (default 1.0, the paper's)",
+        default=None,
+        metavar="urdf|TAU",
+        help="torque limit of every joint [N*m], or 'urdf' for the URDF's own limits "
+        "(default: the hand's: 1 N*m for the Barrett, as in the paper; the URDF's for the others)",
     )
+    group.add_argument(
+        "--palm-frame",
+        default=None,
+        metavar="FRAME",
+        help="frame the fingers start from (default: the hand's; for a URDF file 'palm', else its root link)",
+    )
+    group.add_argument(
+        "--tip-frames",
+        default=None,
+        metavar="F1,F2,...",
+        help="fingertip frames (default: the hand's; for a URDF file the frames whose names end in _tip)",
+    )
+    if isinstance(parser, Parser):
+        parser.help_sections.append(hands_help)
+
+
+def hands_help() -> str:
+    """The hands ``--hand`` knows, with each one's preshapes (``--grasp``)."""
+    from ..hand.registry import HANDS
+
+    lines = ["hands (--hand) and their preshapes (--grasp):"]
+    for name, spec in HANDS.items():
+        hand = spec.load(spec.default_torque_limit)
+        lines.append(f"  {name:12s} {spec.description}")
+        lines.append(f"  {'':12s} preshapes: {', '.join(hand.preshape_names)}")
+    lines.append(f"  {'URDF file':12s} preshapes: flexion")
+    return "\n".join(lines)
+
+
+def torque_limits(text: str | None) -> str | float:
+    """``--torque-limit``: ``"default"`` when not given, ``"urdf"``, or a finite torque > 0 [N*m]."""
+    if text is None:
+        return "default"
+    if text.strip().lower() == "urdf":
+        return "urdf"
+    try:
+        value = float(text)
+    except ValueError as exn:
+        raise CliError(f"--torque-limit must be 'urdf' or a torque [N*m], got {text!r}") from exn
+    if not np.isfinite(value) or value <= 0:
+        raise CliError(f"--torque-limit must be finite and > 0 [N*m], got {value}")
+    return value
 
 
 def load_hand(args: argparse.Namespace) -> Hand:
-    """The hand of ``--hand`` with the torque limits of ``--torque-limit``."""
-    from ..hand import Hand, allegro_right_hand, barrett_hand
+    """The hand of ``--hand`` with the limits of ``--torque-limit`` and the frames of ``--palm-frame``/``--tip-frames``.
 
-    torque_limit = args.torque_limit
-    if torque_limit is not None and (not np.isfinite(torque_limit) or torque_limit <= 0):
-        raise CliError(f"--torque-limit must be finite and > 0 [N*m], got {torque_limit}")
-    if args.hand == "barrett":
-        return barrett_hand(torque_limits=torque_limit)
-    if args.hand == "allegro":
-        return allegro_right_hand(torque_limits=torque_limit)
-    if not Path(args.hand).is_file():
-        raise CliError(f"--hand must be barrett, allegro or a URDF file, got {args.hand!r}")
-    return Hand.from_urdf(args.hand, torque_limit)
+    Raises
+    ------
+    CliError
+        ``--hand`` names no shipped hand and no existing file (``URDF file not found: PATH``), or a bad
+        ``--torque-limit``.
+    """
+    from ..hand.registry import HANDS
+    from ..hand.registry import load_hand as registry_load_hand
+
+    limits = torque_limits(args.torque_limit)
+    known = f"--hand must be {', '.join(HANDS)} or a URDF file"
+    if args.hand not in HANDS and not Path(args.hand).is_file():
+        path = Path(args.hand)
+        if path.suffix.lower() == ".urdf" or len(path.parts) > 1:
+            raise CliError(f"URDF file not found: {args.hand} ({known})")
+        raise CliError(f"unknown hand {args.hand!r}: {known}")
+    tips = None if args.tip_frames is None else [name.strip() for name in args.tip_frames.split(",") if name.strip()]
+    return registry_load_hand(args.hand, torque_limits=limits, palm_frame=args.palm_frame, tip_frames=tips)
 
 
 def add_grasp_options(parser: argparse.ArgumentParser) -> None:
     """The preshape and where the palm starts: ``--grasp``, ``--approach``, ``--roll``, ``--offset``, ``--pose``."""
     group = parser.add_argument_group("grasp options")
-    group.add_argument("--grasp", required=True, help="preshape: pinch, spherical, cylindrical or flexion")
+    group.add_argument("--grasp", required=True, help="preshape of the hand (the list at the end of --help)")
     add_vector_option(
         group,
         "--approach",
