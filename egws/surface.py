@@ -260,8 +260,7 @@ def closest_points(obj: ObjectModel, points: Any) -> SurfacePoints:
     edges = near_edge.sum(axis=1)
     corner = surf.angles[facet, np.argmax(bary, axis=1)]
     weight = np.where(edges == 0, 2.0 * math.pi, np.where(edges == 1, math.pi, corner)) * meets
-    pseudo = np.zeros_like(p)
-    np.add.at(pseudo, row, weight[:, None] * surf.normals[facet])
+    pseudo = np.add.reduceat(weight[:, None] * surf.normals[facet], starts, axis=0)  # rows are sorted
     norm = np.linalg.norm(pseudo, axis=1)
     unit = np.divide(pseudo, norm[:, None], out=np.zeros_like(pseudo), where=norm[:, None] > TOL.zero_norm)
     best = np.flatnonzero(dist == nearest[row])
