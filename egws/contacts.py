@@ -15,6 +15,7 @@ apply there, ``max_force`` (the paper's :math:`f_{c,\max}`).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -22,8 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from .arrays import FloatArray, as_vector, frozen, skew
-from .exceptions import InvalidContact
+from .arrays import FloatArray, frozen, skew
+from .exceptions import EgwsWarning, InvalidContact
+from .tolerances import TOL
+from .validation import as_vector, check_cone_edges, positive_scalar, unit_vector
 
 
 def tangent_basis(normal: FloatArray, tangent: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
@@ -47,7 +50,7 @@ def tangent_basis(normal: FloatArray, tangent: FloatArray | None = None) -> tupl
         axis = tangent
     t1 = axis - float(axis @ normal) * normal
     norm = float(np.linalg.norm(t1))
-    if norm < 1e-9:
+    if norm < TOL.parallel:
         raise InvalidContact(f"tangent must not be parallel to the normal, got tangent {axis.tolist()}")
     t1 = t1 / norm
     t2 = skew(normal) @ t1  # normal x t1 (np.cross costs more than the rest of this function for one vector)
@@ -90,13 +93,9 @@ class Contact:
 
     def __post_init__(self) -> None:
         position = as_vector(self.position, "position")
-        normal = as_vector(self.normal, "normal")
-        length = float(np.linalg.norm(normal))
-        if length < 1e-12:
-            raise InvalidContact(f"normal must be a non-zero vector, got {normal.tolist()}")
-        normal = normal / length
+        normal = unit_vector(self.normal, "normal")
         friction = check_friction(self.friction)
-        max_force = _positive_scalar(self.max_force, "max_force", allow_zero=False, largest=MAX_FORCE)
+        max_force = positive_scalar(self.max_force, "max_force", InvalidContact, largest=MAX_FORCE)
         if self.link is not None and not isinstance(self.link, str):
             raise InvalidContact(f"link must be a string or None, got {self.link!r}")
         tangent = None if self.tangent is None else frozen(as_vector(self.tangent, "tangent"))
@@ -147,8 +146,7 @@ class Contact:
         every edge has normal component ``max_force`` and lies on the Coulomb cone, so the pyramid is inscribed
         in it. With :math:`\mu = 0` all edges coincide with :math:`f_{c,\max} n`.
         """
-        if not isinstance(edges, int | np.integer) or edges < 3:
-            raise InvalidContact(f"cone_edges must be an integer >= 3, got {edges!r}")
+        edges = check_cone_edges(edges, InvalidContact)
         t1, t2 = self.frame()
         theta = 2.0 * np.pi * np.arange(edges) / edges
         tangential = np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2
@@ -200,23 +198,26 @@ class Contact:
 MAX_FRICTION = 1e3
 MAX_FORCE = 1e9
 
-
-def _positive_scalar(value: Any, name: str, *, allow_zero: bool, largest: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InvalidContact(f"{name} must be a number, got {value!r}")
-    number = float(value)
-    bound_ok = number >= 0.0 if allow_zero else number > 0.0
-    if not np.isfinite(number) or not bound_ok:
-        expected = ">= 0" if allow_zero else "> 0"
-        raise InvalidContact(f"{name} must be finite and {expected}, got {number!r}")
-    if number > largest:
-        raise InvalidContact(f"{name} must be at most {largest:g}, got {number!r}")
-    return number
+#: Largest plausible Coulomb coefficient (dimensionless): rubber on rough surfaces reaches about 1 to 2; above it
+#: :func:`check_friction` warns (a coefficient of 100 gives Q = 526 N with 25 N fingers).
+PLAUSIBLE_FRICTION = 2.0
 
 
 def check_friction(value: Any) -> float:
-    r"""Return a Coulomb coefficient :math:`\mu \ge 0` as a float, or raise :class:`InvalidContact`."""
-    return _positive_scalar(value, "friction", allow_zero=True, largest=MAX_FRICTION)
+    r"""Return a Coulomb coefficient :math:`\mu \ge 0` as a float, or raise :class:`InvalidContact`.
+
+    Above :data:`MAX_FRICTION` it is an error; above :data:`PLAUSIBLE_FRICTION` an
+    :class:`~egws.exceptions.EgwsWarning`.
+    """
+    mu = positive_scalar(value, "friction", InvalidContact, allow_zero=True, largest=MAX_FRICTION)
+    if mu > PLAUSIBLE_FRICTION:
+        warnings.warn(
+            f"friction {mu:g} is above any plausible Coulomb coefficient ({PLAUSIBLE_FRICTION:g}); "
+            "Q grows with it without bound",
+            EgwsWarning,
+            stacklevel=3,
+        )
+    return mu
 
 
 def check_contacts(contacts: Sequence[Contact]) -> tuple[Contact, ...]:

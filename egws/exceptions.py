@@ -56,13 +56,41 @@ class SolverFailed(EgwsError):
         Which problem failed (for example ``"ray LP"``).
     status
         The status reported by cvxpy / the solver (for example ``"infeasible_inaccurate"``).
+    detail
+        The solver's own message, if any.
+    backend
+        The backend that built the problem (``"lp"``, ``"conic"``...), or ``None``.
+    variables, constraints
+        Size of the problem: scalar variables and scalar constraints, or ``None`` when unknown.
     """
 
-    def __init__(self, problem: str, status: str, detail: str = "") -> None:
+    def __init__(
+        self,
+        problem: str,
+        status: str,
+        detail: str = "",
+        *,
+        backend: str | None = None,
+        variables: int | None = None,
+        constraints: int | None = None,
+    ) -> None:
         self.problem = problem
         self.status = status
+        self.detail = detail
+        self.backend = backend
+        self.variables = variables
+        self.constraints = constraints
         msg = f"{problem}: solver returned status {status!r}"
+        context = [] if backend is None else [f"backend {backend!r}"]
+        if variables is not None and constraints is not None:
+            context.append(f"{variables} variables, {constraints} constraints")
+        if context:
+            msg += f" [{'; '.join(context)}]"
         super().__init__(msg + (f" ({detail})" if detail else ""))
+
+
+class ProblemTooLarge(InvalidInput):
+    """A hull or a conic program would be too large to build; the message names the cheaper option."""
 
 
 class EgwsWarning(UserWarning):

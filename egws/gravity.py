@@ -29,9 +29,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .arrays import FloatArray, finite_or_none, frozen, unit_vector
-from .backends import scales_conic
+from .backends import BACKENDS
 from .exceptions import InvalidInput
-from .gws import ForceLimits, GraspWrenchSpace
+from .gws import GraspWrenchSpace
+from .limits import ForceLimits
+from .tolerances import TOL
+from .validation import check_choice, positive_scalar
 
 #: Standard gravity [m/s^2].
 STANDARD_GRAVITY = 9.80665
@@ -95,13 +98,7 @@ def check_direction(direction: ArrayLike, name: str = "gravity direction") -> Fl
 
 def check_mass(mass: float | None) -> float | None:
     """``mass`` [kg] as a float (or ``None``); anything but a finite positive number raises InvalidInput."""
-    if mass is None:
-        return None
-    if isinstance(mass, bool) or not isinstance(mass, int | float | np.integer | np.floating):
-        raise InvalidInput(f"mass must be a number [kg], got {mass!r}")
-    if not np.isfinite(mass) or mass <= 0:
-        raise InvalidInput(f"mass must be finite and > 0 [kg], got {mass!r}")
-    return float(mass)
+    return None if mass is None else positive_scalar(mass, "mass", unit="kg")
 
 
 def gravity_load(
@@ -127,10 +124,10 @@ def gravity_load(
     gravity
         Gravitational acceleration [m/s^2].
     method
-        ``"hull"`` (the linearised GWS) or ``"conic"`` (exact cones for the given direction; the worst direction
-        always comes from the hull's H-representation).
+        A backend of :data:`~egws.backends.BACKENDS`: ``"hull"`` or ``"lp"`` (the linearised GWS) or ``"conic"``
+        (exact cones for the given direction); the worst direction always comes from the hull's H-representation.
     limits
-        Linear force limits for ``method="conic"`` (the coupled joint torques of :func:`egws.bounds.coupled_limits`);
+        Linear force limits for ``method="conic"`` (the coupled joint torques of :func:`egws.limits.coupled_limits`);
         default those of the GWS's aggregation.
     worst
         Also compute the worst direction (needs the GWS hull, costly for ``"linf"`` with many contacts); when
@@ -144,18 +141,12 @@ def gravity_load(
         Qhull failed on the GWS.
     """
     g_hat = check_direction(direction)
-    if not np.isfinite(gravity) or gravity <= 0:
-        raise InvalidInput(f"gravity must be finite and > 0 [m/s^2], got {gravity!r}")
+    gravity = positive_scalar(gravity, "gravity", unit="m/s^2")
     mass = check_mass(mass)
-    if limits is not None and method != "conic":
-        raise InvalidInput(f"force limits need method='conic', got method={method!r}")
-    if method not in ("hull", "conic"):
-        raise InvalidInput(f"method must be 'hull' or 'conic' for the gravity load, got {method!r}")
+    backend = BACKENDS[check_choice(method, "method", BACKENDS)]
+    backend.check_limits(limits)
     W = gws.scale(gravity_wrench(g_hat)[None, :])
-    if method == "hull":
-        scale = float(gws.polytope.scales(-W)[0])
-    else:
-        scale = float(scales_conic(gws, W, limits=limits)[0])
+    scale = float(backend.scales(gws, W, limits)[0])
     worst_scale, worst_direction = zero_torque_inscribed_radius(gws) if worst else (float("nan"), None)
     allowable = scale / gravity
     return GravityResult(
@@ -188,7 +179,7 @@ def zero_torque_inscribed_radius(gws: GraspWrenchSpace) -> tuple[float, FloatArr
         return 0.0, None
     A_f = np.asarray(polytope.A)[:, :3]
     norms = np.linalg.norm(A_f, axis=1)
-    bounding = norms > 1e-12
+    bounding = norms > TOL.zero_norm
     if not bounding.any():
         return float("inf"), None
     ratios = np.asarray(polytope.b)[bounding] / norms[bounding]

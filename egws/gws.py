@@ -27,25 +27,56 @@ import numpy as np
 
 from .arrays import FloatArray, frozen
 from .contacts import Contact, contact_wrench_maps
-from .exceptions import InvalidInput
+from .exceptions import ProblemTooLarge
+from .limits import AGGREGATION_LIMITS, ForceLimits
 from .polytope import Polytope, compute_polytope, minkowski_sum
+from .validation import check_choice, check_length
+
+__all__ = [
+    "AGGREGATIONS",
+    "MAX_LINF_SUMS",
+    "Aggregation",
+    "ForceLimits",
+    "GraspWrenchSpace",
+    "check_aggregation",
+    "linf_hull_sums",
+    "torque_scaling",
+]
 
 Aggregation = Literal["l1", "linf"]
-AGGREGATIONS: tuple[str, ...] = ("l1", "linf")
+AGGREGATIONS: tuple[str, ...] = tuple(AGGREGATION_LIMITS)
+
+#: Largest number of vertex sums :math:`\prod_i (M_i + 1)` of a linf Minkowski hull that egws builds. Measured on
+#: random grasps: 729 sums (3 contacts, M = 8) take 1.2 s and 0.3 GB, 2197 sums 12 s and 0.5 GB, and 6561 (4
+#: contacts, M = 8) 40 s and 8.6 GB; the hull has roughly 10 to 20 facets per sum.
+MAX_LINF_SUMS = 1500
 
 
 def check_aggregation(gws: str) -> Aggregation:
     """Return ``gws`` if it names an aggregation, else raise :class:`~egws.exceptions.InvalidInput`."""
-    if gws not in AGGREGATIONS:
-        raise InvalidInput(f"gws must be one of {', '.join(AGGREGATIONS)}, got {gws!r}")
-    return gws  # type: ignore[return-value]
+    return check_choice(gws, "gws", AGGREGATIONS)  # type: ignore[return-value]
 
 
 def torque_scaling(length: float) -> FloatArray:
     r"""Diagonal of :math:`D_L = \mathrm{diag}(1, 1, 1, 1/L, 1/L, 1/L)`, shape (6,)."""
-    if not np.isfinite(length) or length <= 0.0:
-        raise InvalidInput(f"torque_length must be a finite length > 0 [m], got {length!r}")
+    length = check_length(length)
     return np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+
+
+def linf_hull_sums(edges: FloatArray) -> int:
+    r"""Number of vertex sums :math:`\prod_i |\{0\} \cup \text{edges}_i|` of the linf set of the edge wrenches.
+
+    ``edges`` has shape (k, M, 6); coincident edges (a frictionless contact's) count once, so the number is
+    :math:`(M + 1)^k` with friction and :math:`2^k` without. It bounds the vertex count of the Minkowski sum and
+    sets the cost of its hull (see :data:`MAX_LINF_SUMS`).
+    """
+    E = np.asarray(edges, dtype=float)
+    scale = float(np.abs(E).max()) if E.size else 1.0
+    sums = 1
+    for pyramid in E:
+        points = np.vstack([np.zeros((1, E.shape[2])), pyramid]) / (scale if scale > 0.0 else 1.0)
+        sums *= len(np.unique(np.round(points, 9), axis=0))
+    return sums
 
 
 @dataclass(frozen=True)
@@ -100,13 +131,52 @@ class GraspWrenchSpace:
         """
         return compute_polytope(self.edges.reshape(-1, 6))
 
+    def check_hull_size(self) -> None:
+        """Raise :class:`~egws.exceptions.ProblemTooLarge` if the hull of this set would be too costly to build.
+
+        Only the linf Minkowski sum can be: its vertex sums grow as :math:`(M + 1)^k` (:func:`linf_hull_sums`,
+        :data:`MAX_LINF_SUMS`).
+        """
+        if self.aggregation == "l1":
+            return
+        k = len(self.contacts)
+        sums = linf_hull_sums(self.edges)
+        if sums > MAX_LINF_SUMS:
+            raise ProblemTooLarge(
+                f"gws='linf' with {k} contacts and {self.cone_edges} cone edges would build a Minkowski hull of "
+                f"{sums} vertex sums (roughly {10 * sums:.0e} to {20 * sums:.0e} facets; egws builds at most "
+                f"{MAX_LINF_SUMS} sums); use method='conic' or 'lp' with metrics=False, fewer cone_edges, or gws='l1'"
+            )
+
+    @cached_property
+    def frame_wrenches(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Torque-scaled wrenches of a unit force along each contact's normal, t1 and t2, each of shape (k, 6)."""
+        maps = contact_wrench_maps(self.contacts, self.reference) * torque_scaling(self.torque_length)[None, :, None]
+        frames = [c.frame() for c in self.contacts]
+        Gn = np.stack([maps[i] @ c.normal for i, c in enumerate(self.contacts)])
+        Gt1 = np.stack([maps[i] @ frame[0] for i, frame in enumerate(frames)])
+        Gt2 = np.stack([maps[i] @ frame[1] for i, frame in enumerate(frames)])
+        return frozen(Gn), frozen(Gt1), frozen(Gt2)
+
+    def limits(self) -> ForceLimits:
+        """The linear force limits of this set's aggregation (for the exact-cone backend)."""
+        return ForceLimits.of(self.aggregation, self.contacts)
+
     @cached_property
     def polytope(self) -> Polytope:
-        """H-representation of the set (Qhull); may raise :class:`~egws.polytope.DegenerateHull`.
+        """H-representation of the set (Qhull).
 
         For ``"linf"`` all contacts but the last are summed with pairwise vertex reduction; the last sum is handed
         to Qhull unreduced, since the hull that reduces it is the one wanted.
+
+        Raises
+        ------
+        ProblemTooLarge
+            The linf hull would be too large (:meth:`check_hull_size`), checked before anything is built.
+        DegenerateHull
+            Qhull failed.
         """
+        self.check_hull_size()
         if self.aggregation == "l1":
             return self.closure_polytope
         pyramids = [np.vstack([np.zeros((1, 6)), e]) for e in self.edges]
@@ -116,61 +186,3 @@ class GraspWrenchSpace:
     def scale(self, wrenches: FloatArray) -> FloatArray:
         """Torque-scaled copies of ``wrenches`` [N; N*m], shape (N, 6)."""
         return np.asarray(wrenches) * torque_scaling(self.torque_length)
-
-
-@dataclass(frozen=True)
-class ForceLimits:
-    r"""Linear limits on the contact forces of an exact-cone wrench set.
-
-    With each contact force written in its frame, :math:`f_i = f_{n,i} n_i + f_{1,i} t_{1,i} + f_{2,i} t_{2,i}`,
-    the set is :math:`\{\sum_i G_i f_i : \|f_{t,i}\| \le \mu_i f_{n,i},\ \ell \le \sum_i (N_i f_{n,i} +
-    T^1_i f_{1,i} + T^2_i f_{2,i}) \le u\}`, with rows :math:`N_i, T^1_i, T^2_i` of the matrices below. The l1 and
-    linf aggregations are the special cases :meth:`l1` and :meth:`linf`; the coupled hand model of
-    :mod:`egws.bounds` puts every finger's joint torques :math:`\sum_i J_i^T f_i` between its limits.
-
-    Attributes
-    ----------
-    normal, tangent1, tangent2
-        Coefficients of :math:`f_n`, :math:`f_1`, :math:`f_2` of each contact, shape (k, r) each.
-    lower, upper
-        Bounds, shape (r,); ``-inf`` / ``inf`` where absent. Zero forces must satisfy them strictly
-        (:math:`\ell < 0 < u`), so that force closure depends on the cones only.
-    """
-
-    normal: FloatArray
-    tangent1: FloatArray
-    tangent2: FloatArray
-    lower: FloatArray
-    upper: FloatArray
-
-    def __post_init__(self) -> None:
-        k, r = np.shape(self.normal)
-        for name in ("tangent1", "tangent2"):
-            if np.shape(getattr(self, name)) != (k, r):
-                raise InvalidInput(f"{name} must have shape ({k}, {r}), got {np.shape(getattr(self, name))}")
-        for name in ("lower", "upper"):
-            if np.shape(getattr(self, name)) != (r,):
-                raise InvalidInput(f"{name} must have shape ({r},), got {np.shape(getattr(self, name))}")
-        if not (np.all(np.asarray(self.lower) < 0.0) and np.all(np.asarray(self.upper) > 0.0)):
-            raise InvalidInput("force limits must admit zero force strictly (lower < 0 < upper)")
-        for name in ("normal", "tangent1", "tangent2", "lower", "upper"):
-            object.__setattr__(self, name, frozen(getattr(self, name)))
-
-    @classmethod
-    def l1(cls, contacts: tuple[Contact, ...]) -> ForceLimits:
-        r""":math:`\sum_i f_{n,i} / f_{c,\max,i} \le 1`."""
-        k = len(contacts)
-        normal = np.array([[1.0 / c.max_force] for c in contacts])
-        return cls(normal, np.zeros((k, 1)), np.zeros((k, 1)), np.array([-np.inf]), np.array([1.0]))
-
-    @classmethod
-    def linf(cls, contacts: tuple[Contact, ...]) -> ForceLimits:
-        r""":math:`f_{n,i} \le f_{c,\max,i}` for every contact."""
-        k = len(contacts)
-        upper = np.array([c.max_force for c in contacts])
-        return cls(np.eye(k), np.zeros((k, k)), np.zeros((k, k)), np.full(k, -np.inf), upper)
-
-    @classmethod
-    def of(cls, aggregation: Aggregation, contacts: tuple[Contact, ...]) -> ForceLimits:
-        """The limits of an aggregation (``"l1"`` or ``"linf"``)."""
-        return cls.l1(contacts) if aggregation == "l1" else cls.linf(contacts)

@@ -8,17 +8,22 @@ place and flagged so that results can skip them and say so.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import trimesh
 
 from .arrays import FloatArray, frozen
 from .exceptions import EgwsWarning, InvalidMesh
+from .tolerances import TOL
 
 #: A facet is zero-area (degenerate) when twice its area is below this fraction of the squared largest mesh extent.
-AREA_TOLERANCE = 1e-12
+AREA_TOLERANCE = TOL.area
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -48,6 +53,9 @@ class ObjectModel:
         Enclosed volume [m^3] for a watertight mesh, else ``nan``.
     source
         Path of the file the mesh came from, or ``None``.
+
+    Results that depend only on the mesh (and a reference point), such as the task wrench space and its pruned
+    facet set, are cached on the model by :meth:`memo`: load an object once and evaluate many grasps on it.
     """
 
     vertices: FloatArray
@@ -60,6 +68,14 @@ class ObjectModel:
     watertight: bool
     volume: float
     source: Path | None = None
+    _memo: dict[Hashable, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def memo(self, key: Hashable, compute: Callable[[], T]) -> T:
+        """``compute()``, computed once per ``key`` and cached on this model (the model itself never changes)."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        value: T = self._memo[key]
+        return value
 
     @property
     def facet_count(self) -> int:

@@ -14,14 +14,15 @@ the largest push [N] on that facet the grasp can resist, and
     Q = \min_f s_f, \qquad f^\star = \arg\min_f s_f \ \text{(the weakest facet)}.
 
 A grasp that is not force closure (the origin is not an interior point of the GWS) has :math:`Q = 0`, with the
-reason stated in the result; its facet scales are still reported.
+reason stated in the result, and no weakest facet, point or direction (there is no weakest spot when nothing is
+held); its facet scales are still reported.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,19 +30,26 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .arrays import FloatArray, as_vector, finite_or_none, frozen, single_threaded_blas
-from .backends import METHODS, conic_force_closure, scales_conic, scales_hull, scales_lp
+from .backends import BACKENDS, Backend
+from .closure import CLOSURE_TESTS
 from .contacts import Contact, check_contacts
-from .exceptions import InvalidInput
-from .gws import ForceLimits, GraspWrenchSpace, check_aggregation
-from .mesh import MeshLike, load_object
+from .exceptions import InvalidInput, ProblemTooLarge
+from .gws import GraspWrenchSpace, check_aggregation
+from .limits import ForceLimits
+from .mesh import MeshLike, ObjectModel, load_object
 from .polytope import DegenerateHull, Polytope
-from .tws import hull_facets, task_wrench_space
+from .surface import check_contacts as check_on_surface
+from .tolerances import TOL
+from .tws import prune_facets, task_wrench_space
+from .validation import check_choice, check_cone_edges, check_length
+
+__all__ = ["QualityResult", "check_cone_edges", "check_length", "check_method", "grasp_quality"]
 
 #: Accepted torque-scaling lengths, as multiples of the object's radius about the reference point.
 TORQUE_LENGTH_RANGE = (1e-6, 1e6)
 
 #: Facets whose scale is within this relative distance of Q are listed as tied weakest facets.
-TIE_TOLERANCE = 1e-6
+TIE_TOLERANCE = TOL.tie
 
 
 @dataclass(frozen=True)
@@ -57,14 +65,16 @@ class QualityResult:
     reason
         Why Q is zero (``None`` when the grasp is force closure).
     weakest_facet
-        Index (in the input mesh) of the facet with the smallest scale, or ``None`` if no facet was evaluated.
+        Index (in the input mesh) of the facet with the smallest scale; ``None`` when the grasp is not force
+        closure or no facet was evaluated.
     weakest_facets
-        Every facet tied with the weakest one (relative tolerance :data:`TIE_TOLERANCE`).
+        Every facet tied with the weakest one (relative tolerance :data:`TIE_TOLERANCE`); empty when
+        ``weakest_facet`` is ``None``.
     weakest_point
-        Centroid of the weakest facet [m], shape (3,), or ``None``.
+        Centroid of the weakest facet [m], shape (3,), or ``None`` (as ``weakest_facet``).
     direction
         Unit task wrench of the weakest facet, :math:`w_{f^\star} / \|w_{f^\star}\|` (X Y Z Rx Ry Rz, forces and
-        torques in N and N*m before normalising), shape (6,), or ``None``.
+        torques in N and N*m before normalising), shape (6,), or ``None`` (as ``weakest_facet``).
     facet_forces
         :math:`s_f` [N] for every facet, shape (F,): ``inf`` where unbounded, ``nan`` for facets not evaluated
         (zero area, or pruned away with ``prune=True``).
@@ -84,7 +94,8 @@ class QualityResult:
     timings
         Seconds spent per stage: ``tws``, ``gws`` (GWS and its hull), ``rays``, ``total``.
     notes
-        What could not be computed beside Q (for example epsilon when the hull of the metrics failed).
+        What could not be computed beside Q (for example epsilon when the hull of the metrics failed), pruning
+        that was skipped, and contacts that were corrected.
     space
         The linearised grasp wrench space the result was computed on (its hull cached), for follow-up queries
         such as the gravity load.
@@ -146,26 +157,8 @@ def _json_number(value: Any) -> Any:
 
 
 def check_method(method: str) -> str:
-    """Return ``method`` if it names a backend, else raise :class:`~egws.exceptions.InvalidInput`."""
-    if method not in METHODS:
-        raise InvalidInput(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    return method
-
-
-def check_length(value: Any, name: str = "torque_length") -> float:
-    """Return ``value`` as a finite length > 0 [m], else raise :class:`~egws.exceptions.InvalidInput`."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InvalidInput(f"{name} must be a number [m], got {value!r}")
-    if not np.isfinite(value) or value <= 0:
-        raise InvalidInput(f"{name} must be a finite length > 0 [m], got {value!r}")
-    return float(value)
-
-
-def check_cone_edges(cone_edges: Any) -> int:
-    """Return ``cone_edges`` as an int >= 3, else raise :class:`~egws.exceptions.InvalidInput`."""
-    if isinstance(cone_edges, bool) or not isinstance(cone_edges, int | np.integer) or cone_edges < 3:
-        raise InvalidInput(f"cone_edges must be an integer >= 3, got {cone_edges!r}")
-    return int(cone_edges)
+    """Return ``method`` if it names a backend of :data:`~egws.backends.BACKENDS`, else raise InvalidInput."""
+    return check_choice(method, "method", BACKENDS)
 
 
 def grasp_quality(
@@ -180,6 +173,8 @@ def grasp_quality(
     prune: bool = False,
     metrics: bool = True,
     limits: ForceLimits | None = None,
+    surface_tolerance: float | None = None,
+    flip_normals: bool = False,
 ) -> QualityResult:
     r"""Quality Q of a grasp: ray shooting from every facet's task wrench to the grasp wrench space boundary.
 
@@ -187,32 +182,41 @@ def grasp_quality(
     ----------
     mesh
         The object: a mesh file path, a :class:`trimesh.Trimesh`, or an :class:`~egws.mesh.ObjectModel` from
-        :func:`~egws.mesh.load_object` (load once, evaluate many grasps).
+        :func:`~egws.mesh.load_object` (load once, evaluate many grasps: caches live on it).
     contacts
-        The contacts, in the mesh's frame (positions [m], inward normals, ``max_force`` [N]).
+        The contacts, in the mesh's frame (positions [m] on the surface, inward normals, ``max_force`` [N]).
     reference
         Reference point of the torques [m], shape (3,); default the object's centre of mass.
     gws
         ``"l1"`` (shared normal-force budget, the paper's convention) or ``"linf"`` (independent bounds).
     cone_edges
-        Edges M of the linearised friction pyramid (``"hull"``, ``"lp"``, and epsilon / volume).
+        Edges M of the linearised friction pyramid (``"hull"``, ``"lp"``, and epsilon / volume), 3 to
+        :data:`~egws.validation.MAX_CONE_EDGES`.
     method
-        ``"hull"`` (Qhull facets, vectorised), ``"lp"`` (the paper's eq. (5), one LP per facet) or ``"conic"``
-        (exact Coulomb cones, one SOCP for all facets).
+        A backend of :data:`~egws.backends.BACKENDS`: ``"hull"`` (Qhull facets, vectorised), ``"lp"`` (the
+        paper's eq. (5), one LP per facet) or ``"conic"`` (exact Coulomb cones, one SOCP for all facets).
     torque_length
         L [m] of the torque scaling used by epsilon and volume; default
         :meth:`~egws.mesh.ObjectModel.default_torque_length` (Dex-Net's). Q does not depend on it.
     prune
         Evaluate only the facets whose task wrench is a vertex of the TWS hull (the paper's steps 2-3). Q and
-        the weakest facet are unchanged; the other facets' forces are ``nan``.
+        the weakest facet are unchanged; the other facets' forces are ``nan``. The set is computed once per
+        object and reference point and cached on the :class:`~egws.mesh.ObjectModel`; it is skipped, with a
+        note, where it would keep most facets or cost too much (:func:`~egws.tws.prune_facets`).
     metrics
         Compute Ferrari-Canny epsilon and the GWS volume from the linearised hull. With ``"linf"`` that hull is
-        a Minkowski sum whose facet count grows quickly with the contacts (seconds for four contacts); pass
-        ``False`` to skip it with ``"lp"`` or ``"conic"`` (epsilon and volume are then ``nan``).
+        a Minkowski sum whose size grows as :math:`(M + 1)^k`; beyond :data:`~egws.gws.MAX_LINF_SUMS` the metrics
+        are skipped with a note (``"lp"``, ``"conic"``) or the call is refused (``"hull"``). ``False`` skips them
+        (epsilon and volume are then ``nan``).
     limits
         Linear limits on the contact forces replacing the aggregation's normal-force bounds, for example the
-        shared joint torques of :func:`egws.bounds.coupled_limits`; ``method="conic"`` only. Epsilon and volume
+        shared joint torques of :func:`egws.limits.coupled_limits`; ``method="conic"`` only. Epsilon and volume
         still describe the pyramid set of ``gws``.
+    surface_tolerance
+        Largest distance [m] of a contact from the surface (:func:`egws.surface.check_contacts`); default a
+        fraction of the object's size.
+    flip_normals
+        Reverse a contact normal that points out of the object, with a warning and a note, instead of refusing it.
 
     Returns
     -------
@@ -222,12 +226,60 @@ def grasp_quality(
     Raises
     ------
     InvalidInput
-        Bad mesh, contacts, reference point, aggregation, method or cone size.
+        Bad mesh, contacts (off the surface, normals pointing out), reference point, aggregation, method or cone
+        size; :class:`~egws.exceptions.ProblemTooLarge` when the hull or the SOCP would be too large to build.
     SolverFailed
         The LP or SOCP solver failed (``"lp"`` and ``"conic"`` only).
     """
     with single_threaded_blas():
-        return _evaluate(mesh, contacts, reference, gws, cone_edges, method, torque_length, prune, metrics, limits)
+        return _evaluate(
+            mesh,
+            contacts,
+            reference,
+            gws,
+            cone_edges,
+            method,
+            torque_length,
+            prune,
+            metrics,
+            limits,
+            surface_tolerance,
+            flip_normals,
+        )
+
+
+def _check_reference(obj: ObjectModel, reference: ArrayLike | None, torque_length: float | None) -> tuple[Any, float]:
+    """The reference point [m] and the torque-scaling length [m], checked against the object's size."""
+    ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
+    length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
+    size = float(np.max(np.linalg.norm(obj.vertices - ref, axis=1)))
+    if not TORQUE_LENGTH_RANGE[0] * size <= length <= TORQUE_LENGTH_RANGE[1] * size:
+        raise InvalidInput(
+            f"torque_length {length!r} m is not comparable to the object's size {size:.3g} m (accepted: "
+            f"{TORQUE_LENGTH_RANGE[0]:g} to {TORQUE_LENGTH_RANGE[1]:g} times it); torques would vanish or dominate"
+        )
+    return ref, length
+
+
+def _metrics_polytope(
+    space: GraspWrenchSpace, backend: Backend, metrics: bool, notes: list[str]
+) -> tuple[Polytope | None, str | None]:
+    """The linearised hull if the backend or the metrics need it; a hull too large to build is refused or noted."""
+    if not (backend.uses_hull or metrics):
+        return None, None
+    try:
+        space.check_hull_size()
+    except ProblemTooLarge as exn:
+        if backend.uses_hull:
+            raise
+        notes.append(f"epsilon and volume skipped: {exn}")
+        return None, None
+    try:
+        return space.polytope, None
+    except DegenerateHull as exn:
+        if metrics:
+            notes.append(f"epsilon and volume unavailable: {exn}")
+        return None, str(exn)
 
 
 def _evaluate(
@@ -241,87 +293,64 @@ def _evaluate(
     prune: bool,
     metrics: bool,
     limits: ForceLimits | None,
+    surface_tolerance: float | None,
+    flip_normals: bool,
 ) -> QualityResult:
     start = time.perf_counter()
     obj = load_object(mesh)
     items = check_contacts(contacts)
     aggregation = check_aggregation(gws)
-    check_method(method)
+    backend = BACKENDS[check_method(method)]
     edges = check_cone_edges(cone_edges)
-    if limits is not None and method != "conic":
-        raise InvalidInput(f"force limits need method='conic', got method={method!r}")
+    items, surface_notes = check_on_surface(obj, items, tolerance=surface_tolerance, flip_normals=flip_normals)
+    notes = list(surface_notes)
+    backend.check_limits(limits)
     if limits is not None and limits.normal.shape[0] != len(items):
         raise InvalidInput(f"force limits must have one row per contact ({len(items)}), got {limits.normal.shape[0]}")
-    ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
-    length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
-    size = float(np.max(np.linalg.norm(obj.vertices - ref, axis=1)))
-    if not TORQUE_LENGTH_RANGE[0] * size <= length <= TORQUE_LENGTH_RANGE[1] * size:
-        raise InvalidInput(
-            f"torque_length {length!r} m is not comparable to the object's size {size:.3g} m (accepted: "
-            f"{TORQUE_LENGTH_RANGE[0]:g} to {TORQUE_LENGTH_RANGE[1]:g} times it); torques would vanish or dominate"
-        )
+    ref, length = _check_reference(obj, reference, torque_length)
     tws = task_wrench_space(obj, ref)
     space = GraspWrenchSpace.build(items, ref, aggregation, edges, length)
     W = space.scale(tws.wrenches)
-    rows = hull_facets(W, tws.valid) if prune else np.flatnonzero(tws.valid)
+    rows = np.flatnonzero(tws.valid)
+    if prune:
+        pruning = prune_facets(obj, ref)
+        rows = pruning.rows
+        notes.extend([pruning.note] if pruning.note else [])
     after_tws = time.perf_counter()
 
-    # Force closure of the pyramids is a property of the cones' image, the same for l1 and linf, so the small l1
-    # hull decides it; the linf hull is built only when the hull backend or the metrics need it.
-    closure_hull, closure_problem = _try_polytope(lambda: space.closure_polytope)
-    polytope: Polytope | None = None
-    hull_problem: str | None = None
-    if method == "hull" or metrics:
-        polytope, hull_problem = _try_polytope(lambda: space.polytope)
+    verdict = CLOSURE_TESTS[backend.closure](space)
+    polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     after_gws = time.perf_counter()
 
     forces = np.full(tws.facet_count, np.nan)
-    if method == "hull":
-        if polytope is not None:  # else there is nothing to shoot rays at; the reason says why
-            forces[rows] = scales_hull(space, W[rows])
-    elif method == "lp":
-        forces[rows] = scales_lp(space, W[rows])
-    else:
-        forces[rows] = scales_conic(space, W[rows], limits=limits)
+    if polytope is not None or not backend.uses_hull:  # else there is nothing to shoot rays at; the reason says why
+        forces[rows] = backend.scales(space, W[rows], limits)
     after_rays = time.perf_counter()
 
-    if method == "conic":
-        closure = conic_force_closure(space)
-    else:
-        closure = closure_hull is not None and closure_hull.contains_origin_strictly()
-    notes: list[str] = []
-    if not closure:
-        reason: str | None = _closure_reason(closure_hull, closure_problem, method)
-    elif method == "hull" and polytope is None:
+    reason = verdict.reason
+    if verdict.force_closure and backend.uses_hull and polytope is None:
         reason = f"Q unknown, reported as 0: Qhull could not build the grasp wrench space ({hull_problem})"
-    else:
-        reason = None
-
     weakest_facet: int | None = None
     ties: tuple[int, ...] = ()
     evaluated = rows[~np.isnan(forces[rows])]
-    if evaluated.size:
+    if verdict.force_closure and evaluated.size:  # no weakest spot when nothing is held
         values = forces[evaluated]
         best = float(values.min())
         weakest_facet = int(evaluated[int(np.argmin(values))])
-        ties = tuple(int(f) for f in evaluated[values <= best + TIE_TOLERANCE * max(abs(best), 1e-12)])
-    q = float(forces[weakest_facet]) if (closure and weakest_facet is not None) else 0.0
-    direction = None if weakest_facet is None else frozen(tws.direction(weakest_facet))
-    point = None if weakest_facet is None else frozen(obj.centroids[weakest_facet])
+        ties = tuple(int(f) for f in evaluated[values <= best + TIE_TOLERANCE * max(abs(best), TOL.zero_norm)])
+    q = 0.0 if weakest_facet is None else float(forces[weakest_facet])
     epsilon, volume = float("nan"), float("nan")
     if polytope is not None and metrics:
         epsilon, volume = polytope.inscribed_radius(), polytope.volume
-    elif metrics:
-        notes.append(f"epsilon and volume unavailable: {hull_problem}")
     end = time.perf_counter()
     return QualityResult(
         q=q,
-        force_closure=bool(closure),
+        force_closure=verdict.force_closure,
         reason=reason,
         weakest_facet=weakest_facet,
         weakest_facets=ties,
-        weakest_point=point,
-        direction=direction,
+        weakest_point=None if weakest_facet is None else frozen(obj.centroids[weakest_facet]),
+        direction=None if weakest_facet is None else frozen(tws.direction(weakest_facet)),
         facet_forces=frozen(forces),
         method=method,
         gws=aggregation,
@@ -340,27 +369,3 @@ def _evaluate(
             "total": end - start,
         },
     )
-
-
-def _try_polytope(get: Callable[[], Polytope]) -> tuple[Polytope | None, str | None]:
-    try:
-        return get(), None
-    except DegenerateHull as exn:
-        return None, str(exn)
-
-
-def _closure_reason(polytope: Polytope | None, hull_problem: str | None, method: str) -> str:
-    """Why a grasp is not force closure, from its l1 pyramid hull (or the exact-cone test)."""
-    if method == "conic":
-        return (
-            "not force closure: the exact friction cones do not span every wrench "
-            "(no internal force strictly inside every cone, or fewer than 6 independent wrench directions)"
-        )
-    if polytope is None:
-        return f"not force closure: degenerate grasp wrench space ({hull_problem})"
-    if polytope.dim < 6:
-        return (
-            f"not force closure: the contact wrenches span only a {polytope.dim}-dimensional subspace "
-            "of the 6-D wrench space"
-        )
-    return "not force closure: the origin lies on the boundary of the grasp wrench space"

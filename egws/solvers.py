@@ -15,7 +15,13 @@ OPTIMAL = ("optimal",)
 CLARABEL_SETTINGS: dict[str, float | int] = {}
 
 
-def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL) -> str:
+def problem_size(problem: cp.Problem) -> tuple[int, int]:
+    """Scalar variables and scalar constraints (equalities and inequalities, cones counted by size) of ``problem``."""
+    metrics = problem.size_metrics
+    return int(metrics.num_scalar_variables), int(metrics.num_scalar_eq_constr + metrics.num_scalar_leq_constr)
+
+
+def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL, backend: str | None = None) -> str:
     """Solve ``problem`` with Clarabel and return its cvxpy status.
 
     Parameters
@@ -27,6 +33,8 @@ def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL) 
     accept
         The statuses the caller knows how to read, for example ``("optimal", "unbounded")`` for a ray LP
         whose unboundedness means a zero scale.
+    backend
+        The backend that built the problem, carried by :class:`~egws.exceptions.SolverFailed`.
 
     Returns
     -------
@@ -39,13 +47,18 @@ def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL) 
         The solver raised, or finished with a status outside ``accept`` (inaccurate, infeasible...). The
         solver's own exception is chained, never leaked.
     """
+
+    def failed(status: str, detail: str = "") -> SolverFailed:
+        variables, constraints = problem_size(problem)
+        return SolverFailed(name, status, detail, backend=backend, variables=variables, constraints=constraints)
+
     try:
         problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
     except cp.error.SolverError as exn:
-        raise SolverFailed(name, problem.status or "solver_error", str(exn)) from exn
+        raise failed(problem.status or "solver_error", str(exn)) from exn
     except (ValueError, ArithmeticError) as exn:  # cvxpy raises these on NaN data
-        raise SolverFailed(name, "invalid_data", str(exn)) from exn
+        raise failed("invalid_data", str(exn)) from exn
     status = str(problem.status)
     if status not in accept:
-        raise SolverFailed(name, status)
+        raise failed(status)
     return status

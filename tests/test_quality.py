@@ -359,7 +359,12 @@ def test_not_force_closure_gives_zero(box, make_box_contact, case: str, method: 
     assert result.q == 0.0
     assert result.force_closure is False
     assert result.reason is not None and "not force closure" in result.reason
-    assert result.weakest_facet is not None  # facet scales are still reported
+    # issue 9: with Q = 0 nothing is held, so there is no weakest spot; the facet scales are still reported
+    assert result.weakest_facet is None and result.weakest_facets == ()
+    assert result.weakest_point is None and result.direction is None
+    data = result.to_dict()
+    assert data["weakest_facet"] is None and data["weakest_facets"] == []
+    assert data["weakest_point"] is None and data["direction"] is None
     assert not np.isnan(result.facet_forces).any()
     assert result.epsilon == 0.0
     if method != "conic":
