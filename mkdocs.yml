@@ -27,7 +27,11 @@ markdown_extensions:
   - pymdownx.details
   - pymdownx.highlight
   - pymdownx.inlinehilite
-  - pymdownx.superfences
+  - pymdownx.superfences:
+      custom_fences:
+        - name: mermaid
+          class: mermaid
+          format: !!python/name:pymdownx.superfences.fence_code_format
   - pymdownx.arithmatex:
       generic: true
 
@@ -62,4 +66,5 @@ nav:
   - Gravity: gravity.md
   - Performance: performance.md
   - Limitations: limitations.md
+  - Architecture: architecture.md
   - API reference: api.md

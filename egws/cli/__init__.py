@@ -13,7 +13,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, TextIO
 
-from ..exceptions import EgwsError, SolverFailed
+from ..exceptions import EgwsError, InvalidInput
 from .common import CliError, Command, Parser, join_negative_values, value_options
 
 __all__ = ["COMMANDS", "CliError", "Command", "build_parser", "load_command", "main", "read_contacts"]
@@ -25,6 +25,8 @@ COMMANDS: dict[str, str] = {
     "evaluate": "egws.cli.evaluate",
     "render": "egws.cli.evaluate:RENDER",
     "reproduce": "egws.cli.reproduce",
+    "plan": "egws.cli.plan",
+    "dataset": "egws.cli.dataset",
 }
 
 #: Names this package exported when it was one module, now defined elsewhere (imported on first use).
@@ -104,7 +106,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0 success, 2 bad input (one line on stderr), 1 a computation that failed.
+        The exit status: 0 success, 2 bad input (an :class:`~egws.exceptions.InvalidInput`, one line on stderr),
+        1 a computation that failed (another :class:`~egws.exceptions.EgwsError` or out of memory, one line).
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     name = _command_of(argv)
@@ -121,7 +124,7 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     except (EgwsError, MemoryError) as exn:
         message = str(exn) if not isinstance(exn, MemoryError) else "out of memory; try a smaller problem"
         sys.stderr.write(f"egws: error: {message}\n")
-        return 1 if isinstance(exn, SolverFailed | MemoryError) else 2
+        return 2 if isinstance(exn, InvalidInput) else 1  # bad input, or a computation that failed
     except BrokenPipeError:  # the reader went away (egws ... | head): not an error of ours
         sys.stderr.close()
         return 0
