@@ -11,7 +11,7 @@ from .batch import evaluate_batch
 from .candidates import Candidate
 from .dataset import DatasetSettings, DatasetSummary, read_dataset, write_dataset
 from .engines import ENGINES, Engine, EngineUnavailable, LocalEngine, RayEngine, make_engine
-from .evaluate import AnalyzerSpec, evaluate_candidates
+from .evaluate import AnalyzerSpec, evaluate_candidate, evaluate_candidates
 from .sampling import fibonacci_sphere, sample_candidates
 from .table import GraspTable, PyarrowMissing, concat
 
@@ -29,6 +29,7 @@ __all__ = [
     "RayEngine",
     "concat",
     "evaluate_batch",
+    "evaluate_candidate",
     "evaluate_candidates",
     "fibonacci_sphere",
     "make_engine",

@@ -33,6 +33,8 @@ def evaluate_batch(
     method: str = "hull",
     force_model: str = "paper",
     gravity: bool = True,
+    palm_frame: str | None = None,
+    tip_frames: Sequence[str] | None = None,
     engine: str = "local",
     workers: int | None = None,
     address: str | None = None,
@@ -56,6 +58,8 @@ def evaluate_batch(
         As in :class:`~egws.analyzer.GraspAnalyzer`.
     gravity
         Also compute each grasp's allowable mass against gravity along -z [kg].
+    palm_frame, tip_frames
+        Frames of a URDF hand (:func:`egws.hand.registry.load_hand`).
     engine
         ``"local"`` (worker processes on this machine) or ``"ray"`` (:data:`~egws.planning.engines.ENGINES`).
     workers
@@ -78,7 +82,26 @@ def evaluate_batch(
     EngineUnavailable
         The ray engine without Ray, or a cluster that does not answer.
     """
-    spec = AnalyzerSpec(str(hand), str(object), torque_limit, friction, gws, cone_edges, method, force_model, gravity)
+    tips = None if tip_frames is None else tuple(tip_frames)
+    spec = AnalyzerSpec(
+        str(hand), str(object), torque_limit, friction, gws, cone_edges, method, force_model, gravity, palm_frame, tips
+    )
+    return run_batch(
+        spec, candidates, engine=engine, workers=workers, address=address, timeout=timeout, progress=progress
+    )
+
+
+def run_batch(
+    spec: AnalyzerSpec,
+    candidates: Sequence[Candidate],
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    timeout: float = DEFAULT_TIMEOUT,
+    progress: Progress | None = None,
+) -> GraspTable:
+    """:func:`evaluate_batch` for an :class:`~egws.planning.AnalyzerSpec` (same rows, same errors)."""
     items = list(candidates)
     if not items:
         raise InvalidInput("candidates must hold at least one candidate")
@@ -86,10 +109,12 @@ def evaluate_batch(
     with make_engine(engine, workers, address, timeout) as runner:
         size = chunk_size(len(items), runner.workers)
         tables = []
+        done = 0
         for table in runner.map((spec, chunk) for chunk in _chunks(items, size)):
             tables.append(table)
+            done += len(table)
             if progress is not None:
-                progress(sum(len(t) for t in tables), len(items))
+                progress(done, len(items))
     return concat(tables)
 
 

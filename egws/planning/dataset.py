@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import EgwsError, InvalidInput
+from ..exceptions import InvalidInput
 from .batch import Progress, check_preshapes
 from .candidates import DEFAULT_STANDOFF, Candidate
 from .engines import DEFAULT_TIMEOUT, make_engine
@@ -36,7 +36,7 @@ METADATA = "_egws_dataset.json"
 FORMAT = 1
 
 
-class DatasetMismatch(EgwsError):
+class DatasetMismatch(InvalidInput):
     """An existing dataset was written by another egws version, with other settings, or is not a dataset."""
 
 

@@ -31,8 +31,8 @@ IN_FLIGHT_PER_WORKER = 2
 DEFAULT_TIMEOUT = 10.0
 
 
-class EngineUnavailable(EgwsError):
-    """An engine cannot run here: its package is missing or its cluster does not answer."""
+class EngineUnavailable(InvalidInput):
+    """An engine cannot run here: its package is missing or its cluster does not answer (bad input: exit 2)."""
 
 
 class Engine(ABC):

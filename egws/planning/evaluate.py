@@ -129,6 +129,14 @@ def evaluate_chunk(spec: AnalyzerSpec, candidates: Sequence[Candidate]) -> Grasp
     return evaluate_candidates(analyzer_for(spec), candidates, spec)
 
 
+def evaluate_candidate(analyzer: Any, candidate: Candidate) -> Any:
+    """Close and evaluate one candidate with ``analyzer``: its :class:`~egws.analyzer.GraspQuality` (errors raised).
+
+    The value behind a table row, for pictures or a closer look at a few ranked candidates.
+    """
+    return analyzer.evaluate(analyzer.close(candidate.preshape, candidate.palm_pose(analyzer.scene)))
+
+
 def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: AnalyzerSpec) -> GraspTable:
     """Approach, close, evaluate and (optionally) load with gravity each candidate, in this process.
 

@@ -1,0 +1,256 @@
+"""``egws plan``: sample grasps over the sphere, close and evaluate them over worker processes, rank them by Q."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+from .common import (
+    CliError,
+    add_contact_model_options,
+    add_hand_options,
+    add_object_options,
+    add_wrench_options,
+    load_hand,
+    numbers,
+    object_path,
+    torque_limits,
+)
+
+if TYPE_CHECKING:
+    from ..planning import AnalyzerSpec, Candidate, GraspTable
+
+HELP = "sample grasps over the sphere, close and evaluate them, rank them by Q"
+
+
+def add_planning_options(parser: argparse.ArgumentParser) -> None:
+    """Preshapes, sampling, workers and engine: what ``egws plan`` and ``egws dataset`` share."""
+    group = parser.add_argument_group("planning options")
+    group.add_argument("--grasp", default=None, metavar="P1,P2,...", help="preshapes (default: all of the hand's)")
+    group.add_argument("--seed", type=int, default=0, help="seed of the sampling (default 0)")
+    group.add_argument("--standoff", default="0.001,0.001", metavar="LO,HI", help="start gap range [m]")
+    group.add_argument("--max-offset", type=float, default=0.0, metavar="M", help="lateral offsets up to M [m]")
+    group.add_argument("--workers", type=int, default=None, metavar="K", help="worker processes (default: CPUs)")
+    group.add_argument("--engine", default="local", help="local (worker processes, default) or ray")
+    group.add_argument("--address", default=None, help="Ray cluster address host:port (--engine ray)")
+    group.add_argument("--timeout", type=float, default=10.0, metavar="S", help="seconds a Ray address has to answer")
+    group.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Object, hand, contacts, Q's options, sampling and output."""
+    add_object_options(parser)
+    add_hand_options(parser)
+    add_contact_model_options(parser)
+    add_wrench_options(parser)
+    add_planning_options(parser)
+    group = parser.add_argument_group("plan options")
+    group.add_argument("--samples", type=int, default=100, metavar="N", help="candidates per preshape (default 100)")
+    group.add_argument("--top", type=int, default=5, metavar="T", help="best candidates to print (default 5)")
+    group.add_argument(
+        "--out", default=None, metavar="DIR", help="write DIR/grasps.parquet (every candidate) and pictures of the top"
+    )
+
+
+def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """Hand, preshapes and analyzer settings of the command line, checked here (one-line errors).
+
+    Returns
+    -------
+    dict
+        ``hand``, ``preshapes`` and the keyword arguments of :class:`~egws.planning.AnalyzerSpec`.
+
+    Raises
+    ------
+    CliError
+        An unknown hand, a preshape the hand does not have, bad ``--workers``/``--standoff``/``--max-offset``.
+    """
+    hand = load_hand(args)
+    names = hand.preshape_names if args.grasp is None else tuple(p.strip() for p in args.grasp.split(",") if p.strip())
+    unknown = [p for p in names if p not in hand.preshape_names]
+    if unknown or not names:
+        raise CliError(f"--grasp: {hand.name} has the preshapes {', '.join(hand.preshape_names)}, got {args.grasp!r}")
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
+    lo, hi = numbers(args.standoff, 2, "--standoff")
+    if lo < 0 or hi < lo:
+        raise CliError(f"--standoff must be 0 <= LO <= HI [m], got {args.standoff!r}")
+    if not np.isfinite(args.max_offset) or args.max_offset < 0:
+        raise CliError(f"--max-offset must be finite and >= 0 [m], got {args.max_offset}")
+    object_path(args.object)
+    tips = None if args.tip_frames is None else tuple(t.strip() for t in args.tip_frames.split(",") if t.strip())
+    return {
+        "preshapes": names,
+        "standoff": (lo, hi),
+        "spec": {
+            "hand": args.hand,
+            "torque_limit": torque_limits(args.torque_limit),
+            "friction": args.friction,
+            "gws": args.gws,
+            "cone_edges": args.cone_edges,
+            "method": args.method,
+            "force_model": args.force_model,
+            "palm_frame": args.palm_frame,
+            "tip_frames": tips,
+        },
+    }
+
+
+@contextmanager
+def progress_bar(total: int, unit: str = "cand") -> Iterator[Callable[[int, int], None]]:
+    """A tqdm bar on stderr (candidates per second); yields the ``progress(done, total)`` callback."""
+    from tqdm import tqdm
+
+    with tqdm(total=total, file=sys.stderr, unit=unit, leave=False, disable=None, smoothing=0.1) as bar:
+
+        def update(done: int, _total: int) -> None:
+            bar.update(done - bar.n)
+
+        yield update
+
+
+def run(args: argparse.Namespace, out: TextIO) -> int:
+    """Sample, evaluate, rank; print the top ``--top`` (or JSON); write the table and pictures under ``--out``."""
+    from ..planning import AnalyzerSpec, sample_candidates
+    from ..planning.batch import run_batch
+
+    if args.samples < 1:
+        raise CliError(f"--samples must be >= 1, got {args.samples}")
+    if args.top < 0:
+        raise CliError(f"--top must be >= 0, got {args.top}")
+    settings = analyzer_settings(args)
+    candidates = sample_candidates(
+        args.samples,
+        settings["preshapes"],
+        seed=args.seed,
+        standoff=settings["standoff"],
+        max_offset=args.max_offset,
+    )
+    spec = AnalyzerSpec(object=args.object, **settings["spec"])
+    start = time.perf_counter()
+    with progress_bar(len(candidates)) as tick:
+        table = run_batch(
+            spec,
+            candidates,
+            engine=args.engine,
+            workers=args.workers,
+            address=args.address,
+            timeout=args.timeout,
+            progress=tick,
+        )
+    seconds = time.perf_counter() - start
+    top = table.top(args.top)
+    files = _write_outputs(Path(args.out), spec, table, top, candidates) if args.out else []
+    summary = {
+        "object": args.object,
+        "hand": args.hand,
+        "preshapes": list(settings["preshapes"]),
+        "candidates": len(table),
+        "force_closure": int(np.count_nonzero(table["force_closure"])),
+        "failed": int(np.count_nonzero(np.isin(table["status"], ("failed", "error")))),
+        "seconds": seconds,
+        "candidates_per_second": len(table) / seconds,
+        "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
+        "files": [str(f) for f in files],
+    }
+    if args.json:
+        json.dump(summary, out)
+        out.write("\n")
+    else:
+        out.write(format_plan(summary))
+    return 0
+
+
+def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, Any]:
+    """One row as JSON-ready values (pose as a 4x4 list, joints by name, NaN as null)."""
+    c = table.columns
+
+    def number(value: Any) -> float | None:
+        return float(value) if np.isfinite(value) else None
+
+    direction = c["direction"][row]
+    out: dict[str, Any] = {} if rank is None else {"rank": rank}
+    out.update(
+        id=str(c["candidate_id"][row]),
+        preshape=str(c["preshape"][row]),
+        q=number(c["q"][row]),
+        force_closure=bool(c["force_closure"][row]),
+        status=str(c["status"][row]),
+        reason=str(c["reason"][row]) or None,
+        approach=None if np.isnan(c["approach"][row]).any() else c["approach"][row].tolist(),
+        roll=float(c["roll"][row]),
+        standoff=float(c["standoff"][row]),
+        offset=c["offset"][row].tolist(),
+        pose=None if np.isnan(c["pose"][row]).any() else table.pose(row).tolist(),
+        joint_positions=dict(zip(table.joint_names, map(number, c["joint_positions"][row]), strict=True)),
+        weakest_facet=None if c["weakest_facet"][row] < 0 else int(c["weakest_facet"][row]),
+        direction=None if np.isnan(direction).any() else direction.tolist(),
+        allowable_mass=number(c["allowable_mass"][row]),
+        time_s=number(c["t_total"][row]),
+    )
+    return out
+
+
+def format_plan(summary: dict[str, Any]) -> str:
+    """The text report: a summary line, the ranked top rows, and each one's pose for ``egws evaluate --pose``."""
+    lines = [
+        f"{summary['hand']} on {summary['object']}: {summary['candidates']} candidates "
+        f"({', '.join(summary['preshapes'])}), {summary['force_closure']} force closure, {summary['failed']} failed, "
+        f"{summary['seconds']:.1f} s ({summary['candidates_per_second']:.1f} candidates/s)",
+        f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  id",
+    ]
+    for row in summary["top"]:
+        approach = "-" if row["approach"] is None else "(" + ", ".join(f"{x:+.3f}" for x in row["approach"]) + ")"
+        q = "failed" if row["q"] is None else f"{row['q']:.4g}"
+        mass = "-" if row["allowable_mass"] is None else f"{row['allowable_mass']:.3g}"
+        lines.append(
+            f"{row['rank']:>4}  {q:>9}  {mass:>9}  {row['preshape']:<11} {approach:<24} "
+            f"{np.degrees(row['roll']):>10.1f}  {row['id']}"
+        )
+    for row in summary["top"]:
+        if row["pose"] is not None:
+            flat = ",".join(f"{x:.6g}" for x in np.ravel(row["pose"]))
+            lines.append(f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {flat}")
+    lines += [f"wrote {f}" for f in summary["files"]]
+    return "\n".join(lines) + "\n"
+
+
+def _write_outputs(
+    directory: Path, spec: AnalyzerSpec, table: GraspTable, top: GraspTable, candidates: tuple[Candidate, ...]
+) -> list[Path]:
+    """DIR/grasps.parquet with every row, and DIR/top-<rank>-<id>.png for the top rows that closed."""
+    from ..planning import evaluate_candidate
+    from ..planning.evaluate import analyzer_for
+    from ..planning.table import import_pyarrow
+    from ..plotting import render_grasp
+
+    import_pyarrow()
+    import pyarrow.parquet as pq
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exn:
+        raise CliError(f"--out {directory}: cannot create the directory ({exn})") from exn
+    parquet = directory / "grasps.parquet"
+    pq.write_table(table.to_arrow(), parquet)
+    files = [parquet]
+    analyzer = analyzer_for(spec)
+    by_id = {c.id: c for c in candidates}
+    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
+        if status in ("failed", "error"):
+            continue
+        result = evaluate_candidate(analyzer, by_id[str(cid)])
+        path = directory / f"top-{rank:02d}-{cid}.png"
+        title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
+        files.append(
+            render_grasp(analyzer.hand, analyzer.object, result, path, friction=analyzer.friction, title=title)
+        )
+    return files
