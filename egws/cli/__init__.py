@@ -27,8 +27,6 @@ COMMANDS: dict[str, str] = {
     "reproduce": "egws.cli.reproduce",
     "plan": "egws.cli.plan",
     "dataset": "egws.cli.dataset",
-    "plan": "egws.cli.plan",
-    "dataset": "egws.cli.dataset",
 }
 
 #: Names this package exported when it was one module, now defined elsewhere (imported on first use).
