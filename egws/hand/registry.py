@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Literal
 
 from ..exceptions import EgwsWarning, InvalidInput
-from .allegro import allegro_right_hand
+from .allegro import allegro_grasp_hand
 from .barrett import BARRETT_TORQUE_LIMIT, barrett_hand
 from .fingers import DEFAULT_PALM
 from .model import Hand
@@ -52,7 +52,9 @@ HANDS: dict[str, HandSpec] = {
     "barrett": HandSpec(
         "barrett", barrett_hand, "Barrett BH8 (8 joints, 3 fingers), the paper's hand", BARRETT_TORQUE_LIMIT
     ),
-    "allegro": HandSpec("allegro", allegro_right_hand, "right Allegro hand of example-robot-data (16 joints)", None),
+    "allegro": HandSpec(
+        "allegro", allegro_grasp_hand, "right Allegro hand of example-robot-data (16 joints, 4 fingers)", None
+    ),
 }
 
 
