@@ -397,6 +397,8 @@ def test_q_zero_table_names_no_weakest_facet(tmp_path: Path) -> None:
     code, text = run(["quality", "--mesh", str(object_path("box")), "--contacts", str(path)])
     assert code == 0
     assert "weakest facet   none: Q = 0" in text and "tied with" not in text and "direction" not in text
+    data = run_json(["quality", "--mesh", str(object_path("box")), "--contacts", str(path), "--json"])
+    assert data["q"] == 0.0 and data["weakest_facet"] is None and data["weakest_facets"] == []
 
 
 def test_reproduce_ends_with_why_its_values_differ() -> None:
