@@ -70,29 +70,25 @@ UNIT_MIXUPS: tuple[tuple[float, str, str], ...] = (
 #: distance from the origin is within a factor 3 of the rescaled object's (a contact 1 m off a 6 cm box is not).
 SUSPECTED_FACTORS = (1000.0, 1e-3)
 
+#: Largest number of point-facet bounds computed at once (8 bytes each, a few arrays): points go in blocks.
+BOUND_BLOCK = 1 << 20
+
+#: Largest number of exact point-triangle distances computed at once (about 30 floats each).
+PAIR_BLOCK = 1 << 16
+
 #: How many objects keep their precomputed surface data (least recently used dropped first).
 CACHE_SIZE = 16
 
 
 @dataclass(frozen=True)
 class _Surface:
-    """Per-object data for point-triangle distances, over the facets of positive area (F' of them)."""
+    """Per-object bounds data over the facets of positive area (F' of them): 9 floats a facet."""
 
     index: np.ndarray  # (F',) facet indices in the input mesh
-    a: FloatArray  # (F', 3) first vertex [m]
-    ab: FloatArray  # (F', 3) b - a [m]
-    ac: FloatArray  # (F', 3) c - a [m]
-    abab: FloatArray  # (F',) |ab|^2 [m^2]
-    acac: FloatArray  # (F',) |ac|^2 [m^2]
-    abac: FloatArray  # (F',) ab . ac [m^2]
-    normals: FloatArray  # (F', 3) outward unit normals
-    centroids: FloatArray  # (F', 3) [m]
-    centroid_sq: FloatArray  # (F',) |c_f|^2 [m^2]
     stacked: FloatArray  # (3, 2 F') [c_f^T | n_f^T]: one product gives p . c_f and p . n_f
+    centroid_sq: FloatArray  # (F',) |c_f|^2 [m^2]
     offsets: FloatArray  # (F',) n_f . c_f [m]
     radii: FloatArray  # (F',) largest vertex distance from the centroid [m]
-    heights: FloatArray  # (F', 3) altitude from vertex a, b, c onto the opposite edge [m]
-    angles: FloatArray  # (F', 3) corner angles at a, b, c [rad]
     size: float  # bounding-box diagonal L [m]
     spread: float  # RMS vertex distance from the origin [m]
 
@@ -101,40 +97,25 @@ _CACHE: dict[int, tuple[weakref.ref[ObjectModel], _Surface]] = {}
 _CACHE_LOCK = threading.Lock()
 
 
-def _corner_angle(u: FloatArray, v: FloatArray) -> FloatArray:
-    """Angle [rad] between the rows of ``u`` and ``v``, shape (F,)."""
-    cross = np.linalg.norm(np.cross(u, v), axis=1)
-    return np.arctan2(cross, np.einsum("ij,ij->i", u, v))
-
-
 def _build_surface(obj: ObjectModel) -> _Surface:
     index = np.flatnonzero(obj.valid)
-    tri = obj.vertices[obj.faces[index]]
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    ab, ac, bc = b - a, c - a, c - b
-    double_area = np.linalg.norm(np.cross(ab, ac), axis=1)
-    lengths = np.stack([np.linalg.norm(bc, axis=1), np.linalg.norm(ac, axis=1), np.linalg.norm(ab, axis=1)], 1)
+    faces = obj.faces[index]
     centroids = obj.centroids[index]
     normals = obj.normals[index]
-    used = obj.vertices[np.unique(obj.faces[index])]
+    radii = np.zeros(index.size)
+    for corner in range(3):  # one vertex at a time: no (F, 3, 3) temporary on large meshes
+        np.maximum(radii, np.linalg.norm(obj.vertices[faces[:, corner]] - centroids, axis=1), out=radii)
+    used = np.zeros(obj.vertices.shape[0], dtype=bool)
+    used[faces.ravel()] = True
+    vertices = obj.vertices[used]
     return _Surface(
         index=frozen(index, np.int64),
-        a=frozen(a),
-        ab=frozen(ab),
-        ac=frozen(ac),
-        abab=frozen(np.einsum("ij,ij->i", ab, ab)),
-        acac=frozen(np.einsum("ij,ij->i", ac, ac)),
-        abac=frozen(np.einsum("ij,ij->i", ab, ac)),
-        normals=frozen(normals),
-        centroids=frozen(centroids),
-        centroid_sq=frozen(np.einsum("ij,ij->i", centroids, centroids)),
         stacked=frozen(np.hstack([centroids.T, normals.T])),
+        centroid_sq=frozen(np.einsum("ij,ij->i", centroids, centroids)),
         offsets=frozen(np.einsum("ij,ij->i", normals, centroids)),
-        radii=frozen(np.linalg.norm(tri - centroids[:, None, :], axis=2).max(axis=1)),
-        heights=frozen(double_area[:, None] / lengths),
-        angles=frozen(np.stack([_corner_angle(ab, ac), _corner_angle(-ab, bc), _corner_angle(-ac, -bc)], axis=1)),
-        size=float(np.linalg.norm(np.ptp(used, axis=0))),
-        spread=float(np.sqrt(np.mean(np.einsum("ij,ij->i", used, used)))),
+        radii=frozen(radii),
+        size=float(np.linalg.norm(np.ptp(vertices, axis=0))),
+        spread=float(np.sqrt(np.mean(np.einsum("ij,ij->i", vertices, vertices)))),
     )
 
 
@@ -185,19 +166,24 @@ class SurfacePoints:
     outside: np.ndarray
 
 
-def _closest_on_triangles(surf: _Surface, points: FloatArray, facet: np.ndarray) -> tuple[FloatArray, FloatArray]:
-    r"""Closest points of triangles ``facet`` to ``points`` (pairs, shape (K, 3) and (K,)): points and barycentrics.
+def _closest_on_triangles(
+    obj: ObjectModel, points: FloatArray, facets: np.ndarray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""Closest points of triangles ``facets`` (input indices, shape (K,)) to ``points`` (shape (K, 3)), pairwise.
 
     Ericson, *Real-Time Collision Detection* (2005), section 5.1.5, vectorised: with :math:`d_1 = ab \cdot ap`,
-    :math:`d_2 = ac \cdot ap` the other four dot products follow from the per-facet :math:`|ab|^2, |ac|^2,
-    ab \cdot ac`; the Voronoi region of the triangle that contains :math:`p` selects the barycentrics
-    :math:`(u, v, w)`, :math:`q = u a + v b + w c`. Returns (K, 3) points [m] and (K, 3) barycentrics.
+    :math:`d_2 = ac \cdot ap` the other four dot products follow from :math:`|ab|^2, |ac|^2, ab \cdot ac`; the
+    Voronoi region of the triangle that contains :math:`p` selects the barycentrics :math:`(u, v, w)`,
+    :math:`q = u a + v b + w c`. Returns the points [m], shape (K, 3), the barycentrics, shape (K, 3), and the
+    triangles' vertices [m], shape (K, 3, 3).
     """
-    a, ab, ac = surf.a[facet], surf.ab[facet], surf.ac[facet]
+    tri = obj.vertices[obj.faces[facets]]
+    a = tri[:, 0]
+    ab, ac = tri[:, 1] - a, tri[:, 2] - a
     ap = points - a
     d1 = np.einsum("ij,ij->i", ab, ap)
     d2 = np.einsum("ij,ij->i", ac, ap)
-    abab, acac, abac = surf.abab[facet], surf.acac[facet], surf.abac[facet]
+    abab, acac, abac = (ab * ab).sum(axis=1), (ac * ac).sum(axis=1), (ab * ac).sum(axis=1)
     d3, d4 = d1 - abab, d2 - abac  # ab . bp, ac . bp
     d5, d6 = d1 - abac, d2 - acac  # ab . cp, ac . cp
     vc = d1 * d4 - d3 * d2
@@ -221,20 +207,33 @@ def _closest_on_triangles(surf: _Surface, points: FloatArray, facet: np.ndarray)
     v = np.select(conditions, [zero, one, zero, t_ab, zero, 1.0 - t_bc], v_in)
     w = np.select(conditions, [zero, zero, one, zero, t_ac, t_bc], w_in)
     bary = np.stack([1.0 - v - w, v, w], axis=1)
-    return a + v[:, None] * ab + w[:, None] * ac, bary
+    return a + v[:, None] * ab + w[:, None] * ac, bary, tri
 
 
-def closest_points(obj: ObjectModel, points: Any) -> SurfacePoints:
-    r"""Closest points of the object's surface to ``points`` [m], shape (C, 3), with the pseudo-normal there.
+def _facet_angles(tri: FloatArray, bary: FloatArray, snap: float) -> FloatArray:
+    r"""Angle [rad] each triangle spans around its point of barycentrics ``bary``, shape (K,).
 
-    Candidate facets are those whose lower bound :math:`\max(\|p - c_f\| - r_f,\ |n_f \cdot p - n_f \cdot c_f|)`
-    (centroid :math:`c_f`, circumradius about it :math:`r_f`) does not exceed the distance to the nearest
-    centroid, an upper bound of :math:`d`; exact point-triangle distances are computed for those only.
+    :math:`2\pi` inside, :math:`\pi` within ``snap`` [m] of one edge, the corner's angle within ``snap`` of two
+    edges. ``tri`` holds the vertices [m], shape (K, 3, 3); ``bary`` the barycentrics, shape (K, 3).
     """
-    obj = load_object(obj)
-    surf = _surface(obj)
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    snap = RELATIVE_SNAP * surf.size
+    opposite = np.stack([tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2], tri[:, 1] - tri[:, 0]], axis=1)  # (K, 3, 3)
+    double_area = np.linalg.norm(np.cross(opposite[:, 2], -opposite[:, 1]), axis=1)
+    heights = double_area[:, None] / np.linalg.norm(opposite, axis=2)  # altitude from each vertex [m]
+    edges = (bary * heights <= snap).sum(axis=1)  # bary_i * height_i: distance to the edge opposite vertex i
+    top = np.argmax(bary, axis=1)
+    rows = np.arange(tri.shape[0])
+    u, v = -opposite[rows, (top + 2) % 3], opposite[rows, (top + 1) % 3]  # the two edges leaving vertex ``top``
+    corner = np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
+    return np.where(edges == 0, 2.0 * math.pi, np.where(edges == 1, math.pi, corner))
+
+
+def _candidates(surf: _Surface, p: FloatArray, snap: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""Pairs (row of ``p``, facet position in ``surf``) that may hold a point's nearest facet, rows sorted.
+
+    A facet is kept when its lower bound :math:`\max(\|p - c_f\| - r_f,\ |n_f \cdot p - n_f \cdot c_f|)` does
+    not exceed the distance to the nearest centroid (which is on the surface, so an upper bound of :math:`d`)
+    by more than ``2 snap``.
+    """
     count = surf.index.size
     products = p @ surf.stacked  # (C, 2 F'): p . c_f, then p . n_f
     lower = products[:, :count]
@@ -249,28 +248,58 @@ def closest_points(obj: ObjectModel, points: Any) -> SurfacePoints:
     plane -= surf.offsets[None, :]
     np.abs(plane, out=plane)  # |n_f . p - n_f . c_f|
     np.maximum(lower, plane, out=lower)
-    row, facet = np.nonzero(lower <= upper[:, None] + 2.0 * snap)
-    closest, bary = _closest_on_triangles(surf, p[row], facet)
-    dist = np.linalg.norm(p[row] - closest, axis=1)
-    starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])  # every row has a candidate (its nearest centroid)
+    rows, facets = np.nonzero(lower <= upper[:, None] + 2.0 * snap)
+    return rows, facets
+
+
+def _closest_block(obj: ObjectModel, surf: _Surface, p: FloatArray) -> tuple[FloatArray, ...]:
+    """:func:`closest_points` for one block of points: distances, points, facets, pseudo-normals, outside."""
+    snap = RELATIVE_SNAP * surf.size
+    rows, facets = _candidates(surf, p, snap)
+    dist = np.empty(rows.size)
+    for start in range(0, rows.size, PAIR_BLOCK):  # distances only, a bounded number of pairs at a time
+        part = slice(start, start + PAIR_BLOCK)
+        closest, _, _ = _closest_on_triangles(obj, p[rows[part]], surf.index[facets[part]])
+        dist[part] = np.linalg.norm(p[rows[part]] - closest, axis=1)
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])  # every row has a candidate: its nearest centroid
     nearest = np.minimum.reduceat(dist, starts)
-    meets = dist <= nearest[row] + snap
-    # Angle each meeting facet spans around its closest point: 2 pi inside, pi on one edge, the corner on two.
-    near_edge = bary * surf.heights[facet] <= snap  # distance to the edge opposite each vertex
-    edges = near_edge.sum(axis=1)
-    corner = surf.angles[facet, np.argmax(bary, axis=1)]
-    weight = np.where(edges == 0, 2.0 * math.pi, np.where(edges == 1, math.pi, corner)) * meets
-    pseudo = np.add.reduceat(weight[:, None] * surf.normals[facet], starts, axis=0)  # rows are sorted
+    meets = np.flatnonzero(dist <= nearest[rows] + snap)  # the facets meeting at the closest point (a few a row)
+    rows, facets = rows[meets], surf.index[facets[meets]]
+    closest, bary, tri = _closest_on_triangles(obj, p[rows], facets)
+    weight = _facet_angles(tri, bary, snap)
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    pseudo = np.add.reduceat(weight[:, None] * obj.normals[facets], starts, axis=0)
     norm = np.linalg.norm(pseudo, axis=1)
     unit = np.divide(pseudo, norm[:, None], out=np.zeros_like(pseudo), where=norm[:, None] > TOL.zero_norm)
-    best = np.flatnonzero(dist == nearest[row])
-    best = best[np.r_[True, row[best][1:] != row[best][:-1]]]  # first minimiser per row
+    best = np.flatnonzero(dist[meets] == nearest[rows])
+    best = best[np.r_[True, rows[best][1:] != rows[best][:-1]]]  # the first minimiser of each row
     points_out = closest[best]
     outside = np.einsum("ij,ij->i", p - points_out, unit) > 0.0
+    return nearest, points_out, facets[best], unit, outside
+
+
+def closest_points(obj: ObjectModel, points: Any) -> SurfacePoints:
+    r"""Closest points of the object's surface to ``points`` [m], shape (C, 3), with the pseudo-normal there.
+
+    Exact point-triangle distances are computed for the candidate facets of :func:`_candidates` only; points are
+    taken in blocks of at most :data:`BOUND_BLOCK` point-facet bounds and candidates :data:`PAIR_BLOCK` at a time,
+    so that memory stays bounded (tens of MB) on meshes of millions of facets.
+    """
+    obj = load_object(obj)
+    surf = _surface(obj)
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if p.shape[0] == 0:
+        empty = np.zeros((0, 3))
+        return SurfacePoints(
+            frozen(np.zeros(0)), frozen(empty), frozen(np.zeros(0), np.int64), frozen(empty), frozen(np.zeros(0), bool)
+        )
+    step = max(1, BOUND_BLOCK // max(surf.index.size, 1))
+    parts = [_closest_block(obj, surf, p[k : k + step]) for k in range(0, p.shape[0], step)]
+    distances, points_out, facets, unit, outside = (np.concatenate(column) for column in zip(*parts, strict=True))
     return SurfacePoints(
-        distances=frozen(nearest),
+        distances=frozen(distances),
         points=frozen(points_out),
-        facets=frozen(surf.index[facet[best]], np.int64),
+        facets=frozen(facets, np.int64),
         pseudo_normals=frozen(unit),
         outside=frozen(outside, bool),
     )

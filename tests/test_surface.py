@@ -297,3 +297,22 @@ def test_surface_data_is_built_once_per_object(box):
     assert surface._surface(box) is first
     other = load_object(trimesh.creation.box(extents=2.0 * HALF))
     assert surface._surface(other) is not first
+
+
+def test_blocks_of_points_and_pairs_give_the_same_answer(monkeypatch):
+    """Large meshes go through in blocks (one point, 7 pairs at a time here): nothing changes."""
+    from egws import surface
+
+    obj = load_object(object_path("cylinder"))
+    points = np.random.default_rng(5).normal(scale=0.04, size=(12, 3))
+    whole = closest_points(obj, points)
+    monkeypatch.setattr(surface, "BOUND_BLOCK", 100)
+    monkeypatch.setattr(surface, "PAIR_BLOCK", 7)
+    blocks = closest_points(obj, points)
+    for name in ("distances", "points", "facets", "pseudo_normals", "outside"):
+        np.testing.assert_array_equal(getattr(blocks, name), getattr(whole, name))
+
+
+def test_no_points_give_empty_answers(box):
+    found = closest_points(box, np.zeros((0, 3)))
+    assert found.distances.shape == (0,) and found.points.shape == (0, 3) and found.pseudo_normals.shape == (0, 3)
