@@ -3,7 +3,11 @@ flipped, one contact moved off the surface, or the mesh in other units are refus
 
 from __future__ import annotations
 
+import json
 import math
+import re
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -173,3 +177,123 @@ def test_the_mesh_in_millimetres_is_named(label, obj, convex, seed):
     contacts_mm = tuple(replace(c, position=c.position * 1000.0) for c in contacts)
     with pytest.raises(InvalidContact, match="the object looks like it is in metres and the contacts in millimetres"):
         check_contacts(obj, contacts_mm)
+
+
+# ------------------------------------------------------------------------- through grasp_quality and the CLI
+
+#: Objects and seeds of the end-to-end cases (a Q each: kept few so that the file runs in seconds).
+END_TO_END = [(label, obj, seed) for label, obj, _ in OBJECTS[::3] for seed in range(2)]
+END_TO_END_IDS = [f"{label}-{seed}" for label, _, seed in END_TO_END]
+
+
+def perturbed(obj: ObjectModel, seed: int) -> dict[str, tuple[ObjectModel, tuple[Contact, ...], str]]:
+    """A random grasp on ``obj`` and its three perturbations: (object, contacts, expected message pattern)."""
+    rng = np.random.default_rng(600 + seed)
+    contacts, outward = random_grasp(obj, rng)
+    k = int(rng.integers(len(contacts)))
+    flipped = list(contacts)
+    flipped[k] = replace(contacts[k], normal=-contacts[k].normal)
+    off = list(contacts)
+    off[k] = replace(
+        contacts[k], position=contacts[k].position + 5.0 * RELATIVE_TOLERANCE * object_size(obj) * outward[k]
+    )
+    in_mm = load_object(trimesh.Trimesh(obj.vertices * 1000.0, obj.faces, process=False))
+    return {
+        "good": (obj, contacts, ""),
+        "flipped": (obj, tuple(flipped), rf"^contact {k}: normal .* points out of the object"),
+        "off": (obj, tuple(off), rf"^contact {k} at \(.*\) m is .* m outside the object's surface"),
+        "millimetres": (in_mm, contacts, "the object looks like it is in millimetres and the contacts in metres"),
+    }
+
+
+@pytest.mark.parametrize(("label", "obj", "seed"), END_TO_END, ids=END_TO_END_IDS)
+def test_grasp_quality_refuses_each_perturbation(label, obj, seed):
+    from egws import grasp_quality
+
+    cases = perturbed(obj, seed)
+    good_obj, good, _ = cases.pop("good")
+    reference = grasp_quality(good_obj, good, metrics=False)
+    for case, (mesh, contacts, pattern) in cases.items():
+        with pytest.raises(InvalidContact, match=pattern):
+            grasp_quality(mesh, contacts, metrics=False)
+        if case == "flipped":
+            with pytest.warns(UserWarning, match="normal flipped to point into the object"):
+                fixed = grasp_quality(mesh, contacts, metrics=False, flip_normals=True)
+            assert fixed.q == reference.q
+            assert any(note.endswith("normal flipped to point into the object") for note in fixed.notes)
+        if case == "off":  # a tolerance above the distance accepts it
+            grasp_quality(mesh, contacts, metrics=False, surface_tolerance=6.0 * RELATIVE_TOLERANCE * object_size(obj))
+
+
+def _run_cli(tmp_path, capsys, mesh: ObjectModel, contacts: tuple[Contact, ...]) -> tuple[int, str]:
+    from egws.cli import main
+    from egws.io import write_contacts
+
+    mesh_path = tmp_path / "object.obj"
+    mesh.to_trimesh().export(mesh_path)
+    contacts_path = write_contacts(tmp_path / "contacts.json", contacts)
+    status = main(["quality", "--mesh", str(mesh_path), "--contacts", str(contacts_path)])
+    return status, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_egws_quality_refuses_each_perturbation_with_one_line(tmp_path, capsys, seed):
+    """``egws quality`` on the perturbed grasps of the shipped box: exit status 2, one line on stderr."""
+    for case, (mesh, contacts, pattern) in perturbed(load_object(object_path("box")), seed).items():
+        status, err = _run_cli(tmp_path, capsys, mesh, contacts)
+        if case == "good":
+            assert status == 0, err
+            continue
+        assert status == 2, (case, err)
+        assert err.count("\n") == 1 and err.startswith("egws: error: "), err
+        assert re.search(pattern, err.removeprefix("egws: error: ")), (case, err)
+
+
+def test_python_m_egws_quality_with_every_normal_flipped_exits_2_without_traceback(tmp_path):
+    """The issue's demo: every normal of the shipped pinch negated gave the correct grasp's Q (0.09886 N)."""
+    from egws.io import DEMO_CONTACTS
+
+    demo = json.loads(DEMO_CONTACTS.read_text())
+    for item in demo["contacts"]:
+        item["normal"] = [-x for x in item["normal"]]
+    contacts_path = tmp_path / "flipped.json"
+    contacts_path.write_text(json.dumps(demo))
+    run = subprocess.run(
+        [sys.executable, "-m", "egws", "quality", "--mesh", str(object_path("box")), "--contacts", str(contacts_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 2, run.stderr
+    assert run.stdout == ""
+    assert run.stderr.startswith("egws: error: contact 0: normal (1, 0, 0) points out of the object")
+    assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
+
+
+# --------------------------------------------------------------------- Q = 0 has no weakest spot; friction
+
+
+@pytest.mark.parametrize(("label", "obj", "seed"), END_TO_END, ids=END_TO_END_IDS)
+def test_a_grasp_that_is_not_force_closure_names_no_weakest_facet(label, obj, seed):
+    """One contact, or two frictionless ones, never hold an object: Q = 0 and no facet is the weakest."""
+    from egws import grasp_quality
+
+    contacts, _ = random_grasp(obj, np.random.default_rng(700 + seed))
+    for grasp in (contacts[:1], tuple(replace(c, friction=0.0) for c in contacts[:2])):
+        result = grasp_quality(obj, grasp, metrics=False)
+        assert result.q == 0.0 and not result.force_closure and result.reason
+        assert (result.weakest_facet, result.weakest_point, result.direction) == (None, None, None)
+        assert not result.weakest_facets
+        data = json.loads(json.dumps(result.to_dict()))
+        assert data["weakest_facet"] is None and data["weakest_point"] is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_an_implausible_friction_coefficient_warns(seed):
+    """mu drawn log-uniformly in (2, 1000): accepted with a warning (Q grows with mu without bound)."""
+    from egws.exceptions import EgwsWarning
+
+    rng = np.random.default_rng(800 + seed)
+    mu = float(2.0 * 10.0 ** rng.uniform(0.01, math.log10(500.0)))
+    with pytest.warns(EgwsWarning, match=rf"^friction {mu:g} is above any plausible Coulomb coefficient"):
+        Contact((0.03, 0.0, 0.0), (-1.0, 0.0, 0.0), mu, 1.0)
