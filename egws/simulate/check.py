@@ -1,0 +1,232 @@
+r"""The physics check of one closed grasp: egws's predictions for each load against MuJoCo's breaking force.
+
+Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads.FORCE_MODELS` -> choose the loads
+-> build the MuJoCo model (:func:`~egws.simulate.model.build_model`) -> settle under the balancing squeeze
+(:func:`~egws.simulate.statics.balancing_squeeze`) -> for each load bisect the force at which the object moves
+``break_distance`` or turns ``break_angle`` (and, with ``feed_forward``, again with the coupled joint torques
+:math:`\tau(s)` of :func:`~egws.simulate.statics.coupled_hold` fed to the servos).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..arrays import FloatArray, frozen
+from ..exceptions import InvalidInput
+from ..mesh import ObjectModel
+from ._mujoco import SimulationError, require_mujoco
+from .loads import PRIMARY, Load, check_selection, facet_load, gravity_load, select_facets
+from .model import build_model
+from .report import LoadResult, SimulationReport
+from .servo import Simulator, bisect
+from .settings import SimSettings
+from .statics import GraspStatics, Squeeze, balancing_squeeze, coupled_hold, grasp_statics
+
+Progress = Callable[[int, int, str], None]
+
+
+class Predictions:
+    """egws's evaluations of one grasp under every force model (analyzers built once per object).
+
+    Parameters
+    ----------
+    analyzer
+        Any :class:`egws.GraspAnalyzer` of the hand and object; its hand, object, friction and palm bound are used.
+    grasp
+        The closed :class:`egws.Grasp`.
+    """
+
+    def __init__(self, analyzer: Any, grasp: Any) -> None:
+        from ..analyzer import GraspAnalyzer
+        from ..quality import grasp_quality
+
+        self.grasp = grasp
+        self.hand = analyzer.hand
+        self.object: ObjectModel = analyzer.object
+        self.friction = float(analyzer.friction)
+        self.palm_max_force = float(getattr(analyzer, "palm_max_force", 10.0))
+        common = {"friction": self.friction, "palm_max_force": self.palm_max_force}
+        self.coupled = GraspAnalyzer(
+            self.hand, self.object, method="conic", force_model="coupled", gws="l1", **common
+        )
+        self.paper = GraspAnalyzer(self.hand, self.object, method="hull", force_model="paper", gws="l1", **common)
+        self.coupled_evaluation = self.coupled.evaluate(grasp)
+        self.paper_evaluation = self.paper.evaluate(grasp)
+        contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
+        self.linf = (
+            grasp_quality(self.object, contacts, gws="linf", method="conic", metrics=False) if contacts else None
+        )
+
+    @property
+    def contacts(self) -> tuple[Any, ...]:
+        """The contacts that entered the GWS (link, position, normal, finger)."""
+        return tuple(self.coupled_evaluation.contacts)
+
+    @property
+    def facet_forces(self) -> dict[str, FloatArray]:
+        """Force model -> :math:`s_f` of every facet [N], shape (F,)."""
+        nan = np.full(self.object.facet_count, np.nan)
+        return {
+            "coupled": np.asarray(self.coupled_evaluation.quality.facet_forces),
+            "paper_l1": np.asarray(self.paper_evaluation.quality.facet_forces),
+            "paper_linf": nan if self.linf is None else np.asarray(self.linf.facet_forces),
+        }
+
+    def gravity(self, direction: FloatArray) -> dict[str, float]:
+        r"""Force model -> :math:`g\, m_{\max}(\hat g)` [N] (``nan`` for linf: its worst-direction hull explodes)."""
+        out = {}
+        for name, analyzer, evaluation in (
+            ("coupled", self.coupled, self.coupled_evaluation),
+            ("paper_l1", self.paper, self.paper_evaluation),
+        ):
+            result = analyzer.gravity(evaluation, direction=np.asarray(direction, dtype=float))
+            out[name] = float(result.allowable_mass * result.gravity)
+        out["paper_linf"] = float("nan")
+        return out
+
+
+def _loads(
+    predictions: Predictions, loads: str | int, gravity: FloatArray | None
+) -> list[Load]:
+    forces = predictions.facet_forces
+    chosen = [facet_load(predictions.object, f, why, forces) for f, why in select_facets(predictions.object, forces, loads)]
+    if gravity is not None:
+        g = np.asarray(gravity, dtype=float)
+        label = "gravity " + ",".join(f"{x:g}" for x in g)
+        chosen.append(gravity_load(predictions.object, g, predictions.gravity(g), label))
+    return chosen
+
+
+def _unexpected(simulator: Simulator, contacts: tuple[Any, ...], settings: SimSettings) -> tuple[tuple[str, float], ...]:
+    known = {c.link for c in contacts}
+    if settings.contacts == "geometry":
+        found = simulator.contacts()
+    else:
+        found = simulator.near_links(settings.break_distance)
+    best: dict[str, float] = {}
+    for link, distance in found:
+        if link not in known:
+            best[link] = min(distance, best.get(link, np.inf))
+    return tuple(sorted(best.items()))
+
+
+def simulate(
+    analyzer: Any,
+    grasp: Any,
+    *,
+    loads: str | int = "weakest",
+    gravity: FloatArray | None = None,
+    feed_forward: bool = False,
+    settings: SimSettings | None = None,
+    label: str | None = None,
+    progress: Progress | None = None,
+) -> SimulationReport:
+    """Check egws's predictions for a closed grasp against MuJoCo (see the module docstring).
+
+    Parameters
+    ----------
+    analyzer
+        A :class:`egws.GraspAnalyzer` of the hand and object (its friction and palm bound are used).
+    grasp
+        The closed grasp (``analyzer.close(...)``).
+    loads
+        ``"weakest"``, ``"faces"``, ``"none"`` or a count K (:func:`~egws.simulate.loads.select_facets`).
+    gravity
+        A gravity direction (unit, object frame) to ramp as a load too, or ``None``.
+    feed_forward
+        Also bisect each load with the coupled joint torques fed forward.
+    settings
+        Simulation settings (default :class:`~egws.simulate.settings.SimSettings`).
+    label
+        Name of the grasp in the report.
+    progress
+        Called as ``progress(done, total, label)`` after each load.
+
+    Raises
+    ------
+    SimulationError
+        ``mujoco`` is missing, the grasp has no contact or no balancing squeeze, or the model does not compile.
+    InvalidInput
+        A bad ``loads`` or ``gravity``.
+    """
+    require_mujoco()
+    settings = SimSettings() if settings is None else settings
+    check_selection(loads)
+    if gravity is not None:
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0.0:
+            raise InvalidInput(f"gravity must be a finite nonzero direction of shape (3,), got {gravity!r}")
+        gravity = g / np.linalg.norm(g)
+    start = time.perf_counter()
+    predictions = Predictions(analyzer, grasp)
+    if not predictions.contacts:
+        raise SimulationError(f"the grasp has no contact that can push ({grasp.reason or 'no contact'})")
+    chosen = _loads(predictions, loads, gravity)
+    statics = grasp_statics(
+        predictions.hand, grasp, predictions.contacts, predictions.friction,
+        predictions.object.center_of_mass, predictions.palm_max_force,
+    )
+    squeeze = balancing_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
+    predicted = time.perf_counter()
+    sim = build_model(predictions.hand, grasp, predictions.object, predictions.contacts, predictions.friction, settings)
+    simulator = Simulator(sim, squeeze.torques, settings)
+    built = time.perf_counter()
+    rest = simulator.settled
+    settled = time.perf_counter()
+    results = []
+    for k, load in enumerate(chosen):
+        results.append(_run_load(simulator, statics, squeeze, load, feed_forward, settings))
+        if progress is not None:
+            progress(k + 1, len(chosen), load.label)
+    end = time.perf_counter()
+    source = predictions.object.source
+    name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
+    return SimulationReport(
+        label=name,
+        settings=settings,
+        squeeze=squeeze,
+        drift=rest.drift,
+        turn=rest.turn,
+        servo_torques=frozen(rest.torques),
+        contacts=tuple((c.link, tuple(float(x) for x in c.position)) for c in predictions.contacts),
+        unexpected=_unexpected(simulator, predictions.contacts, settings),
+        loads=tuple(results),
+        timings={
+            "predict": predicted - start,
+            "model": built - predicted,
+            "settle": settled - built,
+            "loads": end - settled,
+            "total": end - start,
+        },
+    )
+
+
+def _run_load(
+    simulator: Simulator,
+    statics: GraspStatics,
+    squeeze: Squeeze,
+    load: Load,
+    feed_forward: bool,
+    settings: SimSettings,
+) -> LoadResult:
+    hold = coupled_hold(statics, load.wrench)
+    guess = load.predicted.get(PRIMARY, float("nan"))
+    if not (np.isfinite(guess) and guess > 0.0):
+        guess = hold.scale if np.isfinite(hold.scale) and hold.scale > 0.0 else 1.0
+
+    def plain(force: float) -> bool:
+        return simulator.holds(load.point, load.direction, force)
+
+    simulated = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
+    fed = None
+    if feed_forward and np.isfinite(hold.scale) and hold.scale > 0.0:
+
+        def forward(force: float) -> bool:
+            return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
+
+        fed = bisect(forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
+    return LoadResult(load, simulated, fed, hold.scale)

@@ -1,0 +1,181 @@
+"""Results of a physics check: one row per load, the grasp's settling, and a table and plot of them."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..arrays import FloatArray
+from .loads import FORCE_MODELS, Load, load_dict, ratios
+from .servo import Bisection
+from .settings import SimSettings
+from .statics import Squeeze
+
+
+def _number(value: float) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class LoadResult:
+    """One load: what each force model predicts and what MuJoCo holds.
+
+    Attributes
+    ----------
+    load
+        The load (label, kind, facet, point, direction, predictions [N]).
+    simulated
+        The breaking force under the squeeze (servos hold their targets) [N], bracketed.
+    feed_forward
+        The breaking force with the coupled joint torques fed forward as the load ramps [N], or ``None``.
+    statics
+        The coupled statics' largest force :math:`s^\\star` [N] (egws's coupled :math:`s_f`, solved again here).
+    """
+
+    load: Load
+    simulated: Bisection
+    feed_forward: Bisection | None = None
+    statics: float = float("nan")
+
+    @property
+    def ratio(self) -> dict[str, float]:
+        """Simulated / predicted force per force model."""
+        return ratios(self.load.predicted, self.simulated.force)
+
+    @property
+    def feed_forward_ratio(self) -> float:
+        """Feed-forward breaking force / the coupled prediction (``nan`` without feed-forward)."""
+        if self.feed_forward is None:
+            return float("nan")
+        return ratios({"coupled": self.load.predicted["coupled"]}, self.feed_forward.force)["coupled"]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values."""
+        return {
+            **load_dict(self.load),
+            "simulated": self.simulated.to_dict(),
+            "ratio": {k: _number(v) for k, v in self.ratio.items()},
+            "feed_forward": None if self.feed_forward is None else self.feed_forward.to_dict(),
+            "feed_forward_ratio": _number(self.feed_forward_ratio),
+            "statics": _number(self.statics),
+        }
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    """Outcome of :func:`egws.simulate.simulate` for one grasp.
+
+    Attributes
+    ----------
+    label
+        What was simulated (object and preshape).
+    settings
+        The simulation settings.
+    squeeze
+        The balancing squeeze the servos held.
+    drift, turn
+        How far the object moved [m] and turned [rad] while settling under the squeeze.
+    servo_torques
+        The servos' torques at rest [N*m], in the hand's joint order.
+    contacts
+        egws's contacts: link and position [m].
+    unexpected
+        Links MuJoCo found touching (geometry mode) or within ``break_distance`` of the object (probe mode)
+        that are not egws contacts, with the distance [m].
+    loads
+        One result per load.
+    timings
+        Seconds: ``model``, ``predict``, ``settle``, ``loads``, ``total``.
+    """
+
+    label: str
+    settings: SimSettings
+    squeeze: Squeeze
+    drift: float
+    turn: float
+    servo_torques: FloatArray
+    contacts: tuple[tuple[str, tuple[float, float, float]], ...]
+    unexpected: tuple[tuple[str, float], ...]
+    loads: tuple[LoadResult, ...]
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values (``inf`` and ``nan`` as ``None``)."""
+        return {
+            "label": self.label,
+            "settings": self.settings.to_dict(),
+            "squeeze": self.squeeze.to_dict(),
+            "drift_m": self.drift,
+            "turn_rad": self.turn,
+            "servo_torques": self.servo_torques.tolist(),
+            "contacts": [{"link": link, "position": list(p)} for link, p in self.contacts],
+            "unexpected_contacts": [{"link": link, "distance": d} for link, d in self.unexpected],
+            "loads": [row.to_dict() for row in self.loads],
+            "models": dict(FORCE_MODELS),
+            "timings": dict(self.timings),
+        }
+
+    def table(self) -> str:
+        """A text table: one line per load, predicted forces, simulated force and ratios."""
+        models = list(FORCE_MODELS)
+        ff = any(row.feed_forward is not None for row in self.loads)
+        head = ["load", *[f"{m} [N]" for m in models], "simulated [N]", *[f"/{m}" for m in models]]
+        head += ["feed-forward /coupled"] if ff else []
+        rows = []
+        for row in self.loads:
+            cells = [row.load.label, *[_fmt(row.load.predicted[m]) for m in models], _fmt(row.simulated.force)]
+            cells += [_fmt(row.ratio[m], 2) for m in models]
+            cells += [_fmt(row.feed_forward_ratio, 3)] if ff else []
+            rows.append(cells)
+        widths = [max(len(str(c)) for c in col) for col in zip(head, *rows, strict=True)]
+        lines = [
+            f"{self.label}: settled with drift {1e3 * self.drift:.3f} mm, turn {math.degrees(self.turn):.3f} deg; "
+            f"squeeze min normal force {self.squeeze.min_normal_force:.3g} N",
+            "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)),
+        ]
+        lines += ["  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) for cells in rows]
+        if self.unexpected:
+            lines.append(
+                "links touching that egws did not count: "
+                + ", ".join(f"{link} ({1e3 * d:.2f} mm)" for link, d in self.unexpected)
+            )
+        return "\n".join(lines)
+
+
+def _fmt(value: float, digits: int = 4) -> str:
+    if value is None or not math.isfinite(value):
+        return "inf" if value == math.inf else "-"
+    return f"{value:.{digits}g}" if digits > 2 else f"{value:.2f}"
+
+
+def plot_reports(reports: Sequence[SimulationReport], path: str | Path) -> Path:
+    """Scatter of simulated against predicted force [N] per force model, with the line of agreement, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(5.5, 5.0))
+    top = 0.0
+    for marker, model in zip("os^", FORCE_MODELS, strict=False):
+        x = np.array([row.load.predicted[model] for rep in reports for row in rep.loads])
+        y = np.array([row.simulated.force for rep in reports for row in rep.loads])
+        ok = np.isfinite(x) & np.isfinite(y)
+        if ok.any():
+            axes.scatter(x[ok], y[ok], marker=marker, label=model, alpha=0.8)
+            top = max(top, float(x[ok].max()), float(y[ok].max()))
+    axes.plot([0, top * 1.05], [0, top * 1.05], "k--", lw=1, label="simulated = predicted")
+    axes.set_xlabel("predicted force [N]")
+    axes.set_ylabel("simulated breaking force [N]")
+    axes.set_title("egws simulate: MuJoCo against egws")
+    axes.legend()
+    figure.tight_layout()
+    out = Path(path)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+    return out

@@ -1,0 +1,273 @@
+r"""Running the grasp in MuJoCo: settle under the squeeze, then hold a ramped load and watch the object.
+
+The servo of joint :math:`j` commands :math:`\tau_j = \mathrm{clamp}(k_p (u_j - q_j) - k_v \dot q_j,\
+\tau_{\min,j}, \tau_{\max,j})`. Its target starts at :math:`u = q + \tau_0 / k_p` (the grasp configuration plus the
+squeeze :math:`\tau_0`), ramped in; while the grasp settles the targets are corrected so that the servos exert
+:math:`\tau_0` where the hand comes to rest. A load of magnitude :math:`s` [N] is the force :math:`s\, d` at a point
+of the object (a facet's centroid moving with the object, or the centre of mass) ramped over ``load_ramp`` and held
+for ``hold_time``; with a feed-forward the targets move by :math:`r(t)\,(\tau(s) - \tau_0) / k_p` as the load ramps
+(:math:`0 \le r \le 1`). The grasp breaks when the object's centre of mass moves ``break_distance`` or the object
+turns ``break_angle`` from where it settled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..arrays import FloatArray
+from ._mujoco import require_mujoco
+from .model import SimModel
+from .settings import SimSettings
+
+#: Corrections of the servo targets while the grasp settles, spread over the second half of ``settle_time``.
+SETTLE_CORRECTIONS = 4
+
+#: The break criterion is checked every this many steps (1 ms at the default step; the object moves smoothly).
+BREAK_CHECK = 5
+
+
+@dataclass(frozen=True)
+class Settled:
+    """The grasp at rest under the squeeze.
+
+    Attributes
+    ----------
+    state
+        MuJoCo's full physics state, to restart every load from.
+    ctrl
+        Servo targets [rad], shape (nu,).
+    position
+        Centre of mass of the object [m], shape (3,).
+    quaternion
+        Orientation of the object (w, x, y, z).
+    drift
+        How far the centre of mass moved while settling [m].
+    turn
+        How far the object turned while settling [rad].
+    torques
+        Servo torques at rest [N*m], in the hand's joint order.
+    """
+
+    state: FloatArray
+    ctrl: FloatArray
+    position: FloatArray
+    quaternion: FloatArray
+    drift: float
+    turn: float
+    torques: FloatArray
+
+
+def rotation_angle(q1: FloatArray, q2: FloatArray) -> float:
+    r"""Angle [rad] between two orientations, :math:`2 \arccos |\langle q_1, q_2 \rangle|`."""
+    return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(q1, q2))))))
+
+
+class Simulator:
+    """One grasp model with its data, settled once and restarted for every trial load.
+
+    Parameters
+    ----------
+    sim
+        The compiled model.
+    squeeze_torques
+        The squeeze :math:`\\tau_0` [N*m], in the hand's joint order.
+    settings
+        The simulation settings.
+    """
+
+    def __init__(self, sim: SimModel, squeeze_torques: FloatArray, settings: SimSettings) -> None:
+        self._mj = require_mujoco()
+        self.sim = sim
+        self.settings = settings
+        self.squeeze = np.asarray(squeeze_torques, dtype=float)
+        self.data = self._mj.MjData(sim.model)
+        self._spec = self._mj.mjtState.mjSTATE_INTEGRATION
+        self._settled: Settled | None = None
+
+    @property
+    def settled(self) -> Settled:
+        """The grasp at rest (settled on first use)."""
+        if self._settled is None:
+            self._settled = self._settle()
+        return self._settled
+
+    def _servo_torques(self) -> FloatArray:
+        return np.asarray(self.data.actuator_force[self.sim.actuators], dtype=float).copy()
+
+    def _settle(self) -> Settled:
+        mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
+        mj.mj_resetData(m, d)
+        d.qpos[self.sim.qpos] = self.sim.q
+        mj.mj_forward(m, d)
+        start = d.xipos[self.sim.object_body].copy()
+        start_quat = d.xquat[self.sim.object_body].copy()
+        target = self.sim.q + self.squeeze / s.kp
+        ramp_steps = max(1, round(s.squeeze_ramp / s.timestep))
+        for k in range(ramp_steps):
+            d.ctrl[self.sim.actuators] = self.sim.q + (k + 1) / ramp_steps * (target - self.sim.q)
+            mj.mj_step(m, d)
+        settle_steps = max(1, round(s.settle_time / s.timestep))
+        corrections = set(np.linspace(settle_steps // 2, settle_steps - 1, SETTLE_CORRECTIONS, dtype=int).tolist())
+        for k in range(settle_steps):
+            mj.mj_step(m, d)
+            if k in corrections:  # make the servos exert the squeeze where the hand rests
+                d.ctrl[self.sim.actuators] += (self.squeeze - self._servo_torques()) / s.kp
+        state = np.zeros(mj.mj_stateSize(m, self._spec))
+        mj.mj_getState(m, d, state, self._spec)
+        position = d.xipos[self.sim.object_body].copy()
+        quaternion = d.xquat[self.sim.object_body].copy()
+        return Settled(
+            state=state,
+            ctrl=d.ctrl.copy(),
+            position=position,
+            quaternion=quaternion,
+            drift=float(np.linalg.norm(position - start)),
+            turn=rotation_angle(quaternion, start_quat),
+            torques=self._servo_torques(),
+        )
+
+    def holds(
+        self, point: FloatArray, direction: FloatArray, magnitude: float, feed_forward: FloatArray | None = None
+    ) -> bool:
+        """Whether the grasp holds the force ``magnitude * direction`` [N] at ``point`` (object frame) [m].
+
+        Parameters
+        ----------
+        point
+            Where the force acts, in the object's own frame [m], shape (3,).
+        direction
+            Unit direction of the force in the world, shape (3,).
+        magnitude
+            Force [N].
+        feed_forward
+            Joint torques :math:`\\tau(s)` [N*m] the servos move to as the load ramps, or ``None``.
+        """
+        mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
+        rest = self.settled
+        mj.mj_setState(m, d, rest.state, self._spec)
+        d.ctrl[:] = rest.ctrl
+        mj.mj_forward(m, d)
+        body = self.sim.object_body
+        force = magnitude * np.asarray(direction, dtype=float)
+        shift = None if feed_forward is None else (np.asarray(feed_forward) - self.squeeze) / s.kp
+        ramp_steps = max(1, round(s.load_ramp / s.timestep))
+        total = ramp_steps + max(1, round(s.hold_time / s.timestep))
+        point = np.asarray(point, dtype=float)
+        xfrc, xpos, xmat, xipos = d.xfrc_applied[body], d.xpos[body], d.xmat[body], d.xipos[body]
+        for k in range(total):
+            r = min(1.0, (k + 1) / ramp_steps)
+            fx, fy, fz = r * force
+            R = xmat.reshape(3, 3)
+            ax, ay, az = xpos + R @ point - xipos  # lever arm from the centre of mass
+            xfrc[:] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
+            if shift is not None and k < ramp_steps:
+                d.ctrl[self.sim.actuators] = rest.ctrl[self.sim.actuators] + r * shift
+            mj.mj_step(m, d)
+            if k % BREAK_CHECK == 0 and self._broken(rest):
+                return False
+        return not self._broken(rest)
+
+    def _broken(self, rest: Settled) -> bool:
+        d, body = self.data, self.sim.object_body
+        moved = float(np.linalg.norm(d.xipos[body] - rest.position))
+        return moved > self.settings.break_distance or (
+            rotation_angle(d.xquat[body], rest.quaternion) > self.settings.break_angle
+        )
+
+    def contacts(self) -> list[tuple[str, float]]:
+        """Hand links touching the object at rest: (link, distance [m]) from MuJoCo's contact list."""
+        d, m = self.data, self.sim.model
+        self._mj.mj_setState(m, d, self.settled.state, self._spec)
+        self._mj.mj_forward(m, d)
+        found = []
+        for c in d.contact[: d.ncon]:
+            for geom, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if geom in self.sim.link_geoms and other in self.sim.object_geoms:
+                    found.append((self.sim.link_geoms[geom], float(c.dist)))
+        return found
+
+    def near_links(self, within: float) -> list[tuple[str, float]]:
+        """Hand links whose collision geometry comes within ``within`` [m] of the object at rest."""
+        mj, d, m = self._mj, self.data, self.sim.model
+        mj.mj_setState(m, d, self.settled.state, self._spec)
+        mj.mj_forward(m, d)
+        found: dict[str, float] = {}
+        probes = set(self.sim.probes)
+        for geom, link in self.sim.link_geoms.items():
+            if geom in probes:
+                continue
+            for piece in self.sim.object_geoms:
+                distance = float(mj.mj_geomDistance(m, d, geom, piece, within, None))
+                if distance < within:
+                    found[link] = min(distance, found.get(link, within))
+        return sorted(found.items())
+
+
+Trial = Callable[[float], bool]
+
+
+@dataclass(frozen=True)
+class Bisection:
+    """The force at which a load breaks the grasp, bracketed.
+
+    Attributes
+    ----------
+    force
+        Midpoint of the bracket [N]; ``inf`` when the largest force tried still held, 0 when the smallest broke.
+    low, high
+        The largest force that held and the smallest that broke [N].
+    trials
+        Simulated trials.
+    """
+
+    force: float
+    low: float
+    high: float
+    trials: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values (``inf`` as ``None``)."""
+        finite = (lambda x: x if np.isfinite(x) else None)  # noqa: E731
+        return {"force": finite(self.force), "low": self.low, "high": finite(self.high), "trials": self.trials}
+
+
+def bisect(trial: Trial, guess: float, tolerance: float, max_steps: int, factor: float = 1.25) -> Bisection:
+    r"""Bracket the breaking force from ``guess`` [N] by steps of ``factor`` up or down, then bisect to ``tolerance``.
+
+    Stops when :math:`(s_{hi} - s_{lo}) \le` ``tolerance`` :math:`s_{hi}`.
+    """
+    count = 0
+
+    def run(force: float) -> bool:
+        nonlocal count
+        count += 1
+        return trial(force)
+
+    low, high = 0.0, np.inf
+    force = guess
+    for _ in range(max_steps + 1):
+        if run(force):
+            low = force
+            if np.isfinite(high):
+                break
+            force *= factor
+        else:
+            high = force
+            if low > 0.0:
+                break
+            force /= factor
+    if not np.isfinite(high):
+        return Bisection(np.inf, low, high, count)
+    if low == 0.0:
+        return Bisection(0.0, 0.0, high, count)
+    while high - low > tolerance * high:
+        middle = 0.5 * (low + high)
+        if run(middle):
+            low = middle
+        else:
+            high = middle
+    return Bisection(0.5 * (low + high), low, high, count)

@@ -1,0 +1,138 @@
+r"""Every number of the physics check, in one frozen dataclass, each with why it has its value.
+
+The defaults are the settings under which MuJoCo's answer stopped depending on them (timestep, contact softness,
+servo gain, armature, object mass and hold time each change the breaking force by about 1 %). Five choices change
+the answer by factors and are fixed on purpose:
+
+- **no-slip iterations** (``noslip_iterations = 20``): without them MuJoCo's soft contacts let a held object creep
+  under a constant tangential load, and the breaking force falls to a few per cent of the prediction.
+- **elliptic cones** (``cone = "elliptic"``): the pyramidal approximation holds 0.19 to 0.97 of the elliptic force,
+  depending on how the load lines up with the pyramid's edges; egws's exact (conic) models are Coulomb cones.
+- **position servos clamped at the torque limits** (not torque actuators): a constant torque that saturates never
+  settles, and constant balanced torques break at 0.21 to 0.93 of the coupled prediction because they cannot
+  redistribute; a stiff servo finds the torques the load needs, up to :math:`|\tau_j| \le \tau_{\max,j}`.
+- **a slow ramp and a hold** (``load_ramp``, ``hold_time``): a load applied in a few milliseconds overshoots by
+  16 to 37 %; the ramp of 0.05 s and the hold of 0.4 s make the check quasi-static.
+- **a balancing squeeze**: egws's closed grasp is not in equilibrium under equal joint torques; the servo targets
+  hold the preload of :func:`~egws.simulate.statics.balancing_squeeze`, whose contact forces sum to zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Literal
+
+from ..exceptions import InvalidInput
+
+ContactMode = Literal["probe", "geometry"]
+CONTACT_MODES: tuple[str, ...] = ("probe", "geometry")
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    r"""Settings of the MuJoCo physics check.
+
+    Attributes
+    ----------
+    contacts
+        ``"probe"``: a sphere of ``probe_radius`` on each egws contact's link, its surface at the contact point,
+        and no other hand geometry collides (the model egws evaluates); ``"geometry"``: the URDF's own collision
+        geometry (what the real hand would touch).
+    probe_radius
+        Radius of the probe spheres [m].
+    timestep
+        Integration step [s] (implicit-fast integrator).
+    noslip_iterations
+        MuJoCo's no-slip solver iterations (see the module docstring).
+    cone
+        ``"elliptic"`` (Coulomb cones, as egws's conic models) or ``"pyramidal"`` (for comparison only).
+    solver_tolerance
+        Constraint solver tolerance.
+    solref, solimp
+        Contact softness: time constant [s] and damping ratio; impedance (d0, d_width, width [m]).
+    condim
+        3: point contacts with Coulomb friction and no torsional friction, as in egws.
+    kp, kv
+        Position-servo stiffness [N*m/rad] and damping [N*m*s/rad]; the force is clamped at the hand's torque limits.
+    armature
+        Rotor inertia added to every hand joint [kg*m^2].
+    object_mass
+        Mass of the object [kg] (inertia from the mesh at uniform density). Gravity is off in the model; a gravity
+        load is the force :math:`m g` applied like a push.
+    squeeze_cone_fraction
+        The squeeze keeps every tangential force within this fraction of the friction cone.
+    squeeze_torque_fraction
+        The squeeze uses at most this fraction of each joint's torque range.
+    squeeze_ramp, settle_time
+        The squeeze is ramped in over ``squeeze_ramp`` [s], then the grasp settles for ``settle_time`` [s].
+    load_ramp, hold_time
+        A load is ramped in over ``load_ramp`` [s] and held for ``hold_time`` [s].
+    break_distance, break_angle
+        The grasp breaks when the object moves ``break_distance`` [m] or turns ``break_angle`` [rad] from where it
+        settled.
+    bisection_tolerance
+        Bisection stops when the bracket of the breaking force is within this fraction of its upper end.
+    bracket_factor, max_bracket_steps
+        The first guess (the coupled prediction) is multiplied or divided by ``bracket_factor`` at most
+        ``max_bracket_steps`` times to bracket the breaking force (1.25 and 16: from 1/35 to 35 times the guess).
+    shell_thickness
+        Inward thickness [m] of the convex pieces of a non-convex mesh (capped at 0.45 of the local wall thickness).
+    piece_radius
+        In probe mode only the pieces within this distance [m] of a probe are built (nothing else can touch).
+    """
+
+    contacts: ContactMode = "probe"
+    probe_radius: float = 0.005
+    timestep: float = 2e-4
+    noslip_iterations: int = 20
+    cone: Literal["elliptic", "pyramidal"] = "elliptic"
+    solver_tolerance: float = 1e-10
+    solref: tuple[float, float] = (0.002, 1.0)
+    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
+    condim: int = 3
+    kp: float = 300.0
+    kv: float = 1.0
+    armature: float = 2e-3
+    object_mass: float = 0.1
+    squeeze_cone_fraction: float = 0.7
+    squeeze_torque_fraction: float = 1.0
+    squeeze_ramp: float = 0.05
+    settle_time: float = 0.2
+    load_ramp: float = 0.05
+    hold_time: float = 0.4
+    break_distance: float = 2e-3
+    break_angle: float = math.radians(2.0)
+    bisection_tolerance: float = 0.01
+    bracket_factor: float = 1.25
+    max_bracket_steps: int = 16
+    shell_thickness: float = 2e-3
+    piece_radius: float = 0.03
+
+    def __post_init__(self) -> None:
+        if self.contacts not in CONTACT_MODES:
+            raise InvalidInput(f"contacts must be one of {', '.join(CONTACT_MODES)}, got {self.contacts!r}")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise InvalidInput(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
+        if self.condim not in (1, 3, 4, 6):
+            raise InvalidInput(f"condim must be 1, 3, 4 or 6, got {self.condim!r}")
+        for name in ("noslip_iterations", "max_bracket_steps"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise InvalidInput(f"{name} must be an integer >= 0, got {value!r}")
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.name in ("contacts", "cone", "condim", "noslip_iterations", "max_bracket_steps"):
+                continue
+            values = value if isinstance(value, tuple) else (value,)
+            if not all(isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in values):
+                raise InvalidInput(f"{item.name} must be finite and > 0, got {value!r}")
+        if self.bracket_factor <= 1.0:
+            raise InvalidInput(f"bracket_factor must be > 1, got {self.bracket_factor!r}")
+        for name in ("squeeze_cone_fraction", "squeeze_torque_fraction", "bisection_tolerance"):
+            if getattr(self, name) > 1.0:
+                raise InvalidInput(f"{name} must lie in (0, 1], got {getattr(self, name)!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values."""
+        return {item.name: getattr(self, item.name) for item in fields(self)}

@@ -1,0 +1,157 @@
+r"""The object as MuJoCo collides it: convex pieces that follow the mesh surface exactly, and its inertia.
+
+MuJoCo collides the convex hull of every mesh geom, so a non-convex object (the cup) must be cut into convex
+pieces. Here the pieces follow the surface exactly: the facets are grown into patches that are convex (every
+patch vertex lies behind the plane of every patch facet, and the patch's normals stay within 60 degrees), and each
+patch becomes the hull of its vertices and of the same vertices moved inward along their normals by a thickness
+:math:`t` (at most 0.45 of the wall thickness there, measured by a ray cast through the mesh). A patch of a convex
+surface offset inward stays behind its facets' planes, so the outer side of every piece is the mesh itself: a probe
+touching a piece touches the object where egws put the contact.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import trimesh
+
+from ..arrays import FloatArray
+from ..mesh import ObjectModel
+
+#: A point is behind a facet's plane when its signed distance is below this fraction of the object's size.
+PLANE_TOLERANCE = 1e-7
+
+#: Normals of one patch stay within this angle of the seed's normal [rad].
+PATCH_SPREAD = np.radians(60.0)
+
+#: Facets per patch at most (small pieces keep MuJoCo's collision fast and local).
+PATCH_FACETS = 48
+
+
+def is_convex(obj: ObjectModel) -> bool:
+    """Whether every vertex lies behind every facet's plane (within :data:`PLANE_TOLERANCE` of the size)."""
+    size = float(np.ptp(obj.vertices, axis=0).max())
+    normals, centroids = obj.normals[obj.valid], obj.centroids[obj.valid]
+    offsets = np.einsum("fx,fx->f", normals, centroids)
+    distances = obj.vertices @ normals.T - offsets
+    return bool(np.all(distances <= PLANE_TOLERANCE * size))
+
+
+def _wall_thickness(obj: ObjectModel, facets: np.ndarray) -> FloatArray:
+    """Distance [m] from each facet's centroid, inward along its normal, to the mesh's other side."""
+    mesh = obj.to_trimesh()
+    size = float(np.ptp(obj.vertices, axis=0).max())
+    origins = obj.centroids[facets] - 1e-6 * size * obj.normals[facets]
+    directions = -obj.normals[facets]
+    thickness = np.full(len(facets), size)
+    locations, rays, _ = mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+    if len(rays):
+        distance = np.einsum("rx,rx->r", locations - origins[rays], directions[rays])
+        keep = distance > 1e-6 * size
+        np.minimum.at(thickness, rays[keep], distance[keep])
+    return thickness
+
+
+def _patches(obj: ObjectModel, depth: FloatArray) -> list[list[int]]:
+    """Facets grown into convex patches (breadth first over shared edges) no deeper than ``depth`` [m] per facet.
+
+    A patch accepts a neighbour when every patch vertex stays behind every patch facet's plane and no deeper
+    than the patch's smallest ``depth`` below it, so that the piece's hull never leaves the wall.
+    """
+    mesh = obj.to_trimesh()
+    size = float(np.ptp(obj.vertices, axis=0).max())
+    neighbours: dict[int, list[int]] = {int(f): [] for f in np.flatnonzero(obj.valid)}
+    for a, b in mesh.face_adjacency:
+        if a in neighbours and b in neighbours:
+            neighbours[int(a)].append(int(b))
+            neighbours[int(b)].append(int(a))
+    assigned: set[int] = set()
+    patches: list[list[int]] = []
+    for seed in neighbours:
+        if seed in assigned:
+            continue
+        patch, queue = [seed], deque(neighbours[seed])
+        assigned.add(seed)
+        deepest = float(depth[seed])
+        cos_spread = np.cos(PATCH_SPREAD)
+        while queue and len(patch) < PATCH_FACETS:
+            candidate = queue.popleft()
+            if candidate in assigned or obj.normals[candidate] @ obj.normals[seed] < cos_spread:
+                continue
+            trial = [*patch, candidate]
+            points = obj.vertices[np.unique(obj.faces[trial])]
+            planes = np.einsum("fx,fx->f", obj.normals[trial], obj.centroids[trial])
+            signed = points @ obj.normals[trial].T - planes
+            limit = min(deepest, float(depth[candidate]))
+            if np.all(signed <= PLANE_TOLERANCE * size) and np.all(signed >= -limit):
+                deepest = limit
+                patch.append(candidate)
+                assigned.add(candidate)
+                queue.extend(neighbours[candidate])
+        patches.append(patch)
+    return patches
+
+
+def collision_pieces(
+    obj: ObjectModel, thickness: float, near: FloatArray | None = None, radius: float = np.inf
+) -> list[FloatArray]:
+    """Vertex sets [m] of the convex pieces MuJoCo collides, in the object frame.
+
+    Parameters
+    ----------
+    obj
+        The object.
+    thickness
+        Inward thickness :math:`t` of each piece [m] (capped at 0.45 of the local wall thickness).
+    near
+        Points [m], shape (p, 3): only pieces with a vertex within ``radius`` of one of them are returned.
+    radius
+        See ``near`` [m].
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One (v, 3) array per piece: the whole mesh's vertices for a convex object.
+    """
+    if is_convex(obj):
+        return [np.asarray(obj.vertices)]
+    facets = np.flatnonzero(obj.valid)
+    depths = np.zeros(obj.facet_count)
+    depths[facets] = np.minimum(thickness, 0.45 * _wall_thickness(obj, facets))
+    pieces = []
+    for patch in _patches(obj, depths):
+        index = np.unique(obj.faces[patch])
+        points = obj.vertices[index]
+        if near is not None and np.min(np.linalg.norm(points[:, None] - np.asarray(near)[None], axis=2)) > radius:
+            continue
+        depth = float(depths[patch].min())
+        vertex_normals = np.zeros_like(points)
+        for facet in patch:
+            for v in obj.faces[facet]:
+                vertex_normals[np.searchsorted(index, v)] += obj.normals[facet] * obj.areas[facet]
+        vertex_normals /= np.linalg.norm(vertex_normals, axis=1, keepdims=True)
+        pieces.append(np.vstack([points, points - depth * vertex_normals]))
+    return pieces
+
+
+def inertia(obj: ObjectModel, mass: float) -> FloatArray:
+    r"""Inertia tensor [kg*m^2] about the centre of mass, shape (3, 3), of the object at uniform density.
+
+    A watertight mesh uses its volume integrals scaled to ``mass``; an open one the solid box of its extents,
+    :math:`I_{xx} = m (d_y^2 + d_z^2) / 12`.
+    """
+    if obj.watertight:
+        mesh = obj.to_trimesh()
+        tensor = np.asarray(mesh.moment_inertia, dtype=float) * (mass / float(mesh.mass))
+        return 0.5 * (tensor + tensor.T)
+    d = np.ptp(obj.vertices, axis=0)
+    return np.diag(mass / 12.0 * np.array([d[1] ** 2 + d[2] ** 2, d[0] ** 2 + d[2] ** 2, d[0] ** 2 + d[1] ** 2]))
+
+
+def hull_volume(points: FloatArray) -> float:
+    """Volume [m^3] of the convex hull of ``points`` (0 when flat), to drop degenerate pieces."""
+    try:
+        return float(trimesh.convex.convex_hull(points).volume)
+    except Exception:  # Qhull raises several types for flat input
+        return 0.0

@@ -1,0 +1,307 @@
+r"""The statics of a closed grasp: the balancing squeeze and the coupled joint torques that hold a load.
+
+Contact :math:`i` pushes on the object with :math:`f_i = f_{n,i} n_i + f_{1,i} t_{1,i} + f_{2,i} t_{2,i}` [N]
+(inward normal, egws's contact frame); about the centre of mass the contacts exert
+:math:`\sum_i G_i f_i` with :math:`G_i = [I_3;\ [p_i - c]_\times]`, and the fingers need the joint torques
+:math:`\tau = \sum_i J_i^T f_i` [N*m] (the coupled model of :func:`egws.bounds.coupled_limits`: contacts of a finger
+share its joints).
+
+Balancing squeeze (no load). The preload the servos hold while nothing pushes is the second-order cone program
+
+.. math::
+
+    \max_{f, t}\ t \quad \text{s.t.}\quad \sum_i G_i f_i = 0,\quad
+    \|(f_{1,i}, f_{2,i})\| \le \kappa \mu f_{n,i},\quad f_{n,i} \ge t,\quad
+    \rho\,\tau_{\min} \le \sum_i J_i^T f_i \le \rho\,\tau_{\max},
+
+an internal force with the largest smallest normal force, :math:`\kappa` = ``squeeze_cone_fraction`` away from
+sliding and within :math:`\rho` = ``squeeze_torque_fraction`` of the torque range.
+
+Holding a load (the coupled statics). For a unit load wrench :math:`w` (a push on a facet, or gravity),
+
+.. math::
+
+    s^\star = \max_{f, s}\ s \quad \text{s.t.}\quad \sum_i G_i f_i = -s\, w,\quad
+    \|(f_{1,i}, f_{2,i})\| \le \mu f_{n,i},\quad \tau_{\min} \le \sum_i J_i^T f_i \le \tau_{\max},
+
+which is egws's coupled facet force :math:`s_f` [N]; its torques :math:`\tau^\star` are the feed-forward of the
+load. Between the squeeze (:math:`s = 0`) and :math:`s^\star` the convex combination
+:math:`\tau(s) = \tau_0 + (s / s^\star)(\tau^\star - \tau_0)` holds :math:`s\, w` within every limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+from ..arrays import FloatArray, frozen
+from ..contacts import Contact, contact_wrench_maps
+from ..exceptions import SolverFailed
+from ..solvers import solve
+from ._mujoco import SimulationError
+
+try:  # the force-limit helpers are moving from egws.bounds to egws.limits
+    from ..limits import contact_kinematics, coupled_limits  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the restructuring's progress
+    from ..bounds import contact_kinematics, coupled_limits
+
+try:
+    from ..bounds import PALM_MAX_FORCE
+except ImportError:  # pragma: no cover
+    PALM_MAX_FORCE = 10.0
+
+
+@dataclass(frozen=True)
+class GraspStatics:
+    """What the statics need of a closed grasp, in the object frame.
+
+    Attributes
+    ----------
+    contacts
+        The contacts (position [m], inward normal, friction, link), shape k.
+    maps
+        Wrench of a unit force along each contact-frame axis, :math:`G_i [n_i\\ t_{1,i}\\ t_{2,i}]`, shape (k, 6, 3).
+    torque_maps
+        Joint torque of each contact-frame force component, shape (k, 3, nv) [N*m/N = m].
+    tau_min, tau_max
+        Torque limits of the hand [N*m], shape (nv,).
+    palm
+        Contacts on the palm (no joint), whose normal force is capped at ``palm_max_force``.
+    palm_max_force
+        Structural bound of palm contacts [N].
+    joint_names
+        The hand's joints, in torque order.
+    reference
+        Centre of mass the wrenches are taken about [m], shape (3,).
+    """
+
+    contacts: tuple[Contact, ...]
+    maps: FloatArray
+    torque_maps: FloatArray
+    tau_min: FloatArray
+    tau_max: FloatArray
+    palm: tuple[int, ...]
+    palm_max_force: float
+    joint_names: tuple[str, ...]
+    reference: FloatArray
+
+    @property
+    def friction(self) -> FloatArray:
+        """Friction coefficient of each contact, shape (k,)."""
+        return np.array([c.friction for c in self.contacts])
+
+    def torques(self, forces: FloatArray) -> FloatArray:
+        r"""Joint torques :math:`\tau = \sum_i J_i^T f_i` [N*m], shape (nv,), of contact-frame forces (k, 3) [N]."""
+        return np.einsum("kc,kcj->j", np.asarray(forces), self.torque_maps)
+
+    def wrench(self, forces: FloatArray) -> FloatArray:
+        r"""Net wrench :math:`\sum_i G_i f_i` [N; N*m] about the centre of mass, shape (6,)."""
+        return np.einsum("kc,kwc->w", np.asarray(forces), self.maps)
+
+    def world_forces(self, forces: FloatArray) -> FloatArray:
+        """Contact forces as vectors in the object frame [N], shape (k, 3)."""
+        frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in self.contacts])
+        return np.einsum("kxc,kc->kx", frames, np.asarray(forces))
+
+
+def grasp_statics(
+    hand: Any,
+    grasp: Any,
+    contacts: Sequence[Any],
+    friction: float,
+    reference: FloatArray,
+    palm_max_force: float = PALM_MAX_FORCE,
+) -> GraspStatics:
+    """Build the statics of a closed grasp from its evaluated contacts and the hand's Jacobians.
+
+    Parameters
+    ----------
+    hand
+        The :class:`egws.Hand` the grasp was closed with.
+    grasp
+        The :class:`egws.Grasp` (configuration ``q`` and ``base_pose``).
+    contacts
+        The contacts that entered the GWS (``GraspQuality.contacts``: link, position, normal).
+    friction
+        Coulomb coefficient of every contact.
+    reference
+        The object's centre of mass [m], shape (3,).
+    palm_max_force
+        Structural bound of palm contacts [N].
+    """
+    if not contacts:
+        raise SimulationError("the grasp has no contact that can push: there is nothing to simulate")
+    rotation = np.asarray(grasp.base_pose)[:3, :3]
+    fingers = {f.name: f for f in hand.fingers}
+    kinematics, egws_contacts, palm = [], [], []
+    for i, raw in enumerate(contacts):
+        contact = Contact(raw.position, raw.normal, friction, 1.0, link=raw.link)
+        finger = fingers.get(raw.finger) if raw.finger is not None else None
+        J = hand.contact_jacobian(grasp.q, raw.link, grasp.hand_point(raw))
+        columns = () if finger is None else tuple(finger.v_indices)
+        kinematics.append(contact_kinematics(J, contact, rotation, columns))
+        egws_contacts.append(contact)
+        if not columns:
+            palm.append(i)
+    tau_min, tau_max = np.asarray(hand.tau_min, dtype=float), np.asarray(hand.tau_max, dtype=float)
+    limits = coupled_limits(kinematics, tau_min, tau_max, palm_max_force)
+    joints = sorted({j for kin in kinematics for j in kin.v_indices})
+    k, nv = len(contacts), len(tau_min)
+    torque_maps = np.zeros((k, 3, nv))
+    for c, rows in enumerate((limits.normal, limits.tangent1, limits.tangent2)):
+        torque_maps[:, c, joints] = np.asarray(rows)[:, : len(joints)]
+    frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in egws_contacts])
+    maps = np.einsum("kwx,kxc->kwc", contact_wrench_maps(egws_contacts, np.asarray(reference)), frames)
+    return GraspStatics(
+        contacts=tuple(egws_contacts),
+        maps=frozen(maps),
+        torque_maps=frozen(torque_maps),
+        tau_min=frozen(tau_min),
+        tau_max=frozen(tau_max),
+        palm=tuple(palm),
+        palm_max_force=float(palm_max_force),
+        joint_names=tuple(hand.joint_names),
+        reference=frozen(np.asarray(reference, dtype=float)),
+    )
+
+
+@dataclass(frozen=True)
+class Squeeze:
+    """Joint torques that hold the object in equilibrium when nothing pushes: a command a user can send to the hand.
+
+    Attributes
+    ----------
+    joint_names
+        The hand's joints, in torque order.
+    torques
+        Joint torques :math:`\\tau_0` [N*m], shape (nv,).
+    forces
+        Contact forces in the contact frames :math:`(f_n, f_1, f_2)` [N], shape (k, 3).
+    contact_forces
+        The same forces as vectors in the object frame [N], shape (k, 3).
+    min_normal_force
+        The smallest normal force [N] (the objective).
+    net_wrench
+        Residual :math:`\\sum_i G_i f_i` [N; N*m], shape (6,) (zero up to the solver's tolerance).
+    """
+
+    joint_names: tuple[str, ...]
+    torques: FloatArray
+    forces: FloatArray
+    contact_forces: FloatArray
+    min_normal_force: float
+    net_wrench: FloatArray
+
+    @property
+    def joint_torques(self) -> dict[str, float]:
+        """``{joint name: torque [N*m]}``, the command for the hand's torque or servo interface."""
+        return {name: float(t) for name, t in zip(self.joint_names, self.torques, strict=True)}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values."""
+        return {
+            "joint_torques": self.joint_torques,
+            "contact_forces": self.contact_forces.tolist(),
+            "min_normal_force": self.min_normal_force,
+            "net_wrench": self.net_wrench.tolist(),
+        }
+
+
+def _torque_constraints(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[Any]:
+    """Joint limits on :math:`\\sum_i J_i^T f_i` and the palm's normal-force cap."""
+    tau = sum(statics.torque_maps[:, c, :].T @ forces[:, c] for c in range(3))
+    used = np.flatnonzero(np.any(statics.torque_maps != 0.0, axis=(0, 1)))
+    constraints: list[Any] = []
+    if used.size:
+        constraints += [tau[used] >= fraction * statics.tau_min[used], tau[used] <= fraction * statics.tau_max[used]]
+    constraints += [forces[i, 0] <= statics.palm_max_force for i in statics.palm]
+    return constraints
+
+
+def _cones(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[Any]:
+    mu = statics.friction
+    return [cp.norm(forces[i, 1:]) <= fraction * mu[i] * forces[i, 0] for i in range(len(statics.contacts))]
+
+
+def _net_wrench(statics: GraspStatics, forces: cp.Variable) -> Any:
+    return sum(statics.maps[i] @ forces[i] for i in range(len(statics.contacts)))
+
+
+def balancing_squeeze(
+    statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0
+) -> Squeeze:
+    """Solve the squeeze SOCP of the module docstring.
+
+    Raises
+    ------
+    SimulationError
+        No internal force presses every contact (the contacts cannot balance one another).
+    """
+    k = len(statics.contacts)
+    forces, t = cp.Variable((k, 3)), cp.Variable()
+    constraints = [_net_wrench(statics, forces) == 0, forces[:, 0] >= t]
+    constraints += _cones(statics, forces, cone_fraction) + _torque_constraints(statics, forces, torque_fraction)
+    problem = cp.Problem(cp.Maximize(t), constraints)
+    try:
+        solve(problem, name="balancing squeeze SOCP")
+    except SolverFailed as exn:
+        raise SimulationError(f"no balancing squeeze: {exn}") from exn
+    value = np.asarray(forces.value)
+    if not float(t.value) > 1e-6:
+        raise SimulationError(
+            f"no balancing squeeze: the contacts cannot press one another (best smallest normal force "
+            f"{float(t.value):.3g} N)"
+        )
+    return Squeeze(
+        joint_names=statics.joint_names,
+        torques=frozen(statics.torques(value)),
+        forces=frozen(value),
+        contact_forces=frozen(statics.world_forces(value)),
+        min_normal_force=float(t.value),
+        net_wrench=frozen(statics.wrench(value)),
+    )
+
+
+@dataclass(frozen=True)
+class Hold:
+    """The coupled statics of one load: the largest scale and the joint torques that hold it.
+
+    Attributes
+    ----------
+    scale
+        :math:`s^\\star` [N] (``inf`` when the grasp holds any multiple of the load).
+    forces
+        Contact-frame forces at :math:`s^\\star` [N], shape (k, 3) (NaN when unbounded).
+    torques
+        Their joint torques :math:`\\tau^\\star` [N*m], shape (nv,).
+    """
+
+    scale: float
+    forces: FloatArray
+    torques: FloatArray
+
+    def feed_forward(self, squeeze: Squeeze, magnitude: float) -> FloatArray:
+        r"""Joint torques for a load of ``magnitude`` [N]: :math:`\tau_0 + (s / s^\star)(\tau^\star - \tau_0)`."""
+        if not np.isfinite(self.scale) or self.scale <= 0.0:
+            return np.asarray(squeeze.torques).copy()
+        return squeeze.torques + (magnitude / self.scale) * (self.torques - squeeze.torques)
+
+
+def coupled_hold(statics: GraspStatics, wrench: FloatArray) -> Hold:
+    """Solve the coupled statics of the module docstring for a unit load wrench [N; N*m] about the centre of mass."""
+    k = len(statics.contacts)
+    forces, s = cp.Variable((k, 3)), cp.Variable(nonneg=True)
+    w = np.asarray(wrench, dtype=float)
+    constraints = [_net_wrench(statics, forces) == -s * w]
+    constraints += _cones(statics, forces, 1.0) + _torque_constraints(statics, forces, 1.0)
+    problem = cp.Problem(cp.Maximize(s), constraints)
+    status = solve(problem, name="coupled statics SOCP", accept=("optimal", "unbounded"))
+    nv = len(statics.tau_min)
+    if status == "unbounded":
+        return Hold(float("inf"), frozen(np.full((k, 3), np.nan)), frozen(np.zeros(nv)))
+    value = np.asarray(forces.value)
+    return Hold(float(s.value), frozen(value), frozen(statics.torques(value)))
