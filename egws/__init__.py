@@ -3,30 +3,52 @@
 Pipeline: hand URDF + object mesh -> preshape and closing -> contacts -> force bounds from the joint torque limits
 -> grasp wrench space -> task wrench space -> ray shooting -> Q [N], the weakest facet and the direction of the
 weakest push, and the gravity margin.
+
+The names below are imported on first access (PEP 562), so ``import egws`` and ``import egws.quality`` load neither
+Pinocchio, coal nor cvxpy until a hand, the closing simulation or a solver backend is used.
 """
 
-from .analyzer import GraspAnalyzer, GraspQuality
-from .closing import ClosingScene, Grasp, close_grasp, hand_pose, standoff_pose
-from .contacts import Contact
-from .exceptions import (
-    EgwsError,
-    EgwsWarning,
-    InvalidContact,
-    InvalidHand,
-    InvalidInput,
-    InvalidMesh,
-    LinkNotFound,
-    SolverFailed,
-)
-from .gravity import GravityResult, gravity_load
-from .gws import ForceLimits, GraspWrenchSpace
-from .hand import Hand, allegro_right_hand, barrett_hand
-from .mesh import ObjectModel, load_object
-from .polytope import DegenerateHull
-from .quality import QualityResult, grasp_quality
-from .tws import TaskWrenchSpace, task_wrench_space
+from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from ._version import __version__
+
+#: Public name -> module that defines it.
+_EXPORTS: dict[str, str] = {
+    "GraspAnalyzer": "egws.analyzer",
+    "GraspQuality": "egws.analyzer",
+    "ClosingScene": "egws.closing",
+    "Grasp": "egws.closing",
+    "close_grasp": "egws.closing",
+    "hand_pose": "egws.closing",
+    "standoff_pose": "egws.closing",
+    "Contact": "egws.contacts",
+    "EgwsError": "egws.exceptions",
+    "EgwsWarning": "egws.exceptions",
+    "InvalidContact": "egws.exceptions",
+    "InvalidHand": "egws.exceptions",
+    "InvalidInput": "egws.exceptions",
+    "InvalidMesh": "egws.exceptions",
+    "LinkNotFound": "egws.exceptions",
+    "ProblemTooLarge": "egws.exceptions",
+    "SolverFailed": "egws.exceptions",
+    "GravityResult": "egws.gravity",
+    "gravity_load": "egws.gravity",
+    "ForceLimits": "egws.limits",
+    "GraspWrenchSpace": "egws.gws",
+    "Hand": "egws.hand",
+    "allegro_right_hand": "egws.hand",
+    "barrett_hand": "egws.hand",
+    "ObjectModel": "egws.mesh",
+    "load_object": "egws.mesh",
+    "DegenerateHull": "egws.polytope",
+    "QualityResult": "egws.quality",
+    "grasp_quality": "egws.quality",
+    "TaskWrenchSpace": "egws.tws",
+    "task_wrench_space": "egws.tws",
+}
 
 __all__ = [
     "ClosingScene",
@@ -47,6 +69,7 @@ __all__ = [
     "InvalidMesh",
     "LinkNotFound",
     "ObjectModel",
+    "ProblemTooLarge",
     "QualityResult",
     "SolverFailed",
     "TaskWrenchSpace",
@@ -61,3 +84,42 @@ __all__ = [
     "standoff_pose",
     "task_wrench_space",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name from its module on first access and keep it in the package namespace."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'egws' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # the names as a type checker and an IDE see them
+    from .analyzer import GraspAnalyzer, GraspQuality
+    from .closing import ClosingScene, Grasp, close_grasp, hand_pose, standoff_pose
+    from .contacts import Contact
+    from .exceptions import (
+        EgwsError,
+        EgwsWarning,
+        InvalidContact,
+        InvalidHand,
+        InvalidInput,
+        InvalidMesh,
+        LinkNotFound,
+        ProblemTooLarge,
+        SolverFailed,
+    )
+    from .gravity import GravityResult, gravity_load
+    from .gws import GraspWrenchSpace
+    from .hand import Hand, allegro_right_hand, barrett_hand
+    from .limits import ForceLimits
+    from .mesh import ObjectModel, load_object
+    from .polytope import DegenerateHull
+    from .quality import QualityResult, grasp_quality
+    from .tws import TaskWrenchSpace, task_wrench_space

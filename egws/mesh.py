@@ -11,10 +11,9 @@ import warnings
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, Union
 
 import numpy as np
-import trimesh
 
 from .arrays import FloatArray, frozen
 from .exceptions import EgwsWarning, InvalidMesh
@@ -24,6 +23,9 @@ from .tolerances import TOL
 AREA_TOLERANCE = TOL.area
 
 T = TypeVar("T")
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -102,10 +104,14 @@ class ObjectModel:
 
     def to_trimesh(self) -> trimesh.Trimesh:
         """The mesh as a :class:`trimesh.Trimesh` (outward winding, same facet order)."""
+        import trimesh
+
         return trimesh.Trimesh(self.vertices.copy(), self.faces.copy(), process=False)
 
 
-MeshLike = str | Path | trimesh.Trimesh | ObjectModel
+#: What :func:`load_object` reads: a path, a :class:`trimesh.Trimesh` or an :class:`ObjectModel` (trimesh is imported
+#: only when a path or a Trimesh is given).
+MeshLike = Union[str, Path, "trimesh.Trimesh", ObjectModel]  # noqa: UP007 (a forward reference keeps trimesh lazy)
 
 
 def load_object(mesh: MeshLike) -> ObjectModel:
@@ -124,6 +130,8 @@ def load_object(mesh: MeshLike) -> ObjectModel:
     """
     if isinstance(mesh, ObjectModel):
         return mesh
+    import trimesh  # here, not at import: it costs most of egws's import time
+
     source: Path | None = None
     if isinstance(mesh, str | Path):
         source = Path(mesh)
@@ -171,6 +179,8 @@ def _build(vertices: FloatArray, faces: np.ndarray, source: Path | None, name: s
     normals[valid] = cross[valid] / double_area[valid, None]
     centroids = tri.mean(axis=1)
     areas = 0.5 * double_area
+
+    import trimesh
 
     merged = trimesh.Trimesh(vertices, faces[valid], process=True)
     watertight = bool(merged.is_watertight and merged.is_winding_consistent)

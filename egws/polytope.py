@@ -11,15 +11,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from .arrays import FloatArray, frozen
 from .exceptions import EgwsError
+from .tolerances import TOL
+
+if TYPE_CHECKING:
+    from scipy.spatial import ConvexHull
 
 #: Relative tolerance on singular values, offsets and residuals, against the largest point norm.
-TOLERANCE = 1e-9
+TOLERANCE = TOL.hull
 
 #: Largest number of ray-facet products formed at once by :meth:`Polytope.scales`.
 CHUNK = 4_000_000
@@ -244,6 +248,8 @@ def convex_hull(Y: FloatArray) -> tuple[ConvexHull, bool]:
     DegenerateHull
         Qhull failed twice.
     """
+    from scipy.spatial import ConvexHull, QhullError  # here, not at import: scipy.spatial takes most of a second
+
     try:
         return ConvexHull(Y), False
     except (QhullError, ValueError):
