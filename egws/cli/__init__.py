@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "evaluate": "egws.cli.evaluate",
     "render": "egws.cli.evaluate:RENDER",
     "reproduce": "egws.cli.reproduce",
+    "simulate": "egws.cli.simulate",
     "plan": "egws.cli.plan",
     "dataset": "egws.cli.dataset",
 }

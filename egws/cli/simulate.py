@@ -1,0 +1,117 @@
+"""``egws simulate``: close a hand on an object, then check egws's predicted forces in MuJoCo (the ``sim`` extra)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, TextIO
+
+import numpy as np
+
+from .common import (
+    CliError,
+    add_grasp_options,
+    add_hand_options,
+    add_object_options,
+    add_output_options,
+    add_vector_option,
+    load_hand,
+    numbers,
+    object_path,
+    read_pose,
+)
+
+HELP = "check a grasp's predicted forces in the MuJoCo physics engine (needs egws[sim])"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Object, grasp and hand as in ``egws evaluate``, then the loads and the simulation's contacts."""
+    add_object_options(parser)
+    add_grasp_options(parser)
+    add_hand_options(parser)
+    group = parser.add_argument_group("simulation options")
+    group.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    group.add_argument(
+        "--loads",
+        default="weakest",
+        metavar="WHICH",
+        help="facets to push: weakest (each force model's weakest facet), faces (the weakest on each side), "
+        "K (K facets spread over the wrench directions), none, or several joined by + (default weakest)",
+    )
+    add_vector_option(group, "--gravity", "also ramp gravity along this direction (object frame), e.g. 0,0,-1")
+    group.add_argument(
+        "--feed-forward", action="store_true", help="also bisect with the coupled joint torques fed forward"
+    )
+    group.add_argument(
+        "--contacts",
+        choices=("probe", "geometry"),
+        default="probe",
+        help="5 mm probe spheres at egws's contacts (default), or the URDF's link geometry",
+    )
+    group.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_options(parser)
+
+
+def _pose(args: argparse.Namespace, analyzer: Any) -> np.ndarray:
+    if args.pose is not None:
+        pose = read_pose(args.pose)
+    else:
+        approach = numbers(args.approach, 3, "--approach")
+        pose = np.array(analyzer.scene.approach_pose(args.grasp, approach, np.radians(args.roll)))
+    if args.offset is not None:
+        pose[:3, 3] += numbers(args.offset, 3, "--offset")
+    return pose
+
+
+def run(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws simulate``: the table (or ``--json``) of predicted against simulated force per load."""
+    from ..analyzer import GraspAnalyzer
+    from ..simulate import SimSettings, plot_reports, require_mujoco, simulate
+    from ..simulate.loads import check_selection
+
+    require_mujoco()
+    loads = check_selection(args.loads)
+    gravity = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
+    hand = load_hand(args)
+    path = object_path(args.object)
+    analyzer = GraspAnalyzer(hand, path, friction=args.friction)
+    grasp = analyzer.close(args.grasp, _pose(args, analyzer))
+    if not grasp.contacts:
+        raise CliError(f"the hand closed on nothing: {grasp.reason}")
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, desc="egws simulate", unit="load", file=sys.stderr, leave=False)
+
+    def progress(done: int, total: int, label: str) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.set_postfix_str(label)
+            bar.update(1)
+
+    try:
+        report = simulate(
+            analyzer,
+            grasp,
+            loads=loads,
+            gravity=gravity,
+            feed_forward=args.feed_forward,
+            settings=SimSettings(contacts=args.contacts),
+            label=f"{hand.name} {args.grasp} grasp of {path.name}",
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.plot is not None:
+        picture = plot_reports([report], args.plot)
+        if not args.json:
+            out.write(f"wrote {picture}\n")
+    if args.json:
+        json.dump(report.to_dict(), out)
+        out.write("\n")
+        return 0
+    out.write(report.table() + "\n")
+    return 0
