@@ -407,3 +407,17 @@ def test_reproduce_ends_with_why_its_values_differ() -> None:
     last = text.strip().splitlines()[-1]
     assert "does not publish" in last and "geometry" in last and "poses" in last and "friction" in last
     assert "differ" in last
+
+
+def test_help_loads_no_heavy_dependency() -> None:
+    """``egws --help`` imports every command module but none of Pinocchio, coal, cvxpy, trimesh or matplotlib."""
+    script = (
+        "import sys, contextlib, io\n"
+        "from egws.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.suppress(SystemExit):\n"
+        "    main(['--help'])\n"
+        "assert 'reproduce' in out.getvalue()\n"
+        "print(sorted(m for m in ('pinocchio', 'coal', 'cvxpy', 'trimesh', 'matplotlib') if m in sys.modules))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True)
+    assert proc.stdout.strip() == "[]"
