@@ -9,7 +9,16 @@ import pinocchio as pin
 
 from ..exceptions import InvalidHand, LinkNotFound
 
-__all__ = ["TIP_SUFFIX", "Finger", "build_fingers", "default_palm_frame", "frame_id", "link_id", "root_link"]
+__all__ = [
+    "DEFAULT_PALM",
+    "TIP_SUFFIX",
+    "Finger",
+    "FingerChains",
+    "build_fingers",
+    "default_palm_frame",
+    "frame_id",
+    "root_link",
+]
 
 #: Default tip frames are the links (or frames) whose names end in this suffix.
 TIP_SUFFIX = "_tip"
@@ -66,19 +75,6 @@ def frame_id(model: pin.Model, frame: str) -> int:
     if model.existFrame(frame):
         return int(model.getFrameId(frame))
     raise LinkNotFound(frame, {f.name for f in model.frames}, kind="frame")
-
-
-def link_id(model: pin.Model, link: str, links: Iterable[str]) -> int:
-    """Return the body-frame index of a link.
-
-    Raises
-    ------
-    LinkNotFound
-        ``kind="link"``, listing ``links``.
-    """
-    if not model.existFrame(link, pin.FrameType.BODY):
-        raise LinkNotFound(link, links, kind="link")
-    return int(model.getFrameId(link, pin.FrameType.BODY))
 
 
 def root_link(model: pin.Model) -> str:
@@ -177,3 +173,80 @@ def build_fingers(model: pin.Model, palm_frame: str, tip_frames: Iterable[str] |
             )
         )
     return tuple(fingers)
+
+
+class FingerChains:
+    """The fingers of a model, from a palm frame to each tip frame, and the finger that moves each link.
+
+    Parameters
+    ----------
+    model
+        The kinematic model.
+    palm_frame
+        The palm frame; None: :func:`default_palm_frame`.
+    tip_frames
+        As in :func:`build_fingers`.
+
+    Raises
+    ------
+    LinkNotFound, InvalidHand
+        As :func:`build_fingers`.
+    """
+
+    def __init__(self, model: pin.Model, palm_frame: str | None, tip_frames: Iterable[str] | None) -> None:
+        self._model = model
+        self.palm_frame: str = default_palm_frame(model) if palm_frame is None else palm_frame
+        self.palm_joint: int = int(model.frames[frame_id(model, self.palm_frame)].parentJoint)
+        self.fingers: tuple[Finger, ...] = build_fingers(model, self.palm_frame, tip_frames)
+        self.link_names: tuple[str, ...] = tuple(f.name for f in model.frames if f.type == pin.FrameType.BODY)
+        self._of_link = {link: f for f in self.fingers for link in f.link_names}
+
+    def link_id(self, link: str) -> int:
+        """Return the body-frame index of a link; LinkNotFound(kind="link") listing the links if absent."""
+        if not self._model.existFrame(link, pin.FrameType.BODY):
+            raise LinkNotFound(link, self.link_names, kind="link")
+        return int(self._model.getFrameId(link, pin.FrameType.BODY))
+
+    def finger_of(self, link: str) -> Finger | None:
+        """Return the finger that moves ``link``, or None (palm, links fixed to it, links of no finger)."""
+        self.link_id(link)
+        return self._of_link.get(link)
+
+    def moving_finger(self, link: str) -> Finger | None:
+        """Return the finger that moves ``link``; None for the palm and links rigidly attached to it.
+
+        Raises
+        ------
+        LinkNotFound
+            ``link`` is not a link of the model.
+        InvalidHand
+            ``link`` is moved by joints of no finger (its contacts cannot be bounded: add its tip frame).
+        """
+        finger = self.finger_of(link)
+        if finger is None:
+            joint = self._model.frames[self.link_id(link)].parentJoint
+            if joint not in self._model.supports[self.palm_joint]:
+                raise InvalidHand(
+                    f"link {link!r} is moved by joint {self._model.names[joint]!r} of no finger; "
+                    f"fingers end at {[f.tip_frame for f in self.fingers]}"
+                )
+        return finger
+
+    def geometry_link(self, geometry_model: pin.GeometryModel, geometry: int | str) -> str:
+        """Return the link that carries a collision object, given by index or name.
+
+        Raises
+        ------
+        LinkNotFound
+            No collision object has that index or name (``kind="geometry"``).
+        """
+        names = [g.name for g in geometry_model.geometryObjects]
+        if isinstance(geometry, str):
+            if geometry not in names:
+                raise LinkNotFound(geometry, names, kind="geometry")
+            index = names.index(geometry)
+        else:
+            index = int(geometry)
+            if not 0 <= index < len(names):
+                raise LinkNotFound(str(geometry), map(str, range(len(names))), kind="geometry")
+        return str(self._model.frames[geometry_model.geometryObjects[index].parentFrame].name)

@@ -11,18 +11,18 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import FloatArray
-from ..exceptions import InvalidHand, InvalidInput, LinkNotFound
-from .fingers import Finger, build_fingers, default_palm_frame, frame_id, link_id
+from ..exceptions import InvalidInput
+from .fingers import Finger, FingerChains, frame_id
 from .joints import JointSpace
 from .preshape import FLEXION, Preshape, PreshapeFactory, flexion_preshape
-from .state import HandState
+from .state import CachedKinematics
 from .torque import TorqueLimits, resolve_torque_limits
 from .urdf import load_urdf
 
 __all__ = ["Hand"]
 
 
-class Hand:
+class Hand(CachedKinematics):
     r"""A robot hand: a Pinocchio model, its collision geometry, its fingers, torque limits and preshapes.
 
     Works for any URDF whose actuated joints have one degree of freedom (revolute, continuous, prismatic).
@@ -34,6 +34,7 @@ class Hand:
     A hand is not modified by its queries.  Kinematics at a configuration live in a :class:`HandState`
     (:meth:`state`); the methods that take ``q`` (:meth:`frame_pose`, :meth:`contact_jacobian`,
     :meth:`forward`) use one cached state per thread, which :attr:`data` and :attr:`geometry_data` expose.
+    A hand pickles (without that cache).
 
     Parameters
     ----------
@@ -42,17 +43,28 @@ class Hand:
     geometry
         Its collision geometry.
     torque_limits
-        See :meth:`from_urdf`.
+        Joint torque limits (:data:`~egws.hand.torque.TorqueLimits`); None: the URDF effort of each joint.
     tip_frames
-        See :meth:`from_urdf`.
+        Fingertip frames, one finger each.  Default: every link whose name ends in ``_tip`` (or, when there
+        is none, every frame whose name does), in model order.
     palm_frame
-        See :meth:`from_urdf`.
+        The frame the fingers start from (the joints between its parent joint and each tip frame make the
+        fingers); its z axis is the approach direction of a closing.  Default: ``"palm"`` when the model has
+        that frame, else the URDF's root link.
     urdf_path
         Where the model came from, if from a file.
     name
         Hand name; defaults to the model's name.
     preshapes
         Named preshapes ``{name: factory(hand) -> Preshape}`` this hand knows besides ``"flexion"``.
+
+    Raises
+    ------
+    InvalidHand
+        A joint with several degrees of freedom, no tip frame, a bad finger chain or torque limit.
+    LinkNotFound
+        The palm or a tip frame is not in the model (the message lists the frames), or a torque-limit dict
+        names an unknown joint.
     """
 
     def __init__(
@@ -70,17 +82,12 @@ class Hand:
         self._model = model
         self._geometry = geometry
         self._urdf_path = None if urdf_path is None else Path(urdf_path)
-        self._name = name if name is not None else model.name
+        self._name = name if name is not None else str(model.name)
         self._joints = JointSpace(model)
-        self._link_names = tuple(f.name for f in model.frames if f.type == pin.FrameType.BODY)
-        self._palm_frame = default_palm_frame(model) if palm_frame is None else palm_frame
-        self._palm_joint = model.frames[frame_id(model, self._palm_frame)].parentJoint
-        self._fingers = build_fingers(model, self._palm_frame, tip_frames)
-        self._finger_of_link = {link: f for f in self._fingers for link in f.link_names}
+        self._chains = FingerChains(model, palm_frame, tip_frames)
         self._tau_min, self._tau_max = resolve_torque_limits(model, self._joints.ids, self._joints.index, torque_limits)
-        shapes = dict(preshapes or {})
-        shapes.setdefault(FLEXION, flexion_preshape)
-        self._preshapes = shapes
+        self._preshapes = dict(preshapes or {})
+        self._preshapes.setdefault(FLEXION, flexion_preshape)
         self._local = threading.local()
 
     @classmethod
@@ -89,116 +96,124 @@ class Hand:
         path: str | Path,
         torque_limits: TorqueLimits = None,
         *,
-        tip_frames: Iterable[str] | None = None,
-        palm_frame: str | None = None,
         package_dirs: str | Path | Iterable[str | Path] | None = None,
-        name: str | None = None,
-        preshapes: Mapping[str, PreshapeFactory] | None = None,
+        **options: Any,
     ) -> Hand:
-        r"""Load a hand from a URDF file (kinematics and collision geometry).
+        """Load a hand from a URDF file (kinematics and collision geometry, :func:`~egws.hand.urdf.load_urdf`).
 
         Parameters
         ----------
         path
             The URDF file.
         torque_limits
-            Joint torque limits [N*m] (N for prismatic joints): ``None``, the URDF ``effort`` :math:`e` of
-            each joint as :math:`[-e, e]` (finite and > 0); a scalar ``x > 0``, every joint in :math:`[-x, x]`;
-            a dict ``{joint_name: x}`` or ``{joint_name: (tau_min, tau_max)}``, those joints overridden; an
-            array (nv,), joint ``j`` in :math:`[-x_j, x_j]` in :attr:`joint_names` order.  Every interval must
-            be finite with :math:`\tau_{\min} \le 0 \le \tau_{\max}` and :math:`\tau_{\min} < \tau_{\max}`.
-        tip_frames
-            Fingertip frames, one finger each.  Default: every link whose name ends in ``_tip`` (or, when
-            there is none, every frame whose name does), in model order.
-        palm_frame
-            The frame the fingers start from (the joints between its parent joint and each tip frame make the
-            fingers).  Default: ``"palm"`` when the model has it, else the URDF's root link.
+            As in :class:`Hand`.
         package_dirs
             Directories where ``package://`` URIs are resolved; default: example-robot-data's when installed.
-        name
-            Hand name; defaults to the URDF robot name.
-        preshapes
-            Named preshapes besides ``"flexion"`` (see :meth:`preshape`).
-
-        Returns
-        -------
-        Hand
-            The loaded hand.
+        **options
+            ``tip_frames``, ``palm_frame``, ``name``, ``preshapes``, as in :class:`Hand`.
 
         Raises
         ------
         InvalidHand
-            ``URDF file not found: PATH``, an unreadable file or geometry, no tip frame, a bad torque limit.
+            ``URDF file not found: PATH``, an unreadable file or geometry, or as :class:`Hand`.
         LinkNotFound
-            The palm or a tip frame is not in the model (the message lists the frames), or a torque-limit
-            dict names an unknown joint.
+            As :class:`Hand`.
         """
         model, geometry = load_urdf(path, package_dirs)
-        return cls(
-            model,
-            geometry,
+        return cls(model, geometry, torque_limits, urdf_path=path, **options)
+
+    def _rebuilt(self, torque_limits: TorqueLimits, palm_frame: str, tip_frames: Iterable[str]) -> Hand:
+        """A new hand on the same model, geometry, name and preshapes."""
+        return Hand(
+            self._model,
+            self._geometry,
             torque_limits,
             tip_frames=tip_frames,
             palm_frame=palm_frame,
-            urdf_path=path,
-            name=name,
-            preshapes=preshapes,
+            urdf_path=self._urdf_path,
+            name=self._name,
+            preshapes=self._preshapes,
         )
 
     def with_torque_limits(self, torque_limits: TorqueLimits) -> Hand:
-        """Return a new hand with the same model, geometry, fingers and preshapes but other torque limits.
-
-        ``torque_limits`` is read as in :meth:`from_urdf`; ``None`` restores the URDF effort limits.
-        """
-        return Hand(
-            self._model,
-            self._geometry,
-            torque_limits,
-            tip_frames=[f.tip_frame for f in self._fingers],
-            palm_frame=self._palm_frame,
-            urdf_path=self._urdf_path,
-            name=self._name,
-            preshapes=self._preshapes,
-        )
+        """Return a new hand with other torque limits (None: the URDF effort); the rest is shared."""
+        return self._rebuilt(torque_limits, self.palm_frame, [f.tip_frame for f in self.fingers])
 
     def with_frames(self, *, palm_frame: str | None = None, tip_frames: Iterable[str] | None = None) -> Hand:
-        """Return a new hand with another palm frame and/or tip frames, keeping torque limits and preshapes.
-
-        Raises
-        ------
-        LinkNotFound
-            A frame is not in the model (the message lists the frames).
-        """
+        """Return a new hand with another palm frame and/or tip frames, keeping torque limits and preshapes."""
         limits = {
-            name: (float(self._tau_min[k]), float(self._tau_max[k]))
-            for name, k in zip(self.joint_names, (self._model.idx_vs[j] for j in self._joints.ids), strict=True)
+            joint: (float(self._tau_min[k]), float(self._tau_max[k]))
+            for joint, k in zip(self.joint_names, (self._model.idx_vs[j] for j in self._joints.ids), strict=True)
         }
-        return Hand(
-            self._model,
-            self._geometry,
-            limits,
-            tip_frames=[f.tip_frame for f in self._fingers] if tip_frames is None else tip_frames,
-            palm_frame=self._palm_frame if palm_frame is None else palm_frame,
-            urdf_path=self._urdf_path,
-            name=self._name,
-            preshapes=self._preshapes,
-        )
+        tips = [f.tip_frame for f in self.fingers] if tip_frames is None else tip_frames
+        return self._rebuilt(limits, self.palm_frame if palm_frame is None else palm_frame, tips)
 
     # ------------------------------------------------------------------------------------ properties
 
-    name = property(lambda self: self._name, doc="Hand name.")
-    model = property(lambda self: self._model, doc="The Pinocchio kinematic model (do not modify).")
-    geometry = property(lambda self: self._geometry, doc="The collision geometry model (do not modify).")
-    urdf_path = property(lambda self: self._urdf_path, doc="The URDF file the hand was loaded from, if any.")
-    palm_frame = property(lambda self: self._palm_frame, doc="Name of the palm frame the fingers start from.")
-    joints = property(lambda self: self._joints, doc="The actuated joints (:class:`JointSpace`).")
-    joint_names = property(lambda self: self._joints.names, doc="Actuated joints in ``q`` (and ``v``) order.")
-    link_names = property(lambda self: self._link_names, doc="Every link (body frame) of the model.")
-    fingers = property(lambda self: self._fingers, doc="The fingers, one per tip frame, in tip-frame order.")
-    tau_min = property(lambda self: self._tau_min, doc="Lower joint torque limits (nv,) [N*m], read-only.")
-    tau_max = property(lambda self: self._tau_max, doc="Upper joint torque limits (nv,) [N*m], read-only.")
-    q_lower = property(lambda self: self._joints.q_lower, doc="Lower position limits (nq,) [rad], read-only.")
-    q_upper = property(lambda self: self._joints.q_upper, doc="Upper position limits (nq,) [rad], read-only.")
+    @property
+    def name(self) -> str:
+        """Hand name."""
+        return self._name
+
+    @property
+    def model(self) -> pin.Model:
+        """The Pinocchio kinematic model (do not modify)."""
+        return self._model
+
+    @property
+    def geometry(self) -> pin.GeometryModel:
+        """The collision geometry model (do not modify)."""
+        return self._geometry
+
+    @property
+    def urdf_path(self) -> Path | None:
+        """The URDF file the hand was loaded from, if any."""
+        return self._urdf_path
+
+    @property
+    def palm_frame(self) -> str:
+        """Name of the palm frame the fingers start from."""
+        return self._chains.palm_frame
+
+    @property
+    def fingers(self) -> tuple[Finger, ...]:
+        """The fingers, one per tip frame, in tip-frame order."""
+        return self._chains.fingers
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """Every link (body frame) of the model."""
+        return self._chains.link_names
+
+    @property
+    def joints(self) -> JointSpace:
+        """The actuated joints."""
+        return self._joints
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Actuated joint names in configuration (``q``) order, which is also torque (``v``) order."""
+        return self._joints.names
+
+    @property
+    def tau_min(self) -> FloatArray:
+        """Lower joint torque limits, shape (nv,) [N*m], read-only."""
+        return self._tau_min
+
+    @property
+    def tau_max(self) -> FloatArray:
+        """Upper joint torque limits, shape (nv,) [N*m], read-only."""
+        return self._tau_max
+
+    @property
+    def q_lower(self) -> FloatArray:
+        """Lower joint position limits, shape (nq,) [rad] or [m], read-only."""
+        return self._joints.q_lower
+
+    @property
+    def q_upper(self) -> FloatArray:
+        """Upper joint position limits, shape (nq,) [rad] or [m], read-only."""
+        return self._joints.q_upper
 
     @property
     def nq(self) -> int:
@@ -216,13 +231,11 @@ class Hand:
         return tuple(self._preshapes)
 
     def __repr__(self) -> str:
-        fingers = ", ".join(f"{f.name}({f.n_joints})" for f in self._fingers)
+        fingers = ", ".join(f"{f.name}({f.n_joints})" for f in self.fingers)
         return f"Hand({self._name!r}, nq={self.nq}, fingers=[{fingers}])"
 
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        del state["_local"]  # the per-thread kinematic cache is rebuilt on demand
-        return state
+        return {k: v for k, v in self.__dict__.items() if k != "_local"}  # the per-thread cache is rebuilt
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
@@ -240,9 +253,8 @@ class Hand:
         """
         factory = self._preshapes.get(name) if isinstance(name, str) else None
         if factory is None:
-            raise InvalidInput(
-                f"unknown preshape {name!r} for hand {self._name!r}; valid names: {', '.join(self._preshapes)}"
-            )
+            valid = ", ".join(self._preshapes)
+            raise InvalidInput(f"unknown preshape {name!r} for hand {self._name!r}; valid names: {valid}")
         return factory(self)
 
     # ------------------------------------------------------------------------------------ configurations
@@ -263,107 +275,23 @@ class Hand:
         """Return the joints of ``q`` more than ``tol`` [rad] outside their position limits (joint order)."""
         return self._joints.outside_limits(q, tol)
 
-    # ------------------------------------------------------------------------------------ kinematics
-
-    def state(self, q: np.ndarray | Sequence[float] | None = None) -> HandState:
-        """Return a new :class:`HandState` of this hand at ``q`` (default :meth:`neutral`), owned by the caller."""
-        return HandState(self, q)
-
-    def _cached_state(self, q: np.ndarray | Sequence[float] | None = None) -> HandState:
-        """Return this thread's cached state, moved to ``q`` when given."""
-        state: HandState | None = getattr(self._local, "state", None)
-        if state is None:
-            state = self._local.state = HandState(self, q)
-        elif q is not None:
-            state.update(q)
-        return state
-
-    @property
-    def data(self) -> pin.Data:
-        """Pinocchio data of this thread's cached state (placements at the last ``q`` given to the hand)."""
-        return self._cached_state().data
-
-    @property
-    def geometry_data(self) -> pin.GeometryData:
-        """Collision placements (``oMg``) of this thread's cached state, at the last ``q`` given to the hand."""
-        return self._cached_state().geometry_data
-
-    def forward(self, q: np.ndarray | Sequence[float]) -> None:
-        """Move this thread's cached state to ``q``: :attr:`data` and :attr:`geometry_data` then hold it.
-
-        Raises
-        ------
-        InvalidInput
-            ``q`` has the wrong shape or is not finite.
-        """
-        self._cached_state(q).geometry_data  # noqa: B018 - computes the placements
-
-    def frame_pose(self, frame: str, q: np.ndarray | Sequence[float]) -> FloatArray:
-        """Return the world pose (4, 4) [m] of a frame at ``q`` (see :meth:`HandState.frame_pose`)."""
-        self.frame_id(frame)
-        return self._cached_state(q).frame_pose(frame)
-
-    def contact_jacobian(
-        self, q: np.ndarray | Sequence[float], link: str, point: np.ndarray | Sequence[float]
-    ) -> FloatArray:
-        """Return the (3, n) [m/rad] Jacobian of a point on ``link`` at ``q`` (:meth:`HandState.contact_jacobian`)."""
-        self.link_frame_id(link)
-        return self._cached_state(q).contact_jacobian(link, point)
-
     # ------------------------------------------------------------------------------------ links and frames
 
     def finger_of(self, link: str) -> Finger | None:
-        """Return the finger that moves ``link``, or None when no finger does.
+        """Return the finger that moves ``link``, None for the palm, links fixed to it and links of no finger.
 
-        None is returned for the palm and every link rigidly attached to it (for the Barrett hand:
-        ``bh_base_link``, ``palm`` and ``f3_knuckle``), and for links moved by joints of no finger.
-
-        Raises
-        ------
-        LinkNotFound
-            ``link`` is not a link of the model.
+        Raises LinkNotFound when ``link`` is not a link (for the Barrett, ``bh_base_link``, ``palm`` and
+        ``f3_knuckle`` give None).
         """
-        self.link_frame_id(link)
-        return self._finger_of_link.get(link)
+        return self._chains.finger_of(link)
 
     def moving_finger(self, link: str) -> Finger | None:
-        """Return the finger that moves ``link``, None for a link rigidly attached to the palm.
-
-        Raises
-        ------
-        LinkNotFound
-            ``link`` is not a link of the model.
-        InvalidHand
-            ``link`` is moved by joints of no finger (its contacts cannot be bounded: add its tip frame).
-        """
-        finger = self.finger_of(link)
-        if finger is None:
-            joint = self._model.frames[self.link_frame_id(link)].parentJoint
-            if joint not in self._model.supports[self._palm_joint]:
-                raise InvalidHand(
-                    f"link {link!r} is moved by joint {self._model.names[joint]!r} of no finger; "
-                    f"fingers end at {[f.tip_frame for f in self._fingers]}"
-                )
-        return finger
+        """Like :meth:`finger_of`, but InvalidHand for a link moved by joints of no finger."""
+        return self._chains.moving_finger(link)
 
     def link_of_geometry(self, geometry: int | str) -> str:
-        """Return the link that carries a collision object, given its index in :attr:`geometry` or its name.
-
-        Raises
-        ------
-        LinkNotFound
-            No collision object has that index or name (``kind="geometry"``).
-        """
-        names = [g.name for g in self._geometry.geometryObjects]
-        if isinstance(geometry, str):
-            if geometry not in names:
-                raise LinkNotFound(geometry, names, kind="geometry")
-            index = names.index(geometry)
-        else:
-            index = int(geometry)
-            if not 0 <= index < len(names):
-                raise LinkNotFound(str(geometry), map(str, range(len(names))), kind="geometry")
-        return str(self._model.frames[self._geometry.geometryObjects[index].parentFrame].name)
+        """Return the link carrying a collision object (index in :attr:`geometry` or name); else LinkNotFound."""
+        return self._chains.geometry_link(self._geometry, geometry)
 
     def frame_id(self, frame: str) -> int:
         """Return a frame's index, a link first; LinkNotFound(kind="frame") listing the frames if absent."""
@@ -371,4 +299,4 @@ class Hand:
 
     def link_frame_id(self, link: str) -> int:
         """Return a link's body-frame index; LinkNotFound(kind="link") listing the links if absent."""
-        return link_id(self._model, link, self._link_names)
+        return self._chains.link_id(link)

@@ -2,8 +2,9 @@ r"""The kinematic state of a hand at one configuration: placements and Jacobians
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pinocchio as pin
@@ -14,7 +15,7 @@ from ..exceptions import InvalidInput
 if TYPE_CHECKING:
     from .model import Hand
 
-__all__ = ["HandState"]
+__all__ = ["CachedKinematics", "HandState"]
 
 _KINEMATICS, _FRAMES, _JACOBIANS, _GEOMETRY = 1, 2, 4, 8
 
@@ -209,3 +210,66 @@ class HandState:
                 self._geometry_data = pin.GeometryData(self._hand.geometry)
             pin.updateGeometryPlacements(model, data, self._hand.geometry, self._geometry_data)
         self._done |= needed
+
+
+class CachedKinematics:
+    """The kinematic queries of :class:`~egws.hand.Hand` that take ``q``, on one cached :class:`HandState` per thread.
+
+    A base class of :class:`~egws.hand.Hand`: :meth:`frame_pose`, :meth:`contact_jacobian` and :meth:`forward`
+    move this thread's state to ``q`` (recomputing only what a new ``q`` invalidates), and :attr:`data` /
+    :attr:`geometry_data` show that state.  Code that holds a configuration for a while (a closing loop, a
+    picture) should own a state instead (:meth:`state`).
+    """
+
+    _local: threading.local
+
+    def state(self, q: np.ndarray | Sequence[float] | None = None) -> HandState:
+        """Return a new :class:`HandState` at ``q`` (default :meth:`neutral`), owned by the caller.
+
+        Raises
+        ------
+        InvalidInput
+            ``q`` has the wrong shape or is not finite.
+        """
+        return HandState(cast("Hand", self), q)
+
+    def _cached_state(self, q: np.ndarray | Sequence[float] | None = None) -> HandState:
+        """Return this thread's cached state, moved to ``q`` when given."""
+        state: HandState | None = getattr(self._local, "state", None)
+        if state is None:
+            state = self._local.state = HandState(cast("Hand", self), q)
+        elif q is not None:
+            state.update(q)
+        return state
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio data of this thread's cached state (placements at the last ``q`` given to the hand)."""
+        return self._cached_state().data
+
+    @property
+    def geometry_data(self) -> pin.GeometryData:
+        """Collision placements (``oMg``) of this thread's cached state, at the last ``q`` given to the hand."""
+        return self._cached_state().geometry_data
+
+    def forward(self, q: np.ndarray | Sequence[float]) -> None:
+        """Move this thread's cached state to ``q`` (nq,): :attr:`data` and :attr:`geometry_data` then hold it.
+
+        Raises
+        ------
+        InvalidInput
+            ``q`` has the wrong shape or is not finite.
+        """
+        self._cached_state(q).geometry_data  # noqa: B018 - computes the placements
+
+    def frame_pose(self, frame: str, q: np.ndarray | Sequence[float]) -> FloatArray:
+        """Return the world pose (4, 4) [m] of a frame at ``q`` (:meth:`HandState.frame_pose`)."""
+        cast("Hand", self).frame_id(frame)
+        return self._cached_state(q).frame_pose(frame)
+
+    def contact_jacobian(
+        self, q: np.ndarray | Sequence[float], link: str, point: np.ndarray | Sequence[float]
+    ) -> FloatArray:
+        """Return the (3, n) [m/rad] Jacobian of a point on ``link`` at ``q`` (:meth:`HandState.contact_jacobian`)."""
+        cast("Hand", self).link_frame_id(link)
+        return self._cached_state(q).contact_jacobian(link, point)
