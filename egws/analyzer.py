@@ -1,120 +1,45 @@
 r"""The facade: a hand and an object in, closed grasps and their torque-limited quality out.
 
-Pipeline of :meth:`GraspAnalyzer.evaluate`: the closed grasp's contacts -> each contact's Jacobian at its point ->
-its force bound :math:`f_{c,\max}` from the joint torque limits (eq. 4, or the coupled finger limits) -> the
-extended GWS -> the object's TWS -> ray shooting -> Q [N], the weakest facet and the direction.
+Pipeline of :meth:`GraspAnalyzer.grasp`: a palm pose (given, or found along an approach direction) -> the
+closing (:class:`~egws.closing.ClosingScene`) -> each contact's Jacobian at its point -> its force bound
+:math:`f_{c,\max}` from the joint torque limits (eq. 4 in closed form, the LP reference, or the coupled finger
+limits) -> the extended GWS -> the object's TWS -> ray shooting -> Q [N], the weakest facet and the direction.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
-from .arrays import FloatArray, frozen
-from .bounds import PALM_MAX_FORCE, ContactKinematics, ForceBoundLP, contact_kinematics, coupled_limits
+from .arrays import FloatArray
+from .bounds import PALM_MAX_FORCE, coupled_limits
 from .closing import ClosingScene, Grasp, Preshape
-from .contacts import Contact, check_friction
+from .closing.poses import check_pose, shifted
+from .contacts import check_friction
+from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
 from .exceptions import InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
-from .gws import ForceLimits, GraspWrenchSpace, check_aggregation
+from .gws import GraspWrenchSpace, check_aggregation
 from .hand import Hand, TorqueLimits
 from .mesh import MeshLike, ObjectModel, load_object
-from .quality import QualityResult, check_cone_edges, check_method, grasp_quality
+from .quality import check_cone_edges, check_method, grasp_quality
+from .tolerances import TOL
+from .validation import check_choice
+
+__all__ = ["FORCE_MODELS", "MIN_FORCE", "EvaluatedContact", "GraspAnalyzer", "GraspQuality", "grasp_wrench_space"]
 
 ForceModel = Literal["paper", "coupled"]
 FORCE_MODELS: tuple[str, ...] = ("paper", "coupled")
+BoundMethod = Literal["closed_form", "lp"]
 
 #: A contact whose force bound is below this [N] cannot push along its normal and is left out of the GWS.
-MIN_FORCE = 1e-9
+MIN_FORCE = TOL.min_force
 
-
-@dataclass(frozen=True)
-class EvaluatedContact:
-    """A contact of a closed grasp with its force bound, in the object frame.
-
-    Attributes
-    ----------
-    link
-        URDF link name touching the object.
-    position
-        Contact point on the object surface [m], shape (3,).
-    normal
-        Inward unit normal, shape (3,).
-    max_force
-        Largest normal force the joint torque limits allow there [N] (:data:`~egws.bounds.PALM_MAX_FORCE` or the
-        analyzer's palm bound for the palm).
-    finger
-        Name of the finger owning the link, or ``None`` for the palm.
-    friction
-        Its Coulomb coefficient.
-    """
-
-    link: str
-    position: FloatArray
-    normal: FloatArray
-    max_force: float
-    finger: str | None
-    friction: float = 0.5
-
-    def to_contact(self) -> Contact:
-        """The contact as the quality pipeline takes it."""
-        return Contact(self.position, self.normal, self.friction, self.max_force, link=self.link)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description."""
-        return {
-            "link": self.link,
-            "position": self.position.tolist(),
-            "normal": self.normal.tolist(),
-            "max_force": self.max_force,
-            "finger": self.finger,
-        }
-
-
-@dataclass(frozen=True)
-class GraspQuality:
-    """Quality of one closed grasp.
-
-    Attributes
-    ----------
-    grasp
-        The closed grasp (joint positions, palm pose, raw contacts).
-    contacts
-        The contacts that entered the GWS, with their force bounds.
-    quality
-        The ray-shooting result (Q, weakest facet, facet forces, epsilon...).
-    left_out
-        Contacts left out, with why (a link that cannot push along the normal).
-    timings
-        Seconds per stage: ``jacobians``, ``bounds``, ``quality``, ``total`` (and ``closing`` when known).
-    limits
-        The shared joint-torque limits of the coupled model (``None`` for the paper's per-contact bounds).
-    """
-
-    grasp: Grasp
-    contacts: tuple[EvaluatedContact, ...]
-    quality: QualityResult
-    left_out: tuple[str, ...] = ()
-    timings: dict[str, float] = field(default_factory=dict)
-    limits: ForceLimits | None = None
-
-    @property
-    def q(self) -> float:
-        """Q [N]."""
-        return self.quality.q
-
-    @property
-    def force_closure(self) -> bool:
-        """Whether the contacts make a force-closure grasp."""
-        return self.quality.force_closure
-
-    @property
-    def reason(self) -> str | None:
-        """Why Q is zero, if it is."""
-        return self.grasp.reason if self.grasp.reason and not self.contacts else self.quality.reason
+Vector = FloatArray | Sequence[float]
 
 
 class GraspAnalyzer:
@@ -140,6 +65,9 @@ class GraspAnalyzer:
         (``method`` must then be ``"conic"``).
     palm_max_force
         Structural normal-force bound of palm contacts [N].
+    bounds
+        How eq. (4) is solved (a key of :data:`egws.evaluation.FORCE_BOUNDS`): ``"closed_form"``
+        :math:`\sum_j \max(c_j \tau_{\min,j}, c_j \tau_{\max,j})` (default) or ``"lp"``, the cvxpy reference.
     """
 
     def __init__(
@@ -153,6 +81,7 @@ class GraspAnalyzer:
         method: str = "hull",
         force_model: str = "paper",
         palm_max_force: float = PALM_MAX_FORCE,
+        bounds: str = "closed_form",
     ) -> None:
         if force_model not in FORCE_MODELS:
             raise InvalidInput(f"force_model must be one of {', '.join(FORCE_MODELS)}, got {force_model!r}")
@@ -168,8 +97,10 @@ class GraspAnalyzer:
         self.method = check_method(method)
         self.force_model = force_model
         self.palm_max_force = float(palm_max_force)
+        self.bounds = check_choice(bounds, "bounds", FORCE_BOUNDS)
         self._scene = ClosingScene(self.hand, self.object)
-        self._bounds = ForceBoundLP()
+        self._bound = FORCE_BOUNDS[self.bounds]()
+        self._state = self.hand.state()
 
     @property
     def scene(self) -> ClosingScene:
@@ -179,6 +110,63 @@ class GraspAnalyzer:
     def close(self, preshape: str | Preshape, pose: FloatArray) -> Grasp:
         """Close the hand from ``preshape`` at ``pose``, the palm frame's (4, 4) pose in the object frame."""
         return self._scene.close(preshape, pose)
+
+    def grasp(
+        self,
+        preshape: str | Preshape,
+        pose: FloatArray | Sequence[Sequence[float]] | None = None,
+        *,
+        approach: Vector | None = None,
+        roll: float = 0.0,
+        offset: Vector | None = None,
+    ) -> GraspQuality:
+        r"""Close the hand and evaluate the grasp in one call: :meth:`close` then :meth:`evaluate`.
+
+        The palm pose :math:`T_{OP}` is either ``pose`` or, from ``approach``, the pose where the preshaped hand
+        just clears the object on the line through its centre of mass
+        (:meth:`~egws.closing.ClosingScene.approach_pose`, rolled by ``roll``); ``offset`` then translates the
+        palm by :math:`\delta`: :math:`p \leftarrow p + \delta`.
+
+        Parameters
+        ----------
+        preshape
+            A :class:`~egws.closing.Preshape` or a name of the hand's (``hand.preshape_names``).
+        pose
+            Palm pose in the object frame, shape (4, 4); give it or ``approach``, not both.
+        approach
+            Approach direction in the object frame, shape (3,) (``(0, 0, -1)``: from above).
+        roll
+            Roll about the approach direction [rad]; only with ``approach``.
+        offset
+            Translation :math:`\delta` [m] of the palm in the object frame, shape (3,).
+
+        Returns
+        -------
+        GraspQuality
+            The closed grasp, its contacts with their force bounds and Q; ``timings`` holds ``closing`` (pose
+            search and closing), ``jacobians``, ``bounds``, ``quality`` and ``total`` [s].
+
+        Raises
+        ------
+        InvalidInput
+            Neither or both of ``pose`` and ``approach``, a roll with a pose, a bad pose, approach, roll or
+            offset, or a preshape that does not fit the hand.
+        """
+        start = time.perf_counter()
+        if (pose is None) == (approach is None):
+            given = "both" if pose is not None else "neither"
+            raise InvalidInput(f"grasp() needs exactly one of pose and approach, got {given}")
+        if approach is not None:
+            pose = self._scene.approach_pose(preshape, approach, roll, offset)
+        elif roll != 0.0:
+            raise InvalidInput(f"roll applies to an approach direction, not to a given pose (got roll={roll!r})")
+        else:
+            pose = shifted(check_pose(pose), offset)
+        grasp = self._scene.close(preshape, pose)
+        closing = time.perf_counter() - start
+        result = self.evaluate(grasp)
+        timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}
+        return dataclasses.replace(result, timings=timings)
 
     def gravity(
         self, evaluation: GraspQuality, mass: float | None = None, direction: FloatArray | None = None
@@ -199,59 +187,52 @@ class GraspAnalyzer:
         return gravity_load(space, g_hat, mass, method=method, limits=evaluation.limits)
 
     def evaluate(self, grasp: Grasp) -> GraspQuality:
-        """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring)."""
+        """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring).
+
+        Raises
+        ------
+        InvalidInput
+            The grasp was closed on another object (its :attr:`~egws.closing.Grasp.object_key` differs).
+        InvalidHand
+            A contact on a link that joints of no finger move.
+        """
         start = time.perf_counter()
-        rotation = np.asarray(grasp.base_pose)[:3, :3]
-        kinematics: list[ContactKinematics] = []
-        evaluated: list[EvaluatedContact] = []
-        left_out: list[str] = []
-        jacobian_time = bound_time = 0.0
-        for raw in grasp.contacts:
-            contact = Contact(raw.position, raw.normal, self.friction, 1.0, link=raw.link)
-            tick = time.perf_counter()
-            # raises InvalidHand for a link that joints of no finger move: the hand model lacks its tip frame
-            J = self.hand.contact_jacobian(grasp.q, raw.link, grasp.hand_point(raw))
-            finger = self.hand.finger_of(raw.link)
-            columns = () if finger is None else finger.v_indices
-            kin = contact_kinematics(J, contact, rotation, columns)
-            tock = time.perf_counter()
-            if finger is None:  # the palm, or a link rigidly attached to it
-                bound = self.palm_max_force
-            else:
-                idx = list(columns)
-                bound = self._bounds.max_normal_force(J, kin.normal, self.hand.tau_min[idx], self.hand.tau_max[idx])
-            bound_time += time.perf_counter() - tock
-            jacobian_time += tock - tick
-            if bound <= MIN_FORCE:
-                left_out.append(
-                    f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {bound:.3g} N)"
-                )
-                continue
-            kinematics.append(kin)
-            owner = None if finger is None else finger.name
-            evaluated.append(
-                EvaluatedContact(
-                    raw.link, frozen(contact.position), frozen(contact.normal), bound, owner, self.friction
-                )
-            )
+        self._check_object(grasp)
+        bounded = bound_contacts(self._state, grasp, self.friction, self.palm_max_force, self._bound)
         tick = time.perf_counter()
         limits = None
-        if evaluated:
+        if bounded.contacts:
             if self.force_model == "coupled":
-                limits = coupled_limits(kinematics, self.hand.tau_min, self.hand.tau_max, self.palm_max_force)
+                limits = coupled_limits(bounded.kinematics, self.hand.tau_min, self.hand.tau_max, self.palm_max_force)
             quality = grasp_quality(
                 self.object,
-                [c.to_contact() for c in evaluated],
+                [c.to_contact() for c in bounded.contacts],
                 gws=self.gws,
                 cone_edges=self.cone_edges,
                 method=self.method,
                 limits=limits,
             )
         else:
-            quality = _no_contact_result(self.object, grasp.reason or "no contact that can push", self)
+            reason = grasp.reason or "no contact that can push"
+            quality = no_contact_result(self.object, reason, self.method, self.gws, self.cone_edges)
         end = time.perf_counter()
-        timings = {"jacobians": jacobian_time, "bounds": bound_time, "quality": end - tick, "total": end - start}
-        return GraspQuality(grasp, tuple(evaluated), quality, tuple(left_out), timings, limits)
+        timings = {
+            "jacobians": bounded.jacobians,
+            "bounds": bounded.bounds,
+            "quality": end - tick,
+            "total": end - start,
+        }
+        return GraspQuality(grasp, tuple(bounded.contacts), quality, tuple(bounded.left_out), timings, limits)
+
+    def _check_object(self, grasp: Grasp) -> None:
+        """Refuse a grasp closed on another object than this analyzer's (a grasp without a key passes)."""
+        theirs, ours = grasp.object_key, self._scene.object_key
+        if theirs is None or theirs == ours:
+            return
+        same_words = str(theirs) == str(ours)
+        a = f"{theirs} [{theirs.digest}]" if same_words else str(theirs)
+        b = f"{ours} [{ours.digest}]" if same_words else str(ours)
+        raise InvalidInput(f"grasp was closed on {a} but this analyzer evaluates {b}")
 
 
 def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> GraspWrenchSpace:
@@ -267,27 +248,4 @@ def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> Gra
         raise InvalidInput("the grasp has no contact that can push: there is no grasp wrench space")
     return GraspWrenchSpace.build(
         contacts, analyzer.object.center_of_mass, analyzer.gws, analyzer.cone_edges, evaluation.quality.torque_length
-    )
-
-
-def _no_contact_result(obj: ObjectModel, reason: str, analyzer: GraspAnalyzer) -> QualityResult:
-    """Q = 0 for a grasp without usable contacts, with the reason and NaN facet forces."""
-    return QualityResult(
-        q=0.0,
-        force_closure=False,
-        reason=f"not force closure: {reason}",
-        weakest_facet=None,
-        weakest_facets=(),
-        weakest_point=None,
-        direction=None,
-        facet_forces=frozen(np.full(obj.facet_count, np.nan)),
-        method=analyzer.method,
-        gws=analyzer.gws,
-        cone_edges=analyzer.cone_edges,
-        epsilon=0.0,
-        volume=0.0,
-        torque_length=obj.default_torque_length(),
-        reference=obj.center_of_mass,
-        skipped_facets=obj.skipped_facets,
-        timings={"total": 0.0},
     )

@@ -13,8 +13,8 @@ import pytest
 import trimesh
 
 from egws import Contact, load_object
-from egws.cli import read_contacts
 from egws.hand import Hand, allegro_right_hand, barrett_hand
+from egws.io import read_contacts
 
 #: The public test vector (a copy of shared/reference/vectors, README.md there); EGWS_VECTORS points elsewhere.
 VECTORS = Path(os.environ.get("EGWS_VECTORS", Path(__file__).parent / "data" / "vectors"))

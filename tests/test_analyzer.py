@@ -242,3 +242,98 @@ def test_a_contact_on_a_link_of_no_finger_is_an_error(cup_grasp):
     analyzer = GraspAnalyzer(two_fingers, object_path("cup"), friction=0.5)
     with pytest.raises(egws.InvalidHand, match="of no finger"):
         analyzer.evaluate(cup_grasp)
+
+
+# ------------------------------------------------------------------------------------------ the whole-evaluation call
+
+
+def test_grasp_equals_close_then_evaluate(cup, cup_grasp):
+    """grasp(approach=...) is approach_pose + close + evaluate; grasp(pose) is close + evaluate; both timed."""
+    down = [0.0, 0.0, -1.0]
+    once = cup.grasp("spherical", approach=down)
+    assert once == cup.evaluate(cup_grasp)
+    assert once.grasp == cup_grasp and once.q > 0
+    assert set(once.timings) == {"closing", "jacobians", "bounds", "quality", "total"}
+    assert all(t >= 0.0 for t in once.timings.values())
+    assert once.timings["total"] >= once.timings["closing"] + once.timings["quality"]
+    again = cup.grasp("spherical", cup_grasp.pose)
+    assert again == once
+    assert cup.grasp("pinch", approach=down) != once  # equality compares values: another grasp differs
+
+
+def test_grasp_offset_shifts_the_palm(cup):
+    """An offset translates the palm pose in the object frame: half a metre to the side misses the cup."""
+    down = [0.0, 0.0, -1.0]
+    pose = np.array(cup.scene.approach_pose("spherical", down, np.pi / 3))
+    missed = cup.grasp("spherical", approach=down, roll=np.pi / 3, offset=[0.5, 0.0, 0.0])
+    expected = pose.copy()
+    expected[:3, 3] += [0.5, 0.0, 0.0]
+    np.testing.assert_allclose(missed.grasp.pose, expected, atol=1e-15)
+    assert missed.q == 0.0 and "no contact" in missed.reason
+    lifted = cup.grasp("spherical", pose, offset=(0.0, 0.0, 0.002))
+    np.testing.assert_allclose(lifted.grasp.pose[:3, 3], pose[:3, 3] + [0.0, 0.0, 0.002], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({}, "needs exactly one of pose and approach, got neither"),
+        ({"pose": np.eye(4), "approach": [0, 0, -1]}, "needs exactly one of pose and approach, got both"),
+        ({"pose": np.eye(4), "roll": 0.5}, "roll applies to an approach direction"),
+        ({"approach": [0, 0, 0]}, "approach must be a non-zero vector"),
+        ({"approach": [0, 0, -1], "roll": float("nan")}, "roll must be finite"),
+        ({"approach": [0, 0, -1], "offset": [1.0, 2.0]}, "offset must have shape (3,)"),
+        ({"pose": np.eye(3)}, "pose must be a (4, 4) homogeneous matrix"),
+    ],
+)
+def test_grasp_bad_arguments_are_one_line(cup, kwargs, message):
+    with pytest.raises(egws.InvalidInput) as info:
+        cup.grasp("spherical", **kwargs)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_results_pickle_and_compare_by_value(cup, cup_grasp):
+    """Planners send grasps and qualities through process pools: a round trip gives an equal, read-only value."""
+    import pickle
+
+    result = cup.grasp("spherical", approach=[0, 0, -1])
+    for value in (cup_grasp, result):
+        back = pickle.loads(pickle.dumps(value))
+        assert back == value and back is not value
+    back = pickle.loads(pickle.dumps(result))
+    assert back.q == result.q and back.timings == result.timings
+    assert not back.grasp.q.flags.writeable and not back.contacts[0].position.flags.writeable
+    assert dict(back.grasp.joint_positions) == dict(cup_grasp.joint_positions)
+    with pytest.raises(TypeError):
+        back.grasp.joint_positions["f1_spread"] = 0.0  # still a read-only mapping
+
+
+def test_lp_bounds_agree_with_the_closed_form(hand, cup, cup_grasp):
+    """bounds='lp' (the cvxpy reference of eq. 4) and the closed form give the same f_c,max and Q."""
+    lp = GraspAnalyzer(hand, cup.object, friction=0.5, bounds="lp").evaluate(cup_grasp)
+    fast = cup.evaluate(cup_grasp)
+    assert cup.bounds == "closed_form" and len(lp.contacts) == len(fast.contacts) == 3
+    for a, b in zip(lp.contacts, fast.contacts, strict=True):
+        assert a.link == b.link and a.max_force == pytest.approx(b.max_force, rel=1e-7)
+    assert lp.q == pytest.approx(fast.q, rel=1e-6)
+    with pytest.raises(egws.InvalidInput, match="bounds must be one of closed_form, lp, got 'magic'"):
+        GraspAnalyzer(hand, cup.object, bounds="magic")
+
+
+def test_a_grasp_closed_on_another_object_is_refused(hand, cup_grasp):
+    """Issue 9: the cup's grasp evaluated by the box's analyzer gave 2.69 N; it must be refused in one line."""
+    box = GraspAnalyzer(hand, object_path("box"), friction=0.5)
+    with pytest.raises(egws.InvalidInput) as info:
+        box.evaluate(cup_grasp)
+    assert str(info.value) == "grasp was closed on 'cup' (1740 facets) but this analyzer evaluates 'box' (1200 facets)"
+
+
+def test_same_name_and_size_but_other_geometry_is_refused(hand):
+    """Two meshes of equal name and facet count differ by their digest, which the message then shows."""
+    import trimesh
+
+    small, large = (GraspAnalyzer(hand, trimesh.creation.box(extents=(e, e, e))) for e in (0.06, 0.07))
+    grasp = small.close("spherical", small.scene.approach_pose("spherical", [0, 0, -1]))
+    with pytest.raises(egws.InvalidInput, match=r"closed on 'mesh' \(12 facets\) \[[0-9a-f]{12}\] but"):
+        large.evaluate(grasp)
+    assert small.evaluate(grasp).grasp == grasp

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import pickle
 import re
 from pathlib import Path
+from types import MappingProxyType
 
 import coal
 import numpy as np
@@ -23,6 +25,7 @@ from egws.closing import (
     close_grasp,
     flexion_preshape,
     hand_pose,
+    object_key,
     preshape_names,
     standoff_pose,
 )
@@ -214,7 +217,7 @@ def test_barrett_preshapes_match_hand_constants(scenes: dict[str, ClosingScene],
 def test_preshape_validation(scenes: dict[str, ClosingScene], allegro: Hand) -> None:
     pose = standoff_pose(scenes["box"].obj, DOWN)
     with pytest.raises(InvalidInput, match="does not fit hand"):
-        ClosingScene(allegro, object_path("box")).close("pinch", pose)
+        ClosingScene(allegro, object_path("box")).close(barrett_preshape("pinch"), pose)
     too_far = Preshape("x", None, {"f1_spread": 4.0}, ())
     with pytest.raises(InvalidInput, match="outside the joint limits"):
         scenes["box"].close(too_far, pose)
@@ -413,3 +416,41 @@ def test_docs_examples_run(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Captu
     for block in blocks:
         exec(compile(block, "docs/closing.md", "exec"), {})
     assert "f1_distal_link" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------------------------ results
+
+
+def test_grasp_carries_the_object_it_was_closed_on(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
+    scene = scenes["cup"]
+    grasp = scene.close("spherical", scene.approach_pose("spherical", DOWN))
+    assert grasp.object_key == scene.object_key == object_key(load_object(object_path("cup")))
+    assert str(grasp.object_key) == "'cup' (1740 facets)" and len(grasp.object_key.digest) == 12
+    assert scenes["box"].object_key != scene.object_key
+    moved = load_object(object_path("cup")).to_trimesh()
+    moved.apply_translation((0.0, 0.0, 1e-3))
+    assert ClosingScene(barrett, moved).object_key.digest != scene.object_key.digest
+
+
+def test_grasp_pickles_to_an_equal_read_only_value(scenes: dict[str, ClosingScene]) -> None:
+    scene = scenes["box"]
+    grasp = scene.close("pinch", scene.approach_pose("pinch", DOWN))
+    back = pickle.loads(pickle.dumps(grasp))
+    assert back == grasp
+    assert not back.q.flags.writeable and not back.contacts[0].normal.flags.writeable
+    assert back.finger_stops == grasp.finger_stops and isinstance(back.finger_stops, MappingProxyType)
+    other = scene.close("spherical", scene.approach_pose("spherical", DOWN))
+    assert other != grasp
+    shape = pickle.loads(pickle.dumps(barrett_preshape("pinch")))
+    assert shape == barrett_preshape("pinch")
+
+
+def test_approach_pose_offset(scenes: dict[str, ClosingScene]) -> None:
+    scene = scenes["box"]
+    base = scene.approach_pose("pinch", DOWN, 0.3)
+    moved = scene.approach_pose("pinch", DOWN, 0.3, (0.01, -0.02, 0.005))
+    np.testing.assert_allclose(moved[:3, 3], base[:3, 3] + (0.01, -0.02, 0.005), atol=1e-15)
+    np.testing.assert_array_equal(moved[:3, :3], base[:3, :3])
+    assert not moved.flags.writeable
+    with pytest.raises(InvalidInput, match=re.escape("offset must have shape (3,)")):
+        scene.approach_pose("pinch", DOWN, 0.0, (1.0,))

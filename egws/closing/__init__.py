@@ -1,0 +1,53 @@
+"""Grasp closing simulation: palm poses, preshapes, fingers closing on an object mesh, and the contacts found.
+
+Modules: :mod:`~egws.closing.poses` (palm poses), :mod:`~egws.closing.preshapes` (preshape names),
+:mod:`~egws.closing.collision` (coal BVH and distance queries), :mod:`~egws.closing.simulation` (the stepping
+and bisection of the fingers), :mod:`~egws.closing.grasp` (the results) and :mod:`~egws.closing.scene`
+(:class:`ClosingScene`, the facade).
+"""
+
+from __future__ import annotations
+
+from .grasp import Grasp, GraspContact, ObjectKey, object_key
+from .poses import DEFAULT_STANDOFF, check_pose, hand_pose, standoff_pose
+from .preshapes import (
+    BARRETT_GRASP_PRESHAPES,
+    FingerClosing,
+    Preshape,
+    barrett_preshape,
+    flexion_preshape,
+    preshape_names,
+    resolve_preshape,
+)
+from .scene import (
+    DEFAULT_CLEARANCE,
+    DEFAULT_MAX_STEPS,
+    DEFAULT_STEP,
+    DEFAULT_TOLERANCE,
+    ClosingScene,
+    close_grasp,
+)
+
+__all__ = [
+    "BARRETT_GRASP_PRESHAPES",
+    "DEFAULT_CLEARANCE",
+    "DEFAULT_MAX_STEPS",
+    "DEFAULT_STANDOFF",
+    "DEFAULT_STEP",
+    "DEFAULT_TOLERANCE",
+    "ClosingScene",
+    "FingerClosing",
+    "Grasp",
+    "GraspContact",
+    "ObjectKey",
+    "Preshape",
+    "barrett_preshape",
+    "check_pose",
+    "close_grasp",
+    "flexion_preshape",
+    "hand_pose",
+    "object_key",
+    "preshape_names",
+    "resolve_preshape",
+    "standoff_pose",
+]

@@ -1,0 +1,193 @@
+r"""Collision queries between the hand and the object: coal BVH, distances, winding numbers, contact facets.
+
+Frames: the object frame O is the world of a closing; the hand's geometry is placed in the hand's root frame B
+(Pinocchio's ``oMg``), and the object in B by :math:`T_{BO} = T_{OB}^{-1}` (``place``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import coal
+import numpy as np
+import pinocchio as pin
+import trimesh
+
+from ..arrays import FloatArray, frozen
+from ..hand import Hand
+from ..mesh import ObjectModel
+
+__all__ = ["HandCollision", "ObjectCollision", "winding_numbers"]
+
+
+def winding_numbers(points: FloatArray, triangles: FloatArray) -> FloatArray:
+    r"""Generalised winding numbers of points with respect to a triangle mesh, shape (P,).
+
+    .. math::
+
+        w(x) = \frac{1}{4\pi} \sum_f \Omega_f(x), \qquad
+        \tan\frac{\Omega_f}{2} = \frac{a \cdot (b \times c)}
+        {|a||b||c| + (a \cdot b)|c| + (b \cdot c)|a| + (c \cdot a)|b|},
+
+    with :math:`a, b, c` the vertices of facet :math:`f` minus :math:`x` (van Oosterom and Strackee): about 1
+    inside a closed outward mesh, 0 outside.
+
+    Parameters
+    ----------
+    points
+        Query points [m], shape (P, 3).
+    triangles
+        Vertices of each facet [m], shape (F, 3, 3).
+    """
+    if len(points) == 0:
+        return np.zeros(0)
+    rel = triangles[None, :, :, :] - points[:, None, None, :]  # (P, F, 3, 3)
+    a, b, c = rel[..., 0, :], rel[..., 1, :], rel[..., 2, :]
+    la, lb, lc = (np.linalg.norm(v, axis=-1) for v in (a, b, c))
+    det = _dot(a, np.cross(b, c))
+    denom = la * lb * lc + _dot(a, b) * lc + _dot(b, c) * la + _dot(c, a) * lb
+    return np.sum(2.0 * np.arctan2(det, denom), axis=1) / (4.0 * np.pi)
+
+
+def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
+    """Row-wise dot product of two (P, F, 3) arrays, shape (P, F)."""
+    return np.einsum("pfi,pfi->pf", u, v)
+
+
+class ObjectCollision:
+    """The object's coal BVH (zero-area facets left out) and its facet lookups, built once per object.
+
+    Parameters
+    ----------
+    obj
+        The object model, in its own frame [m].
+    """
+
+    def __init__(self, obj: ObjectModel) -> None:
+        self.obj = obj
+        vertices, faces = np.asarray(obj.vertices, dtype=float), np.asarray(obj.faces)
+        valid = np.flatnonzero(np.asarray(obj.valid))
+        self.facet_of_triangle = valid  # (T,) input facet of each BVH triangle
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(valid), len(vertices))
+        bvh.addVertices(vertices)
+        bvh.addTriangles(faces[valid])
+        bvh.endModel()
+        self.bvh = bvh
+        self.triangles = vertices[faces]  # (F, 3, 3)
+        self.lower, self.upper = np.min(vertices, axis=0), np.max(vertices, axis=0)
+        # valid facets around each vertex (coincident vertices merged), as CSR arrays
+        _, merged = np.unique(np.round(vertices, 12), axis=0, return_inverse=True)
+        self._merged_vertex = merged.reshape(-1)
+        corners = self._merged_vertex[faces[valid]].reshape(-1)
+        order = np.argsort(corners, kind="stable")
+        self._vertex_facets = np.repeat(valid, 3)[order]
+        self._vertex_start = np.searchsorted(corners[order], np.arange(self._merged_vertex.max() + 2))
+
+    def inside(self, points: FloatArray) -> np.ndarray:
+        r"""Which points [m] (P, 3) lie inside the object: in its bounding box and of winding number > 1/2."""
+        candidates = np.flatnonzero(np.all((points >= self.lower) & (points <= self.upper), axis=1))
+        out = np.zeros(len(points), dtype=bool)
+        out[candidates] = winding_numbers(points[candidates], self.triangles[self.facet_of_triangle]) > 0.5
+        return out
+
+    def contact_facet(self, facet: int, point: FloatArray, outward: FloatArray) -> tuple[int, FloatArray]:
+        """The facet a contact lies on, and the point [m] projected onto it.
+
+        coal reports one triangle; when the closest point lies on an edge or a vertex, every facet meeting
+        there holds it, and the one whose outward normal is closest to the separation direction ``outward``
+        (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
+        """
+        merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
+        candidates = np.unique(
+            np.concatenate([self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged])
+        )
+        projected = trimesh.triangles.closest_point(self.triangles[candidates], np.tile(point, (len(candidates), 1)))
+        gap = np.linalg.norm(projected - point, axis=1)
+        holding = gap <= gap.min() + 1e-9
+        score = np.where(holding, np.asarray(self.obj.normals)[candidates] @ outward, -np.inf)
+        best = int(np.argmax(score))
+        return int(candidates[best]), projected[best]
+
+
+class HandCollision:
+    r"""The hand's collision geometries against one object: placements, distances and nearest points.
+
+    Per geometry :math:`k` it keeps the shape, its parent joint, link and finger, and its bounding sphere
+    (centre :math:`c_k` in the geometry and joint frames, radius :math:`\rho_k` [m]). Not thread-safe: it owns
+    one :class:`~egws.hand.HandState` and one coal request.
+
+    Parameters
+    ----------
+    hand
+        The hand; its collision geometry (``hand.geometry``) is read, never modified.
+    target
+        The object's BVH.
+    """
+
+    def __init__(self, hand: Hand, target: ObjectCollision) -> None:
+        self.hand = hand
+        self.target = target
+        self._state = hand.state()
+        self._request = coal.DistanceRequest()
+        self._result = coal.DistanceResult()
+        geoms = hand.geometry.geometryObjects
+        self.shapes = [g.geometry for g in geoms]
+        self.count = len(self.shapes)
+        self.every = np.arange(self.count)
+        self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
+        self.link = tuple(hand.model.frames[g.parentFrame].name for g in geoms)
+        self.finger = tuple(None if (f := hand.finger_of(link)) is None else f.name for link in self.link)
+        local, radii = [], []
+        for g in geoms:
+            shape = g.geometry.clone()  # computeLocalAABB writes into the shape: keep the hand's untouched
+            shape.computeLocalAABB()
+            local.append(np.asarray(shape.aabb_center, dtype=float))
+            radii.append(float(shape.aabb_radius))
+        self.local_centre = np.array(local)  # (K, 3) bounding-sphere centre in the geometry frame
+        self.joint_centre = np.array([g.placement.act(c) for g, c in zip(geoms, local, strict=True)])  # joint frame
+        self.radius = np.array(radii)  # (K,) bounding-sphere radius [m]
+
+    def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
+        """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K."""
+        return self._state.update(q).geometry_placements
+
+    def distances(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
+        """Distances [m] from collision geometries to the object (negative when intersecting), shape (len,).
+
+        Parameters
+        ----------
+        geoms
+            Geometry indices, shape (G,).
+        q
+            Configuration, shape (nq,).
+        place
+            Placement :math:`T_{BO}` of the object in the hand's root frame.
+        """
+        oMg = self.forward(q)
+        out = np.empty(len(geoms))
+        request, result, bvh, shapes = self._request, self._result, self.target.bvh, self.shapes
+        for i, k in enumerate(geoms.tolist()):
+            result.clear()
+            out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
+        return out
+
+    def centres(self, q: np.ndarray) -> FloatArray:
+        """Bounding-sphere centres of every geometry in the hand's root frame [m], shape (K, 3)."""
+        oMg = self.forward(q)
+        return np.array([oMg[k].act(self.local_centre[k]) for k in range(self.count)])
+
+    def nearest(self, k: int, q: np.ndarray, place: pin.SE3, T_OB: FloatArray) -> tuple[int, FloatArray, FloatArray]:
+        """The object's closest point to geometry ``k`` at ``q``: facet, point [m], outward direction (object frame).
+
+        See :meth:`ObjectCollision.contact_facet` for the facet a point on an edge or a vertex is given.
+        """
+        oMg = self.forward(q)
+        self._result.clear()
+        coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, self._result)
+        R, p = np.asarray(T_OB)[:3, :3], np.asarray(T_OB)[:3, 3]
+        point = R @ np.asarray(self._result.getNearestPoint1()) + p
+        outward = R @ np.asarray(self._result.normal)  # from the object toward the link
+        facet = int(self.target.facet_of_triangle[self._result.b1])
+        facet, point = self.target.contact_facet(facet, point, outward)
+        return facet, frozen(point), frozen(outward)

@@ -1,0 +1,177 @@
+r"""Palm poses: homogeneous-transform checks, the approach-direction frame and the standoff pose.
+
+A palm pose :math:`T_{OP} \in SE(3)` places the hand's palm frame in the object frame (the world frame of a
+closing); its translation is in [m].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..arrays import FloatArray, frozen
+from ..contacts import tangent_basis
+from ..exceptions import InvalidInput
+from ..mesh import MeshLike, load_object
+from ..tolerances import TOL
+from ..validation import as_vector, finite_scalar, unit_vector
+
+__all__ = ["DEFAULT_STANDOFF", "check_pose", "hand_pose", "standoff_pose"]
+
+#: Default gap [m] between the palm surface and the object's supporting plane in :func:`standoff_pose`; it
+#: clears the Barrett knuckles, whose housings rise about 0.012 m in front of the palm surface.
+DEFAULT_STANDOFF = 0.015
+
+
+def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose") -> FloatArray:
+    r"""Validate a homogeneous transform and return it as a read-only (4, 4) float array.
+
+    The matrix must be :math:`T = \begin{bmatrix} R & p \\ 0 & 1 \end{bmatrix}` with :math:`R^T R = I` (to
+    :attr:`~egws.tolerances.Tolerances.orthonormal` per entry) and :math:`\det R = +1`; :math:`p` is in [m].
+
+    Parameters
+    ----------
+    pose
+        The matrix, shape (4, 4).
+    name
+        Name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        Read-only copy, shape (4, 4).
+
+    Raises
+    ------
+    InvalidInput
+        Wrong shape, a NaN or infinite entry, a last row other than [0, 0, 0, 1], a rotation block that is not
+        orthonormal, or one with determinant -1 (a reflection).
+    """
+    try:
+        T = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError) as exn:
+        raise InvalidInput(f"{name} must be a (4, 4) homogeneous matrix, got {pose!r}") from exn
+    if T.shape != (4, 4):
+        raise InvalidInput(f"{name} must be a (4, 4) homogeneous matrix, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        bad = [tuple(int(i) for i in ij) for ij in np.argwhere(~np.isfinite(T))]
+        raise InvalidInput(f"{name} must be finite, got NaN or inf at (row, column) {bad}")
+    if not np.allclose(T[3], (0.0, 0.0, 0.0, 1.0), rtol=0.0, atol=1e-12):
+        raise InvalidInput(f"{name}: the last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    R = T[:3, :3]
+    error = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if error > TOL.orthonormal:
+        raise InvalidInput(
+            f"{name}: the rotation block is not orthonormal (max |R^T R - I| = {error:.3g} > {TOL.orthonormal:g})"
+        )
+    det = float(np.linalg.det(R))
+    if det < 0.0:
+        raise InvalidInput(f"{name}: the rotation block has determinant {det:.6g}; a rotation needs +1 (reflection)")
+    return frozen(T)
+
+
+def hand_pose(
+    position: FloatArray | Sequence[float], approach: FloatArray | Sequence[float], roll: float = 0.0
+) -> FloatArray:
+    r"""Pose of the hand's palm frame in the object frame, from a position, an approach direction and a roll.
+
+    The palm frame's z axis is the unit approach direction :math:`a`: the direction in which the hand moves
+    toward the object, out of the palm (a hand above the object that moves down has :math:`a = (0, 0, -1)`).
+    At zero roll the x axis is :math:`t_1`, the projection onto the plane normal to :math:`a` of the coordinate
+    axis least aligned with :math:`a` (x on ties; :func:`egws.contacts.tangent_basis`), and
+    :math:`t_2 = a \times t_1`. The roll :math:`\rho` turns the frame about :math:`a`:
+
+    .. math::
+
+        x = \cos\rho\, t_1 + \sin\rho\, t_2, \qquad y = a \times x, \qquad z = a,
+        \qquad T = \begin{bmatrix} x & y & z & p \\ 0 & 0 & 0 & 1 \end{bmatrix}.
+
+    Examples: :math:`a = (0, 0, -1)` gives :math:`x = (1, 0, 0)`, :math:`y = (0, -1, 0)` at zero roll;
+    :math:`a = (-1, 0, 0)` gives :math:`x = (0, 1, 0)`, :math:`y = (0, 0, -1)`.
+
+    Parameters
+    ----------
+    position
+        Origin :math:`p` of the palm frame [m], shape (3,).
+    approach
+        Approach direction, shape (3,), any non-zero length (normalised).
+    roll
+        Rotation :math:`\rho` about the approach direction [rad].
+
+    Returns
+    -------
+    numpy.ndarray
+        Homogeneous transform object <- palm, shape (4, 4), read-only.
+
+    Raises
+    ------
+    InvalidInput
+        Wrong shape or non-finite values, a zero approach vector or a non-finite roll.
+    """
+    p = as_vector(position, "position", error=InvalidInput)
+    a = unit_vector(approach, "approach", error=InvalidInput)
+    rho = finite_scalar(roll, "roll", unit="rad")
+    t1, t2 = tangent_basis(a)
+    x = math.cos(rho) * t1 + math.sin(rho) * t2
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(a, x), a, p
+    return frozen(T)
+
+
+def standoff_pose(
+    obj: MeshLike,
+    approach: FloatArray | Sequence[float],
+    roll: float = 0.0,
+    standoff: float = DEFAULT_STANDOFF,
+) -> FloatArray:
+    r"""Palm pose on the line through the centre of mass, with the palm surface ``standoff`` off the object.
+
+    With :math:`c` the centre of mass, :math:`a` the unit approach and :math:`v_i` the vertices, the support
+    :math:`h = \max_i (v_i - c) \cdot (-a)` is the distance from :math:`c` to the object's supporting plane
+    facing the hand, and the palm origin is
+
+    .. math:: p = c - (h + s)\, a,
+
+    so the palm plane (normal :math:`a` through :math:`p`) lies :math:`s` = ``standoff`` in front of that
+    plane. Only the palm plane is considered: hand parts in front of it (the Barrett knuckles rise about
+    0.012 m, the Allegro fingers lie along its palm frame's z axis) need a larger ``standoff``, or
+    :meth:`~egws.closing.ClosingScene.approach_pose`, which slides the actual collision geometry up to the object.
+
+    Parameters
+    ----------
+    obj
+        The object (a path, a trimesh or an :class:`~egws.mesh.ObjectModel`).
+    approach
+        Approach direction in the object frame, shape (3,): ``(0, 0, -1)`` puts the hand above the object.
+    roll
+        Roll about the approach direction [rad], as in :func:`hand_pose`.
+    standoff
+        Gap :math:`s` [m] between the palm plane and the object's supporting plane; may be negative.
+
+    Returns
+    -------
+    numpy.ndarray
+        Palm pose in the object frame, shape (4, 4).
+
+    Raises
+    ------
+    InvalidInput
+        Bad approach, roll or standoff (see :func:`hand_pose`); InvalidMesh for a bad mesh.
+    """
+    model = load_object(obj)
+    a = unit_vector(approach, "approach", error=InvalidInput)
+    s = finite_scalar(standoff, "standoff", unit="m")
+    c = np.asarray(model.center_of_mass)
+    h = float(np.max((np.asarray(model.vertices) - c) @ -a))
+    return hand_pose(c - (h + s) * a, a, roll)
+
+
+def shifted(pose: FloatArray, offset: FloatArray | Sequence[float] | None) -> FloatArray:
+    r"""The pose translated by ``offset`` [m] in the object frame, :math:`p \leftarrow p + \delta` (read-only)."""
+    if offset is None:
+        return pose
+    T = np.array(pose, dtype=float)
+    T[:3, 3] += as_vector(offset, "offset", error=InvalidInput)
+    return frozen(T)

@@ -1,0 +1,288 @@
+"""The closing facade: :class:`ClosingScene` (a hand and an object, built once) and :func:`close_grasp`."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+
+from ..arrays import FloatArray, frozen
+from ..exceptions import InvalidInput
+from ..hand import Hand
+from ..mesh import MeshLike, ObjectModel, load_object
+from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
+from .collision import HandCollision, ObjectCollision
+from .grasp import Grasp, ObjectKey, closing_reason, object_key
+from .poses import check_pose, shifted
+from .preshapes import Preshape, resolve_preshape
+from .simulation import ClosingPlan, check_start, close_fingers, find_contacts, prepare, slide_to_clearance
+
+__all__ = [
+    "DEFAULT_CLEARANCE",
+    "DEFAULT_MAX_STEPS",
+    "DEFAULT_STEP",
+    "DEFAULT_TOLERANCE",
+    "ClosingScene",
+    "close_grasp",
+]
+
+#: Nominal closing step: the increment [rad] of the fastest closing joint of a finger near the object.
+DEFAULT_STEP = math.radians(0.5)
+
+#: Contact tolerance [m]: a link touches when its distance to the object lies in (0, tolerance]; no link of a
+#: closing finger ever ends closer than 0, and a link placed at the start pose may touch down to -tolerance.
+DEFAULT_TOLERANCE = 1e-4
+
+#: Largest number of distance evaluations (steps and bisection halvings) per finger.
+DEFAULT_MAX_STEPS = 2000
+
+#: Default gap [m] between the nearest hand geometry and the object in :meth:`ClosingScene.approach_pose`.
+DEFAULT_CLEARANCE = 1e-3
+
+Pose = FloatArray | Sequence[Sequence[float]]
+
+
+class ClosingScene:
+    r"""A hand and an object ready for closing simulations: the object's coal BVH and the hand's geometry.
+
+    Build one per (hand, object) pair and reuse it across poses and preshapes: the BVH (a few ms for the
+    paper's meshes), the object's :class:`~egws.closing.ObjectKey` and each prepared preshape are built once.
+    The object frame is the world frame; for a palm pose :math:`T_{OP}` the hand's root frame is placed at
+    :math:`T_{OB} = T_{OP} T_{BP}^{-1}`, with :math:`T_{BP}` the palm frame in the root frame at the start
+    configuration. Finger-finger and finger-palm collisions are not checked. Not thread-safe (it owns one
+    :class:`~egws.hand.HandState` and one coal request).
+
+    Parameters
+    ----------
+    hand
+        The hand; its collision geometry (``hand.geometry``) is read, never modified.
+    obj
+        The object: a path, a trimesh or an :class:`~egws.mesh.ObjectModel`. Zero-area facets are left out
+        of the BVH.
+    """
+
+    def __init__(self, hand: Hand, obj: MeshLike) -> None:
+        self._hand = hand
+        self._obj = load_object(obj)
+        self._key = object_key(self._obj)
+        self._collision = HandCollision(hand, ObjectCollision(self._obj))
+        self._plans: dict[tuple[object, ...], ClosingPlan] = {}
+
+    @property
+    def hand(self) -> Hand:
+        """The hand."""
+        return self._hand
+
+    @property
+    def obj(self) -> ObjectModel:
+        """The object model."""
+        return self._obj
+
+    @property
+    def object_key(self) -> ObjectKey:
+        """Identity of the object (name, facet count, digest of its geometry), carried by every grasp."""
+        return self._key
+
+    @property
+    def collision(self) -> HandCollision:
+        """The collision queries between the hand's geometry and the object."""
+        return self._collision
+
+    def start_configuration(self, preshape: str | Preshape) -> FloatArray:
+        """Start configuration of a preshape, shape (nq,) [rad].
+
+        Raises
+        ------
+        InvalidInput
+            Unknown preshape, or one that does not fit the hand (unknown joint or finger, value out of limits).
+        """
+        return self._plan(preshape).q0.copy()
+
+    def base_pose(self, pose: Pose, q: FloatArray | None = None) -> FloatArray:
+        r"""Pose :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}` of the hand's root frame for a palm pose, shape (4, 4).
+
+        Parameters
+        ----------
+        pose
+            Palm pose :math:`T_{OP}` in the object frame, shape (4, 4).
+        q
+            Configuration (nq,) at which the palm frame is read; default :meth:`Hand.neutral`.
+        """
+        T = check_pose(pose)
+        q = self._hand.neutral() if q is None else q
+        return frozen(T @ np.linalg.inv(self._hand.frame_pose(self._hand.palm_frame, q)))
+
+    def link_distances(self, q: FloatArray | Sequence[float], pose: Pose) -> dict[str, float]:
+        """Smallest distance [m] from each link with collision geometry to the object (negative: intersecting).
+
+        ``q`` is the configuration, shape (nq,), and ``pose`` the palm pose in the object frame, shape (4, 4).
+        The result is ``{link: distance}`` in geometry order; a link entirely inside the object has a positive
+        distance (to the surface): the BVH is a surface.
+        """
+        q = np.asarray(q, dtype=float)
+        place = pin.SE3(np.asarray(self.base_pose(pose, q))).inverse()
+        d = self._collision.distances(self._collision.every, q, place)
+        out: dict[str, float] = {}
+        for k, link in enumerate(self._collision.link):
+            out[link] = min(out.get(link, math.inf), float(d[k]))
+        return out
+
+    def approach_pose(
+        self,
+        preshape: str | Preshape,
+        approach: FloatArray | Sequence[float],
+        roll: float = 0.0,
+        offset: FloatArray | Sequence[float] | None = None,
+        *,
+        clearance: float = DEFAULT_CLEARANCE,
+    ) -> FloatArray:
+        r"""Palm pose on the line through the centre of mass where the hand, preshaped, just clears the object.
+
+        The hand, in the preshape's start configuration and oriented by :func:`~egws.closing.hand_pose`,
+        starts far out on the line :math:`p(s) = c - s\,a` and slides toward the object by conservative
+        advancement: with :math:`m(s)` the smallest distance from any collision geometry to the object, a
+        translation by :math:`\delta` along :math:`a` shortens every distance by at most :math:`\delta`, so
+        :math:`s \leftarrow s - (m(s) - \epsilon)` never overshoots and converges to the first pose with
+        :math:`m = \epsilon` = ``clearance``. The pose is then translated by ``offset``.
+
+        Parameters
+        ----------
+        preshape
+            Preshape (its start configuration is used).
+        approach
+            Approach direction in the object frame, shape (3,).
+        roll
+            Roll about the approach direction [rad].
+        offset
+            Translation :math:`\delta` [m] of the palm in the object frame after the slide, shape (3,), or None.
+        clearance
+            Gap :math:`\epsilon \ge 0` [m] left between the nearest hand geometry and the object. A value
+            below the closing tolerance makes the nearest links touch from the start.
+
+        Returns
+        -------
+        numpy.ndarray
+            Palm pose in the object frame, shape (4, 4), read-only.
+
+        Raises
+        ------
+        InvalidInput
+            Bad arguments, or the hand slides along the whole line without meeting the object.
+        """
+        plan = self._plan(preshape)
+        a = unit_vector(approach, "approach", error=InvalidInput)
+        rho = finite_scalar(roll, "roll", unit="rad")
+        eps = positive_scalar(clearance, "clearance", allow_zero=True, unit="m")
+        return shifted(slide_to_clearance(self._collision, plan, a, rho, eps), offset)
+
+    def close(
+        self,
+        preshape: str | Preshape,
+        pose: Pose,
+        *,
+        step: float = DEFAULT_STEP,
+        tolerance: float = DEFAULT_TOLERANCE,
+        max_steps: int = DEFAULT_MAX_STEPS,
+    ) -> Grasp:
+        r"""Close the hand from a preshape at a palm pose until its links touch the object.
+
+        Fingers close one after the other and independently (finger-finger collisions are ignored). For a
+        finger with closing joints :math:`j` (rates :math:`r_j`, free set :math:`F`), one step advances the motor
+        angle by :math:`\Delta t` and each free joint by :math:`r_j \Delta t`, with
+
+        .. math::
+
+            \Delta t = \min\Bigl(\Delta t_{\lim},\ \max\bigl(\Delta t_{\mathrm{CA}},\
+            \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr), \qquad
+            \Delta t_{\mathrm{CA}} = \min_g \frac{d_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
+
+        where :math:`h` = ``step``, :math:`\tau` = ``tolerance``, :math:`d_g` the distance of a moving geometry
+        :math:`g` to the object, :math:`L_{gj}` a configuration-independent bound on the distance from
+        joint :math:`j`'s axis to any point of :math:`g` (so the conservative-advancement step
+        :math:`\Delta t_{\mathrm{CA}}` can never reach the object) and :math:`\Delta t_{\lim}` the step that
+        brings the first free joint to its limit. A step after which a link lies in :math:`(0, \tau]` is
+        accepted; one that brings a link to :math:`\le 0` is bisected until the closest link lies in
+        :math:`(0, \tau]`. A touching link freezes every closing joint that moves it; the others carry on
+        (Barrett: a blocked proximal link stops the proximal joint and the distal joint keeps closing alone,
+        the TorqueSwitch). A joint also stops at its limit; the finger stops when no joint is free.
+
+        Parameters
+        ----------
+        preshape
+            A :class:`~egws.closing.Preshape` or a name (:func:`~egws.closing.preshape_names`).
+        pose
+            Palm pose in the object frame, shape (4, 4) (:func:`~egws.closing.hand_pose`,
+            :func:`~egws.closing.standoff_pose`, :meth:`approach_pose`).
+        step
+            Nominal step :math:`h` [rad] of the fastest free joint near the object, > 0.
+        tolerance
+            Contact tolerance :math:`\tau` [m], > 0.
+        max_steps
+            Largest number of distance evaluations per finger.
+
+        Returns
+        -------
+        Grasp
+            The final configuration and contacts; ``reason`` is set when fewer than two bodies touch.
+
+        Raises
+        ------
+        InvalidInput
+            A bad pose, step, tolerance or preshape, or a hand that intersects the object at the start pose
+            (a link closer than ``-tolerance`` or a collision geometry inside the object).
+        """
+        plan = self._plan(preshape)
+        T_OP = check_pose(pose)
+        h = finite_scalar(step, "step", unit="rad")
+        tol = finite_scalar(tolerance, "tolerance", unit="m")
+        if h <= 0.0 or tol <= 0.0:
+            raise InvalidInput(f"step and tolerance must be > 0, got step={h} [rad], tolerance={tol} [m]")
+        steps = check_count(max_steps, "max_steps")
+        q = plan.q0.copy()
+        T_OB = frozen(T_OP @ plan.base_in_palm)
+        place = pin.SE3(np.asarray(T_OB)).inverse()
+        dist = check_start(self._collision, q, place, T_OB, tol)
+        stops, evaluations = close_fingers(self._collision, plan, q, place, h, tol, steps, dist)
+        contacts = find_contacts(self._collision, q, place, T_OB, tol, dist)
+        return Grasp(
+            preshape=plan.preshape.name,
+            pose=T_OP,
+            q=frozen(q),
+            joint_positions=MappingProxyType(self._hand.q_to_dict(q)),
+            contacts=contacts,
+            reason=closing_reason(contacts, stops),
+            base_pose=T_OB,
+            finger_stops=MappingProxyType(stops),
+            evaluations=evaluations,
+            object_key=self._key,
+        )
+
+    def _plan(self, preshape: str | Preshape) -> ClosingPlan:
+        """Validate a preshape against the hand and prepare its closing (cached by preshape)."""
+        shape = resolve_preshape(self._hand, preshape)
+        key = shape.key()
+        if key not in self._plans:
+            self._plans[key] = prepare(self._collision, shape)
+        return self._plans[key]
+
+
+def close_grasp(
+    hand: Hand,
+    obj: MeshLike,
+    preshape: str | Preshape,
+    pose: Pose,
+    *,
+    step: float = DEFAULT_STEP,
+    tolerance: float = DEFAULT_TOLERANCE,
+    max_steps: int = DEFAULT_MAX_STEPS,
+) -> Grasp:
+    """Close ``hand`` on ``obj`` from a preshape at a palm pose (one-shot :meth:`ClosingScene.close`).
+
+    This builds the object's BVH on every call; to close many grasps on one object, build a
+    :class:`ClosingScene` once and call its :meth:`~ClosingScene.close`. ``step``, ``tolerance`` and
+    ``max_steps`` are those of :meth:`ClosingScene.close`; ``pose`` is the palm pose in the object frame, (4, 4).
+    """
+    return ClosingScene(hand, obj).close(preshape, pose, step=step, tolerance=tolerance, max_steps=max_steps)

@@ -1,0 +1,348 @@
+r"""The closing simulation: preshapes prepared for a hand, fingers stepped and bisected onto the object.
+
+One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) advances its motor angle by
+
+.. math::
+
+    \Delta t = \min\Bigl(\Delta t_{\lim},\
+    \max\bigl(\Delta t_{\mathrm{CA}},\ \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr),
+    \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{d_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
+
+a conservative-advancement step that cannot reach the object far from it and the nominal step :math:`h`
+[rad] near it (see :meth:`egws.closing.ClosingScene.close`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..arrays import FloatArray, frozen
+from ..exceptions import InvalidInput, LinkNotFound
+from .collision import HandCollision
+from .grasp import GraspContact
+from .poses import hand_pose
+from .preshapes import FingerClosing, Preshape
+
+__all__ = ["ClosingPlan", "FingerPlan", "close_fingers", "find_contacts", "prepare", "slide_to_clearance"]
+
+_MAX_BISECTIONS = 60
+_MAX_APPROACH_ITERATIONS = 200
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+
+@dataclass(frozen=True)
+class FingerPlan:
+    """A closing finger, prepared: configuration indices, rates, limits and the geometries it moves."""
+
+    name: str
+    q_index: np.ndarray  # (n,) indices in q of the closing joints
+    rates: np.ndarray  # (n,) signed rates
+    target: np.ndarray  # (n,) limit in the closing direction
+    geoms: np.ndarray  # (G,) geometry indices moved by at least one closing joint
+    moves: np.ndarray  # (G, n) closing joint j moves geometry g
+    lever: np.ndarray  # (G, n) bound on the speed [m/rad] of geometry g per unit speed of joint j
+
+
+@dataclass(frozen=True)
+class ClosingPlan:
+    """A preshape prepared for one hand: start configuration, closing fingers, idle fingers."""
+
+    preshape: Preshape
+    q0: np.ndarray
+    base_in_palm: np.ndarray  # (4, 4) pose T_PB of the hand's root frame in the palm frame at q0
+    fingers: tuple[FingerPlan, ...]
+    idle: tuple[str, ...]
+
+
+def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
+    """Validate a preshape against the hand and prepare its closing.
+
+    Raises
+    ------
+    InvalidInput
+        The preshape names joints or fingers the hand lacks, or starts outside the joint limits.
+    """
+    hand = collision.hand
+    fingers = {f.name: f for f in hand.fingers}
+    try:
+        q0 = hand.q_from_dict(shape.start)
+    except LinkNotFound as exn:
+        raise InvalidInput(f"preshape {shape.name!r} does not fit hand {hand.name!r}: {exn}") from exn
+    outside = hand.joints_outside_limits(q0)
+    if outside:
+        values = {j: round(hand.q_to_dict(q0)[j], 6) for j in outside}
+        raise InvalidInput(f"preshape {shape.name!r}: start values outside the joint limits: {values}")
+    plans = []
+    for closing in shape.closing:
+        if closing.finger not in fingers:
+            raise InvalidInput(
+                f"preshape {shape.name!r} closes finger {closing.finger!r}, which hand {hand.name!r} lacks; "
+                f"fingers: {', '.join(fingers)}"
+            )
+        plans.append(_prepare_finger(collision, shape.name, closing, fingers[closing.finger].joint_names))
+    closed = {c.finger for c in shape.closing}
+    return ClosingPlan(
+        preshape=shape,
+        q0=frozen(q0),
+        base_in_palm=frozen(np.linalg.inv(hand.frame_pose(hand.palm_frame, q0))),
+        fingers=tuple(plans),
+        idle=tuple(f for f in fingers if f not in closed),
+    )
+
+
+def _prepare_finger(
+    collision: HandCollision, name: str, closing: FingerClosing, finger_joints: Sequence[str]
+) -> FingerPlan:
+    """Indices, limits, moved geometries and speed bounds of one closing finger."""
+    model = collision.hand.model
+    joint_ids, q_index = [], []
+    for joint in closing.joints:
+        if joint not in finger_joints:
+            raise InvalidInput(
+                f"preshape {name!r}: joint {joint!r} is not a joint of finger {closing.finger!r} "
+                f"({', '.join(finger_joints)})"
+            )
+        j = int(model.getJointId(joint))
+        kind = model.joints[j].shortname()
+        if kind not in _REVOLUTE | _PRISMATIC:
+            raise InvalidInput(
+                f"preshape {name!r}: closing joint {joint!r} is of type {kind}; only bounded revolute and "
+                "prismatic joints can close"
+            )
+        joint_ids.append(j)
+        q_index.append(int(model.idx_qs[j]))
+    q_idx = np.array(q_index)
+    rates = np.array(closing.rates)
+    target = np.where(rates > 0.0, collision.hand.q_upper[q_idx], collision.hand.q_lower[q_idx])
+    if not np.all(np.isfinite(target)):
+        raise InvalidInput(f"preshape {name!r}: closing joints of {closing.finger!r} need finite limits")
+    supports = [set(model.supports[int(p)]) for p in collision.joint]
+    geoms = np.array([k for k, sup in enumerate(supports) if sup & set(joint_ids)], dtype=int)
+    moves = np.array([[j in supports[k] for j in joint_ids] for k in geoms], dtype=bool).reshape(-1, len(joint_ids))
+    lever = np.array([[_lever(collision, int(k), j) for j in joint_ids] for k in geoms]).reshape(-1, len(joint_ids))
+    return FingerPlan(closing.finger, q_idx, rates, target, geoms, moves, lever)
+
+
+def _lever(collision: HandCollision, k: int, joint: int) -> float:
+    r"""Bound on the speed [m/rad] of any point of geometry ``k`` per unit speed of ``joint`` (0 if not moved).
+
+    For a revolute joint, the lever arm of a point :math:`x` is at most :math:`|x - o_j|`, and along the
+    chain :math:`j = i_0, i_1, \dots, i_m` (the geometry's parent joint) the joint origins are rigidly
+    linked: :math:`|x - o_j| \le \sum_{l \ge 1} |o_{i_l} - o_{i_{l-1}}| + |c_k - o_{i_m}| + \rho_k`, with
+    :math:`c_k, \rho_k` the bounding sphere; prismatic joints on the path add their largest travel.
+    A prismatic closing joint moves every point at its own speed (1).
+    """
+    model = collision.hand.model
+    path = [int(i) for i in model.supports[int(collision.joint[k])]]
+    if joint not in path:
+        return 0.0
+    if model.joints[joint].shortname() in _PRISMATIC:
+        return 1.0
+    arm = float(np.linalg.norm(collision.joint_centre[k])) + float(collision.radius[k])
+    for i in path[path.index(joint) :]:
+        if i != joint:
+            arm += float(np.linalg.norm(model.jointPlacements[i].translation))
+        if model.joints[i].shortname() in _PRISMATIC:
+            qi = int(model.idx_qs[i])
+            arm += max(abs(float(model.lowerPositionLimit[qi])), abs(float(model.upperPositionLimit[qi])))
+    return arm
+
+
+def check_start(collision: HandCollision, q: np.ndarray, place: pin.SE3, T_OB: FloatArray, tol: float) -> np.ndarray:
+    """Distances (K,) of every collision geometry at the start; InvalidInput if one intersects the object.
+
+    A geometry intersects when its distance is below ``-tol``, or when it lies entirely inside the object:
+    its bounding-sphere centre inside the object's bounding box and of winding number above 1/2.
+    """
+    d = collision.distances(collision.every, q, place)
+    deep = [(collision.link[k], float(d[k])) for k in collision.every if d[k] < -tol]
+    where = f"deeper than the tolerance {tol:g} m"
+    if not deep:
+        centres = collision.centres(q) @ T_OB[:3, :3].T + T_OB[:3, 3]
+        deep = [(collision.link[int(k)], float(d[int(k)])) for k in np.flatnonzero(collision.target.inside(centres))]
+        if not deep:
+            return d
+        where = "inside the object"
+    links = ", ".join(f"{link} (distance {dist:.4g} m)" for link, dist in deep)
+    raise InvalidInput(
+        f"the hand intersects the object at the start pose: {links} {where}; move the palm back along the "
+        "approach (ClosingScene.approach_pose finds a clear pose)"
+    )
+
+
+def close_fingers(
+    collision: HandCollision,
+    plan: ClosingPlan,
+    q: np.ndarray,
+    place: pin.SE3,
+    h: float,
+    tol: float,
+    max_steps: int,
+    dist: np.ndarray,
+) -> tuple[dict[str, str], int]:
+    """Close every finger of the plan in turn, in place in ``q`` and ``dist``; why each stopped, evaluations used."""
+    stops = dict.fromkeys(plan.idle, "idle")
+    evaluations = 0
+    for finger in plan.fingers:
+        stops[finger.name], used = _close_finger(collision, finger, q, place, h, tol, max_steps, dist)
+        evaluations += used
+    return {f.name: stops[f.name] for f in collision.hand.fingers if f.name in stops}, evaluations
+
+
+def _close_finger(
+    collision: HandCollision,
+    f: FingerPlan,
+    q: np.ndarray,
+    place: pin.SE3,
+    h: float,
+    tol: float,
+    max_steps: int,
+    dist: np.ndarray,
+) -> tuple[str, int]:
+    """Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used."""
+    theta = q[f.q_index].copy()
+    free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
+    d = dist[f.geoms]
+    evaluations = 0
+    free &= ~f.moves[d <= tol].any(axis=0)
+    cause = "joint limits"
+    while free.any():
+        if evaluations >= max_steps:
+            cause = "max_steps"
+            break
+        moving = np.flatnonzero(f.moves[:, free].any(axis=1))
+        r = np.where(free, f.rates, 0.0)
+        speed = np.abs(r)
+        to_limit = np.full(len(r), np.inf)
+        to_limit[free] = (f.target[free] - theta[free]) / r[free]
+        dt_ca = float(np.min((d[moving] - 0.5 * tol) / (f.lever[moving] @ speed)))
+        dt = min(float(np.min(to_limit)), max(dt_ca, h / float(speed.max())))
+        at_limit = free & (to_limit <= dt)
+        new = theta + r * dt
+        new[at_limit] = f.target[at_limit]
+        d_new = _finger_distances(collision, f, moving, new, q, place)
+        evaluations += 1
+        bisected = float(np.min(d_new)) <= 0.0
+        if bisected:
+            new, d_new, used = _bisect(collision, f, moving, theta, new, q, place, tol)
+            evaluations += used
+            at_limit[:] = False
+        theta = new
+        d[moving] = d_new
+        touching = f.moves[d <= tol].any(axis=0) & free
+        if bisected and not touching.any():  # the distance jumped over (0, tol]: stop at the last clear state
+            touching = f.moves[moving[int(np.argmin(d_new))]] & free
+        free &= ~touching & ~at_limit
+        if touching.any():
+            cause = "contact"
+        elif at_limit.any():
+            cause = "joint limits"
+    q[f.q_index] = theta
+    dist[f.geoms] = d
+    return cause, evaluations
+
+
+def _bisect(
+    collision: HandCollision,
+    f: FingerPlan,
+    moving: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    q: np.ndarray,
+    place: pin.SE3,
+    tol: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Halve the step ``lo -> hi`` (clear at ``lo``, intersecting at ``hi``) until the closest link is in (0, tol].
+
+    Returns the joint values, the distances of the moving geometries there and the evaluations used. When
+    the distance jumps over the band (which a continuous distance cannot do), the last clear state ``lo``
+    is returned; the caller then freezes the closest geometry there as if it touched.
+    """
+    for used in range(1, _MAX_BISECTIONS + 1):
+        mid = 0.5 * (lo + hi)
+        d_mid = _finger_distances(collision, f, moving, mid, q, place)
+        closest = float(np.min(d_mid))
+        if 0.0 < closest <= tol:
+            return mid, d_mid, used
+        if closest > tol:
+            lo = mid
+        else:
+            hi = mid
+    return lo, _finger_distances(collision, f, moving, lo, q, place), _MAX_BISECTIONS + 1
+
+
+def _finger_distances(
+    collision: HandCollision, f: FingerPlan, moving: np.ndarray, values: np.ndarray, q: np.ndarray, place: pin.SE3
+) -> np.ndarray:
+    """Set the finger's closing joints to ``values`` in ``q``; distances of its moving geometries."""
+    q[f.q_index] = values
+    return collision.distances(f.geoms[moving], q, place)
+
+
+def find_contacts(
+    collision: HandCollision, q: np.ndarray, place: pin.SE3, T_OB: FloatArray, tol: float, d: np.ndarray
+) -> tuple[GraspContact, ...]:
+    """Contacts of every link within ``tol`` of the object at ``q`` (closest geometry of each link).
+
+    ``d`` holds the distances (K,) of every collision geometry at ``q``; each contact's normal is the inward
+    normal :math:`-n_f` of the facet it lies on.
+    """
+    best: dict[str, int] = {}
+    for k in collision.every[d <= tol]:
+        link = collision.link[int(k)]
+        if link not in best or d[k] < d[best[link]]:
+            best[link] = int(k)
+    normals = np.asarray(collision.target.obj.normals)
+    out = []
+    for link, k in best.items():
+        facet, point, _ = collision.nearest(k, q, place, T_OB)
+        out.append(GraspContact(link, point, frozen(-normals[facet]), facet, collision.finger[k], float(d[k])))
+    return tuple(out)
+
+
+def slide_to_clearance(
+    collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float
+) -> FloatArray:
+    r"""Palm pose on the line :math:`p(s) = c - s\,a` where the preshaped hand is :math:`\epsilon` off the object.
+
+    Conservative advancement: a translation by :math:`\delta` along :math:`a` shortens every distance by at most
+    :math:`\delta`, so :math:`s \leftarrow s - (m(s) - \epsilon)`, with :math:`m(s)` the smallest distance of any
+    collision geometry [m], never overshoots (see :meth:`egws.closing.ClosingScene.approach_pose`).
+
+    Raises
+    ------
+    InvalidInput
+        The hand slides along the whole line without meeting the object, or does not settle.
+    """
+    obj = collision.target.obj
+    c = np.asarray(obj.center_of_mass)
+    vertices = np.asarray(obj.vertices)
+    palm = np.linalg.inv(plan.base_in_palm)[:3, 3]  # palm origin in the root frame
+    oMg = collision.forward(plan.q0)
+    reach = max(
+        float(np.linalg.norm(np.asarray(oMg[k].translation) - palm))
+        + float(np.linalg.norm(collision.local_centre[k]))
+        + float(collision.radius[k])
+        for k in range(collision.count)
+    )
+    s = float(np.max((vertices - c) @ -a)) + reach + eps + 0.01
+    s_end = -float(np.max((vertices - c) @ a)) - reach
+    gap = np.inf
+    for _ in range(_MAX_APPROACH_ITERATIONS):
+        pose = hand_pose(c - s * a, a, roll)
+        place = pin.SE3(np.asarray(pose @ plan.base_in_palm, dtype=float)).inverse()
+        gap = float(np.min(collision.distances(collision.every, plan.q0, place))) - eps
+        if gap <= max(1e-7, 1e-3 * eps):
+            return pose
+        s -= gap
+        if s < s_end:
+            raise InvalidInput(f"the hand slides past the object along approach {a.tolist()} without touching it")
+    raise InvalidInput(
+        f"the approach along {a.tolist()} did not settle within {_MAX_APPROACH_ITERATIONS} distance queries "
+        f"(last gap {gap:.3g} m); pass an explicit pose"
+    )
