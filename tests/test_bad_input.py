@@ -179,6 +179,41 @@ def test_the_mesh_in_millimetres_is_named(label, obj, convex, seed):
         check_contacts(obj, contacts_mm)
 
 
+def feature_grasp(obj: ObjectModel, rng: np.random.Generator) -> tuple[Contact, ...]:
+    """Two contacts on random edges and two on random vertices of the mesh, each normal a random convex combination
+    of the inward normals of the facets meeting there (the negated normal cone of a convex edge or vertex)."""
+    tri = trimesh.Trimesh(obj.vertices, obj.faces, process=False)
+    contacts = []
+    for k in rng.choice(len(tri.face_adjacency), size=2, replace=False):
+        i, j = tri.face_adjacency_edges[k]
+        position = obj.vertices[i] + rng.uniform(0.05, 0.95) * (obj.vertices[j] - obj.vertices[i])
+        facets = tri.face_adjacency[k]
+        contacts.append(_cone_contact(obj, position, facets, rng))
+    for v in rng.choice(len(obj.vertices), size=2, replace=False):
+        facets = [f for f in tri.vertex_faces[v] if f >= 0]
+        contacts.append(_cone_contact(obj, obj.vertices[v], facets, rng))
+    return tuple(contacts)
+
+
+def _cone_contact(obj: ObjectModel, position: np.ndarray, facets, rng: np.random.Generator) -> Contact:
+    normals = obj.normals[list(facets)]
+    assert np.all(normals @ normals.T >= -1e-12), "the object must be convex there, with dihedrals up to 90 degrees"
+    normal = -(rng.dirichlet(np.ones(len(normals))) @ normals)
+    return Contact(position, normal, 0.5, 1.0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("label", "obj", "convex"), CONVEX, ids=[case[0] for case in CONVEX])
+def test_edge_and_vertex_contacts_are_accepted_and_their_flips_refused(label, obj, convex, seed):
+    """On edges and vertices the normal may be anything in the negated normal cone; reversed, it points out."""
+    contacts = feature_grasp(obj, np.random.default_rng(900 + seed))
+    assert check_contacts(obj, contacts) == (contacts, ())
+    for k, c in enumerate(contacts):
+        bad = contacts[:k] + (replace(c, normal=-c.normal),) + contacts[k + 1 :]
+        with pytest.raises(InvalidContact, match=rf"^contact {k}: normal .* points out of the object"):
+            check_contacts(obj, bad)
+
+
 # ------------------------------------------------------------------------- through grasp_quality and the CLI
 
 #: Objects and seeds of the end-to-end cases (a Q each: kept few so that the file runs in seconds).
