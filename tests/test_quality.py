@@ -17,6 +17,7 @@ from egws import (
     InvalidContact,
     InvalidInput,
     InvalidMesh,
+    ProblemTooLarge,
     QualityResult,
     grasp_quality,
     load_object,
@@ -77,11 +78,12 @@ def support(space: GraspWrenchSpace, U: np.ndarray) -> np.ndarray:
     return np.maximum(0.0, per_edge.max(axis=2)).sum(axis=1)
 
 
-def assert_support_minimum(space: GraspWrenchSpace, expected: float, seed: int) -> None:
-    """h(u) equals ``expected`` along the pure-torque diagonals u = (0, +-1, +-1, +-1)/sqrt(3), and no sampled
-    unit direction goes below it (epsilon = min_u h(u))."""
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    U = np.hstack([np.zeros((8, 3)), signs / math.sqrt(3.0)])
+def assert_support_minimum(space: GraspWrenchSpace, expected: float, seed: int, U: np.ndarray | None = None) -> None:
+    """h(u) equals ``expected`` along the directions U (default the pure-torque diagonals
+    u = (0, +-1, +-1, +-1)/sqrt(3)), and no sampled unit direction goes below it (epsilon = min_u h(u))."""
+    if U is None:
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        U = np.hstack([np.zeros((8, 3)), signs / math.sqrt(3.0)])
     np.testing.assert_allclose(support(space, U), expected, rtol=1e-12)
     R = np.random.default_rng(seed).normal(size=(20000, 6))
     R /= np.linalg.norm(R, axis=1, keepdims=True)
@@ -98,8 +100,9 @@ def assert_support_minimum(space: GraspWrenchSpace, expected: float, seed: int) 
         for backend in BACKENDS
         for aggregation in ("l1", "linf")
         for mu, force in ((0.5, 1.0), (0.3, 2.5))
-        # the linf hull of six pyramids takes seconds: build it once, for the grasp the epsilon test shares
-        if not (backend == "hull" and aggregation == "linf" and mu != 0.5)
+        # the linf hull of six pyramids (15625 vertex sums) is refused, see the next test; the hull backend's linf
+        # set is checked on four contacts (test_four_contact_square_face_pushes)
+        if not (backend == "hull" and aggregation == "linf")
     ],
 )
 def test_six_contact_cube_face_pushes(cube_space, backend: str, aggregation: str, mu: float, force: float) -> None:
@@ -155,22 +158,91 @@ def test_six_contact_cube_l1_epsilon(cube_space) -> None:
     assert_support_minimum(space, expected, seed=0)
 
 
+def test_six_contact_cube_linf_hull_is_refused_before_it_is_built(cube_space) -> None:
+    """The linf hull of six 4-edge pyramids has 5^6 = 15625 vertex sums (it took 32 s and 10 GB): it is refused at
+    once with one line naming the cheaper options, and the LP and conic backends still answer without the metrics."""
+    space = cube_space("linf", 0.5, 1.0)
+    message = "gws='linf' with 6 contacts and 4 cone edges would build a Minkowski hull of 15625 vertex sums"
+    with pytest.raises(ProblemTooLarge, match=re.escape(message)) as info:
+        scales_hull(space, space.scale(face_pushes()))
+    assert "metrics=False" in str(info.value) and "gws='l1'" in str(info.value) and "\n" not in str(info.value)
+    assert isinstance(info.value, InvalidInput)
+    mesh = trimesh.creation.box(extents=[2 * A] * 3)
+    contacts = list(six_face_contacts(0.5, 1.0))
+    with pytest.raises(ProblemTooLarge):
+        grasp_quality(mesh, contacts, reference=np.zeros(3), gws="linf", cone_edges=4, torque_length=A)
+    lp = grasp_quality(mesh, contacts, reference=np.zeros(3), gws="linf", cone_edges=4, torque_length=A, method="lp")
+    assert lp.force_closure and lp.q > 0.0
+    assert math.isnan(lp.epsilon) and any("epsilon and volume skipped" in note for note in lp.notes)
+
+
 def test_six_contact_cube_linf_epsilon(cube_space) -> None:
     r"""linf epsilon of the same grasp is :math:`2\sqrt 3\, \mu F`.
 
     The support function of a Minkowski sum is the sum of the supports: along :math:`u = (0, \hat\tau)` each of the
     six pyramids contributes :math:`\max(0, \max_k g_{ik} \cdot u) = \mu F / \sqrt 3`, so
-    :math:`h(u) = 6 \mu F / \sqrt 3 = 2 \sqrt 3\, \mu F \ge \epsilon`, and Qhull finds the equality. The facade reports
-    ``space.polytope.inscribed_radius()`` for every aggregation (checked through :func:`grasp_quality` in the l1
-    test); it is read here from the cached hull, which takes seconds to build for this Minkowski sum. The
-    tolerance is 1e-7 relative: Qhull needs its joggled retry ("QJ") on this sum.
+    :math:`h(u) = 6 \mu F / \sqrt 3 = 2 \sqrt 3\, \mu F \ge \epsilon`, and no sampled direction goes below it. The
+    support function needs no hull; Qhull's epsilon of a linf set is checked on four contacts
+    (:func:`test_four_contact_square_linf_epsilon`), since this hull is refused as too large.
     """
     mu, force = 0.5, 1.0
-    expected = 2.0 * math.sqrt(3.0) * mu * force
-    space = cube_space("linf", mu, force)
+    assert_support_minimum(cube_space("linf", mu, force), 2.0 * math.sqrt(3.0) * mu * force, seed=1)
+
+
+#: The four side faces +x, +y, -x, -y of the cube.
+SIDES = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def four_side_contacts(mu: float, force: float) -> tuple[Contact, ...]:
+    """Contacts at the centres of the four side faces p = a e, e in {+-x, +-y}, inward normals n = -e."""
+    return tuple(Contact(A * e, -e, mu, force) for e in SIDES)
+
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
+@pytest.mark.parametrize(("mu", "force"), [(0.5, 1.0), (0.3, 2.5)])
+def test_four_contact_square_face_pushes(backend: str, mu: float, force: float) -> None:
+    r"""linf on four contacts at the side-face centres of the cube (M = 4: the default frames put the edges along
+    the face axes, :math:`\pm z` and the other side axis), the hull backend's Minkowski hull (625 vertex sums,
+    under a second).
+
+    Push at the +x face centre, :math:`w = [-x; 0]`: the -x contact pushes F along x, the +x contact nothing, and
+    the :math:`\pm a y` contacts' edges :math:`F(\mp y + \mu x)` add :math:`\mu F` each, their torques
+    :math:`\pm a y \times \mu F x = \mp a \mu F z` and normal forces cancelling: :math:`s = F(1 + 2\mu)` (same for
+    :math:`\pm y`). Push at the +z face centre, :math:`w = [-z; 0]`: no contact pushes along z, each of the four adds
+    its friction :math:`\mu F` along z, opposite contacts' torques :math:`\pm a e \times \mu F z` cancelling:
+    :math:`s = 4 \mu F`. The exact cones reach the same values (the pyramid's edges reach them).
+    """
+    space = GraspWrenchSpace.build(four_side_contacts(mu, force), np.zeros(3), "linf", 4, A)
+    expected = force * np.array([1 + 2 * mu, 1 + 2 * mu, 4 * mu, 1 + 2 * mu, 1 + 2 * mu, 4 * mu])
+    scales = BACKENDS[backend](space, space.scale(face_pushes()))
+    np.testing.assert_allclose(scales, expected, rtol=1e-7 if backend == "hull" else 1e-6)
+
+
+@pytest.mark.parametrize(("mu", "force"), [(0.5, 1.0), (0.3, 2.5)])
+def test_four_contact_square_linf_epsilon(mu: float, force: float) -> None:
+    r"""linf epsilon of the four side contacts (:math:`L = a`) is :math:`2 \mu F`.
+
+    Scaled edges :math:`g = F(-e + \mu t,\ \mu\, e \times t)`. Along the pure torque :math:`u = (0, \pm x)`:
+    the :math:`\pm y` contacts have :math:`t = \pm z` with :math:`e \times t = \pm x`, each contributing
+    :math:`\mu F`; the :math:`\pm x` contacts have :math:`e \times t \in \{\pm y, \pm z\}`, contributing 0. So
+    :math:`h(u) = 2 \mu F`, and the same along :math:`(0, \pm y)`; no sampled direction goes below it, and
+    Qhull's inscribed radius of the Minkowski hull equals it, also through :func:`grasp_quality`.
+    """
+    expected = 2.0 * mu * force
+    space = GraspWrenchSpace.build(four_side_contacts(mu, force), np.zeros(3), "linf", 4, A)
+    U = np.hstack([np.zeros((4, 3)), np.vstack([np.eye(3)[:2], -np.eye(3)[:2]])])
+    assert_support_minimum(space, expected, seed=2, U=U)
     assert space.polytope.contains_origin_strictly()
     assert space.polytope.inscribed_radius() == pytest.approx(expected, rel=1e-7)
-    assert_support_minimum(space, expected, seed=1)
+    result = grasp_quality(
+        trimesh.creation.box(extents=[2 * A] * 3),
+        list(four_side_contacts(mu, force)),
+        reference=np.zeros(3),
+        gws="linf",
+        cone_edges=4,
+        torque_length=A,
+    )
+    assert result.force_closure and result.epsilon == pytest.approx(expected, rel=1e-7)
 
 
 def test_q_does_not_depend_on_the_torque_length(box, random_grasps) -> None:
