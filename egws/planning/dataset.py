@@ -192,7 +192,6 @@ def write_dataset(
         raise InvalidInput("a dataset needs at least one object")
     for name in names:  # every object, hand and preshape checked before the first chunk runs
         check_preshapes(settings.spec(name), settings.preshapes)
-    root = _open(Path(out), settings)
     start = time.perf_counter()
     total = len(names) * settings.per_object
     counts = {"done": 0, "skipped": 0, "written": 0}
@@ -210,7 +209,8 @@ def write_dataset(
                 if todo:
                     yield settings.spec(name), todo
 
-    with make_engine(engine, workers, address, timeout) as runner:
+    with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
+        root = _open(Path(out), settings)
         for table in runner.map(tasks()):
             path = _part_path(root, table)
             tmp = path.with_name(f".{path.name}.tmp")

@@ -195,9 +195,15 @@ class RayEngine(Engine):
     def result(self, handle: Any) -> GraspTable:
         """``ray.get`` of the task, its failure re-raised as an :class:`EgwsError`."""
         try:
-            return self._ray.get(handle)
+            table: GraspTable = self._ray.get(handle)
+        except self._ray.exceptions.RayTaskError as exn:  # the task's own exception, as the local engine raises it
+            cause = exn.cause
+            if isinstance(cause, EgwsError):
+                raise cause from exn
+            raise EgwsError(f"a Ray task failed: {type(cause).__name__}: {cause}") from exn
         except self._ray.exceptions.RayError as exn:
-            raise EgwsError(f"a Ray task failed: {str(exn).splitlines()[0]}") from exn
+            raise EgwsError(f"a Ray task failed: {str(exn).splitlines()[-1]}") from exn
+        return table
 
     def close(self) -> None:
         """Stop the local instance this engine started."""
