@@ -405,3 +405,182 @@ def test_barrett_coupled_q(barrett: Hand) -> None:
         barrett_coupled_q(barrett, 4.0, [0.0, 0.0, 0.0])
     with pytest.raises(InvalidInput, match=re.escape("proximal must have shape (3,), got (2,)")):
         barrett_coupled_q(barrett, 0.0, [0.0, 0.0])
+
+
+# ------------------------------------------------------------------------------------ (f) HandState
+
+
+def direct_kinematics(hand: Hand, q: np.ndarray) -> tuple[pin.Data, pin.GeometryData]:
+    """Placements from Pinocchio called directly on fresh data: the oracle of the state's cached values."""
+    data, gdata = hand.model.createData(), pin.GeometryData(hand.geometry)
+    pin.forwardKinematics(hand.model, data, q)
+    pin.updateFramePlacements(hand.model, data)
+    pin.updateGeometryPlacements(hand.model, data, hand.geometry, gdata)
+    return data, gdata
+
+
+def test_state_matches_direct_pinocchio_and_the_old_methods(barrett: Hand) -> None:
+    rng = np.random.default_rng(3)
+    state = barrett.state()
+    np.testing.assert_array_equal(state.q, barrett.neutral())
+    for _ in range(5):
+        q = random_q(barrett, rng)
+        data, gdata = direct_kinematics(barrett, q)
+        assert state.update(q) is state
+        with pytest.raises(ValueError):
+            state.q[0] = 1.0  # read-only
+        point = rng.uniform(-0.1, 0.1, 3)
+        J = state.contact_jacobian("f2_distal_link", point)  # Jacobians first, frames and geometry after
+        np.testing.assert_array_equal(J, barrett.contact_jacobian(q, "f2_distal_link", point))
+        for frame in ("palm", "f1_tip", "f3_distal_link", "f2_knuckle"):
+            expected = data.oMf[barrett.model.getFrameId(frame)].homogeneous
+            np.testing.assert_allclose(state.frame_pose(frame), expected, atol=1e-15, rtol=0)
+            np.testing.assert_array_equal(state.frame_pose(frame), barrett.frame_pose(frame, q))
+        assert len(state.geometry_placements) == barrett.geometry.ngeoms
+        barrett.forward(q)
+        for k in range(barrett.geometry.ngeoms):
+            np.testing.assert_allclose(state.geometry_pose(k), gdata.oMg[k].homogeneous, atol=1e-15, rtol=0)
+            np.testing.assert_array_equal(state.geometry_pose(k), barrett.geometry_data.oMg[k].homogeneous)
+        np.testing.assert_allclose(state.data.oMf[3].homogeneous, data.oMf[3].homogeneous, atol=1e-15, rtol=0)
+    with pytest.raises(InvalidInput, match=re.escape("q must have shape (8,), got (2,)")):
+        state.update([0.0, 0.0])
+    with pytest.raises(LinkNotFound, match="frame 'nope'"):
+        state.frame_pose("nope")
+
+
+def test_states_are_independent(barrett: Hand) -> None:
+    """A state keeps its configuration while the hand and other states move (the old shared pin.Data did not)."""
+    q1 = barrett.q_from_dict({"f1_proximal": 0.4})
+    q2 = barrett.q_from_dict({"f1_proximal": 1.2, "f2_spread": 1.0})
+    held = barrett.state(q1)
+    before = held.frame_pose("f1_tip")
+    other = barrett.state(q2)
+    other.frame_pose("f1_tip")
+    barrett.forward(q2)
+    barrett.contact_jacobian(q2, "f1_tip", [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(held.frame_pose("f1_tip"), before)
+    assert not np.allclose(other.frame_pose("f1_tip"), before)
+    np.testing.assert_array_equal(held.update(q2).frame_pose("f1_tip"), other.frame_pose("f1_tip"))
+
+
+def test_hand_queries_from_threads(allegro: Hand) -> None:
+    """Each thread has its own cached state: concurrent frame_pose calls give the single-threaded answers."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(5)
+    qs = [random_q(allegro, rng) for _ in range(8)]
+    expected = [allegro.state(q).frame_pose("link_15.0_tip") for q in qs]
+
+    def poses(k: int) -> list[np.ndarray]:
+        return [allegro.frame_pose("link_15.0_tip", qs[(k + i) % len(qs)]) for i in range(200)]
+
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(poses, range(4)))
+    for k, got in enumerate(results):
+        for i, pose in enumerate(got):
+            np.testing.assert_array_equal(pose, expected[(k + i) % len(qs)])
+
+
+def test_hand_pickles(barrett: Hand) -> None:
+    import pickle
+
+    barrett.forward(barrett.neutral())  # a cached state must not stop pickling
+    copy = pickle.loads(pickle.dumps(barrett))
+    q = barrett.q_from_dict({"f1_proximal": 0.7, "f3_distal": 0.3})
+    np.testing.assert_array_equal(copy.frame_pose("f3_tip", q), barrett.frame_pose("f3_tip", q))
+    np.testing.assert_array_equal(copy.tau_max, barrett.tau_max)
+    assert copy.preshape_names == barrett.preshape_names
+    assert copy.preshape("pinch") == barrett.preshape("pinch")
+    assert pickle.loads(pickle.dumps(barrett.preshape("spherical"))) == barrett.preshape("spherical")
+
+
+# ------------------------------------------------------------------------------------ (g) preshapes, registry
+
+
+def test_hands_know_their_preshapes(barrett: Hand, allegro: Hand, tmp_path: Path) -> None:
+    from egws.hand import ALLEGRO_PRESHAPES, barrett_preshape, flexion_preshape
+
+    assert barrett.preshape_names == ("pinch", "spherical", "cylindrical", "flexion")
+    assert barrett.preshape("spherical") == barrett_preshape("spherical")
+    assert barrett.preshape("flexion") == flexion_preshape(barrett)
+    assert allegro.preshape_names == (*ALLEGRO_PRESHAPES, "flexion")
+    assert {"power", "tripod"} <= set(allegro.preshape_names)
+    assert Hand.from_urdf(tiny(tmp_path)).preshape_names == ("flexion",)
+    assert barrett.with_torque_limits(2.0).preshape_names == barrett.preshape_names
+    with pytest.raises(InvalidInput, match="unknown preshape 'power' for hand 'barrett_bh8'; valid names: pinch, "):
+        barrett.preshape("power")
+    fingers = {f.name: f for f in allegro.fingers}
+    for name in allegro.preshape_names:
+        shape = allegro.preshape(name)
+        assert allegro.joints_outside_limits(allegro.q_from_dict(shape.start)) == ()
+        for closing in shape.closing:
+            assert set(closing.joints) <= set(fingers[closing.finger].joint_names)
+    power = allegro.preshape("power")
+    assert power.start["joint_12.0"] == pytest.approx(
+        allegro.q_upper[allegro.joint_names.index("joint_12.0")], abs=1e-3
+    )
+    assert {c.finger for c in power.closing} == set(fingers)  # every finger and the thumb wrap
+
+
+def test_registry_and_torque_defaults(tmp_path: Path) -> None:
+    from egws.hand import ALLEGRO_RIGHT_GRASP_FRAME, HANDS, HandSpec, load_hand
+
+    assert set(HANDS) >= {"barrett", "allegro"} and all(isinstance(s, HandSpec) for s in HANDS.values())
+    assert HANDS["barrett"].default_torque_limit == 1.0  # the paper's
+    assert HANDS["allegro"].default_torque_limit is None  # its URDF's 15 N*m
+    barrett = load_hand("barrett")
+    np.testing.assert_array_equal(barrett.tau_max, 1.0)
+    assert barrett.preshape_names[0] == "pinch"
+    np.testing.assert_array_equal(load_hand("barrett", torque_limits=2.5).tau_min, -2.5)
+    np.testing.assert_array_equal(load_hand("barrett", torque_limits="urdf").tau_max, 1.0)
+    allegro = load_hand("allegro")
+    np.testing.assert_array_equal(allegro.tau_max, 15.0)
+    assert allegro.palm_frame == ALLEGRO_RIGHT_GRASP_FRAME and "power" in allegro.preshape_names
+    np.testing.assert_array_equal(load_hand("allegro", 0.5).tau_max, 0.5)
+    two = load_hand("barrett", tip_frames=["f1_tip", "f2_tip"])
+    assert [f.name for f in two.fingers] == ["f1", "f2"] and two.preshape_names == barrett.preshape_names
+    with pytest.raises(InvalidInput, match="unknown hand 'shadow'; valid names: barrett, allegro"):
+        load_hand("shadow")
+    with pytest.raises(InvalidInput, match="torque_limits must be a number, 'default' or 'urdf'"):
+        load_hand("barrett", torque_limits="big")
+    missing = tmp_path / "nowhere" / "hand.urdf"
+    with pytest.raises(InvalidHand, match=f"^URDF file not found: {re.escape(str(missing))}$"):
+        load_hand(missing)
+    np.testing.assert_array_equal(load_hand(tiny(tmp_path)).tau_max, 2.0)  # a URDF keeps its own limits
+
+
+def test_load_urdf_without_palm_picks_the_root_link(capfd: pytest.CaptureFixture) -> None:
+    from egws.exceptions import EgwsWarning
+    from egws.hand import load_hand
+
+    path = allegro_urdf_path()
+    with pytest.warns(EgwsWarning, match="has no frame 'palm'; using its root link 'palm_link' as the palm"):
+        hand = load_hand(path)
+    assert hand.palm_frame == "palm_link" and len(hand.fingers) == 4
+    np.testing.assert_array_equal(hand.tau_max, 15.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_hand(path, palm_frame="palm_link").palm_frame == "palm_link"
+    with pytest.raises(LinkNotFound) as info:
+        load_hand(path, palm_frame="hand")
+    assert info.value.kind == "frame" and "palm_link" in info.value.available
+    with pytest.raises(LinkNotFound, match="frame 'link_99_tip' is not in the model; available: .*link_3.0_tip"):
+        load_hand(path, palm_frame="palm_link", tip_frames=["link_3.0_tip", "link_99_tip"])
+    assert capfd.readouterr().err == ""
+
+
+def test_parser_errors_are_one_line(tmp_path: Path, capfd: pytest.CaptureFixture) -> None:
+    """urdfdom prints its own lines on fd 2; they are kept off stderr and the first one ends the message."""
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(TINY_URDF.format(effort="2", tip="l1_tip").replace('<limit lower="-1" upper="1" ', "<limit_x "))
+    with pytest.raises(InvalidHand) as info:
+        Hand.from_urdf(bad)
+    assert str(info.value) == f"cannot parse URDF {bad}: Joint [j1] is of type REVOLUTE but it does not specify limits"
+    text = tmp_path / "text.urdf"
+    text.write_text("not xml at all")
+    with pytest.raises(InvalidHand, match=r"cannot parse URDF .*text\.urdf: .*XML_ERROR") as info:
+        Hand.from_urdf(text)
+    assert "\n" not in str(info.value)
+    assert capfd.readouterr().err == ""
+    with pytest.raises(InvalidHand, match="^URDF file not found: .* is a directory$"):
+        Hand.from_urdf(tmp_path)

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 from .allegro import (
     ALLEGRO_PRESHAPES,
+    ALLEGRO_RIGHT_GRASP_FRAME,
     ALLEGRO_RIGHT_PALM_FRAME,
     ALLEGRO_RIGHT_TIP_FRAMES,
+    ALLEGRO_THUMB_OPPOSED,
+    allegro_grasp_hand,
     allegro_right_hand,
     allegro_urdf_path,
 )
@@ -39,8 +42,10 @@ from .urdf import example_robot_data_dir
 
 __all__ = [
     "ALLEGRO_PRESHAPES",
+    "ALLEGRO_RIGHT_GRASP_FRAME",
     "ALLEGRO_RIGHT_PALM_FRAME",
     "ALLEGRO_RIGHT_TIP_FRAMES",
+    "ALLEGRO_THUMB_OPPOSED",
     "BARRETT_DISTAL_RATIO",
     "BARRETT_GRASP_PRESHAPES",
     "BARRETT_PAPER_GRASPS",
@@ -58,6 +63,7 @@ __all__ = [
     "Preshape",
     "PreshapeFactory",
     "TorqueLimits",
+    "allegro_grasp_hand",
     "allegro_right_hand",
     "allegro_urdf_path",
     "barrett_coupled_q",
