@@ -49,11 +49,19 @@ class Predictions:
         self.object: ObjectModel = analyzer.object
         self.friction = float(analyzer.friction)
         self.palm_max_force = float(getattr(analyzer, "palm_max_force", 10.0))
-        common = {"friction": self.friction, "palm_max_force": self.palm_max_force}
+        friction, palm = self.friction, self.palm_max_force
         self.coupled = GraspAnalyzer(
-            self.hand, self.object, method="conic", force_model="coupled", gws="l1", **common
+            self.hand,
+            self.object,
+            friction=friction,
+            gws="l1",
+            method="conic",
+            force_model="coupled",
+            palm_max_force=palm,
         )
-        self.paper = GraspAnalyzer(self.hand, self.object, method="hull", force_model="paper", gws="l1", **common)
+        self.paper = GraspAnalyzer(
+            self.hand, self.object, friction=friction, gws="l1", method="hull", force_model="paper", palm_max_force=palm
+        )
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
         contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
@@ -89,11 +97,11 @@ class Predictions:
         return out
 
 
-def _loads(
-    predictions: Predictions, loads: str | int, gravity: FloatArray | None
-) -> list[Load]:
+def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | None) -> list[Load]:
     forces = predictions.facet_forces
-    chosen = [facet_load(predictions.object, f, why, forces) for f, why in select_facets(predictions.object, forces, loads)]
+    chosen = [
+        facet_load(predictions.object, f, why, forces) for f, why in select_facets(predictions.object, forces, loads)
+    ]
     if gravity is not None:
         g = np.asarray(gravity, dtype=float)
         label = "gravity " + ",".join(f"{x:g}" for x in g)
@@ -101,7 +109,9 @@ def _loads(
     return chosen
 
 
-def _unexpected(simulator: Simulator, contacts: tuple[Any, ...], settings: SimSettings) -> tuple[tuple[str, float], ...]:
+def _unexpected(
+    simulator: Simulator, contacts: tuple[Any, ...], settings: SimSettings
+) -> tuple[tuple[str, float], ...]:
     known = {c.link for c in contacts}
     if settings.contacts == "geometry":
         found = simulator.contacts()
@@ -167,8 +177,12 @@ def simulate(
         raise SimulationError(f"the grasp has no contact that can push ({grasp.reason or 'no contact'})")
     chosen = _loads(predictions, loads, gravity)
     statics = grasp_statics(
-        predictions.hand, grasp, predictions.contacts, predictions.friction,
-        predictions.object.center_of_mass, predictions.palm_max_force,
+        predictions.hand,
+        grasp,
+        predictions.contacts,
+        predictions.friction,
+        predictions.object.center_of_mass,
+        predictions.palm_max_force,
     )
     squeeze = balancing_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
     predicted = time.perf_counter()
@@ -192,7 +206,7 @@ def simulate(
         drift=rest.drift,
         turn=rest.turn,
         servo_torques=frozen(rest.torques),
-        contacts=tuple((c.link, tuple(float(x) for x in c.position)) for c in predictions.contacts),
+        contacts=tuple((c.link, _triple(c.position)) for c in predictions.contacts),
         unexpected=_unexpected(simulator, predictions.contacts, settings),
         loads=tuple(results),
         timings={
@@ -203,6 +217,11 @@ def simulate(
             "total": end - start,
         },
     )
+
+
+def _triple(point: FloatArray) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in point)
+    return x, y, z
 
 
 def _run_load(
@@ -228,5 +247,7 @@ def _run_load(
         def forward(force: float) -> bool:
             return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
 
-        fed = bisect(forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
+        fed = bisect(
+            forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
+        )
     return LoadResult(load, simulated, fed, hold.scale)

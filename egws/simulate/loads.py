@@ -87,7 +87,7 @@ def facet_load(obj: ObjectModel, facet: int, why: str, forces: Mapping[str, Floa
 
 
 def gravity_load(obj: ObjectModel, direction: FloatArray, predicted: Mapping[str, float], label: str) -> Load:
-    """Gravity along ``direction`` (unit, object frame) at the centre of mass, with each model's :math:`g m_{\\max}`."""
+    r"""Gravity along ``direction`` (unit, object frame) at the centre of mass, with each model's :math:`g m_{\max}`."""
     g = np.asarray(direction, dtype=float)
     point = np.asarray(obj.center_of_mass, dtype=float)
     return Load(label, "gravity", None, frozen(point), frozen(g), frozen(np.r_[g, 0.0, 0.0, 0.0]), dict(predicted))

@@ -136,7 +136,9 @@ def _spec(hand: Any, grasp: Any, settings: SimSettings, friction: float) -> Any:
         raise SimulationError(f"MuJoCo cannot compile the hand's URDF: {exn}") from exn
     spec.option.timestep = settings.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if settings.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.cone = (
+        mujoco.mjtCone.mjCONE_ELLIPTIC if settings.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    )
     spec.option.noslip_iterations = settings.noslip_iterations
     spec.option.tolerance = settings.solver_tolerance
     spec.option.gravity = [0.0, 0.0, 0.0]
@@ -240,7 +242,9 @@ def build_model(
         if model.geom_bodyid[g] != model.body(OBJECT_BODY).id and model.geom_bodyid[g] != 0
     }
     object_body = model.body(OBJECT_BODY).id
-    probes = tuple(model.geom(f"egws_probe{i}").id for i in range(len(contacts))) if settings.contacts == "probe" else ()
+    probes = (
+        tuple(model.geom(f"egws_probe{i}").id for i in range(len(contacts))) if settings.contacts == "probe" else ()
+    )
     contact_geoms = probes if probes else tuple(g for g in link_geoms if model.geom_contype[g] == HAND_BITS[0])
     return SimModel(
         model=model,

@@ -23,7 +23,7 @@ def _number(value: float) -> float | None:
 
 @dataclass(frozen=True)
 class LoadResult:
-    """One load: what each force model predicts and what MuJoCo holds.
+    r"""One load: what each force model predicts and what MuJoCo holds.
 
     Attributes
     ----------
@@ -34,7 +34,7 @@ class LoadResult:
     feed_forward
         The breaking force with the coupled joint torques fed forward as the load ramps [N], or ``None``.
     statics
-        The coupled statics' largest force :math:`s^\\star` [N] (egws's coupled :math:`s_f`, solved again here).
+        The coupled statics' largest force :math:`s^\star` [N] (egws's coupled :math:`s_f`, solved again here).
     """
 
     load: Load

@@ -67,14 +67,14 @@ def rotation_angle(q1: FloatArray, q2: FloatArray) -> float:
 
 
 class Simulator:
-    """One grasp model with its data, settled once and restarted for every trial load.
+    r"""One grasp model with its data, settled once and restarted for every trial load.
 
     Parameters
     ----------
     sim
         The compiled model.
     squeeze_torques
-        The squeeze :math:`\\tau_0` [N*m], in the hand's joint order.
+        The squeeze :math:`\tau_0` [N*m], in the hand's joint order.
     settings
         The simulation settings.
     """
@@ -133,7 +133,7 @@ class Simulator:
     def holds(
         self, point: FloatArray, direction: FloatArray, magnitude: float, feed_forward: FloatArray | None = None
     ) -> bool:
-        """Whether the grasp holds the force ``magnitude * direction`` [N] at ``point`` (object frame) [m].
+        r"""Whether the grasp holds the force ``magnitude * direction`` [N] at ``point`` (object frame) [m].
 
         Parameters
         ----------
@@ -144,7 +144,7 @@ class Simulator:
         magnitude
             Force [N].
         feed_forward
-            Joint torques :math:`\\tau(s)` [N*m] the servos move to as the load ramps, or ``None``.
+            Joint torques :math:`\tau(s)` [N*m] the servos move to as the load ramps, or ``None``.
         """
         mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
         rest = self.settled
@@ -231,7 +231,7 @@ class Bisection:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values (``inf`` as ``None``)."""
-        finite = (lambda x: x if np.isfinite(x) else None)  # noqa: E731
+        finite = lambda x: x if np.isfinite(x) else None  # noqa: E731
         return {"force": finite(self.force), "low": self.low, "high": finite(self.high), "trials": self.trials}
 
 

@@ -45,7 +45,7 @@ from ..solvers import solve
 from ._mujoco import SimulationError
 
 try:  # the force-limit helpers are moving from egws.bounds to egws.limits
-    from ..limits import contact_kinematics, coupled_limits  # type: ignore[attr-defined]
+    from ..limits import contact_kinematics, coupled_limits  # type: ignore[attr-defined,unused-ignore]
 except ImportError:  # pragma: no cover - depends on the restructuring's progress
     from ..bounds import contact_kinematics, coupled_limits
 
@@ -57,14 +57,14 @@ except ImportError:  # pragma: no cover
 
 @dataclass(frozen=True)
 class GraspStatics:
-    """What the statics need of a closed grasp, in the object frame.
+    r"""What the statics need of a closed grasp, in the object frame.
 
     Attributes
     ----------
     contacts
         The contacts (position [m], inward normal, friction, link), shape k.
     maps
-        Wrench of a unit force along each contact-frame axis, :math:`G_i [n_i\\ t_{1,i}\\ t_{2,i}]`, shape (k, 6, 3).
+        Wrench of a unit force along each contact-frame axis, :math:`G_i [n_i\ t_{1,i}\ t_{2,i}]`, shape (k, 6, 3).
     torque_maps
         Joint torque of each contact-frame force component, shape (k, 3, nv) [N*m/N = m].
     tau_min, tau_max
@@ -171,14 +171,14 @@ def grasp_statics(
 
 @dataclass(frozen=True)
 class Squeeze:
-    """Joint torques that hold the object in equilibrium when nothing pushes: a command a user can send to the hand.
+    r"""Joint torques that hold the object in equilibrium when nothing pushes: a command a user can send to the hand.
 
     Attributes
     ----------
     joint_names
         The hand's joints, in torque order.
     torques
-        Joint torques :math:`\\tau_0` [N*m], shape (nv,).
+        Joint torques :math:`\tau_0` [N*m], shape (nv,).
     forces
         Contact forces in the contact frames :math:`(f_n, f_1, f_2)` [N], shape (k, 3).
     contact_forces
@@ -186,7 +186,7 @@ class Squeeze:
     min_normal_force
         The smallest normal force [N] (the objective).
     net_wrench
-        Residual :math:`\\sum_i G_i f_i` [N; N*m], shape (6,) (zero up to the solver's tolerance).
+        Residual :math:`\sum_i G_i f_i` [N; N*m], shape (6,) (zero up to the solver's tolerance).
     """
 
     joint_names: tuple[str, ...]
@@ -212,7 +212,7 @@ class Squeeze:
 
 
 def _torque_constraints(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[Any]:
-    """Joint limits on :math:`\\sum_i J_i^T f_i` and the palm's normal-force cap."""
+    r"""Joint limits on :math:`\sum_i J_i^T f_i` and the palm's normal-force cap."""
     tau = sum(statics.torque_maps[:, c, :].T @ forces[:, c] for c in range(3))
     used = np.flatnonzero(np.any(statics.torque_maps != 0.0, axis=(0, 1)))
     constraints: list[Any] = []
@@ -231,9 +231,7 @@ def _net_wrench(statics: GraspStatics, forces: cp.Variable) -> Any:
     return sum(statics.maps[i] @ forces[i] for i in range(len(statics.contacts)))
 
 
-def balancing_squeeze(
-    statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0
-) -> Squeeze:
+def balancing_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
     """Solve the squeeze SOCP of the module docstring.
 
     Raises
@@ -251,33 +249,33 @@ def balancing_squeeze(
     except SolverFailed as exn:
         raise SimulationError(f"no balancing squeeze: {exn}") from exn
     value = np.asarray(forces.value)
-    if not float(t.value) > 1e-6:
+    best = float(np.asarray(t.value))
+    if not best > 1e-6:
         raise SimulationError(
-            f"no balancing squeeze: the contacts cannot press one another (best smallest normal force "
-            f"{float(t.value):.3g} N)"
+            f"no balancing squeeze: the contacts cannot press one another (best smallest normal force {best:.3g} N)"
         )
     return Squeeze(
         joint_names=statics.joint_names,
         torques=frozen(statics.torques(value)),
         forces=frozen(value),
         contact_forces=frozen(statics.world_forces(value)),
-        min_normal_force=float(t.value),
+        min_normal_force=best,
         net_wrench=frozen(statics.wrench(value)),
     )
 
 
 @dataclass(frozen=True)
 class Hold:
-    """The coupled statics of one load: the largest scale and the joint torques that hold it.
+    r"""The coupled statics of one load: the largest scale and the joint torques that hold it.
 
     Attributes
     ----------
     scale
-        :math:`s^\\star` [N] (``inf`` when the grasp holds any multiple of the load).
+        :math:`s^\star` [N] (``inf`` when the grasp holds any multiple of the load).
     forces
-        Contact-frame forces at :math:`s^\\star` [N], shape (k, 3) (NaN when unbounded).
+        Contact-frame forces at :math:`s^\star` [N], shape (k, 3) (NaN when unbounded).
     torques
-        Their joint torques :math:`\\tau^\\star` [N*m], shape (nv,).
+        Their joint torques :math:`\tau^\star` [N*m], shape (nv,).
     """
 
     scale: float
@@ -304,4 +302,4 @@ def coupled_hold(statics: GraspStatics, wrench: FloatArray) -> Hold:
     if status == "unbounded":
         return Hold(float("inf"), frozen(np.full((k, 3), np.nan)), frozen(np.zeros(nv)))
     value = np.asarray(forces.value)
-    return Hold(float(s.value), frozen(value), frozen(statics.torques(value)))
+    return Hold(float(np.asarray(s.value)), frozen(value), frozen(statics.torques(value)))

@@ -1,0 +1,169 @@
+"""The MuJoCo physics check: model, balancing squeeze, feed-forward statics, bisection, errors and the CLI."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import egws
+from egws.exceptions import InvalidInput
+from egws.simulate import MISSING_EXTRA, SimSettings, SimulationError
+from egws.simulate.loads import check_selection
+from egws.simulate.servo import bisect
+
+mujoco = pytest.importorskip("mujoco")
+
+
+@pytest.fixture(scope="module")
+def pinch():
+    """The reproduce box pinch (Barrett, +-1 N*m, friction 0.5): analyzer, grasp, egws's evaluations, statics."""
+    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
+    from egws.simulate.check import Predictions
+    from egws.simulate.statics import grasp_statics
+
+    case = CASES[0]
+    hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, egws.objects.object_path(case.object), friction=FRICTION)
+    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+    predictions = Predictions(analyzer, grasp)
+    statics = grasp_statics(hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
+    return analyzer, grasp, predictions, statics
+
+
+def test_import_egws_does_not_import_mujoco() -> None:
+    code = "import sys, egws, egws.simulate; print('mujoco' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"
+
+
+def test_missing_mujoco_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    from egws.simulate import require_mujoco
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now raises ImportError
+    with pytest.raises(SimulationError) as info:
+        require_mujoco()
+    assert str(info.value) == MISSING_EXTRA
+    assert "\n" not in str(info.value)
+
+
+def test_bisect_brackets_a_threshold_to_one_percent() -> None:
+    """A trial that holds below 3.7 N: from a guess of 1 N the bracket closes on 3.7 within 1 %."""
+    result = bisect(lambda s: s <= 3.7, 1.0, 0.01, 16)
+    assert result.low <= 3.7 < result.high
+    assert result.high - result.low <= 0.01 * result.high
+    assert bisect(lambda s: True, 1.0, 0.01, 4).force == np.inf
+    assert bisect(lambda s: False, 1.0, 0.01, 4).force == 0.0
+
+
+def test_model_builds_at_the_grasp_pose(pinch) -> None:
+    """Root body at the grasp's base pose, one clamped servo per joint, each probe's surface at its contact."""
+    from egws.simulate.model import build_model
+
+    analyzer, grasp, predictions, _ = pinch
+    settings = SimSettings()
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
+    model = sim.model
+    assert model.nu == len(analyzer.hand.joint_names)
+    np.testing.assert_allclose(
+        model.actuator_forcerange[sim.actuators], np.c_[analyzer.hand.tau_min, analyzer.hand.tau_max]
+    )
+    data = mujoco.MjData(model)
+    data.qpos[sim.qpos] = sim.q
+    mujoco.mj_forward(model, data)
+    (root,) = [b for b in range(1, model.nbody) if model.body_parentid[b] == 0 and b != sim.object_body]
+    np.testing.assert_allclose(data.xpos[root], np.asarray(grasp.base_pose)[:3, 3], atol=1e-12)
+    assert len(sim.probes) == len(predictions.contacts)
+    for probe, contact in zip(sim.probes, predictions.contacts, strict=True):
+        centre = data.geom_xpos[probe]
+        np.testing.assert_allclose(centre, contact.position - settings.probe_radius * contact.normal, atol=1e-9)
+        gap = min(mujoco.mj_geomDistance(model, data, probe, g, 0.01, None) for g in sim.object_geoms)
+        assert abs(gap) < 1e-7
+
+
+def test_squeeze_balances_and_holds(pinch) -> None:
+    """Net wrench ~ 0, torques within the limits, friction within 0.7 of the cone; MuJoCo settles < 0.1 mm."""
+    from egws.simulate.model import build_model
+    from egws.simulate.servo import Simulator
+    from egws.simulate.statics import balancing_squeeze
+
+    analyzer, grasp, predictions, statics = pinch
+    squeeze = balancing_squeeze(statics, cone_fraction=0.7)
+    assert np.abs(squeeze.net_wrench).max() < 1e-6
+    assert squeeze.min_normal_force > 1.0
+    hand = analyzer.hand
+    assert np.all(squeeze.torques <= hand.tau_max + 1e-7) and np.all(squeeze.torques >= hand.tau_min - 1e-7)
+    tangential = np.linalg.norm(squeeze.forces[:, 1:], axis=1)
+    assert np.all(tangential <= 0.7 * 0.5 * squeeze.forces[:, 0] + 1e-7)
+    assert set(squeeze.to_dict()["joint_torques"]) == set(hand.joint_names)
+    sim = build_model(hand, grasp, analyzer.object, predictions.contacts, 0.5, SimSettings())
+    rest = Simulator(sim, squeeze.torques, SimSettings()).settled
+    assert rest.drift < 1e-4
+    np.testing.assert_allclose(rest.torques, squeeze.torques, atol=0.02)
+
+
+def test_feed_forward_holds_the_coupled_force(pinch) -> None:
+    """With the coupled torques fed forward MuJoCo breaks the weakest push within +-5 % of egws's coupled s_f."""
+    from egws.simulate.check import _run_load
+    from egws.simulate.loads import facet_load
+    from egws.simulate.model import build_model
+    from egws.simulate.servo import Simulator
+    from egws.simulate.statics import balancing_squeeze
+
+    analyzer, grasp, predictions, statics = pinch
+    settings = SimSettings()
+    forces = predictions.facet_forces
+    facet = int(predictions.coupled_evaluation.quality.weakest_facet)
+    load = facet_load(analyzer.object, facet, "weakest coupled", forces)
+    squeeze = balancing_squeeze(statics)
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
+    simulator = Simulator(sim, squeeze.torques, settings)
+    result = _run_load(simulator, statics, squeeze, load, True, settings)
+    assert result.statics == pytest.approx(load.predicted["coupled"], rel=1e-6)  # the SOCP is egws's s_f
+    assert 0.95 <= result.feed_forward_ratio <= 1.05
+    assert result.simulated.force <= 1.05 * load.predicted["coupled"]
+
+
+def test_bad_input_is_one_line() -> None:
+    for bad in ({"contacts": "mesh"}, {"timestep": -1.0}, {"squeeze_cone_fraction": 1.5}, {"bracket_factor": 1.0}):
+        with pytest.raises(InvalidInput) as info:
+            SimSettings(**bad)
+        assert "\n" not in str(info.value)
+    for bad_loads in ("strongest", 0, "weakest+x"):
+        with pytest.raises(InvalidInput):
+            check_selection(bad_loads)
+    assert check_selection("3") == 3
+    assert check_selection("weakest+faces") == "weakest+faces"
+
+
+def test_cli_bad_loads_exit_two(capsys: pytest.CaptureFixture[str]) -> None:
+    from egws.cli import main
+
+    status = main(["simulate", "--object", "box", "--grasp", "pinch", "--loads", "strongest"], io.StringIO())
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count("\n") == 1 and "loads must be" in err
+
+
+def test_cli_json_gravity_only(capsys: pytest.CaptureFixture[str]) -> None:
+    """``egws simulate --loads none --gravity 0,0,-1 --json``: one load, its three predictions and the squeeze."""
+    from egws.cli import main
+
+    out = io.StringIO()
+    argv = ["simulate", "--object", "box", "--grasp", "pinch", "--roll", "90", "--loads", "none"]
+    status = main([*argv, "--gravity", "0,0,-1", "--json", "--no-progress"], out)
+    assert status == 0, capsys.readouterr().err
+    data = json.loads(out.getvalue())
+    assert len(data["loads"]) == 1
+    row = data["loads"][0]
+    assert row["kind"] == "gravity"
+    assert set(row["predicted"]) == {"coupled", "paper_l1", "paper_linf"}
+    assert row["simulated"]["force"] > 0.0
+    assert abs(sum(data["squeeze"]["net_wrench"])) < 1e-5
