@@ -16,7 +16,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from egws import Contact, load_object
-from egws.exceptions import InvalidContact
+from egws.exceptions import InvalidContact, InvalidInput
 from egws.mesh import ObjectModel
 from egws.objects import object_path
 from egws.surface import RELATIVE_TOLERANCE, check_contacts, object_size
@@ -332,3 +332,58 @@ def test_an_implausible_friction_coefficient_warns(seed):
     mu = float(2.0 * 10.0 ** rng.uniform(0.01, math.log10(500.0)))
     with pytest.warns(EgwsWarning, match=rf"^friction {mu:g} is above any plausible Coulomb coefficient"):
         Contact((0.03, 0.0, 0.0), (-1.0, 0.0, 0.0), mu, 1.0)
+
+
+# ------------------------------------------------------------------------------------------ mismatched grasps
+
+
+@pytest.fixture(scope="module")
+def analyzers(barrett, tmp_path_factory):
+    """A Barrett analyzer for each shipped object, a random box and a copy of box.obj moved by 1 mm."""
+    from egws import GraspAnalyzer
+
+    box = load_object(object_path("box"))
+    moved = tmp_path_factory.mktemp("moved") / "box.obj"
+    trimesh.Trimesh(box.vertices + [0.001, 0.0, 0.0], box.faces, process=False).export(moved)
+    meshes: dict[str, object] = {name: object_path(name) for name in ("box", "cylinder", "cup", "arbitrary")}
+    meshes["random box"] = random_box(np.random.default_rng(7))
+    meshes["box moved 1 mm"] = moved
+    return {name: GraspAnalyzer(barrett, mesh) for name, mesh in meshes.items()}
+
+
+def test_the_issues_cup_grasp_on_the_box_analyzer_is_refused(analyzers):
+    """The issue's case: a grasp closed by the cup's analyzer and evaluated by the box's gave Q = 2.69 N."""
+    cup = analyzers["cup"]
+    grasp = cup.close("spherical", cup.scene.approach_pose("spherical", [0, 0, -1]))
+    with pytest.raises(InvalidInput, match=r"^grasp was closed on 'cup' \(1740 facets\) but this analyzer evaluates"):
+        analyzers["box"].evaluate(grasp)
+    assert cup.evaluate(grasp).quality.q > 0.0
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_random_grasp_evaluated_on_another_object_is_refused(analyzers, seed):
+    """Random object pair, preshape, approach and roll; the grasp also survives pickling with its key."""
+    import pickle
+
+    rng = np.random.default_rng(1000 + seed)
+    names = list(analyzers)
+    ours, theirs = (names[int(i)] for i in rng.choice(len(names), size=2, replace=False))
+    closer = analyzers[ours]
+    preshape = str(rng.choice(closer.hand.preshape_names))
+    approach = rng.normal(size=3)
+    pose = closer.scene.approach_pose(
+        preshape, approach / np.linalg.norm(approach), float(rng.uniform(-math.pi, math.pi))
+    )
+    grasp = pickle.loads(pickle.dumps(closer.close(preshape, pose)))
+    assert grasp.object_key == closer.scene.object_key
+    closer.evaluate(grasp)  # its own analyzer takes it
+    with pytest.raises(InvalidInput, match=r"^grasp was closed on .* but this analyzer evaluates "):
+        analyzers[theirs].evaluate(grasp)
+
+
+def test_a_grasp_on_the_box_evaluated_on_the_box_moved_by_1_mm_is_refused(analyzers):
+    """Same file name and facet count: the message shows the digests that differ."""
+    box = analyzers["box"]
+    grasp = box.close("pinch", box.scene.approach_pose("pinch", [-1, 0, 0]))
+    with pytest.raises(InvalidInput, match=r"closed on .* \[[0-9a-f]+\] but this analyzer evaluates .* \[[0-9a-f]+\]"):
+        analyzers["box moved 1 mm"].evaluate(grasp)
