@@ -8,6 +8,7 @@ from egws.bounds import (
     ForceBoundLP,
     box_maximum,
     coupled_limits,
+    max_normal_force,
     normal_force_gain,
 )
 from egws.gws import ForceLimits, GraspWrenchSpace
@@ -25,6 +26,25 @@ def test_lp_matches_the_closed_form_box_maximum():
             lo, hi = -rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n)
             expected = box_maximum(normal_force_gain(J, normal), lo, hi)
             assert lp.max_normal_force(J, normal, lo, hi) == pytest.approx(expected, rel=1e-7, abs=1e-9)
+
+
+def test_closed_form_hot_path_matches_the_reference_lp():
+    """max_normal_force (closed form, the hot path) and ForceBoundLP (eq. (4) solved by Clarabel) agree to 1e-7 on
+    random Jacobians of 1 to 4 joints, rank-deficient ones included, and with asymmetric torque limits."""
+    rng = np.random.default_rng(11)
+    lp = ForceBoundLP()
+    for n in (1, 2, 3, 4):
+        for trial in range(6):
+            J = rng.normal(size=(3, n)) * rng.uniform(0.01, 0.2)
+            if trial == 0 and n >= 2:
+                J[:, -1] = 0.0  # a joint that does not move the contact point
+            normal = rng.normal(size=3)
+            normal /= np.linalg.norm(normal)
+            lo, hi = -rng.uniform(0.1, 3.0, n), rng.uniform(0.1, 3.0, n)
+            fast = max_normal_force(J, normal, lo, hi)
+            assert fast == pytest.approx(lp.max_normal_force(J, normal, lo, hi), rel=1e-7, abs=1e-9)
+    with pytest.raises(egws.InvalidInput, match="no joint column"):
+        max_normal_force(np.zeros((3, 0)), np.array([0, 0, 1.0]), np.zeros(0), np.zeros(0))
 
 
 def test_gain_is_the_pseudo_inverse_and_handles_a_singular_jacobian():

@@ -568,3 +568,105 @@ def test_hull_facets_keep_every_copy_of_a_vertex_wrench() -> None:
     wrenches[11] = wrenches[12] = np.zeros(6)  # the centre: inside, twice
     kept = set(hull_facets(wrenches, np.ones(40, dtype=bool)).tolist())
     assert {3, 7} <= kept and not ({11, 12} & kept)
+
+
+# --- registries, sizes, guards (issues 7 and 9) ---------------------------------------------------------------
+
+
+def test_backends_build_an_inspectable_problem_then_solve_it(cube_space) -> None:
+    """Every registered backend builds a problem (with its size) that solve() turns into the same scales as the
+    one-call function."""
+    from egws.backends import BACKENDS as REGISTRY
+    from egws.backends import RayProblem
+
+    space = cube_space("l1", 0.5, 1.0)
+    W = space.scale(face_pushes())
+    for name in REGISTRY:
+        backend = REGISTRY[name]
+        problem = backend.build(space, W)
+        assert isinstance(problem, RayProblem) and problem.backend == name and problem.W.shape == (6, 6)
+        assert problem.constraints > 0
+        np.testing.assert_allclose(backend.solve(problem), BACKENDS[name](space, W), rtol=1e-9)
+    assert REGISTRY["conic"].build(space, W).variables == 6 * (3 * 6 + 1)
+
+
+def test_solver_failed_carries_backend_status_and_size() -> None:
+    from egws import SolverFailed
+
+    old = SolverFailed("ray LP", "infeasible", "detail")  # the old positional form
+    assert old.problem == "ray LP" and old.status == "infeasible" and old.backend is None
+    assert str(old) == "ray LP: solver returned status 'infeasible' (detail)"
+    new = SolverFailed("conic ray SOCP", "infeasible_inaccurate", backend="conic", variables=190, constraints=250)
+    assert (new.backend, new.variables, new.constraints) == ("conic", 190, 250)
+    assert "backend 'conic'" in str(new) and "190 variables, 250 constraints" in str(new)
+
+
+def test_solver_failed_raised_by_a_backend_names_it(cube_space) -> None:
+    from egws import SolverFailed
+    from egws.backends import BACKENDS as REGISTRY
+
+    space = cube_space("l1", 0.5, 1.0)
+    W = space.scale(face_pushes())
+    W[0, 0] = np.nan  # cvxpy refuses NaN data
+    with pytest.raises(SolverFailed) as info:
+        REGISTRY["lp"].scales(space, W)
+    assert info.value.backend == "lp" and info.value.variables == 6 and info.value.constraints == 24
+
+
+def test_conic_socp_too_large_is_refused_before_it_is_built(cube_space, monkeypatch) -> None:
+    import egws.backends.conic as conic
+
+    monkeypatch.setattr(conic, "MAX_SOCP_VARIABLES", 100)
+    space = cube_space("l1", 0.5, 1.0)
+    with pytest.raises(
+        ProblemTooLarge,
+        match=exactly(
+            "method='conic' on 6 facets with 6 contacts would build an SOCP of 114 variables "
+            "(egws builds at most 100); use prune=True, method='hull', or a coarser mesh"
+        ),
+    ):
+        conic.CONIC.build(space, space.scale(face_pushes()))
+
+
+@pytest.mark.parametrize("edges", [65, 200, 1000])
+def test_cone_edges_above_the_bound_is_one_clear_error(box, random_grasps, edges: int) -> None:
+    message = f"cone_edges must be at most 64, got {edges}; for a finer cone use method='conic', which uses the exact"
+    with pytest.raises(InvalidInput, match="^" + re.escape(message)):
+        grasp_quality(box, random_grasps[0], cone_edges=edges)
+    if edges == 65:
+        assert grasp_quality(box, random_grasps[0], cone_edges=64, method="conic", metrics=False).cone_edges == 64
+
+
+def test_implausible_friction_warns_and_absurd_friction_is_refused() -> None:
+    from egws import EgwsWarning
+
+    with pytest.warns(EgwsWarning, match="friction 100 is above any plausible Coulomb coefficient"):
+        Contact([0, 0, A], [0, 0, -1], 100.0, 1.0)
+    with pytest.raises(InvalidContact, match="friction must be at most 1000"):
+        Contact([0, 0, A], [0, 0, -1], 1e4, 1.0)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Contact([0, 0, A], [0, 0, -1], 2.0, 1.0)  # plausible: no warning
+
+
+def test_prune_is_cached_on_the_object_and_skipped_on_a_sphere() -> None:
+    """An icosphere about its centre: every facet's wrench is a hull vertex of a nearly flat set (Qhull took 26 s
+    at 5120 facets), so pruning is skipped with a note and Q is the unpruned one; the box's pruned set is computed
+    once and reused."""
+    from egws.tws import prune_facets
+
+    sphere = load_object(trimesh.creation.icosphere(subdivisions=4, radius=A))
+    contacts = [Contact(A * e, -e, 0.5, 1.0) for e in AXES]
+    full = grasp_quality(sphere, contacts, metrics=False)
+    pruned = grasp_quality(sphere, contacts, metrics=False, prune=True)
+    assert pruned.q == full.q and pruned.weakest_facet == full.weakest_facet
+    assert any("prune skipped" in note and "nearly flat" in note for note in pruned.notes)
+    assert not np.isnan(pruned.facet_forces).any()
+
+    obj = load_object(object_path("box"))
+    first = prune_facets(obj, obj.center_of_mass)
+    assert prune_facets(obj, obj.center_of_mass) is first  # cached on the object, keyed by the reference point
+    assert prune_facets(obj, obj.center_of_mass + 0.001) is not first
+    assert first.note is None and 0 < len(first.rows) < obj.facet_count

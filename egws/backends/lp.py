@@ -20,6 +20,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..arrays import FloatArray
+from ..exceptions import SolverFailed
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..solvers import problem_size, solve
@@ -67,9 +68,18 @@ class LPBackend(Backend):
         Raises
         ------
         SolverFailed
-            Clarabel raised or returned anything but optimal or unbounded.
+            A task wrench is not finite, or Clarabel raised or returned anything but optimal or unbounded.
         """
         lp, ray = problem.data
+        if not np.all(np.isfinite(problem.W)):  # cvxpy would raise its own ValueError on the Parameter
+            raise SolverFailed(
+                "ray LP",
+                "invalid_data",
+                "a task wrench is not finite",
+                backend=self.name,
+                variables=problem.variables,
+                constraints=problem.constraints,
+            )
         out = np.empty(len(problem.W))
         for f, w in enumerate(problem.W):
             ray.value = -w
