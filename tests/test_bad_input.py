@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from egws import Contact, load_object
 from egws.exceptions import InvalidContact, InvalidInput
-from egws.mesh import ObjectModel
+from egws.mesh import MeshLike, ObjectModel
 from egws.objects import object_path
 from egws.surface import RELATIVE_TOLERANCE, check_contacts, object_size
 
@@ -331,7 +331,7 @@ def test_an_implausible_friction_coefficient_warns(seed):
     rng = np.random.default_rng(800 + seed)
     mu = float(2.0 * 10.0 ** rng.uniform(0.01, math.log10(500.0)))
     with pytest.warns(EgwsWarning, match=rf"^friction {mu:g} is above any plausible Coulomb coefficient"):
-        Contact((0.03, 0.0, 0.0), (-1.0, 0.0, 0.0), mu, 1.0)
+        Contact(np.array([0.03, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), mu, 1.0)
 
 
 # ------------------------------------------------------------------------------------------ mismatched grasps
@@ -345,7 +345,7 @@ def analyzers(barrett, tmp_path_factory):
     box = load_object(object_path("box"))
     moved = tmp_path_factory.mktemp("moved") / "box.obj"
     trimesh.Trimesh(box.vertices + [0.001, 0.0, 0.0], box.faces, process=False).export(moved)
-    meshes: dict[str, object] = {name: object_path(name) for name in ("box", "cylinder", "cup", "arbitrary")}
+    meshes: dict[str, MeshLike] = {name: object_path(name) for name in ("box", "cylinder", "cup", "arbitrary")}
     meshes["random box"] = random_box(np.random.default_rng(7))
     meshes["box moved 1 mm"] = moved
     return {name: GraspAnalyzer(barrett, mesh) for name, mesh in meshes.items()}
