@@ -252,6 +252,11 @@ def _candidates(surf: _Surface, p: FloatArray, snap: float) -> tuple[np.ndarray,
     return rows, facets
 
 
+def _run_starts(rows: np.ndarray) -> np.ndarray:
+    """Positions where a new value starts in the sorted ``rows``, shape (number of distinct rows,)."""
+    return np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+
+
 def _closest_block(obj: ObjectModel, surf: _Surface, p: FloatArray) -> tuple[FloatArray, ...]:
     """:func:`closest_points` for one block of points: distances, points, facets, pseudo-normals, outside."""
     snap = RELATIVE_SNAP * surf.size
@@ -261,18 +266,18 @@ def _closest_block(obj: ObjectModel, surf: _Surface, p: FloatArray) -> tuple[Flo
         part = slice(start, start + PAIR_BLOCK)
         closest, _, _ = _closest_on_triangles(obj, p[rows[part]], surf.index[facets[part]])
         dist[part] = np.linalg.norm(p[rows[part]] - closest, axis=1)
-    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])  # every row has a candidate: its nearest centroid
+    starts = _run_starts(rows)  # every row has a candidate: its nearest centroid
     nearest = np.minimum.reduceat(dist, starts)
     meets = np.flatnonzero(dist <= nearest[rows] + snap)  # the facets meeting at the closest point (a few a row)
     rows, facets = rows[meets], surf.index[facets[meets]]
     closest, bary, tri = _closest_on_triangles(obj, p[rows], facets)
     weight = _facet_angles(tri, bary, snap)
-    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    starts = _run_starts(rows)
     pseudo = np.add.reduceat(weight[:, None] * obj.normals[facets], starts, axis=0)
     norm = np.linalg.norm(pseudo, axis=1)
     unit = np.divide(pseudo, norm[:, None], out=np.zeros_like(pseudo), where=norm[:, None] > TOL.zero_norm)
     best = np.flatnonzero(dist[meets] == nearest[rows])
-    best = best[np.r_[True, rows[best][1:] != rows[best][:-1]]]  # the first minimiser of each row
+    best = best[_run_starts(rows[best])]  # the first minimiser of each row
     points_out = closest[best]
     outside = np.einsum("ij,ij->i", p - points_out, unit) > 0.0
     return nearest, points_out, facets[best], unit, outside
