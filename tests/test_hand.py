@@ -584,3 +584,28 @@ def test_parser_errors_are_one_line(tmp_path: Path, capfd: pytest.CaptureFixture
     assert capfd.readouterr().err == ""
     with pytest.raises(InvalidHand, match="^URDF file not found: .* is a directory$"):
         Hand.from_urdf(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("obj", "preshape", "approach"),
+    [
+        ("box", "power", (0.0, 0.0, -1.0)),
+        ("cylinder", "power", (1.0, 0.0, 0.0)),
+        ("cup", "power", (0.0, 0.0, -1.0)),
+        ("arbitrary", "power", (0.0, 1.0, 0.0)),
+        ("cylinder", "tripod", (1.0, 0.0, 0.0)),
+    ],
+)
+def test_allegro_preshapes_reach_force_closure(obj: str, preshape: str, approach: tuple[float, ...]) -> None:
+    """``--hand allegro`` closes its own preshapes to force closure on every shipped object (flexion: 0 of 96)."""
+    import egws
+    from egws.hand import load_hand
+    from egws.objects import object_path
+
+    hand = load_hand("allegro")
+    shape = hand.preshape(preshape)
+    analyzer = egws.GraspAnalyzer(hand, object_path(obj), friction=0.5)
+    grasp = analyzer.close(shape, analyzer.scene.approach_pose(shape, approach))
+    result = analyzer.evaluate(grasp)
+    assert "link_15.0" in {c.finger for c in result.contacts}  # the thumb takes part
+    assert result.force_closure and result.q > 1.0, grasp.reason

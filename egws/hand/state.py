@@ -2,6 +2,7 @@ r"""The kinematic state of a hand at one configuration: placements and Jacobians
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, cast
@@ -49,7 +50,9 @@ class HandState:
         self._model = hand.model
         self._data = hand.model.createData()
         self._geometry_data: pin.GeometryData | None = None
+        self._shape = (hand.nq,)
         self._q: FloatArray = frozen(np.zeros(0))
+        self._key = b""
         self._done = 0
         self.update(hand.neutral() if q is None else q)
 
@@ -71,11 +74,15 @@ class HandState:
         InvalidInput
             ``q`` has the wrong shape or is not finite.
         """
-        q = as_vector(q, "q", self._hand.nq, error=InvalidInput)
-        if self._done and np.array_equal(q, self._q):
+        arr = q if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape else None
+        if arr is not None and self._done and arr.tobytes() == self._key:
             return self
-        q.setflags(write=False)
-        self._q = q
+        if arr is None or not math.isfinite(arr @ arr):  # the fast path skips as_vector for a finite float array
+            arr = as_vector(q, "q", self._shape[0], error=InvalidInput)
+        else:
+            arr = arr.copy()
+        arr.setflags(write=False)
+        self._q, self._key = arr, arr.tobytes()
         self._done = 0
         return self
 
