@@ -316,3 +316,26 @@ def test_blocks_of_points_and_pairs_give_the_same_answer(monkeypatch):
 def test_no_points_give_empty_answers(box):
     found = closest_points(box, np.zeros((0, 3)))
     assert found.distances.shape == (0,) and found.points.shape == (0, 3) and found.pseudo_normals.shape == (0, 3)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_distances_follow_rigid_motions_and_scaling(seed):
+    """Moving the object and the points by (R, t) keeps every distance and turns every pseudo-normal by R;
+    scaling both by s scales the distances by s."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    obj = load_object(object_path("arbitrary"))
+    points = rng.normal(scale=0.06, size=(15, 3))
+    R, t, s = Rotation.random(random_state=rng).as_matrix(), rng.uniform(-1.0, 1.0, size=3), rng.uniform(0.1, 10.0)
+    moved = load_object(trimesh.Trimesh(obj.vertices @ R.T + t, obj.faces, process=False))
+    scaled = load_object(trimesh.Trimesh(s * obj.vertices, obj.faces, process=False))
+    here, there, bigger = (
+        closest_points(obj, points),
+        closest_points(moved, points @ R.T + t),
+        closest_points(scaled, s * points),
+    )
+    np.testing.assert_allclose(there.distances, here.distances, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(there.pseudo_normals, here.pseudo_normals @ R.T, atol=1e-9)
+    np.testing.assert_array_equal(there.outside, here.outside)
+    np.testing.assert_allclose(bigger.distances, s * here.distances, rtol=1e-9, atol=1e-14)
