@@ -305,6 +305,35 @@ def test_python_m_egws_quality_with_every_normal_flipped_exits_2_without_traceba
     assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
 
 
+def demo_pinch() -> tuple[Contact, ...]:
+    """The shipped pinch on the paper's box (egws demo): Q = 0.09886 N."""
+    from egws.io import DEMO_CONTACTS, read_contacts
+
+    return tuple(read_contacts(DEMO_CONTACTS))
+
+
+def test_the_issues_demo_cases_through_grasp_quality():
+    """As tried in the issue: every normal negated (gave the same Q), one contact 1 m away (gave 0.154 N)."""
+    from egws import grasp_quality
+
+    box, demo = load_object(object_path("box")), demo_pinch()
+    assert grasp_quality(box, demo).q == pytest.approx(0.09886, abs=1e-5)
+    with pytest.raises(InvalidContact, match=r"^contact 0: normal \(1, 0, 0\) points out .* contacts 1, 2 point out"):
+        grasp_quality(box, [replace(c, normal=-c.normal) for c in demo])
+    far = (replace(demo[0], position=demo[0].position + [1.0, 0.0, 0.0]),) + demo[1:]
+    with pytest.raises(InvalidContact, match=r"^contact 0 at \(1.03, 0.015, 0.01\) m is 1 m outside"):
+        grasp_quality(box, far)
+
+
+def test_the_issues_box_in_millimetres_through_egws_quality(tmp_path, capsys):
+    """As tried in the issue: the box written in millimetres, the demo's contacts in metres (gave Q = 0.0003 N)."""
+    box = load_object(object_path("box"))
+    in_mm = load_object(trimesh.Trimesh(box.vertices * 1000.0, box.faces, process=False))
+    status, err = _run_cli(tmp_path, capsys, in_mm, demo_pinch())
+    assert status == 2 and err.count("\n") == 1
+    assert "the object looks like it is in millimetres and the contacts in metres" in err
+
+
 # --------------------------------------------------------------------- Q = 0 has no weakest spot; friction
 
 
