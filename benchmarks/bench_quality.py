@@ -1,6 +1,8 @@
-"""Benchmark of the ray-shooting backends on the paper's 1200-facet box with a three-contact pinch.
+"""Benchmark of the ray-shooting backends on the paper's 1200-facet box with a three-contact pinch, and of pruning.
 
-Prints medians per backend and the ratio of the per-ray LP to the hull pass; asserts nothing about time.
+Prints medians per backend and the ratio of the per-ray LP to the hull pass; then the hull method with
+``prune=False`` and ``prune=True`` (after the first call, which computes the cached TWS hull) on the box, and
+``prune=True`` on a 5120-facet icosphere (where pruning is skipped, with a note); asserts nothing about time.
 The paper's Table 1 reports 0.198 s for the measure on this box; Dex-Net's ferrari_canny_L1 takes about 200 ms
 for one epsilon of a grasp like this one on this machine (figure quoted from the issue, not measured here).
 
@@ -13,6 +15,9 @@ import argparse
 import json
 import statistics
 import time
+
+import numpy as np
+import trimesh
 
 import egws
 from egws.cli import DEMO_CONTACTS
@@ -55,6 +60,43 @@ def main() -> None:
         lp, hull = rows[gws, "lp"][0], rows[gws, "hull"][0]
         print(f"  ratio lp / hull ({gws}): {lp / hull:.0f}x")
     print("  targets: hull <= 3 ms (l1), lp / hull >= 300x, conic <= 1 s; paper Table 1: 198 ms")
+    prune_section(box, contacts, args.repeats)
+
+
+def prune_section(box: egws.ObjectModel, contacts: list[egws.Contact], repeats: int) -> None:
+    """Hull Q with and without pruning; the pruned facet set is cached on the object after the first call."""
+    print("prune (hull, l1, metrics on):")
+    fresh = egws.load_object(object_path("box"))
+    start = time.perf_counter()
+    egws.grasp_quality(fresh, contacts, prune=True)
+    print(f"  box first call prune=True (computes the TWS hull): {1e3 * (time.perf_counter() - start):.2f} ms")
+    off, full = median_time(lambda: egws.grasp_quality(box, contacts, prune=False), repeats)
+    egws.grasp_quality(box, contacts, prune=True)  # the first call fills the cache
+    on, pruned = median_time(lambda: egws.grasp_quality(box, contacts, prune=True), repeats)
+    kept = int(np.count_nonzero(~np.isnan(pruned.facet_forces)))
+    print(f"  box {box.facet_count} facets prune=False: median {1e3 * off:.2f} ms  Q = {full.q:.6f} N")
+    print(
+        f"  box {box.facet_count} facets prune=True : median {1e3 * on:.2f} ms  Q = {pruned.q:.6f} N  "
+        f"({kept} facets evaluated)  ratio True/False {on / off:.2f}"
+    )
+    radius = 0.05
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=radius)
+    angles = 2.0 * np.pi * np.arange(3) / 3.0
+    around = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(3)])
+    tripod = [egws.Contact(radius * e, -e, 0.5, 1.0) for e in around]  # three fingers at 120 degrees
+    for prune in (False, True):
+        times = []
+        for _ in range(5):  # a fresh object each time: no cache to lean on
+            obj = egws.load_object(sphere)
+            start = time.perf_counter()
+            result = egws.grasp_quality(obj, tripod, prune=prune)
+            times.append(time.perf_counter() - start)
+        note = f"  [{result.notes[0][:58]}...]" if result.notes else ""
+        print(
+            f"  icosphere {obj.facet_count} facets prune={prune!s:5s} (fresh object): median "
+            f"{1e3 * statistics.median(times):.2f} ms  Q = {result.q:.6f} N{note}"
+        )
+    print("  targets: box prune=True <= prune=False after the first call; icosphere prune=True < 50 ms")
 
 
 if __name__ == "__main__":
