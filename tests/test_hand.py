@@ -537,6 +537,8 @@ def test_registry_and_torque_defaults(tmp_path: Path) -> None:
     np.testing.assert_array_equal(allegro.tau_max, 15.0)
     assert allegro.palm_frame == ALLEGRO_RIGHT_GRASP_FRAME and "power" in allegro.preshape_names
     np.testing.assert_array_equal(load_hand("allegro", 0.5).tau_max, 0.5)
+    for name, spec in HANDS.items():
+        assert spec.name == name and load_hand(name).preshape_names == spec.preshape_names
     two = load_hand("barrett", tip_frames=["f1_tip", "f2_tip"])
     assert [f.name for f in two.fingers] == ["f1", "f2"] and two.preshape_names == barrett.preshape_names
     with pytest.raises(InvalidInput, match="unknown hand 'shadow'; valid names: barrett, allegro"):

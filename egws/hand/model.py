@@ -96,31 +96,35 @@ class Hand(CachedKinematics):
         path: str | Path,
         torque_limits: TorqueLimits = None,
         *,
+        tip_frames: Iterable[str] | None = None,
+        palm_frame: str | None = None,
         package_dirs: str | Path | Iterable[str | Path] | None = None,
-        **options: Any,
+        name: str | None = None,
+        preshapes: Mapping[str, PreshapeFactory] | None = None,
     ) -> Hand:
         """Load a hand from a URDF file (kinematics and collision geometry, :func:`~egws.hand.urdf.load_urdf`).
 
-        Parameters
-        ----------
-        path
-            The URDF file.
-        torque_limits
-            As in :class:`Hand`.
-        package_dirs
-            Directories where ``package://`` URIs are resolved; default: example-robot-data's when installed.
-        **options
-            ``tip_frames``, ``palm_frame``, ``name``, ``preshapes``, as in :class:`Hand`.
+        ``package_dirs`` are where ``package://`` URIs resolve (default: example-robot-data's when installed);
+        the other arguments are those of :class:`Hand`.
 
         Raises
         ------
         InvalidHand
-            ``URDF file not found: PATH``, an unreadable file or geometry, or as :class:`Hand`.
+            ``URDF file not found: PATH``, an unreadable file or geometry (one line), or as :class:`Hand`.
         LinkNotFound
             As :class:`Hand`.
         """
         model, geometry = load_urdf(path, package_dirs)
-        return cls(model, geometry, torque_limits, urdf_path=path, **options)
+        return cls(
+            model,
+            geometry,
+            torque_limits,
+            tip_frames=tip_frames,
+            palm_frame=palm_frame,
+            urdf_path=path,
+            name=name,
+            preshapes=preshapes,
+        )
 
     def _rebuilt(self, torque_limits: TorqueLimits, palm_frame: str, tip_frames: Iterable[str]) -> Hand:
         """A new hand on the same model, geometry, name and preshapes."""

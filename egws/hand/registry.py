@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from ..exceptions import EgwsWarning, InvalidInput
-from .allegro import allegro_grasp_hand
-from .barrett import BARRETT_TORQUE_LIMIT, barrett_hand
+from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand
+from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand
 from .fingers import DEFAULT_PALM
 from .model import Hand
+from .preshape import FLEXION, PreshapeFactory
 from .torque import TorqueLimits
 from .urdf import urdf_file
 
@@ -39,21 +40,37 @@ class HandSpec:
         One line for ``--help``.
     default_torque_limit
         Torque limit [N*m] used on every joint unless told otherwise, or None to keep the URDF's limits.
+    preshapes
+        The named preshapes the loaded hand has besides ``"flexion"`` (the ``preshapes`` of :class:`Hand`).
     """
 
     name: str
     load: Callable[..., Hand]
     description: str
     default_torque_limit: float | None = None
+    preshapes: Mapping[str, PreshapeFactory] = field(default_factory=dict)
+
+    @property
+    def preshape_names(self) -> tuple[str, ...]:
+        """The loaded hand's :attr:`Hand.preshape_names`, known without loading it (for ``--help``)."""
+        return (*self.preshapes, *(() if FLEXION in self.preshapes else (FLEXION,)))
 
 
 #: Shipped hands by name.  A new hand adds its module (``egws/hand/<name>.py``) and one entry here.
 HANDS: dict[str, HandSpec] = {
     "barrett": HandSpec(
-        "barrett", barrett_hand, "Barrett BH8 (8 joints, 3 fingers), the paper's hand", BARRETT_TORQUE_LIMIT
+        "barrett",
+        barrett_hand,
+        "Barrett BH8 (8 joints, 3 fingers), the paper's hand",
+        BARRETT_TORQUE_LIMIT,
+        BARRETT_PRESHAPES,
     ),
     "allegro": HandSpec(
-        "allegro", allegro_grasp_hand, "right Allegro hand of example-robot-data (16 joints, 4 fingers)", None
+        "allegro",
+        allegro_grasp_hand,
+        "right Allegro hand of example-robot-data (16 joints, 4 fingers)",
+        None,
+        ALLEGRO_PRESHAPES,
     ),
 }
 
