@@ -1,8 +1,9 @@
-"""The one adapter between egws and its optimiser: cvxpy problems solved by Clarabel."""
+"""The one adapter between egws and its optimiser: cvxpy problems or standard-form cone programs, by Clarabel."""
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
+from typing import Any
 
 import cvxpy as cp
 
@@ -62,3 +63,79 @@ def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL, 
     if status not in accept:
         raise failed(status)
     return status
+
+
+#: Clarabel cone constructors by the names :func:`solve_standard_form` accepts.
+CONES: dict[str, str] = {"zero": "ZeroConeT", "nonneg": "NonnegativeConeT", "soc": "SecondOrderConeT"}
+
+
+def solve_standard_form(
+    q: Any,
+    A: Any,
+    b: Any,
+    cones: Sequence[tuple[str, int]],
+    *,
+    name: str,
+    backend: str | None = None,
+) -> tuple[Any, Any]:
+    r"""Solve a conic program in Clarabel's standard form directly (no modelling layer), a linear objective.
+
+    .. math:: \min_x q^T x \quad\text{s.t.}\quad A x + z = b,\quad z \in \mathcal{K}_1 \times \dots \times \mathcal{K}_m
+
+    Parameters
+    ----------
+    q
+        Objective, shape (n,).
+    A
+        Constraint matrix, shape (m, n), dense or scipy sparse.
+    b
+        Right-hand side, shape (m,).
+    cones
+        ``(kind, size)`` pairs in row order, ``kind`` a key of :data:`CONES` (``"zero"``, ``"nonneg"``, ``"soc"``).
+    name, backend
+        What the problem is and which backend built it, for :class:`~egws.exceptions.SolverFailed`.
+
+    Returns
+    -------
+    x, z
+        Primal solution, shape (n,), and the dual of the constraints, shape (m,).
+
+    Raises
+    ------
+    SolverFailed
+        Clarabel raised or did not report ``Solved`` (status, backend and size carried).
+    """
+    import clarabel
+    import numpy as np
+    import scipy.sparse as sp
+
+    A_csc = sp.csc_matrix(A)
+    m, n = A_csc.shape
+
+    def failed(status: str, detail: str = "") -> SolverFailed:
+        return SolverFailed(name, status, detail, backend=backend, variables=int(n), constraints=int(m))
+
+    unknown = sorted({kind for kind, _ in cones} - set(CONES))
+    if unknown:
+        raise failed("invalid_data", f"unknown cone kinds {unknown}; known: {', '.join(CONES)}")
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    for key, value in CLARABEL_SETTINGS.items():
+        setattr(settings, key, value)
+    clarabel_cones = [getattr(clarabel, CONES[kind])(int(dim)) for kind, dim in cones]
+    try:
+        solver = clarabel.DefaultSolver(
+            sp.csc_matrix((n, n)),
+            np.asarray(q, dtype=float),
+            A_csc,
+            np.asarray(b, dtype=float),
+            clarabel_cones,
+            settings,
+        )
+        solution = solver.solve()
+    except Exception as exn:  # Clarabel raises plain exceptions (PanicException, ValueError) on bad data
+        raise failed("solver_error", str(exn)) from exn
+    status = str(solution.status)
+    if status != "Solved":
+        raise failed(status)
+    return np.asarray(solution.x, dtype=float), np.asarray(solution.z, dtype=float)

@@ -670,3 +670,31 @@ def test_prune_is_cached_on_the_object_and_skipped_on_a_sphere() -> None:
     assert prune_facets(obj, obj.center_of_mass) is first  # cached on the object, keyed by the reference point
     assert prune_facets(obj, obj.center_of_mass + 0.001) is not first
     assert first.note is None and 0 < len(first.rows) < obj.facet_count
+
+
+def test_conic_without_metrics_builds_no_pyramid_hull(box, random_grasps) -> None:
+    """The exact-cone closure test decides force closure; the l1 pyramid hull is left unbuilt unless the metrics
+    ask for it (or the exact test fails and the reason needs it)."""
+    fast = grasp_quality(box, random_grasps[1], method="conic", metrics=False)
+    assert fast.force_closure and "closure_polytope" not in vars(fast.space) and "polytope" not in vars(fast.space)
+    full = grasp_quality(box, random_grasps[1], method="conic")
+    assert "closure_polytope" in vars(full.space) and full.q == fast.q
+
+
+def test_standard_form_adapter_solves_and_reports_failures() -> None:
+    """min -x1 - x2 s.t. x <= 1 (nonneg slack) and ||(x1, x2)|| <= sqrt(2) (second-order cone): x = (1, 1). Asking
+    x1 <= -1 and -x1 <= -1 at once is infeasible: a SolverFailed with the backend and the size, never Clarabel's."""
+    from egws import SolverFailed
+    from egws.solvers import solve_standard_form
+
+    A = np.vstack([np.eye(2), [[0.0, 0.0]], -np.eye(2)])  # rows: x <= 1; soc: (sqrt2, x1, x2)
+    b = np.array([1.0, 1.0, math.sqrt(2.0), 0.0, 0.0])
+    x, z = solve_standard_form(np.array([-1.0, -1.0]), A, b, [("nonneg", 2), ("soc", 3)], name="test LP")
+    np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-7)
+    assert z.shape == (5,)
+    with pytest.raises(SolverFailed) as info:
+        solve_standard_form(
+            np.zeros(1), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]), [("nonneg", 2)], name="p", backend="b"
+        )
+    assert (info.value.backend, info.value.variables, info.value.constraints) == ("b", 1, 2)
+    assert "infeasible" in info.value.status.lower()
