@@ -41,6 +41,7 @@ _EXPORTS: dict[str, str] = {
     "Hand": "egws.hand",
     "allegro_right_hand": "egws.hand",
     "barrett_hand": "egws.hand",
+    "panda_hand": "egws.hand.panda",
     "ObjectModel": "egws.mesh",
     "load_object": "egws.mesh",
     "DegenerateHull": "egws.polytope",

@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "render": "egws.cli.evaluate:RENDER",
     "reproduce": "egws.cli.reproduce",
     "simulate": "egws.cli.simulate",
+    "view": "egws.cli.view",
     "plan": "egws.cli.plan",
     "dataset": "egws.cli.dataset",
 }

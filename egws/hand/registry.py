@@ -13,6 +13,7 @@ from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand
 from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand
 from .fingers import DEFAULT_PALM
 from .model import Hand
+from .panda import PANDA_PRESHAPES, panda_hand
 from .preshape import FLEXION, PreshapeFactory
 from .torque import TorqueLimits
 from .urdf import urdf_file
@@ -71,6 +72,9 @@ HANDS: dict[str, HandSpec] = {
         "right Allegro hand of example-robot-data (16 joints, 4 fingers)",
         None,
         ALLEGRO_PRESHAPES,
+    ),
+    "panda": HandSpec(
+        "panda", panda_hand, "Franka Panda hand of example-robot-data (2 prismatic jaws, 100 N)", None, PANDA_PRESHAPES
     ),
 }
 

@@ -1,0 +1,158 @@
+"""The 3D viewer: the view of a grasp (colours, weakest push, numbers) and the page as headless Chromium renders it."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from egws import GraspAnalyzer
+from egws.analyzer import GraspQuality
+from egws.hand import Hand
+from egws.objects import object_path
+from egws.viewer.browser import find_chromium
+from egws.viewer.scene import NAN_RGB, WEAK_RGB, ColorScale, build_view, facet_colors
+
+
+@pytest.fixture(scope="module")
+def pinch(barrett: Hand) -> tuple[GraspAnalyzer, GraspQuality]:
+    """The Barrett pinch of the box from above (force closure, 3 contacts)."""
+    analyzer = GraspAnalyzer(barrett.with_torque_limits(1.0), object_path("box"), friction=0.5)
+    pose = analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), np.pi / 2)
+    evaluation = analyzer.evaluate(analyzer.close("pinch", pose))
+    assert evaluation.force_closure and len(evaluation.contacts) == 3
+    return analyzer, evaluation
+
+
+def _port_is_free(port: int) -> bool:
+    """Nothing listens on the port: a connection is refused and a new server can bind it (closed connections of
+    the old one may linger in TIME_WAIT, which SO_REUSEADDR allows, as every server sets it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as client:
+        if client.connect_ex(("127.0.0.1", port)) == 0:
+            return False
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def test_facet_colors_nan_grey_inf_on_top_weak_red() -> None:
+    """nan -> grey, inf -> the top of the scale (which only finite values set), weak facets red."""
+    forces = np.array([1.0, 2.0, 3.0, np.nan, np.inf])
+    colors, scale = facet_colors(forces, weak=(0,))
+    assert scale == ColorScale(1.0, 3.0, False)
+    np.testing.assert_allclose(colors[3], NAN_RGB)
+    np.testing.assert_allclose(colors[4], colors[2])  # inf shown as the largest finite value
+    np.testing.assert_allclose(colors[0], WEAK_RGB)
+    assert not np.allclose(colors[1], colors[2])
+
+
+def test_color_scale_is_logarithmic_beyond_two_decades() -> None:
+    """Forces from 0.01 to 10 N (three decades): log scale, 1 N (geometric middle's neighbour) at 2/3."""
+    scale = ColorScale.of(np.array([0.01, 1.0, 10.0]))
+    assert scale is not None and scale.log
+    assert scale.position(np.array([1.0]))[0] == pytest.approx(2.0 / 3.0)
+    assert scale.ticks(3) == pytest.approx((0.01, np.sqrt(0.1), 10.0))
+    assert ColorScale.of(np.full(4, np.nan)) is None
+    linear = ColorScale.of(np.array([1.0, 50.0]))
+    assert linear is not None and not linear.log
+
+
+def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:
+    analyzer, evaluation = pinch
+    view = build_view(evaluation, analyzer)
+    facets = analyzer.object.facet_count
+    assert view.vertices.shape == (3 * facets, 3) and view.colors.shape == (3 * facets, 3)
+    assert view.weakest is not None and view.weakest.facet == evaluation.quality.weakest_facet
+    assert view.weakest.force == pytest.approx(evaluation.q)
+    np.testing.assert_allclose(view.weakest.tip, evaluation.quality.weakest_point)
+    push = view.weakest.tip - view.weakest.tail
+    np.testing.assert_allclose(
+        push / np.linalg.norm(push),
+        evaluation.quality.direction[:3] / np.linalg.norm(evaluation.quality.direction[:3]),
+        atol=1e-12,
+    )
+    assert len(view.cones) == 3 and all(c.faces.shape == (24, 3) for c in view.cones)
+    for cone, contact in zip(view.cones, evaluation.contacts, strict=True):
+        np.testing.assert_allclose(cone.vertices[0], contact.position)  # apex on the contact
+        assert np.all((cone.vertices[1:] - contact.position) @ contact.normal < 0.0)  # opening outward
+    assert view.hand_geometry == "visual" and len(view.hand) == len(analyzer.hand.geometry.geometryObjects)
+    numbers = dict(view.numbers)
+    assert numbers["Q"] == f"{evaluation.q:.4g} N"
+    assert numbers["allowable mass"].endswith("kg (gravity -z)")
+    assert numbers["force model"].startswith("paper")
+
+
+def test_view_without_force_closure_has_no_weakest_push(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:
+    """Q = 0 (not force closure): no weakest facet drawn, no red facet, and the panel says why."""
+    analyzer, evaluation = pinch
+    quality = dataclasses.replace(
+        evaluation.quality, q=0.0, force_closure=False, reason="not force closure: the origin is on the hull"
+    )
+    view = build_view(dataclasses.replace(evaluation, quality=quality), analyzer)
+    assert view.weakest is None
+    assert not np.any(np.all(np.isclose(view.colors, WEAK_RGB), axis=1))
+    assert dict(view.numbers)["force closure"] == "no: not force closure: the origin is on the hull"
+
+
+def test_import_does_not_load_viser() -> None:
+    code = "import egws.viewer, egws.cli.view, sys; assert 'viser' not in sys.modules, 'viser imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_missing_viser_is_one_line(pinch: tuple[GraspAnalyzer, GraspQuality], monkeypatch: pytest.MonkeyPatch) -> None:
+    from egws.cli import main
+    from egws.viewer import show
+    from egws.viewer.server import ViewerUnavailable
+
+    monkeypatch.setitem(sys.modules, "viser", None)  # import viser raises ImportError
+    with pytest.raises(ViewerUnavailable, match=r"^the 3D viewer needs viser: pip install viser$"):
+        show(pinch[1], pinch[0], block=False)
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    assert main(["view", "--object", "box", "--grasp", "pinch"]) == 1  # an EgwsError that is not bad input
+    assert err.getvalue().count("\n") == 1 and "pip install viser" in err.getvalue()
+
+
+def test_page_renders_the_scene_and_server_stops(
+    pinch: tuple[GraspAnalyzer, GraspQuality], tmp_path: pytest.TempPathFactory
+) -> None:
+    """Headless Chromium loads the page; the picture shows the colour-mapped object and the red weakest push."""
+    if find_chromium() is None:
+        pytest.skip("headless Chromium is not installed (apt-get install chromium); the page cannot be rendered")
+    pytest.importorskip("PIL")
+    from PIL import Image
+
+    from egws.viewer import show
+    from egws.viewer.browser import distinct_colors, screenshot
+
+    analyzer, evaluation = pinch
+    other = dataclasses.replace(evaluation, quality=dataclasses.replace(evaluation.quality, q=0.0, force_closure=False))
+    server = show([evaluation, other], analyzer, labels=["pinch", "pinch, Q = 0"], port=0, block=False)
+    port = server.port
+    try:
+        assert server.url == f"http://127.0.0.1:{port}/"
+        with pytest.raises(Exception, match="candidate index"):
+            server.select(2)
+        server.select(1)
+        server.select(0)
+        assert server.index == 0
+        png = screenshot(server.url, tmp_path / "viewer.png", size=(960, 640), settle=1.0).read_bytes()  # type: ignore[operator]
+    finally:
+        server.stop()
+    assert _port_is_free(port), f"port {port} still bound after stop()"
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    assert image.shape == (640, 960, 3)
+    assert distinct_colors(png) >= 200, "the page looks like a blank canvas"
+    saturated = image.max(axis=2) - image.min(axis=2) > 60  # colour-mapped facets (grey hand, white page: not)
+    red = (image[..., 0] > 170) & (image[..., 1] < 70) & (image[..., 2] < 70)  # the weakest push
+    assert saturated.sum() > 2000, f"only {saturated.sum()} coloured pixels: the object was not drawn"
+    assert red.sum() > 30, f"only {red.sum()} red pixels: the weakest push was not drawn"
