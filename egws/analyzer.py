@@ -153,16 +153,17 @@ class GraspAnalyzer:
             offset, or a preshape that does not fit the hand.
         """
         start = time.perf_counter()
-        if (pose is None) == (approach is None):
-            given = "both" if pose is not None else "neither"
-            raise InvalidInput(f"grasp() needs exactly one of pose and approach, got {given}")
+        if pose is not None and approach is not None:
+            raise InvalidInput("grasp() needs exactly one of pose and approach, got both")
         if approach is not None:
-            pose = self._scene.approach_pose(preshape, approach, roll, offset)
+            palm = self._scene.approach_pose(preshape, approach, roll, offset)
+        elif pose is None:
+            raise InvalidInput("grasp() needs exactly one of pose and approach, got neither")
         elif roll != 0.0:
             raise InvalidInput(f"roll applies to an approach direction, not to a given pose (got roll={roll!r})")
         else:
-            pose = shifted(check_pose(pose), offset)
-        grasp = self._scene.close(preshape, pose)
+            palm = shifted(check_pose(pose), offset)
+        grasp = self._scene.close(preshape, palm)
         closing = time.perf_counter() - start
         result = self.evaluate(grasp)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}

@@ -8,21 +8,22 @@ and inward normal :math:`n`, the largest normal force the joint torque box allow
     f_{c,\max} = \max_{\tau_{\min} \le \tau \le \tau_{\max}} c \cdot \tau
     = \sum_j \max(c_j \tau_{\min,j},\ c_j \tau_{\max,j}), \qquad c = J^T (J J^T)^+ n,
 
-in closed form (``bounds="closed_form"``, about 0.02 ms) or as the cvxpy LP of the paper's eq. (4)
-(``bounds="lp"``, the reference, about 1 ms); the two agree to 1e-7.
+in closed form for every contact of a grasp at once (``bounds="closed_form"``, :func:`closed_form_bounds`, well
+under 0.2 ms per grasp) or as one cvxpy LP of the paper's eq. (4) per contact (``bounds="lp"``, the reference,
+about 1 ms each); the two agree to 1e-7.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .arrays import FloatArray, frozen
-from .bounds import ContactKinematics, ForceBoundLP, contact_kinematics, max_normal_force
+from .bounds import ContactKinematics, ForceBoundLP, contact_kinematics
 from .closing.grasp import Grasp, ValueResult
 from .contacts import Contact
 from .gws import ForceLimits
@@ -37,17 +38,69 @@ __all__ = [
     "ForceBound",
     "GraspQuality",
     "bound_contacts",
+    "closed_form_bounds",
+    "lp_bounds",
     "no_contact_result",
 ]
 
-#: :math:`f_{c,\max}(J, n, \tau_{\min}, \tau_{\max})` [N] of one contact.
-ForceBound = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], float]
+#: :math:`f_{c,\max}` [N] of k contacts, shape (k,), from their Jacobians (3, n_i), inward normals (k, 3) in the
+#: Jacobians' frame and torque limits (n_i,) of their fingers' joints [N*m].
+ForceBound = Callable[[Sequence[FloatArray], FloatArray, Sequence[FloatArray], Sequence[FloatArray]], FloatArray]
 
 
-#: How the analyzer bounds each contact's normal force: a name -> a maker of the bound function.
+def closed_form_bounds(
+    jacobians: Sequence[FloatArray], normals: FloatArray, lower: Sequence[FloatArray], upper: Sequence[FloatArray]
+) -> FloatArray:
+    r"""Eq. (4) in closed form for k contacts at once (:func:`egws.bounds.max_normal_force`, batched), shape (k,).
+
+    The Jacobians are padded with zero columns to the widest finger, :math:`J_i \in \mathbb{R}^{3 	imes m}`: a
+    zero column adds nothing to :math:`J_i J_i^T` and has gain :math:`c_{ij} = 0`, so it adds nothing to
+
+    .. math:: f_{c,\max,i} = \sum_j \max(c_{ij} \tau_{\min,ij},\ c_{ij} \tau_{\max,ij}),
+        \qquad c_i = J_i^T (J_i J_i^T)^+ n_i,
+
+    and the k pseudo-inverses are one stacked call.
+
+    Parameters
+    ----------
+    jacobians
+        Contact Jacobians, shape (3, n_i) each [m/rad], n_i >= 1.
+    normals
+        Inward unit normals in the Jacobians' frame, shape (k, 3).
+    lower, upper
+        Torque limits of each contact's finger joints [N*m], shape (n_i,) each.
+    """
+    k = len(jacobians)
+    width = max((int(np.shape(J)[1]) for J in jacobians), default=0)
+    if k == 0 or width == 0:
+        return np.zeros(k)
+    J = np.zeros((k, 3, width))
+    lo, hi = np.zeros((k, width)), np.zeros((k, width))
+    for i, (Ji, li, ui) in enumerate(zip(jacobians, lower, upper, strict=True)):
+        n_i = int(np.shape(Ji)[1])
+        J[i, :, :n_i], lo[i, :n_i], hi[i, :n_i] = Ji, li, ui
+    y = np.einsum("kab,kb->ka", np.linalg.pinv(J @ J.transpose(0, 2, 1)), np.asarray(normals, dtype=float))
+    c = np.einsum("kaj,ka->kj", J, y)
+    out: FloatArray = np.maximum(c * lo, c * hi).sum(axis=1)
+    return out
+
+
+def lp_bounds() -> ForceBound:
+    """The reference: one cvxpy LP of eq. (4) per contact (:class:`egws.bounds.ForceBoundLP`, compiled once)."""
+    lp = ForceBoundLP()
+
+    def bounds(
+        jacobians: Sequence[FloatArray], normals: FloatArray, lower: Sequence[FloatArray], upper: Sequence[FloatArray]
+    ) -> FloatArray:
+        return np.array([lp.max_normal_force(*args) for args in zip(jacobians, normals, lower, upper, strict=True)])
+
+    return bounds
+
+
+#: How the analyzer bounds the contacts' normal forces: a name -> a maker of the bound function.
 FORCE_BOUNDS: dict[str, Callable[[], ForceBound]] = {
-    "closed_form": lambda: max_normal_force,
-    "lp": lambda: ForceBoundLP().max_normal_force,
+    "closed_form": lambda: closed_form_bounds,
+    "lp": lp_bounds,
 }
 
 
@@ -170,31 +223,35 @@ def bound_contacts(
     rotation = np.asarray(grasp.base_pose)[:3, :3]
     tick = time.perf_counter()
     state.update(grasp.q)
-    out.jacobians += time.perf_counter() - tick
+    rows = []  # (raw contact, contact, kinematics, finger) per contact
     for raw in grasp.contacts:
         contact = Contact(raw.position, raw.normal, friction, 1.0, link=raw.link)
-        tick = time.perf_counter()
         J = state.contact_jacobian(raw.link, grasp.hand_point(raw))
         finger = hand.finger_of(raw.link)
-        columns = () if finger is None else finger.v_indices
-        kin = contact_kinematics(J, contact, rotation, columns)
-        tock = time.perf_counter()
-        if finger is None:  # the palm, or a link rigidly attached to it
-            f_max = palm_max_force
-        else:
-            idx = list(columns)
-            f_max = bound(J, kin.normal, hand.tau_min[idx], hand.tau_max[idx])
-        out.bounds += time.perf_counter() - tock
-        out.jacobians += tock - tick
-        if f_max <= TOL.min_force:
-            out.left_out.append(
-                f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {f_max:.3g} N)"
-            )
+        rows.append(
+            (raw, contact, contact_kinematics(J, contact, rotation, () if finger is None else finger.v_indices), finger)
+        )
+    tock = time.perf_counter()
+    pushing = [i for i, row in enumerate(rows) if row[3] is not None]  # the palm's bound is structural
+    f_max = np.full(len(rows), float(palm_max_force))
+    if pushing:
+        kins = [rows[i][2] for i in pushing]
+        idx = [list(k.v_indices) for k in kins]
+        f_max[pushing] = bound(
+            [k.jacobian for k in kins],
+            np.array([k.normal for k in kins]),
+            [hand.tau_min[j] for j in idx],
+            [hand.tau_max[j] for j in idx],
+        )
+    out.jacobians, out.bounds = tock - tick, time.perf_counter() - tock
+    for (raw, contact, kin, finger), f in zip(rows, f_max.tolist(), strict=True):
+        if f <= TOL.min_force:
+            out.left_out.append(f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {f:.3g} N)")
             continue
         out.kinematics.append(kin)
         owner = None if finger is None else finger.name
         out.contacts.append(
-            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f_max, owner, friction)
+            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f, owner, friction)
         )
     return out
 

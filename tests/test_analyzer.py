@@ -219,6 +219,7 @@ def test_rigid_motion_of_object_and_hand_leaves_bounds_and_q_unchanged(hand, cup
     rotation = trimesh.transformations.rotation_matrix(0.7, [0.3, -0.5, 0.8])
     rotation[:3, 3] = [0.05, -0.02, 0.11]
     mesh = trimesh.load(str(object_path("cup")), force="mesh", process=False)
+    assert isinstance(mesh, trimesh.Trimesh)
     moved = mesh.copy()
     moved.apply_transform(rotation)
     # exact cones: the pyramid's orientation follows the coordinate axes, so the hull's Q moves by about 1 % here
@@ -337,3 +338,22 @@ def test_same_name_and_size_but_other_geometry_is_refused(hand):
     with pytest.raises(egws.InvalidInput, match=r"closed on 'mesh' \(12 facets\) \[[0-9a-f]{12}\] but"):
         large.evaluate(grasp)
     assert small.evaluate(grasp).grasp == grasp
+
+
+def test_batched_closed_form_matches_the_single_contact_bound():
+    """Fingers of 1 to 4 joints, one rank-deficient (a zero column, a rank-1 Jacobian), asymmetric torque boxes:
+    the batched, zero-padded closed form equals egws.bounds.max_normal_force contact by contact."""
+    from egws.bounds import max_normal_force
+    from egws.evaluation import closed_form_bounds
+
+    rng = np.random.default_rng(7)
+    jacobians = [0.05 * rng.normal(size=(3, n)) for n in (1, 2, 3, 4, 3)]
+    jacobians[2][:, 1] = 0.0
+    jacobians[4] = np.outer(rng.normal(size=3), rng.normal(size=3)) * 0.01
+    normals = np.array([v / np.linalg.norm(v) for v in rng.normal(size=(5, 3))])
+    lower = [-rng.uniform(0.5, 2.0, size=(J.shape[1],)) for J in jacobians]
+    upper = [rng.uniform(0.5, 2.0, size=(J.shape[1],)) for J in jacobians]
+    batched = closed_form_bounds(jacobians, normals, lower, upper)
+    single = [max_normal_force(*args) for args in zip(jacobians, normals, lower, upper, strict=True)]
+    np.testing.assert_allclose(batched, single, rtol=1e-10, atol=1e-12)
+    assert closed_form_bounds([], np.zeros((0, 3)), [], []).shape == (0,)

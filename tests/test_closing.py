@@ -103,7 +103,8 @@ def check_grasp(hand: Hand, scene: ClosingScene, grasp: Grasp, *, sample: bool =
         assert np.linalg.norm(on_facet[0] - c.position) < 1e-9
         assert float(c.normal @ obj.normals[c.facet]) == pytest.approx(-1.0, abs=1e-12)
         assert -TOL <= c.distance <= TOL
-        assert c.finger == (None if hand.finger_of(c.link) is None else hand.finger_of(c.link).name)
+        owner = hand.finger_of(c.link)
+        assert c.finger == (None if owner is None else owner.name)
     distances = coal_link_distances(hand, scene, grasp)
     assert min(distances.values()) > -TOL
     for c in grasp.contacts:
