@@ -64,6 +64,7 @@ nav:
   - Closing: closing.md
   - Objects: objects.md
   - Gravity: gravity.md
+  - Physics check: physics.md
   - Performance: performance.md
   - Limitations: limitations.md
   - Architecture: architecture.md
