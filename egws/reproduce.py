@@ -9,7 +9,6 @@ grasp is weaker, and that a pinch on marginal contact points has a Q orders of m
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -180,8 +179,8 @@ class CaseResult:
 
     @property
     def time_s(self) -> float:
-        """Closing, Jacobians, force bounds and Q [s]."""
-        return self.closing_time + self.evaluation.timings["total"]
+        """Closing (with the search of the approach pose), Jacobians, force bounds and Q [s]."""
+        return self.evaluation.timings["total"]
 
     def to_dict(self) -> dict[str, Any]:
         """The row of ``egws reproduce --json``."""
@@ -206,9 +205,7 @@ class CaseResult:
 
 def case_pose(analyzer: GraspAnalyzer, case: Case) -> np.ndarray:
     """Palm pose of a case: slid along its approach until the hand touches, then shifted by its offset."""
-    pose = np.array(analyzer.scene.approach_pose(case.grasp, case.approach, case.roll))
-    pose[:3, 3] += case.offset
-    return pose
+    return np.array(analyzer.scene.approach_pose(case.grasp, case.approach, case.roll, case.offset))
 
 
 def run_cases(
@@ -232,12 +229,10 @@ def run_cases(
             progress(case)
         if case.object not in analyzers:
             analyzers[case.object] = GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
-        analyzer = analyzers[case.object]
-        pose = case_pose(analyzer, case)
-        start = time.perf_counter()
-        grasp = analyzer.close(case.grasp, pose)
-        closing = time.perf_counter() - start
-        yield CaseResult(case, grasp, analyzer.evaluate(grasp), closing)
+        evaluation = analyzers[case.object].grasp(
+            case.grasp, approach=case.approach, roll=case.roll, offset=case.offset
+        )
+        yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"])
 
 
 def reproduce_table(results: Sequence[CaseResult]) -> str:

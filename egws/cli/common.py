@@ -152,6 +152,24 @@ def read_pose(text: str) -> np.ndarray:
     return np.array(numbers(text, 16, "--pose")).reshape(4, 4)
 
 
+def palm_placement(args: argparse.Namespace) -> dict[str, Any]:
+    """Where the palm starts, from ``--pose`` or ``--approach``/``--roll``, and ``--offset``.
+
+    Returns
+    -------
+    dict
+        The keyword arguments of :meth:`egws.analyzer.GraspAnalyzer.grasp` after the preshape: ``pose`` (4, 4),
+        or ``approach`` (3,) and ``roll`` [rad]; and ``offset`` (3,) [m] or None.
+    """
+    offset = None if args.offset is None else np.array(numbers(args.offset, 3, "--offset"))
+    if args.pose is not None:
+        if args.roll != 0.0:
+            raise CliError("--roll turns the palm about --approach; it does not apply to --pose")
+        return {"pose": read_pose(args.pose), "offset": offset}
+    approach = np.array(numbers(args.approach, 3, "--approach"))
+    return {"approach": approach, "roll": float(np.radians(args.roll)), "offset": offset}
+
+
 # --- option groups --------------------------------------------------------------------------------------------
 
 

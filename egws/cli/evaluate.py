@@ -22,7 +22,7 @@ from .common import (
     load_hand,
     numbers,
     object_path,
-    read_pose,
+    palm_placement,
 )
 
 if TYPE_CHECKING:
@@ -62,8 +62,6 @@ class GraspRun:
 
 def run_grasp(args: argparse.Namespace) -> GraspRun:
     """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked)."""
-    import time
-
     from ..analyzer import GraspAnalyzer
 
     hand = load_hand(args)
@@ -77,18 +75,7 @@ def run_grasp(args: argparse.Namespace) -> GraspRun:
         method=args.method,
         force_model=args.force_model,
     )
-    if args.pose is not None:
-        pose = read_pose(args.pose)
-    else:
-        approach = numbers(args.approach, 3, "--approach")
-        pose = np.array(analyzer.scene.approach_pose(args.grasp, approach, np.radians(args.roll)))
-    if args.offset is not None:
-        pose[:3, 3] += numbers(args.offset, 3, "--offset")
-    start = time.perf_counter()
-    grasp = analyzer.close(args.grasp, pose)
-    closing = time.perf_counter() - start
-    evaluation = analyzer.evaluate(grasp)
-    evaluation.timings["closing"] = closing
+    evaluation = analyzer.grasp(args.grasp, **palm_placement(args))
     gravity = None
     if args.mass is not None or args.gravity is not None:
         direction = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
@@ -109,7 +96,7 @@ def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: di
             for c in evaluation.contacts
         ],
         left_out=list(evaluation.left_out),
-        time_s=evaluation.timings["total"] + evaluation.timings.get("closing", 0.0),
+        time_s=evaluation.timings["total"],
         timings=dict(evaluation.timings),
     )
     return out
