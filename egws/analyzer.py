@@ -28,13 +28,12 @@ from .hand import Hand, TorqueLimits
 from .mesh import MeshLike, ObjectModel, load_object
 from .quality import check_cone_edges, check_method, grasp_quality
 from .tolerances import TOL
-from .validation import check_choice
+from .validation import check_choice, positive_scalar
 
 __all__ = ["FORCE_MODELS", "MIN_FORCE", "EvaluatedContact", "GraspAnalyzer", "GraspQuality", "grasp_wrench_space"]
 
 ForceModel = Literal["paper", "coupled"]
 FORCE_MODELS: tuple[str, ...] = ("paper", "coupled")
-BoundMethod = Literal["closed_form", "lp"]
 
 #: A contact whose force bound is below this [N] cannot push along its normal and is left out of the GWS.
 MIN_FORCE = TOL.min_force
@@ -83,12 +82,10 @@ class GraspAnalyzer:
         palm_max_force: float = PALM_MAX_FORCE,
         bounds: str = "closed_form",
     ) -> None:
-        if force_model not in FORCE_MODELS:
-            raise InvalidInput(f"force_model must be one of {', '.join(FORCE_MODELS)}, got {force_model!r}")
+        check_choice(force_model, "force_model", FORCE_MODELS)
         if force_model == "coupled" and method != "conic":
             raise InvalidInput(f"force_model='coupled' needs method='conic', got method={method!r}")
-        if not np.isfinite(palm_max_force) or palm_max_force <= 0:
-            raise InvalidInput(f"palm_max_force must be finite and > 0 [N], got {palm_max_force!r}")
+        self.palm_max_force = positive_scalar(palm_max_force, "palm_max_force", unit="N")
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = load_object(mesh)
         self.friction = check_friction(friction)
@@ -96,7 +93,6 @@ class GraspAnalyzer:
         self.cone_edges = check_cone_edges(cone_edges)
         self.method = check_method(method)
         self.force_model = force_model
-        self.palm_max_force = float(palm_max_force)
         self.bounds = check_choice(bounds, "bounds", FORCE_BOUNDS)
         self._scene = ClosingScene(self.hand, self.object)
         self._bound = FORCE_BOUNDS[self.bounds]()
