@@ -86,12 +86,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--contacts", choices=("probe", "geometry"), default="probe")
     parser.add_argument("--squeeze-cone-fraction", type=float, default=None)
     parser.add_argument("--no-feed-forward", action="store_true")
+    parser.add_argument("--break-mm", type=float, default=None, help="break distance [mm] (default 2)")
+    parser.add_argument("--break-deg", type=float, default=None, help="break angle [deg] (default 2)")
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
     parser.add_argument("--json", default=None, help="write every load's result here")
     parser.add_argument("--plot", default=None, help="PNG of simulated against predicted forces")
     args = parser.parse_args(argv)
 
     import egws
+    from egws.objects import object_path
     from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
     from egws.simulate import FORCE_MODELS, SimSettings, plot_reports, simulate
 
@@ -99,12 +102,16 @@ def main(argv: list[str] | None = None) -> int:
     settings = SimSettings(contacts=args.contacts)
     if args.squeeze_cone_fraction is not None:
         settings = replace(settings, squeeze_cone_fraction=args.squeeze_cone_fraction)
+    if args.break_mm is not None:
+        settings = replace(settings, break_distance=1e-3 * args.break_mm)
+    if args.break_deg is not None:
+        settings = replace(settings, break_angle=np.radians(args.break_deg))
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
     cases = [c for c in CASES if c.label in CASE_LABELS and (not args.cases or c.object in args.cases)]
     reports = []
     start = time.perf_counter()
     for case in cases:
-        analyzer = egws.GraspAnalyzer(hand, egws.objects.object_path(case.object), friction=FRICTION)
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
         grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
         report = simulate(
             analyzer,
@@ -121,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
     elapsed = time.perf_counter() - start
     loads = sum(len(r.loads) for r in reports)
     print(
-        f"MuJoCo check, {args.contacts} contacts, squeeze cone fraction {settings.squeeze_cone_fraction}: "
+        f"MuJoCo check, {args.contacts} contacts, squeeze cone fraction {settings.squeeze_cone_fraction}, "
+        f"break at {1e3 * settings.break_distance:g} mm or {np.degrees(settings.break_angle):g} deg: "
         f"{len(reports)} grasps ({', '.join(r.label for r in reports)}), {loads} loads, {elapsed:.0f} s"
     )
     print()

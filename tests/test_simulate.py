@@ -13,6 +13,7 @@ import pytest
 
 import egws
 from egws.exceptions import InvalidInput
+from egws.objects import object_path
 from egws.simulate import MISSING_EXTRA, SimSettings, SimulationError
 from egws.simulate.loads import check_selection
 from egws.simulate.servo import bisect
@@ -31,7 +32,7 @@ def pinch():
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", egws.EgwsWarning)
-        analyzer = egws.GraspAnalyzer(hand, egws.objects.object_path(case.object), friction=FRICTION)
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
     grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
     predictions = Predictions(analyzer, grasp)
     statics = grasp_statics(hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
@@ -167,3 +168,29 @@ def test_cli_json_gravity_only(capsys: pytest.CaptureFixture[str]) -> None:
     assert set(row["predicted"]) == {"coupled", "paper_l1", "paper_linf"}
     assert row["simulated"]["force"] > 0.0
     assert abs(sum(data["squeeze"]["net_wrench"])) < 1e-5
+
+
+def test_cup_pieces_follow_the_surface() -> None:
+    """Every convex piece of the (non-convex) cup stays inside the wall; its facets' centroids lie on a piece.
+
+    For 40 facets, the centroid is on the boundary of some piece (largest hull-plane distance 0 within 1e-9 m) and
+    the point 0.1 mm outside the surface along the outward normal is outside every piece.
+    """
+    from scipy.spatial import ConvexHull
+
+    from egws.simulate.shapes import collision_pieces, is_convex
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        cup = egws.load_object(object_path("cup"))
+    box = egws.load_object(object_path("box"))
+    assert is_convex(box) and len(collision_pieces(box, 2e-3)) == 1
+    assert not is_convex(cup)
+    planes = [ConvexHull(p).equations for p in collision_pieces(cup, 2e-3)]
+    facets = np.random.default_rng(0).choice(np.flatnonzero(cup.valid), 40, replace=False)
+    for f in facets:
+        centre, outward = cup.centroids[f], cup.normals[f]
+        depth = [float(np.max(eq[:, :3] @ centre + eq[:, 3])) for eq in planes]
+        assert min(abs(d) for d in depth) < 1e-9
+        outside = centre + 1e-4 * outward
+        assert all(np.max(eq[:, :3] @ outside + eq[:, 3]) > 0.0 for eq in planes)
