@@ -19,6 +19,7 @@ any linear coordinates, so Q does not depend on :math:`L`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -137,11 +138,10 @@ class GraspWrenchSpace:
         Only the linf Minkowski sum can be: its vertex sums grow as :math:`(M + 1)^k` (:func:`linf_hull_sums`,
         :data:`MAX_LINF_SUMS`).
         """
-        if self.aggregation == "l1":
-            return
-        k = len(self.contacts)
-        sums = linf_hull_sums(self.edges)
+        size = HULL_SIZES[self.aggregation]
+        sums = 0 if size is None else size(self.edges)
         if sums > MAX_LINF_SUMS:
+            k = len(self.contacts)
             raise ProblemTooLarge(
                 f"gws='linf' with {k} contacts and {self.cone_edges} cone edges would build a Minkowski hull of "
                 f"{sums} vertex sums (roughly {10 * sums:.0e} to {20 * sums:.0e} facets; egws builds at most "
@@ -177,12 +177,27 @@ class GraspWrenchSpace:
             Qhull failed.
         """
         self.check_hull_size()
-        if self.aggregation == "l1":
-            return self.closure_polytope
-        pyramids = [np.vstack([np.zeros((1, 6)), e]) for e in self.edges]
-        partial = minkowski_sum(pyramids[:-1]) if len(pyramids) > 1 else np.zeros((1, 6))
-        return compute_polytope((partial[:, None, :] + pyramids[-1][None, :, :]).reshape(-1, 6))
+        return HULLS[self.aggregation](self)
 
     def scale(self, wrenches: FloatArray) -> FloatArray:
         """Torque-scaled copies of ``wrenches`` [N; N*m], shape (N, 6)."""
         return np.asarray(wrenches) * torque_scaling(self.torque_length)
+
+
+def _l1_hull(space: GraspWrenchSpace) -> Polytope:
+    """The l1 set is the hull of every edge wrench and the origin (the closure polytope)."""
+    return space.closure_polytope
+
+
+def _linf_hull(space: GraspWrenchSpace) -> Polytope:
+    r"""The linf set :math:`\bigoplus_i \mathrm{conv}(\{0\} \cup \text{edges}_i)`, reduced pairwise."""
+    pyramids = [np.vstack([np.zeros((1, 6)), e]) for e in space.edges]
+    partial = minkowski_sum(pyramids[:-1]) if len(pyramids) > 1 else np.zeros((1, 6))
+    return compute_polytope((partial[:, None, :] + pyramids[-1][None, :, :]).reshape(-1, 6))
+
+
+#: How each aggregation's linearised set is built.
+HULLS: dict[str, Callable[[GraspWrenchSpace], Polytope]] = {"l1": _l1_hull, "linf": _linf_hull}
+
+#: How each aggregation's hull size is estimated before it is built (``None``: always affordable).
+HULL_SIZES: dict[str, Callable[[FloatArray], int] | None] = {"l1": None, "linf": linf_hull_sums}

@@ -25,9 +25,10 @@ from ..solvers import problem_size, solve
 from ..tolerances import TOL
 from .base import Backend, RayProblem
 
-#: Largest number of scalar variables :math:`F (3k + 1)` of the SOCP that egws builds: cvxpy and Clarabel hold
-#: several kilobytes per variable while compiling (``std::bad_alloc`` at 1.3 million facets).
-MAX_SOCP_VARIABLES = 2_000_000
+#: Largest number of scalar variables :math:`F (3k + 1)` of the SOCP that egws builds: cvxpy and Clarabel hold about
+#: 2.5 kB per variable while compiling (measured: 120,000 variables, 13.5 s and 0.3 GB; 1.3 million facets ended in
+#: ``std::bad_alloc``), so this bound is about 1 GB and a minute.
+MAX_SOCP_VARIABLES = 400_000
 
 
 def socp_variables(facets: int, contacts: int) -> int:
