@@ -11,7 +11,6 @@ from collections.abc import Sequence
 import coal
 import numpy as np
 import pinocchio as pin
-import trimesh
 
 from ..arrays import FloatArray, frozen
 from ..hand import Hand
@@ -98,11 +97,13 @@ class ObjectCollision:
         there holds it, and the one whose outward normal is closest to the separation direction ``outward``
         (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
         """
+        from trimesh.triangles import closest_point  # imported on first use: trimesh and scipy take 0.5 s to import
+
         merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
         candidates = np.unique(
             np.concatenate([self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged])
         )
-        projected = trimesh.triangles.closest_point(self.triangles[candidates], np.tile(point, (len(candidates), 1)))
+        projected = closest_point(self.triangles[candidates], np.tile(point, (len(candidates), 1)))
         gap = np.linalg.norm(projected - point, axis=1)
         holding = gap <= gap.min() + 1e-9
         score = np.where(holding, np.asarray(self.obj.normals)[candidates] @ outward, -np.inf)
