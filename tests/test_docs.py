@@ -102,6 +102,43 @@ def test_api_reference_rewrites_rest_roles() -> None:
     assert module.to_markdown("    .. math:: p = c\n") == "    \\[\n    p = c\n    \\]\n"
 
 
+def test_readme_keeps_its_two_commands() -> None:
+    readme = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
+    assert 'python -m pip install -e ".[test]" && egws reproduce' in readme
+    assert 'python -m pip install -e ".[test]" && python -m pytest' in readme
+
+
+def _synopsis() -> str:
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    return text[text.index("## Command line") :].split("\n## ", 1)[0]
+
+
+def test_readme_synopsis_lists_every_command_and_option() -> None:
+    """Every command of the registry and every long option of each appears in the README's command-line section."""
+    import argparse
+
+    from egws.cli import COMMANDS, build_parser
+
+    synopsis = _synopsis()
+    for name in COMMANDS:
+        assert f"egws {name}" in synopsis, name
+        parser = build_parser([name])
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[name]
+        options = {s for a in sub._actions for s in a.option_strings if s.startswith("--") and s != "--help"}
+        missing = sorted(o for o in options if o not in synopsis)
+        assert not missing, f"egws {name}: {missing} not in the README's synopsis"
+
+
+def test_readme_synopsis_lists_every_preshape() -> None:
+    from egws.hand.registry import HANDS
+
+    synopsis = _synopsis()
+    for name, spec in HANDS.items():
+        hand = spec.load(spec.default_torque_limit)
+        missing = [p for p in hand.preshape_names if f"`{p}`" not in synopsis]
+        assert not missing, f"{name}: preshapes {missing} not in the README's synopsis"
+
+
 @pytest.mark.parametrize("block", _cases())
 def test_python_block_runs(block: Block, monkeypatch: pytest.MonkeyPatch) -> None:
     """Run the block as a script from the repository root, in a namespace of its own."""
