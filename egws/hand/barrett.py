@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..arrays import as_vector
 from ..exceptions import InvalidInput
+from ..validation import as_vector
 from .model import Hand
 from .preshape import FingerClosing, Preshape, PreshapeFactory
 from .torque import TorqueLimits

@@ -8,8 +8,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import as_vector, frozen
+from ..arrays import frozen
 from ..exceptions import InvalidHand, InvalidInput, LinkNotFound
+from ..validation import as_vector, finite_scalar
 
 __all__ = ["JointSpace"]
 
@@ -84,9 +85,7 @@ class JointSpace:
         q = self.neutral()
         for joint, value in values.items():
             j = self.joint_id(joint)
-            x = float(value)
-            if not math.isfinite(x):
-                raise InvalidInput(f"value of joint {joint!r} must be finite, got {x}")
+            x = finite_scalar(value, f"value of joint {joint!r}")
             i = model.idx_qs[j]
             if model.nqs[j] == 1:
                 q[i] = x

@@ -9,6 +9,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 from ..exceptions import InvalidInput
+from ..validation import finite_scalar
 
 if TYPE_CHECKING:
     from .model import Hand
@@ -17,17 +18,6 @@ __all__ = ["FLEXION", "FingerClosing", "Preshape", "PreshapeFactory", "flexion_p
 
 #: Name of the hand-independent preshape of :func:`flexion_preshape`, known to every hand.
 FLEXION = "flexion"
-
-
-def _finite(value: float, name: str) -> float:
-    """Return ``value`` as a finite float; InvalidInput otherwise."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exn:
-        raise InvalidInput(f"{name} must be a number, got {value!r}") from exn
-    if not math.isfinite(x):
-        raise InvalidInput(f"{name} must be finite, got {x}")
-    return x
 
 
 @dataclass(frozen=True)
@@ -80,7 +70,7 @@ class Preshape:
     name
         Preshape name, reported in :attr:`egws.closing.Grasp.preshape`.
     spread
-        Spread angle of the Barrett F1 and F2 [rad], or None for a hand without a spread preshape.
+        Spread angle [rad] of a hand with a spread preshape (the Barrett's F1 and F2), or None.
     start
         Start values ``{joint: value}`` [rad] (spread joints, a thumb's opposition joint, ...).
     closing
@@ -96,7 +86,9 @@ class Preshape:
     description: str = ""
 
     def __post_init__(self) -> None:
-        start = {str(k): _finite(v, f"start value of joint {k!r}") for k, v in dict(self.start).items()}
+        start = {
+            str(k): finite_scalar(v, f"start value of joint {k!r}", unit="rad") for k, v in dict(self.start).items()
+        }
         closing = tuple(self.closing)
         fingers = [c.finger for c in closing]
         if len(set(fingers)) != len(fingers):

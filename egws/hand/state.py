@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray, as_vector, frozen
+from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
+from ..validation import as_vector
 
 if TYPE_CHECKING:
     from .model import Hand

@@ -2,7 +2,6 @@ r"""Joint torque limits: the URDF effort, overridden by a scalar, a per-joint di
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -10,6 +9,7 @@ import pinocchio as pin
 
 from ..arrays import frozen
 from ..exceptions import InvalidHand, LinkNotFound
+from ..validation import positive_scalar
 
 __all__ = ["TorqueLimits", "resolve_torque_limits"]
 
@@ -17,12 +17,19 @@ __all__ = ["TorqueLimits", "resolve_torque_limits"]
 TorqueLimits = float | Mapping[str, float | tuple[float, float]] | Sequence[float] | np.ndarray | None
 
 
+def _positive(value: object, what: str) -> float:
+    """A scalar torque limit: a finite number > 0 [N*m]; InvalidHand otherwise."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exn:
+        raise InvalidHand(f"{what} must be a number, got {value!r}") from exn
+    return positive_scalar(x, what, InvalidHand)
+
+
 def _interval(value: float | tuple[float, float], what: str) -> tuple[float, float]:
     """Read a torque override as (tau_min, tau_max) [N*m]; a scalar x > 0 means (-x, x)."""
     if np.ndim(value) == 0:
-        x = float(value)  # type: ignore[arg-type]
-        if not (math.isfinite(x) and x > 0):
-            raise InvalidHand(f"{what} must be finite and > 0, got {x}")
+        x = _positive(value, what)
         return -x, x
     pair = np.asarray(value, dtype=float)
     if pair.shape != (2,):
@@ -74,9 +81,7 @@ def resolve_torque_limits(
             lo[k], hi[k] = _interval(value, f"torque limit of joint {joint!r}")
             source[k] = "torque_limits"
     elif np.ndim(torque_limits) == 0:
-        x = float(torque_limits)  # type: ignore[arg-type]
-        if not (math.isfinite(x) and x > 0):
-            raise InvalidHand(f"scalar torque limit must be finite and > 0, got {x}")
+        x = _positive(torque_limits, "scalar torque limit")
         lo[:], hi[:] = -x, x
         source = ["torque_limits"] * nv
     else:
