@@ -549,6 +549,9 @@ def test_registry_and_torque_defaults(tmp_path: Path) -> None:
     with pytest.raises(InvalidHand, match=f"^URDF file not found: {re.escape(str(missing))}$"):
         load_hand(missing)
     np.testing.assert_array_equal(load_hand(tiny(tmp_path)).tau_max, 2.0)  # a URDF keeps its own limits
+    assert load_hand(tiny(tmp_path)).preshape_names == ("flexion",)
+    by_path = load_hand(str(barrett_urdf_path()))  # the shipped hand's file: its preshapes too
+    assert by_path.preshape_names == barrett.preshape_names and by_path.palm_frame == "palm"
 
 
 def test_load_urdf_without_palm_picks_the_root_link(capfd: pytest.CaptureFixture) -> None:

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Literal
 
 from ..exceptions import EgwsWarning, InvalidInput
-from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand
-from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand
+from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand, allegro_urdf_path
+from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand, barrett_urdf_path
 from .fingers import DEFAULT_PALM
 from .model import Hand
 from .panda import PANDA_PRESHAPES, panda_hand
@@ -43,6 +43,9 @@ class HandSpec:
         Torque limit [N*m] used on every joint unless told otherwise, or None to keep the URDF's limits.
     preshapes
         The named preshapes the loaded hand has besides ``"flexion"`` (the ``preshapes`` of :class:`Hand`).
+    urdf
+        ``urdf() -> Path`` of the hand's URDF file, if it has one: :func:`load_hand` of that path gives the
+        hand these preshapes too.
     """
 
     name: str
@@ -50,6 +53,7 @@ class HandSpec:
     description: str
     default_torque_limit: float | None = None
     preshapes: Mapping[str, PreshapeFactory] = field(default_factory=dict)
+    urdf: Callable[[], Path] | None = None
 
     @property
     def preshape_names(self) -> tuple[str, ...]:
@@ -65,6 +69,7 @@ HANDS: dict[str, HandSpec] = {
         "Barrett BH8 (8 joints, 3 fingers), the paper's hand",
         BARRETT_TORQUE_LIMIT,
         BARRETT_PRESHAPES,
+        barrett_urdf_path,
     ),
     "allegro": HandSpec(
         "allegro",
@@ -72,11 +77,24 @@ HANDS: dict[str, HandSpec] = {
         "right Allegro hand of example-robot-data (16 joints, 4 fingers)",
         None,
         ALLEGRO_PRESHAPES,
+        allegro_urdf_path,
     ),
     "panda": HandSpec(
         "panda", panda_hand, "Franka Panda hand of example-robot-data (2 prismatic jaws, 100 N)", None, PANDA_PRESHAPES
     ),
 }
+
+
+def _shipped_preshapes(path: Path) -> Mapping[str, PreshapeFactory] | None:
+    """The preshapes of the shipped hand whose URDF file is ``path``, or None."""
+    target = path.resolve()
+    for spec in HANDS.values():
+        try:
+            if spec.urdf is not None and spec.urdf().resolve() == target:
+                return spec.preshapes
+        except FileNotFoundError:  # a hand whose data is not installed
+            continue
+    return None
 
 
 def _limits(torque_limits: TorqueLimits | str, default: float | None) -> TorqueLimits:
@@ -115,7 +133,7 @@ def load_hand(
     Returns
     -------
     Hand
-        The hand (a shipped hand keeps its preshapes).
+        The hand; a shipped hand, by name or by its URDF's path, has its preshapes.
 
     Raises
     ------
@@ -136,7 +154,13 @@ def load_hand(
     path = Path(name_or_urdf_path)
     if path.suffix.lower() != ".urdf" and not path.exists() and len(path.parts) == 1:
         raise InvalidInput(f"unknown hand {key!r}; valid names: {', '.join(HANDS)}, or the path of a URDF file")
-    hand = Hand.from_urdf(urdf_file(path), _limits(torque_limits, None), palm_frame=palm_frame, tip_frames=tip_frames)
+    hand = Hand.from_urdf(
+        urdf_file(path),
+        _limits(torque_limits, None),
+        palm_frame=palm_frame,
+        tip_frames=tip_frames,
+        preshapes=_shipped_preshapes(path),
+    )
     if palm_frame is None and hand.palm_frame != DEFAULT_PALM:
         warnings.warn(
             f"{path} has no frame {DEFAULT_PALM!r}; using its root link {hand.palm_frame!r} as the palm "
