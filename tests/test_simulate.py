@@ -194,3 +194,19 @@ def test_cup_pieces_follow_the_surface() -> None:
         assert min(abs(d) for d in depth) < 1e-9
         outside = centre + 1e-4 * outward
         assert all(np.max(eq[:, :3] @ outside + eq[:, 3]) > 0.0 for eq in planes)
+
+
+def test_links_near_the_object_are_reported(pinch) -> None:
+    """The Barrett knuckle housings sit 1 mm above the box top after approach_pose: reported, not egws contacts."""
+    from egws.simulate.check import _unexpected
+    from egws.simulate.model import build_model
+    from egws.simulate.servo import Simulator
+    from egws.simulate.statics import balancing_squeeze
+
+    analyzer, grasp, predictions, statics = pinch
+    settings = SimSettings()
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
+    simulator = Simulator(sim, balancing_squeeze(statics).torques, settings)
+    near = dict(_unexpected(simulator, predictions.contacts, settings))
+    assert set(near) == {"f1_knuckle", "f2_knuckle", "f3_knuckle"}
+    assert all(0.0 < d < 2e-3 for d in near.values())

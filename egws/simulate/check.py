@@ -112,13 +112,10 @@ def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | Non
 def _unexpected(
     simulator: Simulator, contacts: tuple[Any, ...], settings: SimSettings
 ) -> tuple[tuple[str, float], ...]:
+    """Links touching the object at rest (MuJoCo's contacts) or within ``break_distance`` of it, not egws's."""
     known = {c.link for c in contacts}
-    if settings.contacts == "geometry":
-        found = simulator.contacts()
-    else:
-        found = simulator.near_links(settings.break_distance)
     best: dict[str, float] = {}
-    for link, distance in found:
+    for link, distance in [*simulator.contacts(), *simulator.near_links(settings.break_distance)]:
         if link not in known:
             best[link] = min(distance, best.get(link, np.inf))
     return tuple(sorted(best.items()))

@@ -32,6 +32,10 @@ OBJECT_BODY = "egws_object"
 OBJECT_BITS = (1, 1)
 HAND_BITS = (2, 1)
 
+#: Hand geoms that touch nothing in probe mode (kept for the distance check; contype 0 and conaffinity 0 would
+#: make MuJoCo's ``discardvisual`` drop them as visual geoms).
+INERT_BITS = (4, 0)
+
 _COMPILER = '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="true"/></mujoco>'
 
 
@@ -147,7 +151,7 @@ def _spec(hand: Any, grasp: Any, settings: SimSettings, friction: float) -> Any:
         raise SimulationError(f"the hand's URDF must have one root link, MuJoCo found {[b.name for b in roots]}")
     base = np.asarray(grasp.base_pose, dtype=float)
     roots[0].pos, roots[0].quat = base[:3, 3], _quat(base[:3, :3])
-    contact_bits = HAND_BITS if settings.contacts == "geometry" else (0, 0)
+    contact_bits = HAND_BITS if settings.contacts == "geometry" else INERT_BITS
     for geom in spec.geoms:
         _contact_geom(geom, friction, settings, contact_bits)
     for joint in spec.joints:

@@ -85,8 +85,8 @@ class SimulationReport:
     contacts
         egws's contacts: link and position [m].
     unexpected
-        Links MuJoCo found touching (geometry mode) or within ``break_distance`` of the object (probe mode)
-        that are not egws contacts, with the distance [m].
+        Links that are not egws contacts but that MuJoCo found touching the object at rest, or whose collision
+        geometry comes within ``break_distance`` of it (in probe mode they cannot touch), with the distance [m].
     loads
         One result per load.
     timings
