@@ -18,7 +18,7 @@ from .collision import HandCollision, ObjectCollision
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
-from .simulation import ClosingPlan, check_start, close_fingers, find_contacts, prepare, slide_to_clearance
+from .simulation import ClosingPlan, ClosingRun, check_start, close_fingers, find_contacts, prepare, slide_to_clearance
 
 __all__ = [
     "DEFAULT_CLEARANCE",
@@ -243,10 +243,10 @@ class ClosingScene:
         steps = check_count(max_steps, "max_steps")
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
-        place = pin.SE3(np.asarray(T_OB)).inverse()
-        dist = check_start(self._collision, q, place, T_OB, tol)
-        stops, evaluations = close_fingers(self._collision, plan, q, place, h, tol, steps, dist)
-        contacts = find_contacts(self._collision, q, place, T_OB, tol, dist)
+        run = ClosingRun.at(self._collision, T_OB, h, tol, steps)
+        dist = check_start(run, q)
+        stops, evaluations = close_fingers(run, plan, q, dist)
+        contacts = find_contacts(run, q, dist)
         return Grasp(
             preshape=plan.preshape.name,
             pose=T_OP,

@@ -27,7 +27,16 @@ from .grasp import GraspContact
 from .poses import hand_pose
 from .preshapes import FingerClosing, Preshape
 
-__all__ = ["ClosingPlan", "FingerPlan", "close_fingers", "find_contacts", "prepare", "slide_to_clearance"]
+__all__ = [
+    "ClosingPlan",
+    "ClosingRun",
+    "FingerPlan",
+    "check_start",
+    "close_fingers",
+    "find_contacts",
+    "prepare",
+    "slide_to_clearance",
+]
 
 _MAX_BISECTIONS = 60
 _MAX_APPROACH_ITERATIONS = 200
@@ -153,13 +162,53 @@ def _lever(collision: HandCollision, k: int, joint: int) -> float:
     return arm
 
 
-def check_start(collision: HandCollision, q: np.ndarray, place: pin.SE3, T_OB: FloatArray, tol: float) -> np.ndarray:
+@dataclass(frozen=True)
+class ClosingRun:
+    r"""The fixed inputs of one closing: the collision queries, where the hand is, and the stepping settings.
+
+    Attributes
+    ----------
+    collision
+        The hand's geometry against the object.
+    T_OB
+        Pose of the hand's root frame in the object frame, shape (4, 4).
+    place
+        The object's placement in the hand's root frame, :math:`T_{BO} = T_{OB}^{-1}`.
+    step
+        Nominal step :math:`h` [rad] of the fastest free joint near the object.
+    tolerance
+        Contact tolerance :math:`\tau` [m].
+    max_steps
+        Largest number of distance evaluations per finger.
+    """
+
+    collision: HandCollision
+    T_OB: FloatArray
+    place: pin.SE3
+    step: float
+    tolerance: float
+    max_steps: int
+
+    @classmethod
+    def at(
+        cls, collision: HandCollision, T_OB: FloatArray, step: float, tolerance: float, max_steps: int
+    ) -> ClosingRun:
+        """The run of a hand placed at ``T_OB`` (4, 4) in the object frame."""
+        return cls(collision, T_OB, pin.SE3(np.asarray(T_OB, dtype=float)).inverse(), step, tolerance, max_steps)
+
+    def distances(self, geoms: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Distances [m] of geometries ``geoms`` (G,) to the object at ``q``, shape (G,)."""
+        return self.collision.distances(geoms, q, self.place)
+
+
+def check_start(run: ClosingRun, q: np.ndarray) -> np.ndarray:
     """Distances (K,) of every collision geometry at the start; InvalidInput if one intersects the object.
 
-    A geometry intersects when its distance is below ``-tol``, or when it lies entirely inside the object:
+    A geometry intersects when its distance is below ``-tolerance``, or when it lies entirely inside the object:
     its bounding-sphere centre inside the object's bounding box and of winding number above 1/2.
     """
-    d = collision.distances(collision.every, q, place)
+    collision, T_OB, tol = run.collision, run.T_OB, run.tolerance
+    d = run.distances(collision.every, q)
     deep = [(collision.link[k], float(d[k])) for k in collision.every if d[k] < -tol]
     where = f"deeper than the tolerance {tol:g} m"
     if not deep:
@@ -175,36 +224,19 @@ def check_start(collision: HandCollision, q: np.ndarray, place: pin.SE3, T_OB: F
     )
 
 
-def close_fingers(
-    collision: HandCollision,
-    plan: ClosingPlan,
-    q: np.ndarray,
-    place: pin.SE3,
-    h: float,
-    tol: float,
-    max_steps: int,
-    dist: np.ndarray,
-) -> tuple[dict[str, str], int]:
+def close_fingers(run: ClosingRun, plan: ClosingPlan, q: np.ndarray, dist: np.ndarray) -> tuple[dict[str, str], int]:
     """Close every finger of the plan in turn, in place in ``q`` and ``dist``; why each stopped, evaluations used."""
     stops = dict.fromkeys(plan.idle, "idle")
     evaluations = 0
     for finger in plan.fingers:
-        stops[finger.name], used = _close_finger(collision, finger, q, place, h, tol, max_steps, dist)
+        stops[finger.name], used = _close_finger(run, finger, q, dist)
         evaluations += used
-    return {f.name: stops[f.name] for f in collision.hand.fingers if f.name in stops}, evaluations
+    return {f.name: stops[f.name] for f in run.collision.hand.fingers if f.name in stops}, evaluations
 
 
-def _close_finger(
-    collision: HandCollision,
-    f: FingerPlan,
-    q: np.ndarray,
-    place: pin.SE3,
-    h: float,
-    tol: float,
-    max_steps: int,
-    dist: np.ndarray,
-) -> tuple[str, int]:
+def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray) -> tuple[str, int]:
     """Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used."""
+    h, tol = run.step, run.tolerance
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
@@ -212,7 +244,7 @@ def _close_finger(
     free &= ~f.moves[d <= tol].any(axis=0)
     cause = "joint limits"
     while free.any():
-        if evaluations >= max_steps:
+        if evaluations >= run.max_steps:
             cause = "max_steps"
             break
         moving = np.flatnonzero(f.moves[:, free].any(axis=1))
@@ -225,11 +257,11 @@ def _close_finger(
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
         new[at_limit] = f.target[at_limit]
-        d_new = _finger_distances(collision, f, moving, new, q, place)
+        d_new = _finger_distances(run, f, moving, new, q)
         evaluations += 1
         bisected = float(np.min(d_new)) <= 0.0
         if bisected:
-            new, d_new, used = _bisect(collision, f, moving, theta, new, q, place, tol)
+            new, d_new, used = _bisect(run, f, moving, theta, new, q)
             evaluations += used
             at_limit[:] = False
         theta = new
@@ -248,14 +280,7 @@ def _close_finger(
 
 
 def _bisect(
-    collision: HandCollision,
-    f: FingerPlan,
-    moving: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    q: np.ndarray,
-    place: pin.SE3,
-    tol: float,
+    run: ClosingRun, f: FingerPlan, moving: np.ndarray, lo: np.ndarray, hi: np.ndarray, q: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Halve the step ``lo -> hi`` (clear at ``lo``, intersecting at ``hi``) until the closest link is in (0, tol].
 
@@ -265,42 +290,41 @@ def _bisect(
     """
     for used in range(1, _MAX_BISECTIONS + 1):
         mid = 0.5 * (lo + hi)
-        d_mid = _finger_distances(collision, f, moving, mid, q, place)
+        d_mid = _finger_distances(run, f, moving, mid, q)
         closest = float(np.min(d_mid))
-        if 0.0 < closest <= tol:
+        if 0.0 < closest <= run.tolerance:
             return mid, d_mid, used
-        if closest > tol:
+        if closest > run.tolerance:
             lo = mid
         else:
             hi = mid
-    return lo, _finger_distances(collision, f, moving, lo, q, place), _MAX_BISECTIONS + 1
+    return lo, _finger_distances(run, f, moving, lo, q), _MAX_BISECTIONS + 1
 
 
 def _finger_distances(
-    collision: HandCollision, f: FingerPlan, moving: np.ndarray, values: np.ndarray, q: np.ndarray, place: pin.SE3
+    run: ClosingRun, f: FingerPlan, moving: np.ndarray, values: np.ndarray, q: np.ndarray
 ) -> np.ndarray:
     """Set the finger's closing joints to ``values`` in ``q``; distances of its moving geometries."""
     q[f.q_index] = values
-    return collision.distances(f.geoms[moving], q, place)
+    return run.distances(f.geoms[moving], q)
 
 
-def find_contacts(
-    collision: HandCollision, q: np.ndarray, place: pin.SE3, T_OB: FloatArray, tol: float, d: np.ndarray
-) -> tuple[GraspContact, ...]:
-    """Contacts of every link within ``tol`` of the object at ``q`` (closest geometry of each link).
+def find_contacts(run: ClosingRun, q: np.ndarray, d: np.ndarray) -> tuple[GraspContact, ...]:
+    """Contacts of every link within the tolerance of the object at ``q`` (closest geometry of each link).
 
     ``d`` holds the distances (K,) of every collision geometry at ``q``; each contact's normal is the inward
     normal :math:`-n_f` of the facet it lies on.
     """
+    collision = run.collision
     best: dict[str, int] = {}
-    for k in collision.every[d <= tol]:
+    for k in collision.every[d <= run.tolerance]:
         link = collision.link[int(k)]
         if link not in best or d[k] < d[best[link]]:
             best[link] = int(k)
     normals = np.asarray(collision.target.obj.normals)
     out = []
     for link, k in best.items():
-        facet, point, _ = collision.nearest(k, q, place, T_OB)
+        facet, point, _ = collision.nearest(k, q, run.place, run.T_OB)
         out.append(GraspContact(link, point, frozen(-normals[facet]), facet, collision.finger[k], float(d[k])))
     return tuple(out)
 
