@@ -65,6 +65,7 @@ nav:
   - Objects: objects.md
   - Gravity: gravity.md
   - Physics check: physics.md
+  - 3D viewer: viewer.md
   - Performance: performance.md
   - Limitations: limitations.md
   - Architecture: architecture.md

@@ -122,6 +122,7 @@ def test_missing_viser_is_one_line(pinch: tuple[GraspAnalyzer, GraspQuality], mo
     assert err.getvalue().count("\n") == 1 and "pip install viser" in err.getvalue()
 
 
+@pytest.mark.slow
 def test_page_renders_the_scene_and_server_stops(
     pinch: tuple[GraspAnalyzer, GraspQuality], tmp_path: pytest.TempPathFactory
 ) -> None:
@@ -145,12 +146,12 @@ def test_page_renders_the_scene_and_server_stops(
         server.select(1)
         server.select(0)
         assert server.index == 0
-        png = screenshot(server.url, tmp_path / "viewer.png", size=(960, 640), settle=1.0).read_bytes()  # type: ignore[operator]
+        png = screenshot(server.url, tmp_path / "viewer.png", size=(720, 480), settle=1.0).read_bytes()  # type: ignore[operator]
     finally:
         server.stop()
     assert _port_is_free(port), f"port {port} still bound after stop()"
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-    assert image.shape == (640, 960, 3)
+    assert image.shape == (480, 720, 3)
     assert distinct_colors(png) >= 200, "the page looks like a blank canvas"
     saturated = image.max(axis=2) - image.min(axis=2) > 60  # colour-mapped facets (grey hand, white page: not)
     red = (image[..., 0] > 170) & (image[..., 1] < 70) & (image[..., 2] < 70)  # the weakest push

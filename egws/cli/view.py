@@ -57,7 +57,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     from ..viewer.browser import screenshot
 
     try:
-        path = screenshot(server.url, args.screenshot)
+        path = screenshot(server.url, args.screenshot, close_notices=True)
     finally:
         server.stop()
     out.write(f"wrote {path}\n")

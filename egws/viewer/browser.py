@@ -73,6 +73,7 @@ def screenshot(
     timeout: float = 60.0,
     settle: float = 3.0,
     min_colors: int = 200,
+    close_notices: bool = False,
 ) -> Path:
     """Load ``url`` in headless Chromium and save a PNG of the page once it has rendered.
 
@@ -90,6 +91,9 @@ def screenshot(
         Wait after the first capture that shows a drawn scene, for the last meshes to arrive [s].
     min_colors
         Distinct colours a capture needs to count as drawn (a blank canvas and the bare panel have far fewer).
+    close_notices
+        Close the page's notices before the last capture (viser's "Software WebGL rendering detected"); with
+        software WebGL this can take many seconds, the page's main thread being busy drawing.
 
     Returns
     -------
@@ -123,7 +127,7 @@ def screenshot(
         try:
             socket_url = _page_socket(Path(profile), process, timeout)
             with connect(socket_url, max_size=None, open_timeout=timeout) as ws:
-                png = _capture_when_drawn(ws, size, timeout, settle, min_colors)
+                png = _capture_when_drawn(ws, size, timeout, settle, min_colors, close_notices)
         finally:
             _end(process)
     out.write_bytes(png)
@@ -151,13 +155,15 @@ def _page_socket(profile: Path, process: subprocess.Popen[bytes], timeout: float
     raise BrowserUnavailable(f"chromium did not open its DevTools page within {timeout:g} s")
 
 
-def _capture_when_drawn(ws: object, size: tuple[int, int], timeout: float, settle: float, min_colors: int) -> bytes:
+def _capture_when_drawn(
+    ws: object, size: tuple[int, int], timeout: float, settle: float, min_colors: int, close_notices: bool
+) -> bytes:
     """Capture the page every second until a capture shows the scene, then once more after ``settle`` s.
 
     The viewport is set to ``size`` [px] first (the window's own includes no browser frame in headless mode, but
     its height is not the page's).
 
-    Before the last capture the page's notifications (viser's notice that WebGL runs in software) are removed.
+    With ``close_notices`` the page's notices are closed before the last capture.
     """
     counter = iter(range(1, 1 << 30))
 
@@ -178,19 +184,18 @@ def _capture_when_drawn(ws: object, size: tuple[int, int], timeout: float, settl
         png = base64.b64decode(str(call("Page.captureScreenshot")["data"]))
         if distinct_colors(png) >= min_colors:
             time.sleep(settle)
-            call("Runtime.evaluate", expression=_HIDE_NOTIFICATIONS)
-            time.sleep(1.0)
+            if close_notices:
+                call("Runtime.evaluate", expression=_HIDE_NOTIFICATIONS)
+                time.sleep(1.0)
             return base64.b64decode(str(call("Page.captureScreenshot")["data"]))
         time.sleep(1.0)
     return png
 
 
 def _end(process: subprocess.Popen[bytes]) -> None:
-    """End Chromium and its helper processes (its own process group)."""
-    if process.poll() is None:
-        try:
-            os.killpg(process.pid, signal.SIGTERM)
-            process.wait(timeout=10)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=10)
+    """End Chromium and its helper processes (its own process group): the profile is thrown away, nothing to save."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:  # already gone
+        pass
+    process.wait(timeout=30)
