@@ -571,6 +571,9 @@ def test_load_urdf_without_palm_picks_the_root_link(capfd: pytest.CaptureFixture
     assert info.value.kind == "frame" and "palm_link" in info.value.available
     with pytest.raises(LinkNotFound, match="frame 'link_99_tip' is not in the model; available: .*link_3.0_tip"):
         load_hand(path, palm_frame="palm_link", tip_frames=["link_3.0_tip", "link_99_tip"])
+    ends = re.escape("(the links at the chain ends are panda_leftfinger, panda_rightfinger, panda_hand_tcp)")
+    with pytest.raises(InvalidHand, match=f"no frame name ends in '_tip'; pass tip_frames=.*{ends}; frames: "):
+        load_hand(example_robot_data_dir() / "example-robot-data/robots/panda_description/urdf/panda.urdf")
     assert capfd.readouterr().err == ""
 
 

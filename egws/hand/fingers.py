@@ -17,6 +17,7 @@ __all__ = [
     "build_fingers",
     "default_palm_frame",
     "frame_id",
+    "leaf_links",
     "root_link",
 ]
 
@@ -96,14 +97,27 @@ def default_palm_frame(model: pin.Model) -> str:
     return DEFAULT_PALM if model.existFrame(DEFAULT_PALM) else root_link(model)
 
 
+def leaf_links(model: pin.Model) -> tuple[str, ...]:
+    """Return the links no other link hangs from (the fingertip candidates of a URDF), in model order."""
+    frames = model.frames
+    parents = set()
+    for f in frames:
+        if f.type == pin.FrameType.BODY:
+            k = f.parentFrame  # the joint frame above this link, then the link above that joint
+            while k != 0 and frames[k].type != pin.FrameType.BODY:
+                k = frames[k].parentFrame
+            parents.add(k)
+    return tuple(f.name for i, f in enumerate(frames) if f.type == pin.FrameType.BODY and i not in parents)
+
+
 def _default_tip_frames(model: pin.Model) -> list[str]:
     """Links whose names end in ``_tip`` or, when there is none, frames whose names do, in model order."""
     links = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name.endswith(TIP_SUFFIX)]
     names = links or list(dict.fromkeys(f.name for f in model.frames if f.name.endswith(TIP_SUFFIX)))
     if not names:
         raise InvalidHand(
-            f"no frame name ends in {TIP_SUFFIX!r}; pass tip_frames=[...]; frames: "
-            + ", ".join(f.name for f in model.frames)
+            f"no frame name ends in {TIP_SUFFIX!r}; pass tip_frames=[...] (the links at the chain ends are "
+            f"{', '.join(leaf_links(model))}); frames: " + ", ".join(f.name for f in model.frames)
         )
     return names
 
