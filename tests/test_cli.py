@@ -16,6 +16,7 @@ import trimesh
 from egws import grasp_quality
 from egws.cli import build_parser, main
 from egws.cli.common import join_negative_values, load_hand, value_options
+from egws.exceptions import ProblemTooLarge, SolverFailed
 from egws.io import DEMO_CONTACTS, read_contacts
 from egws.io import write_contacts as save_contacts
 from egws.objects import object_path
@@ -421,3 +422,24 @@ def test_help_loads_no_heavy_dependency() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    ("error", "status", "message"),
+    [
+        (MemoryError(), 1, "egws: error: out of memory; try a smaller problem"),
+        (SolverFailed("ray LP", "infeasible"), 1, "egws: error: ray LP: solver returned status 'infeasible'"),
+        (ProblemTooLarge("the linf hull would have 1e12 facets"), 2, "egws: error: the linf hull would have"),
+    ],
+)
+def test_failures_are_one_line_with_their_status(monkeypatch, capsys, error, status, message) -> None:
+    """A failed computation exits with 1, input too large to compute with 2; never a traceback."""
+    import egws.cli.quality
+
+    def fail(*_args: object) -> int:
+        raise error
+
+    monkeypatch.setattr(egws.cli.quality, "evaluate_file", fail)
+    code, _ = run(["demo"])
+    assert code == status
+    assert one_error_line(capsys).startswith(message)
