@@ -448,6 +448,29 @@ def test_state_matches_direct_pinocchio_and_the_old_methods(barrett: Hand) -> No
         state.frame_pose("nope")
 
 
+def test_state_computes_each_part_once(barrett: Hand, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Kinematics, frames, Jacobians and geometry are computed on first use, once per configuration."""
+    calls: dict[str, int] = {}
+    for name in ("forwardKinematics", "updateFramePlacements", "computeJointJacobians", "updateGeometryPlacements"):
+
+        def counted(*args: object, _name: str = name, _f: object = getattr(pin, name)) -> object:
+            calls[_name] = calls.get(_name, 0) + 1
+            return _f(*args)  # type: ignore[operator]
+
+        monkeypatch.setattr(pin, name, counted)
+    q = barrett.q_from_dict({"f1_proximal": 0.3})
+    state = barrett.state(q)
+    assert calls == {}  # nothing before the first query
+    for _ in range(3):
+        state.frame_pose("f1_tip")
+        state.contact_jacobian("f1_tip", [0.0, 0.0, 0.1])
+        state.geometry_placements  # noqa: B018
+        state.update(q.copy())  # the same configuration: nothing recomputed
+    assert calls == {k: 1 for k in calls} and len(calls) == 4
+    state.update(barrett.q_from_dict({"f1_proximal": 0.4})).geometry_placements  # noqa: B018
+    assert calls["forwardKinematics"] == 2 and calls["updateFramePlacements"] == 1  # frames not needed
+
+
 def test_states_are_independent(barrett: Hand) -> None:
     """A state keeps its configuration while the hand and other states move (the old shared pin.Data did not)."""
     q1 = barrett.q_from_dict({"f1_proximal": 0.4})
