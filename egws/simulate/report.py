@@ -141,7 +141,7 @@ class SimulationReport:
         lines += ["  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) for cells in rows]
         if self.unexpected:
             lines.append(
-                "links touching that egws did not count: "
+                "links touching or within the break distance that egws did not count: "
                 + ", ".join(f"{link} ({1e3 * d:.2f} mm)" for link, d in self.unexpected)
             )
         return "\n".join(lines)
