@@ -63,6 +63,7 @@ def test_shipped_file_equals_regeneration(meshes, name):
     path = object_path(name)
     assert path.is_file(), f"{path} missing: run python -m egws.objects"
     shipped = trimesh.load(path, force="mesh", process=False)
+    assert isinstance(shipped, trimesh.Trimesh)
     assert np.array_equal(shipped.faces, meshes[name].faces)  # same facets, same order
     np.testing.assert_allclose(shipped.vertices, meshes[name].vertices, rtol=0.0, atol=1e-9)
 
@@ -74,6 +75,7 @@ def test_write_objects_round_trips_exactly(tmp_path, meshes):
     assert [p.name for p in paths] == [f"{name}.obj" for name in NAMES]
     for path in paths:
         loaded = trimesh.load(path, force="mesh", process=False)
+        assert isinstance(loaded, trimesh.Trimesh)
         assert np.array_equal(loaded.faces, meshes[path.stem].faces)
         np.testing.assert_allclose(loaded.vertices, meshes[path.stem].vertices, rtol=0.0, atol=1e-12)
 
