@@ -612,6 +612,17 @@ def test_parser_errors_are_one_line(tmp_path: Path, capfd: pytest.CaptureFixture
     with pytest.raises(InvalidHand, match=r"cannot parse URDF .*text\.urdf: .*XML_ERROR") as info:
         Hand.from_urdf(text)
     assert "\n" not in str(info.value)
+    meshed = tmp_path / "meshed.urdf"
+    mesh = '<collision><geometry><mesh filename="package://nowhere/x.stl"/></geometry></collision>'
+    meshed.write_text(
+        TINY_URDF.format(effort="2", tip="l1_tip").replace('<link name="l1"/>', f'<link name="l1">{mesh}</link>')
+    )
+    with pytest.raises(InvalidHand) as info:
+        Hand.from_urdf(meshed, package_dirs=[])
+    assert str(info.value) == (
+        f"cannot load the collision geometry of {meshed} (package_dirs=[]): "
+        "Mesh package://nowhere/x.stl could not be found."
+    )
     assert capfd.readouterr().err == ""
     with pytest.raises(InvalidHand, match="^URDF file not found: .* is a directory$"):
         Hand.from_urdf(tmp_path)

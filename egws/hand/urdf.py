@@ -7,14 +7,24 @@ import importlib.metadata
 import os
 import sys
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import pinocchio as pin
 
 from ..exceptions import InvalidHand
 
-__all__ = ["example_robot_data_dir", "load_urdf", "package_dirs", "packaged_urdf", "urdf_file"]
+__all__ = [
+    "example_robot_data_dir",
+    "load_geometry",
+    "load_urdf",
+    "package_dirs",
+    "packaged_urdf",
+    "urdf_file",
+]
+
+T = TypeVar("T")
 
 
 def packaged_urdf(filename: str) -> Path:
@@ -146,6 +156,49 @@ def _parser_error(lines: list[str]) -> str:
     return ""
 
 
+def _quietly(what: str, build: Callable[[], T]) -> T:
+    """Run ``build()`` with fd 2 captured; on failure InvalidHand ``"cannot <what>: <parser's first error>"``."""
+    with _captured_stderr() as lines:
+        try:
+            return build()
+        except (RuntimeError, ValueError, OSError) as exn:
+            failure = exn
+    detail = _parser_error(lines) or str(failure)
+    raise InvalidHand(f"cannot {what}: {detail}") from failure
+
+
+def load_geometry(
+    model: pin.Model,
+    path: str | Path,
+    kind: pin.GeometryType = pin.GeometryType.COLLISION,
+    dirs: str | Path | Iterable[str | Path] | None = None,
+) -> pin.GeometryModel:
+    """Load the collision (or visual) geometry of a URDF for its model, keeping urdfdom's output off stderr.
+
+    Parameters
+    ----------
+    model
+        The model built from the same file.
+    path
+        The URDF file.
+    kind
+        ``pin.GeometryType.COLLISION`` or ``pin.GeometryType.VISUAL``.
+    dirs
+        Package directories for ``package://`` URIs (see :func:`package_dirs`).
+
+    Raises
+    ------
+    InvalidHand
+        The file is missing or a mesh cannot be loaded (one line).
+    """
+    path = urdf_file(path)
+    resolved = package_dirs(dirs)
+    return _quietly(
+        f"load the {str(kind).rsplit('.', 1)[-1].lower()} geometry of {path} (package_dirs={resolved})",
+        lambda: pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=resolved),
+    )
+
+
 def load_urdf(
     path: str | Path, dirs: str | Path | Iterable[str | Path] | None = None
 ) -> tuple[pin.Model, pin.GeometryModel]:
@@ -170,25 +223,5 @@ def load_urdf(
         or its collision geometry cannot be loaded.
     """
     path = urdf_file(path)
-    resolved = package_dirs(dirs)
-    with _captured_stderr() as lines:
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exn:
-            failure: Exception | None = exn
-        else:
-            failure = None
-    if failure is not None:
-        detail = _parser_error(lines) or str(failure)
-        raise InvalidHand(f"cannot parse URDF {path}: {detail}") from failure
-    with _captured_stderr() as lines:
-        try:
-            geometry = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=resolved)
-        except (RuntimeError, ValueError, OSError) as exn:
-            failure = exn
-    if failure is not None:
-        detail = _parser_error(lines) or str(failure)
-        raise InvalidHand(
-            f"cannot load the collision geometry of {path} (package_dirs={resolved}): {detail}"
-        ) from failure
-    return model, geometry
+    model = _quietly(f"parse URDF {path}", lambda: pin.buildModelFromUrdf(str(path)))
+    return model, load_geometry(model, path, pin.GeometryType.COLLISION, dirs)
