@@ -12,7 +12,9 @@ def _face_centre_grasp(gws: str = "l1", mu: float = 0.5, force: float = 2.0) -> 
     return GraspWrenchSpace.build(contacts, np.zeros(3), gws, 4, 0.03)
 
 
-@pytest.mark.parametrize(("gws", "method"), [("l1", "hull"), ("l1", "conic"), ("linf", "conic")])
+@pytest.mark.parametrize(
+    ("gws", "method"), [("l1", "hull"), ("l1", "lp"), ("l1", "conic"), ("linf", "conic"), ("linf", "lp")]
+)
 def test_gravity_down_on_the_face_centre_grasp(gws, method):
     """Six face-centre contacts of max_force F = 2 N and mu = 0.5 (mu < 1). Gravity along -z needs the resultant
     +z with zero torque: the -z face contact pushes up with its normal force, up to F (the l1 budget binds, friction
@@ -58,3 +60,13 @@ def test_not_force_closure_gives_zero_and_bad_input_is_rejected():
         gravity_load(grasp, [0, 0, -1], mass=-1.0)
     with pytest.raises(egws.InvalidInput, match="shape"):
         gravity_load(grasp, [0, -1])
+
+
+def test_gravity_backends_come_from_the_registry_and_limits_need_the_conic_one():
+    grasp = _face_centre_grasp("l1")
+    with pytest.raises(egws.InvalidInput, match="^method must be one of hull, lp, conic, got 'qhull'$"):
+        gravity_load(grasp, [0, 0, -1], method="qhull")
+    with pytest.raises(egws.InvalidInput, match="^force limits need method='conic', got method='hull'$"):
+        gravity_load(grasp, [0, 0, -1], limits=egws.ForceLimits.l1(grasp.contacts))
+    with pytest.raises(egws.InvalidInput, match=r"^gravity must be finite and > 0 \[m/s\^2\], got -9.8$"):
+        gravity_load(grasp, [0, 0, -1], gravity=-9.8)
