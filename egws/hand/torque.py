@@ -13,7 +13,10 @@ from ..validation import positive_scalar
 
 __all__ = ["TorqueLimits", "resolve_torque_limits"]
 
-#: Torque limits as a caller may give them (see :func:`resolve_torque_limits`).
+#: Torque limits [N*m] (N for prismatic joints) as a caller may give them: None (each joint's URDF effort
+#: :math:`e` as :math:`[-e, e]`), a scalar ``x > 0`` (every joint in :math:`[-x, x]`), a dict ``{joint: x}`` or
+#: ``{joint: (tau_min, tau_max)}`` (those joints overridden), or an array (nv,) in joint order; see
+#: :func:`resolve_torque_limits`.
 TorqueLimits = float | Mapping[str, float | tuple[float, float]] | Sequence[float] | np.ndarray | None
 
 
