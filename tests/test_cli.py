@@ -443,3 +443,11 @@ def test_failures_are_one_line_with_their_status(monkeypatch, capsys, error, sta
     code, _ = run(["demo"])
     assert code == status
     assert one_error_line(capsys).startswith(message)
+
+
+def test_a_warning_is_one_line_once(capsys) -> None:
+    """Friction 100 is warned about by the analyzer and again by the quality: the user reads it once."""
+    code, _ = run(["evaluate", "--object", "box", "--grasp", "pinch", "--roll", "90", "--friction", "100"])
+    assert code == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("egws: warning: friction 100 is above")

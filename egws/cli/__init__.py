@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TextIO
 
 from ..exceptions import EgwsError, InvalidInput
@@ -91,8 +91,17 @@ def _command_of(argv: Sequence[str]) -> str | None:
     return next((token for token in argv if not token.startswith("-")), None)
 
 
-def _show_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
-    sys.stderr.write(f"egws: warning: {message}\n")
+def _warning_printer() -> Callable[..., None]:
+    """A ``warnings.showwarning`` that writes each distinct warning once, as one line ``egws: warning: ...``."""
+    shown: set[str] = set()
+
+    def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        text = str(message)
+        if text not in shown:  # the same warning raised by two stages (analyzer, then quality) is one line
+            shown.add(text)
+            sys.stderr.write(f"egws: warning: {text}\n")
+
+    return show
 
 
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
@@ -119,7 +128,7 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     previous = warnings.showwarning
-    warnings.showwarning = _show_warning
+    warnings.showwarning = _warning_printer()
     try:
         status: int = args.run(args, out or sys.stdout)
         return status
