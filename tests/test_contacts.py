@@ -264,3 +264,32 @@ def test_unphysically_large_values_are_rejected(field: str, value: float) -> Non
     values = {"position": [0, 0, 0], "normal": [0, 0, 1], "friction": 0.5, "max_force": 1.0, field: value}
     with pytest.raises(InvalidContact, match=f"{field} must be at most"):
         Contact(**values)
+
+
+def test_validation_helpers_say_what_was_expected_and_what_came() -> None:
+    import math
+
+    from egws.exceptions import InvalidHand, InvalidInput
+    from egws.validation import check_choice, check_count, check_length, finite_scalar, positive_scalar
+
+    assert finite_scalar(np.float32(1.5), "roll", unit="rad") == 1.5
+    with pytest.raises(InvalidInput, match=exactly("roll must be finite [rad], got nan")):
+        finite_scalar(math.nan, "roll", unit="rad")
+    with pytest.raises(InvalidHand, match=exactly("torque must be a number [N*m], got 'x'")):
+        finite_scalar("x", "torque", InvalidHand, unit="N*m")
+    assert positive_scalar(0, "mu", allow_zero=True) == 0.0
+    with pytest.raises(InvalidInput, match=exactly("mass must be finite and > 0 [kg], got 0.0")):
+        positive_scalar(0.0, "mass", unit="kg")
+    with pytest.raises(InvalidInput, match=exactly("mass must be a number [kg], got True")):
+        positive_scalar(True, "mass", unit="kg")
+    with pytest.raises(InvalidInput, match=exactly("scale must be at most 10, got 11.0")):
+        positive_scalar(11.0, "scale", largest=10.0)
+    assert check_length(2, "offset") == 2.0
+    with pytest.raises(InvalidInput, match=exactly("offset must be a finite length > 0 [m], got inf")):
+        check_length(math.inf, "offset")
+    assert check_count(np.int64(4), "contacts") == 4
+    with pytest.raises(InvalidInput, match=exactly("contacts must be at most 3, got 4")):
+        check_count(4, "contacts", largest=3)
+    assert check_choice("l1", "gws", ("l1", "linf")) == "l1"
+    with pytest.raises(InvalidInput, match=exactly("gws must be one of l1, linf, got 3")):
+        check_choice(3, "gws", ("l1", "linf"))
