@@ -61,6 +61,7 @@ nav:
   - Command line: cli.md
   - Reproducing the paper: reproducing.md
   - Hands: hands.md
+  - Panda gripper: panda.md
   - Closing: closing.md
   - Objects: objects.md
   - Gravity: gravity.md

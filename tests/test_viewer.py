@@ -56,14 +56,14 @@ def test_facet_colors_nan_grey_inf_on_top_weak_red() -> None:
 
 
 def test_color_scale_is_logarithmic_beyond_two_decades() -> None:
-    """Forces from 0.01 to 10 N (three decades): log scale, 1 N (geometric middle's neighbour) at 2/3."""
-    scale = ColorScale.of(np.array([0.01, 1.0, 10.0]))
+    """Forces from 0.01 to 10 N (three decades): log scale, 1 N two thirds of the way up; ticks geometric."""
+    _, scale = facet_colors(np.array([0.01, 1.0, 10.0]))
     assert scale is not None and scale.log
     assert scale.position(np.array([1.0]))[0] == pytest.approx(2.0 / 3.0)
     assert scale.ticks(3) == pytest.approx((0.01, np.sqrt(0.1), 10.0))
-    assert ColorScale.of(np.full(4, np.nan)) is None
-    linear = ColorScale.of(np.array([1.0, 50.0]))
-    assert linear is not None and not linear.log
+    assert facet_colors(np.full(4, np.nan))[1] is None
+    _, linear = facet_colors(np.array([1.0, 50.0]))
+    assert linear == ColorScale(1.0, 50.0, False)
 
 
 def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:
@@ -73,13 +73,11 @@ def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) 
     assert view.vertices.shape == (3 * facets, 3) and view.colors.shape == (3 * facets, 3)
     assert view.weakest is not None and view.weakest.facet == evaluation.quality.weakest_facet
     assert view.weakest.force == pytest.approx(evaluation.q)
-    np.testing.assert_allclose(view.weakest.tip, evaluation.quality.weakest_point)
+    point, direction = evaluation.quality.weakest_point, evaluation.quality.direction
+    assert point is not None and direction is not None
+    np.testing.assert_allclose(view.weakest.tip, point)
     push = view.weakest.tip - view.weakest.tail
-    np.testing.assert_allclose(
-        push / np.linalg.norm(push),
-        evaluation.quality.direction[:3] / np.linalg.norm(evaluation.quality.direction[:3]),
-        atol=1e-12,
-    )
+    np.testing.assert_allclose(push / np.linalg.norm(push), direction[:3] / np.linalg.norm(direction[:3]), atol=1e-12)
     assert len(view.cones) == 3 and all(c.faces.shape == (24, 3) for c in view.cones)
     for cone, contact in zip(view.cones, evaluation.contacts, strict=True):
         np.testing.assert_allclose(cone.vertices[0], contact.position)  # apex on the contact

@@ -15,25 +15,22 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from matplotlib import colormaps
+from matplotlib.colors import LogNorm, Normalize
 
 from ..analyzer import GraspAnalyzer, GraspQuality
 from ..arrays import FloatArray
 from ..contacts import Contact
 from ..exceptions import EgwsError, InvalidInput
-from ..plotting import needs_log_scale
+from ..plotting import drawing
+from ..plotting.style import ARROW_LENGTH, CMAP, CONTACT_COLOR, NAN_COLOR, WEAK_COLOR
 from .geometry import LinkMesh, hand_meshes, visual_geometry
 
-__all__ = ["ColorScale", "ConeView", "GraspView", "WeakestView", "build_view", "facet_colors"]
+__all__ = ["CMAP", "ColorScale", "ConeView", "GraspView", "WeakestView", "build_view", "facet_colors"]
 
-#: Colour map of :math:`s_f`: reversed viridis, weak facets yellow, strong ones purple (as the PNG pictures).
-CMAP = "viridis_r"
-#: RGB [0, 1] of facets without a force (zero area, not evaluated), of the weakest facet and push, of contacts.
-NAN_RGB = (0.72, 0.72, 0.72)
-WEAK_RGB = (0.9, 0.0, 0.0)
-CONTACT_RGB = (0.85, 0.15, 0.75)
-#: Length [object sizes] of the weakest push arrow and of the cone of the contact with the largest bound.
-ARROW_LENGTH = 0.45
+#: RGB [0, 1] of facets without a force, of the weakest facet and push, and of the contacts (as the pictures).
+NAN_RGB = NAN_COLOR[:3]
+WEAK_RGB = WEAK_COLOR[:3]
+CONTACT_RGB = CONTACT_COLOR[:3]
 #: Camera distance [object sizes], elevation [deg] and turn from the weakest facet's normal [deg].
 CAMERA_DISTANCE = 2.6
 CAMERA_ELEVATION = 30.0
@@ -44,14 +41,17 @@ CONE_EDGES = 24
 
 @dataclass(frozen=True)
 class ColorScale:
-    r"""Map :math:`s_f` [N] onto the colour map: linear on :math:`[low, high]`, or logarithmic when ``log``.
+    r"""The colour scale of :math:`s_f` [N]: linear on :math:`[low, high]`, or logarithmic when ``log``.
+
+    The pictures' scale (:func:`egws.plotting.drawing.facet_colors`): set by the finite forces, logarithmic when
+    they span more than two decades.
 
     Attributes
     ----------
     low, high
         Forces [N] at the bottom and top of the scale, :math:`low < high` (:math:`low > 0` when ``log``).
     log
-        Logarithmic scale (the finite forces span more than two decades).
+        Logarithmic scale.
     """
 
     low: float
@@ -59,15 +59,12 @@ class ColorScale:
     log: bool
 
     @classmethod
-    def of(cls, forces: FloatArray) -> ColorScale | None:
-        """The scale of a facet-force vector (finite values only), or None when no facet has a force."""
-        values = np.asarray(forces, dtype=float)
-        finite = values[np.isfinite(values)]
-        if finite.size == 0:
-            return None if not np.isinf(values).any() else cls(0.0, 1.0, False)
-        low, high = float(finite.min()), float(finite.max())
-        log = low > 0.0 and needs_log_scale(finite.tolist())
-        return cls(low, high if high > low else low + 1.0, log)
+    def of(cls, norm: Normalize) -> ColorScale:
+        """The scale of a matplotlib normalisation (``LogNorm``: logarithmic)."""
+        low, high = norm.vmin, norm.vmax
+        if low is None or high is None:
+            raise InvalidInput("the colour normalisation has no limits")
+        return cls(float(low), float(high), isinstance(norm, LogNorm))
 
     def position(self, values: FloatArray) -> FloatArray:
         """Where each value [N] lies on the scale, in [0, 1] (``inf`` at 1, ``nan`` stays ``nan``)."""
@@ -75,14 +72,6 @@ class ColorScale:
         if self.log:
             return (np.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
         return (v - self.low) / (self.high - self.low)
-
-    def rgb(self, values: FloatArray) -> FloatArray:
-        """RGB in [0, 1] of each value, shape (N, 3); ``nan`` is :data:`NAN_RGB`."""
-        t = self.position(values)
-        out = np.tile(np.asarray(NAN_RGB), (len(t), 1))
-        known = ~np.isnan(t)
-        out[known] = colormaps[CMAP](t[known])[:, :3]
-        return out
 
     def ticks(self, count: int = 5) -> tuple[float, ...]:
         """``count`` values [N] spread evenly along the scale, bottom first."""
@@ -185,12 +174,14 @@ class GraspView:
 
 
 def facet_colors(forces: FloatArray, weak: Sequence[int] = ()) -> tuple[FloatArray, ColorScale | None]:
-    """RGB in [0, 1] of each facet, shape (F, 3), and its scale: :math:`s_f` mapped, ``weak`` facets red."""
-    values = np.asarray(forces, dtype=float)
-    scale = ColorScale.of(values)
-    colors = np.tile(np.asarray(NAN_RGB), (len(values), 1)) if scale is None else scale.rgb(values)
+    """RGB in [0, 1] of each facet, shape (F, 3), and its scale: the pictures' colours, ``weak`` facets red.
+
+    ``nan`` is grey, ``inf`` takes the top of the scale (which the finite forces set).
+    """
+    rgba, norm = drawing.facet_colors(np.asarray(forces, dtype=float))
+    colors = np.array(rgba[:, :3], dtype=float)
     colors[list(weak)] = WEAK_RGB
-    return colors, scale
+    return colors, None if norm is None else ColorScale.of(norm)
 
 
 def build_view(
@@ -234,7 +225,7 @@ def build_view(
         raise InvalidInput(
             f"the evaluation has {forces.shape[0]} facet forces but the analyzer's object has {obj.facet_count} facets"
         )
-    weak = _weak_facets(evaluation, forces)
+    weak = drawing.weak_facets(quality, forces)
     colors, scale = facet_colors(forces, weak)
     triangles = np.asarray(obj.vertices, dtype=float)[np.asarray(obj.faces)]
     size = float(np.ptp(np.asarray(obj.vertices), axis=0).max())
@@ -271,17 +262,6 @@ def _camera(center: FloatArray, size: float, normals: FloatArray, weak: Sequence
     e = math.radians(CAMERA_ELEVATION)
     direction = np.array([math.cos(e) * math.cos(azimuth), math.cos(e) * math.sin(azimuth), math.sin(e)])
     return center + CAMERA_DISTANCE * max(size, 1e-3) * direction
-
-
-def _weak_facets(evaluation: GraspQuality, forces: FloatArray) -> tuple[int, ...]:
-    """The weakest facet and its ties; none when Q = 0 or when every evaluated facet ties."""
-    quality = evaluation.quality
-    if quality.weakest_facet is None or not evaluation.force_closure or evaluation.q <= 0.0:
-        return ()
-    ties = quality.weakest_facets or (quality.weakest_facet,)
-    if len(ties) >= int(np.count_nonzero(~np.isnan(forces))) > 1:
-        return ()
-    return tuple(int(f) for f in ties)
 
 
 def _cones(evaluation: GraspQuality, length: float) -> tuple[ConeView, ...]:
