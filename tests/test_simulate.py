@@ -210,3 +210,21 @@ def test_links_near_the_object_are_reported(pinch) -> None:
     near = dict(_unexpected(simulator, predictions.contacts, settings))
     assert set(near) == {"f1_knuckle", "f2_knuckle", "f3_knuckle"}
     assert all(0.0 < d < 2e-3 for d in near.values())
+
+
+def test_model_builds_for_a_hand_with_mesh_geometry() -> None:
+    """Any URDF hand egws loads: the Allegro's package:// meshes resolve and its grasp compiles with its servos."""
+    from egws.hand.registry import load_hand
+    from egws.simulate.check import Predictions
+    from egws.simulate.model import build_model, hand_urdf
+
+    hand = load_hand("allegro")
+    text = hand_urdf(hand.urdf_path)
+    assert "package://" not in text and "<compiler" in text
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, object_path("box"), friction=0.5)
+    grasp = analyzer.close("power", analyzer.scene.approach_pose("power", (0.0, 0.0, -1.0)))
+    contacts = Predictions(analyzer, grasp).contacts
+    sim = build_model(hand, grasp, analyzer.object, contacts, 0.5, SimSettings())
+    assert sim.model.nu == len(hand.joint_names) and len(sim.probes) == len(contacts) > 0

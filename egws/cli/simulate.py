@@ -87,9 +87,10 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
 
     def progress(done: int, total: int, label: str) -> None:
         if bar is not None:
-            bar.total = total
+            if bar.total != total:
+                bar.reset(total=total)
             bar.set_postfix_str(label)
-            bar.update(1)
+            bar.update(done - bar.n)
 
     try:
         report = simulate(

@@ -151,7 +151,7 @@ def simulate(
     label
         Name of the grasp in the report.
     progress
-        Called as ``progress(done, total, label)`` after each load.
+        Called as ``progress(done, total, label)`` once the grasp has settled (``done = 0``) and after each load.
 
     Raises
     ------
@@ -189,6 +189,8 @@ def simulate(
     rest = simulator.settled
     settled = time.perf_counter()
     results = []
+    if progress is not None:
+        progress(0, len(chosen), "settled")
     for k, load in enumerate(chosen):
         results.append(_run_load(simulator, statics, squeeze, load, feed_forward, settings))
         if progress is not None:

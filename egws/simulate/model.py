@@ -77,16 +77,26 @@ class SimModel:
     probes: tuple[int, ...]
 
 
+def _package_roots(urdf: Path) -> list[Path]:
+    """Where ``package://`` URIs may resolve: the URDF's parent directories, then egws's default package dirs."""
+    roots = list(urdf.parents)
+    try:
+        from ..hand.urdf import package_dirs
+    except ImportError:  # pragma: no cover - the hand package is being restructured
+        return roots
+    return roots + [Path(d) for d in package_dirs(None)]
+
+
 def _resolve_mesh(filename: str, urdf: Path) -> str:
-    """Absolute path of a URDF mesh file (relative to the URDF, or ``package://name/...`` above it)."""
+    """Absolute path of a URDF mesh file (relative to the URDF, or ``package://name/...`` in a package root)."""
     if filename.startswith("package://"):
         rest = filename[len("package://") :]
         package, _, inner = rest.partition("/")
-        for parent in urdf.parents:
-            for candidate in (parent / package / inner, parent / inner):
+        for root in _package_roots(urdf):
+            for candidate in (root / package / inner, root / inner):
                 if candidate.is_file():
                     return str(candidate)
-        return filename
+        raise SimulationError(f"cannot find the mesh {filename} of the hand's URDF {urdf}")
     path = Path(filename)
     return str(path if path.is_absolute() else urdf.parent / path)
 
