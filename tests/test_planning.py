@@ -138,7 +138,7 @@ def test_a_failing_candidate_is_a_row_with_its_reason() -> None:
     candidates = [BOX_CANDIDATES[0], inside, Candidate.from_pose("spherical", far)]
     table = evaluate_batch("barrett", "box", candidates, workers=1)
     assert list(table["status"][1:]) == ["failed", "no_closure"]
-    assert table["reason"][1].startswith("closing: ") and np.isnan(table.q[1])
+    assert table["reason"][1].startswith("grasp: the hand intersects the object") and np.isnan(table.q[1])
     assert np.isnan(table["joint_positions"][1]).all() and not table["force_closure"][1]
     assert table.q[2] == 0.0 and "no contact" in table["reason"][2]
     assert table["n_contacts"][2] == 0 and table["weakest_facet"][2] == -1

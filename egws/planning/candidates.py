@@ -109,10 +109,11 @@ class Candidate:
         InvalidInput
             The approach misses the object (see :meth:`~egws.closing.ClosingScene.approach_pose`).
         """
-        if self.pose is not None:
-            pose = np.array(self.pose, dtype=float).reshape(4, 4)
-        else:
-            pose = np.array(scene.approach_pose(self.preshape, self.approach, self.roll, clearance=self.standoff))
+        if self.pose is None:
+            return np.array(
+                scene.approach_pose(self.preshape, self.approach, self.roll, self.offset, clearance=self.standoff)
+            )
+        pose = np.array(self.pose, dtype=float).reshape(4, 4)
         pose[:3, 3] += self.offset
         return pose
 

@@ -134,7 +134,7 @@ def evaluate_candidate(analyzer: Any, candidate: Candidate) -> Any:
 
     The value behind a table row, for pictures or a closer look at a few ranked candidates.
     """
-    return analyzer.evaluate(analyzer.close(candidate.preshape, candidate.palm_pose(analyzer.scene)))
+    return analyzer.grasp(candidate.preshape, candidate.palm_pose(analyzer.scene))
 
 
 def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: AnalyzerSpec) -> GraspTable:
@@ -176,18 +176,15 @@ def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str,
     cols["standoff"][row] = candidate.standoff
     cols["offset"][row] = candidate.offset
     stage = "approach"
+    cpu = time.process_time()
     start = tick = time.perf_counter()
     try:
         pose = candidate.palm_pose(analyzer.scene)
         cols["pose"][row] = pose.ravel()
-        tock = time.perf_counter()
-        cols["t_approach"][row], stage, tick = tock - tick, "closing", tock
-        grasp = analyzer.close(candidate.preshape, pose)
-        cols["joint_positions"][row] = grasp.q
-        tock = time.perf_counter()
-        cols["t_closing"][row], stage, tick = tock - tick, "evaluation", tock
-        result = analyzer.evaluate(grasp)
-        for name in ("jacobians", "bounds", "quality"):
+        cols["t_approach"][row], stage = time.perf_counter() - tick, "grasp"
+        result = analyzer.grasp(candidate.preshape, pose)
+        cols["joint_positions"][row] = result.grasp.q
+        for name in ("closing", "jacobians", "bounds", "quality"):
             cols[f"t_{name}"][row] = result.timings.get(name, np.nan)
         quality = result.quality
         cols["q"][row] = result.q
@@ -209,6 +206,7 @@ def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str,
         cols["status"][row], cols["reason"][row] = "error", f"{stage}: {type(exn).__name__}: {exn}"
         cols["q"][row] = np.nan
     cols["t_total"][row] = time.perf_counter() - start
+    cols["t_cpu"][row] = time.process_time() - cpu
 
 
 def _empty_columns(n: int, nq: int) -> dict[str, np.ndarray]:

@@ -21,7 +21,9 @@ column                    shape      meaning
 ``direction``             (N, 6)     unit direction of the weakest push (NaN when none)
 ``allowable_mass``        (N,)       largest mass held against gravity along -z of the object frame [kg]
 ``n_contacts``            (N,)       contacts that entered the GWS
-``t_<stage>``             (N,)       seconds in approach, closing, jacobians, bounds, quality, gravity, total
+``t_<stage>``             (N,)       wall seconds in approach, closing, jacobians, bounds, quality, gravity, total
+``t_cpu``                 (N,)       CPU seconds of the worker process for the candidate (below ``t_total`` on a
+                                     machine shared with other work)
 ========================  =========  ===========================================================================
 """
 
@@ -37,8 +39,8 @@ import numpy as np
 
 from ..exceptions import EgwsError, InvalidInput
 
-#: Stages timed per candidate, in pipeline order (column ``t_<stage>``).
-STAGES: tuple[str, ...] = ("approach", "closing", "jacobians", "bounds", "quality", "gravity", "total")
+#: Stages timed per candidate, in pipeline order (column ``t_<stage>``), then the process CPU time of the candidate.
+STAGES: tuple[str, ...] = ("approach", "closing", "jacobians", "bounds", "quality", "gravity", "total", "cpu")
 
 #: Values of the ``status`` column.
 STATUSES: tuple[str, ...] = ("ok", "no_closure", "failed", "error")

@@ -1,0 +1,110 @@
+"""Planning benchmark: batch throughput over worker processes, where the time goes, and sampled vs reproduced grasps.
+
+Part ``throughput``: the cup, spherical preshape, N sampled candidates (``--candidates``, default 1,000), with 1 and
+2 workers (``--workers``), for the paper's force model and (on ``--coupled-candidates`` candidates, since its conic
+problems are much slower) the coupled one; prints candidates per second (wall time of the whole call, worker start-up
+included, and of the evaluation alone), the 1 -> 2 worker speedup, and the per-candidate time of each stage.
+
+Part ``best``: on each shipped object, the best Q of ``--best`` sampled candidates (the preshape of the object's
+``egws reproduce`` case) against the Q of the pose that case uses (:data:`egws.reproduce.CASES`, stable contacts).
+
+    python benchmarks/bench_plan.py --part throughput --candidates 1000
+    python benchmarks/bench_plan.py --part best --best 500 --objects box,cylinder
+
+Timings depend on the machine and its load; the run prints the load average it saw.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from egws.planning import evaluate_batch, sample_candidates
+from egws.planning.table import STAGES
+
+
+def stage_line(table) -> str:  # type: ignore[no-untyped-def]
+    """Median and mean milliseconds per candidate of each stage."""
+    parts = []
+    for stage in STAGES:
+        t = table[f"t_{stage}"]
+        parts.append(f"{stage} {np.nanmedian(t) * 1e3:.1f}/{np.nanmean(t) * 1e3:.1f}")
+    return "  ms per candidate (median/mean): " + ", ".join(parts)
+
+
+def throughput(count: int, workers: list[int], model: str, seed: int) -> None:
+    method = "conic" if model == "coupled" else "hull"
+    candidates = sample_candidates(count, ("spherical",), seed=seed)
+    rates: dict[int, float] = {}
+    first = None
+    for k in workers:
+        start = time.perf_counter()
+        table = evaluate_batch("barrett", "cup", candidates, workers=k, force_model=model, method=method)
+        wall = time.perf_counter() - start
+        cpu = float(np.nanmean(table["t_cpu"]))
+        rates[k] = count / wall
+        status, counts = np.unique(table["status"], return_counts=True)
+        outcome = dict(zip(status.tolist(), counts.tolist(), strict=True))
+        print(
+            f"cup spherical, force model {model}, {count} candidates, {k} worker(s): {rates[k]:.1f} candidates/s "
+            f"(wall {wall:.1f} s incl. worker start-up); CPU {cpu * 1e3:.1f} ms per candidate, i.e. "
+            f"{k / cpu:.1f} candidates/s with {k} idle core(s); {outcome}"
+        )
+        print(stage_line(table))
+        if first is None:
+            first = table
+        else:
+            same = np.array_equal(first.q, table.q, equal_nan=True)
+            print(f"  same Q column as with {workers[0]} worker(s): {same}")
+    if len(workers) > 1:
+        print(f"  speedup {workers[0]} -> {workers[-1]} workers: {rates[workers[-1]] / rates[workers[0]]:.2f}x")
+
+
+def best_vs_reproduce(count: int, objects: list[str], workers: int, seed: int) -> None:
+    from egws.reproduce import CASES, run_cases
+
+    cases = [c for c in CASES if c.object in objects and c.contacts == "stable" and c.table == 1]
+    for case, result in zip(cases, run_cases(tuple(cases)), strict=True):
+        start = time.perf_counter()
+        table = evaluate_batch(
+            "barrett", case.object, sample_candidates(count, (case.grasp,), seed=seed), workers=workers
+        )
+        wall = time.perf_counter() - start
+        best = table.top(1)
+        q_best, q_case = float(best.q[0]), result.evaluation.q
+        verdict = ">=" if q_best >= q_case else "<"
+        approach = np.round(best["approach"][0], 3).tolist()
+        print(
+            f"{case.object:9s} {case.grasp:9s} best of {count}: Q = {q_best:.4g} N {verdict} reproduce pose "
+            f"Q = {q_case:.4g} N  ({int(np.count_nonzero(table['force_closure']))} force closure; best approach "
+            f"{approach}, roll {np.degrees(best['roll'][0]):.0f} deg; {wall:.0f} s)"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=("throughput", "best", "all"), default="all")
+    parser.add_argument("--candidates", type=int, default=1000)
+    parser.add_argument("--coupled-candidates", type=int, default=10)
+    parser.add_argument("--models", default="paper,coupled")
+    parser.add_argument("--workers", default="1,2")
+    parser.add_argument("--best", type=int, default=500)
+    parser.add_argument("--best-workers", type=int, default=2)
+    parser.add_argument("--objects", default="box,cylinder,cup,arbitrary")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (the machine may be shared)")
+    workers = [int(w) for w in args.workers.split(",")]
+    if args.part in ("throughput", "all"):
+        for model in args.models.split(","):
+            count = args.candidates if model == "paper" else min(args.candidates, args.coupled_candidates)
+            throughput(count, workers, model, args.seed)
+    if args.part in ("best", "all"):
+        best_vs_reproduce(args.best, args.objects.split(","), args.best_workers, args.seed)
+
+
+if __name__ == "__main__":
+    main()
