@@ -228,3 +228,14 @@ def test_model_builds_for_a_hand_with_mesh_geometry() -> None:
     contacts = Predictions(analyzer, grasp).contacts
     sim = build_model(hand, grasp, analyzer.object, contacts, 0.5, SimSettings())
     assert sim.model.nu == len(hand.joint_names) and len(sim.probes) == len(contacts) > 0
+
+
+def test_squeeze_needs_no_physics_engine(pinch, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``egws.simulate.squeeze`` solves the SOCP alone: it runs with mujoco unimportable and balances the box."""
+    from egws.simulate import squeeze
+
+    analyzer, grasp, _, _ = pinch
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    result = squeeze(analyzer, grasp)
+    assert np.abs(result.net_wrench).max() < 1e-6
+    assert set(result.joint_torques) == set(analyzer.hand.joint_names)

@@ -18,6 +18,7 @@ from .settings import CONTACT_MODES, SimSettings
 
 _LAZY = {
     "simulate": "egws.simulate.check",
+    "squeeze": "egws.simulate.check",
     "Predictions": "egws.simulate.check",
     "SimulationReport": "egws.simulate.report",
     "LoadResult": "egws.simulate.report",

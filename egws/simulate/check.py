@@ -97,6 +97,32 @@ class Predictions:
         return out
 
 
+def squeeze(analyzer: Any, grasp: Any, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
+    r"""The balancing squeeze of a closed grasp: joint torques [N*m] that hold it when nothing pushes.
+
+    Needs no physics engine: the SOCP of :func:`~egws.simulate.statics.balancing_squeeze` on the analyzer's
+    contacts of ``grasp`` (its friction and palm bound), within ``cone_fraction`` of the friction cones and
+    ``torque_fraction`` of the torque limits. ``squeeze(...).joint_torques`` is a command for the hand.
+
+    Raises
+    ------
+    SimulationError
+        The grasp has no contact that can push, or its contacts cannot press one another.
+    """
+    evaluation = analyzer.evaluate(grasp)
+    if not evaluation.contacts:
+        raise SimulationError(f"the grasp has no contact that can push ({grasp.reason or 'no contact'})")
+    statics = grasp_statics(
+        analyzer.hand,
+        grasp,
+        evaluation.contacts,
+        float(analyzer.friction),
+        analyzer.object.center_of_mass,
+        float(getattr(analyzer, "palm_max_force", 10.0)),
+    )
+    return balancing_squeeze(statics, cone_fraction, torque_fraction)
+
+
 def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | None) -> list[Load]:
     forces = predictions.facet_forces
     chosen = [
