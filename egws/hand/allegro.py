@@ -8,15 +8,17 @@ the fingers, with the convention of the Barrett's ``palm`` frame: z out of the p
 ``"allegro"`` (:data:`egws.hand.registry.HANDS`, ``--hand allegro``) uses ``palm_grasp``, so that an approach
 direction means palm first, as for the Barrett.
 
-Preshapes (``power`` and ``tripod`` with the thumb opposed, ``joint_12.0`` at its upper limit, 1.396 rad; a
-two-finger pinch is left out: its contacts lie near one line, and it never reached force closure on the shipped
-objects):
+Preshapes, with force closure on the approach poses of ``approach_pose`` (the four shipped objects x six axis
+directions x four rolls, friction 0.5, ``HANDS["allegro"]``):
 
-=========== ============================================================================================
-``power``   every finger and the thumb wrap the object (joints 1-3 of each finger, 13-15 of the thumb)
-``tripod``  thumb, index and middle close; the ring finger is tucked (fully flexed) out of the way
-``flexion`` the hand-independent :func:`~egws.hand.preshape.flexion_preshape` (thumb not opposed)
-=========== ============================================================================================
+- ``power`` (88 of 96): the thumb opposed (``joint_12.0`` at its upper limit, 1.396 rad), the knuckles bent
+  0.3 rad; every finger (joints 1-3) and the thumb (joints 13-15) wrap the object.
+- ``tripod`` (85 of 96): the thumb opposed and raised (``joint_13.0`` 0.5 rad), index and middle knuckles bent
+  0.6 rad; thumb, index and middle close, the ring finger is tucked (fully flexed) out of the way.
+- ``flexion`` (45 of 96; 0 of 96 with ``palm_link`` as the palm): the hand-independent
+  :func:`~egws.hand.preshape.flexion_preshape`, thumb not opposed.
+
+A two-finger pinch is left out: its contacts lie near one line, and it never reached force closure.
 """
 
 from __future__ import annotations
@@ -76,20 +78,27 @@ def _tucked(*fingers: str) -> dict[str, float]:
     return {f"joint_{j}.0": x for f in fingers for j, x in zip(_FLEX[f], _TUCKED, strict=True)}
 
 
+def _knuckles(angle: float, *fingers: str) -> dict[str, float]:
+    """Start values bending the first flexion joint (the knuckle) of the named fingers by ``angle`` [rad]."""
+    return {f"joint_{_FLEX[f][0]}.0": angle for f in fingers}
+
+
 def allegro_power(hand: Hand) -> Preshape:
-    """Allegro power grasp: the thumb opposed, every finger and the thumb flexing around the object."""
-    shape = flexion_preshape(
-        hand,
-        name="power",
-        start=ALLEGRO_THUMB_OPPOSED,
-        closing=_closing("link_3.0", "link_7.0", "link_11.0", "link_15.0"),
-    )
+    """Allegro power grasp: the thumb opposed, the knuckles bent 0.3 rad, every finger and the thumb wrapping."""
+    start = {**ALLEGRO_THUMB_OPPOSED, **_knuckles(0.3, "link_3.0", "link_7.0", "link_11.0")}
+    closing = _closing("link_3.0", "link_7.0", "link_11.0", "link_15.0")
+    shape = flexion_preshape(hand, name="power", start=start, closing=closing)
     return Preshape(shape.name, None, shape.start, shape.closing, "thumb opposed, all four fingers wrap")
 
 
 def allegro_tripod(hand: Hand) -> Preshape:
-    """Allegro tripod: the thumb opposed (and raised, ``joint_13.0`` 0.5 rad) to index and middle; ring tucked."""
-    start = {**ALLEGRO_THUMB_OPPOSED, "joint_13.0": 0.5, **_tucked("link_11.0")}
+    """Allegro tripod: thumb opposed and raised, index and middle knuckles bent 0.6 rad, ring tucked."""
+    start = {
+        **ALLEGRO_THUMB_OPPOSED,
+        "joint_13.0": 0.5,
+        **_knuckles(0.6, "link_3.0", "link_7.0"),
+        **_tucked("link_11.0"),
+    }
     shape = flexion_preshape(hand, name="tripod", start=start, closing=_closing("link_3.0", "link_7.0", "link_15.0"))
     return Preshape(shape.name, None, shape.start, shape.closing, "thumb opposed to index and middle, ring tucked")
 
