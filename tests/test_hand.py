@@ -636,10 +636,11 @@ def test_parser_errors_are_one_line(tmp_path: Path, capfd: pytest.CaptureFixture
         ("cup", "power", (0.0, 0.0, -1.0)),
         ("arbitrary", "power", (0.0, 1.0, 0.0)),
         ("cylinder", "tripod", (1.0, 0.0, 0.0)),
+        ("box", "tripod", (0.0, -1.0, 0.0)),
     ],
 )
 def test_allegro_preshapes_reach_force_closure(obj: str, preshape: str, approach: tuple[float, ...]) -> None:
-    """``--hand allegro`` closes its own preshapes to force closure on every shipped object (flexion: 0 of 96)."""
+    """``--hand allegro`` closes its preshapes to force closure on every shipped object (before: flexion, 0 of 96)."""
     import egws
     from egws.hand import load_hand
     from egws.objects import object_path
