@@ -18,7 +18,7 @@ from .preshape import FLEXION, PreshapeFactory
 from .torque import TorqueLimits
 from .urdf import urdf_file
 
-__all__ = ["DEFAULT", "HANDS", "HandSpec", "load_hand"]
+__all__ = ["DEFAULT", "HANDS", "URDF", "HandSpec", "load_hand"]
 
 #: ``torque_limits=DEFAULT`` in :func:`load_hand`: the hand's :attr:`HandSpec.default_torque_limit`.
 DEFAULT: Literal["default"] = "default"

@@ -29,8 +29,8 @@ class HandState:
     and reuses it until :meth:`update` sets another configuration: joint placements (forward kinematics),
     frame placements (:meth:`frame_pose`), joint Jacobians (:meth:`contact_jacobian`) and collision-geometry
     placements (:attr:`geometry_placements`).  Build one with :meth:`egws.hand.Hand.state`; a state is not
-    shared between threads (make one per thread), and the arrays it returns are copies, except
-    :attr:`data`, :attr:`geometry_data` and :attr:`geometry_placements`, which stay valid until the next
+    shared between threads (make one per thread).  The arrays it returns are copies (:attr:`q` is read-only);
+    :attr:`data`, :attr:`geometry_data` and :attr:`geometry_placements` are its own and change at the next
     :meth:`update`.
 
     Parameters
