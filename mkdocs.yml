@@ -62,6 +62,7 @@ nav:
   - Reproducing the paper: reproducing.md
   - Hands: hands.md
   - Panda gripper: panda.md
+  - BH8 motors: motors.md
   - Closing: closing.md
   - Objects: objects.md
   - Gravity: gravity.md
