@@ -67,6 +67,11 @@ def summary(reports: list, models: dict[str, str]) -> str:
             f"| `{model}` | {ok.sum()} | {np.median(ratio):.2f} | {ratio.min():.2f} to {ratio.max():.2f} | "
             f"{100 * within:.0f} % | {rank_correlation(pred[ok], sim[ok]):.2f} |"
         )
+    coupled = np.array([row.load.predicted["coupled"] for row in rows])
+    statics = np.array([row.statics for row in rows])
+    ok = np.isfinite(coupled) & np.isfinite(statics)
+    gap = float(np.max(np.abs(statics[ok] - coupled[ok]) / coupled[ok])) if ok.any() else float("nan")
+    lines += ["", f"coupled statics SOCP (feed-forward torques) against egws's coupled s_f: max relative gap {gap:.1e}"]
     ff = np.array([row.feed_forward_ratio for row in rows])
     ff = ff[np.isfinite(ff)]
     if ff.size:

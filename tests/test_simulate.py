@@ -121,6 +121,7 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     analyzer, grasp, predictions, statics = pinch
     settings = SimSettings()
     forces = predictions.facet_forces
+    assert not np.isnan(forces["coupled"]).any() and not np.isnan(forces["paper_linf"]).any()  # every facet solved
     facet = int(predictions.coupled_evaluation.quality.weakest_facet)
     load = facet_load(analyzer.object, facet, "weakest coupled", forces)
     squeeze = balancing_squeeze(statics)

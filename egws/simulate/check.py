@@ -9,6 +9,7 @@ Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable
 from typing import Any
@@ -64,10 +65,25 @@ class Predictions:
         )
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
-        contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
-        self.linf = (
-            grasp_quality(self.object, contacts, gws="linf", method="conic", metrics=False) if contacts else None
+        # every facet's exact force (the conic backend screens facets by default): the loads may be any facet
+        every: dict[str, Any] = (
+            {"all_facets": True} if "all_facets" in inspect.signature(grasp_quality).parameters else {}
         )
+        paper_contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
+        coupled_contacts = [c.to_contact() for c in self.coupled_evaluation.contacts]
+        self.linf = None
+        if paper_contacts:
+            self.linf = grasp_quality(self.object, paper_contacts, gws="linf", method="conic", metrics=False, **every)
+        self.coupled_all = None
+        if coupled_contacts and self.coupled_evaluation.limits is not None:
+            self.coupled_all = grasp_quality(
+                self.object,
+                coupled_contacts,
+                method="conic",
+                limits=self.coupled_evaluation.limits,
+                metrics=False,
+                **every,
+            )
 
     @property
     def contacts(self) -> tuple[Any, ...]:
@@ -79,7 +95,9 @@ class Predictions:
         """Force model -> :math:`s_f` of every facet [N], shape (F,)."""
         nan = np.full(self.object.facet_count, np.nan)
         return {
-            "coupled": np.asarray(self.coupled_evaluation.quality.facet_forces),
+            "coupled": np.asarray(
+                (self.coupled_evaluation.quality if self.coupled_all is None else self.coupled_all).facet_forces
+            ),
             "paper_l1": np.asarray(self.paper_evaluation.quality.facet_forces),
             "paper_linf": nan if self.linf is None else np.asarray(self.linf.facet_forces),
         }
