@@ -175,6 +175,7 @@ def grasp_quality(
     limits: ForceLimits | None = None,
     surface_tolerance: float | None = None,
     flip_normals: bool = False,
+    all_facets: bool = False,
 ) -> QualityResult:
     r"""Quality Q of a grasp: ray shooting from every facet's task wrench to the grasp wrench space boundary.
 
@@ -217,6 +218,11 @@ def grasp_quality(
         fraction of the object's size.
     flip_normals
         Reverse a contact normal that points out of the object, with a warning and a note, instead of refusing it.
+    all_facets
+        Solve every facet exactly with ``"conic"`` (for a heat map). By default the conic backend solves only the
+        facets that can still be the weakest (:mod:`egws.backends.screening`): Q, the weakest facet and its ties
+        are the same, the other facets' forces are ``nan`` and a note says how many were solved. The hull and LP
+        backends always give every facet.
 
     Returns
     -------
@@ -245,6 +251,7 @@ def grasp_quality(
             limits,
             surface_tolerance,
             flip_normals,
+            all_facets,
         )
 
 
@@ -295,6 +302,7 @@ def _evaluate(
     limits: ForceLimits | None,
     surface_tolerance: float | None,
     flip_normals: bool,
+    all_facets: bool,
 ) -> QualityResult:
     start = time.perf_counter()
     obj = load_object(mesh)
@@ -318,13 +326,18 @@ def _evaluate(
         notes.extend([pruning.note] if pruning.note else [])
     after_tws = time.perf_counter()
 
-    verdict = CLOSURE_TESTS[backend.closure](space)
     polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     after_gws = time.perf_counter()
 
     forces = np.full(tws.facet_count, np.nan)
+    verdict = None
     if polytope is not None or not backend.uses_hull:  # else there is nothing to shoot rays at; the reason says why
-        forces[rows] = backend.scales(space, W[rows], limits)
+        outcome = backend.shoot(backend.build(space, W[rows], limits, all_facets=all_facets))
+        forces[rows] = outcome.scales
+        verdict = outcome.verdict
+        notes.extend(outcome.notes)
+    if verdict is None:
+        verdict = CLOSURE_TESTS[backend.closure](space)
     after_rays = time.perf_counter()
 
     reason = verdict.reason

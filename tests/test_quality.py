@@ -427,7 +427,7 @@ def not_closure_cases(make_box_contact) -> dict[str, list[Contact]]:
 @pytest.mark.parametrize("aggregation", ["l1", "linf"])
 def test_not_force_closure_gives_zero(box, make_box_contact, case: str, method: str, aggregation: str) -> None:
     contacts = not_closure_cases(make_box_contact)[case]
-    result = grasp_quality(box, contacts, method=method, gws=aggregation, cone_edges=4)
+    result = grasp_quality(box, contacts, method=method, gws=aggregation, cone_edges=4, all_facets=True)
     assert result.q == 0.0
     assert result.force_closure is False
     assert result.reason is not None and "not force closure" in result.reason
@@ -438,6 +438,11 @@ def test_not_force_closure_gives_zero(box, make_box_contact, case: str, method: 
     assert data["weakest_facet"] is None and data["weakest_facets"] == []
     assert data["weakest_point"] is None and data["direction"] is None
     assert not np.isnan(result.facet_forces).any()
+    if method == "conic":  # screened by default: nothing is held, so no facet is solved, and a note says so
+        screened = grasp_quality(box, contacts, method=method, gws=aggregation, cone_edges=4)
+        assert screened.q == 0.0 and screened.force_closure is False and screened.weakest_facet is None
+        assert np.isnan(screened.facet_forces).all()
+        assert any("not force closure" in note for note in screened.notes)
     assert result.epsilon == 0.0
     if method != "conic":
         dimension = {"two-contacts": 5, "single": 3, "frictionless": 3}.get(case)
@@ -455,8 +460,8 @@ def test_prune_keeps_q_and_the_weakest_facet(method: str) -> None:
     """On the paper's 1200-facet box only the facets whose wrench is a vertex of the TWS hull are evaluated."""
     obj = load_object(object_path("box"))
     contacts = demo_contacts()
-    full = grasp_quality(obj, contacts, method=method, metrics=False)
-    pruned = grasp_quality(obj, contacts, method=method, metrics=False, prune=True)
+    full = grasp_quality(obj, contacts, method=method, metrics=False, all_facets=True)
+    pruned = grasp_quality(obj, contacts, method=method, metrics=False, prune=True, all_facets=True)
     assert pruned.q == pytest.approx(full.q, rel=1e-6)
     assert pruned.weakest_facet in full.weakest_facets
     tws = task_wrench_space(obj, obj.center_of_mass)
@@ -613,19 +618,22 @@ def test_solver_failed_raised_by_a_backend_names_it(cube_space) -> None:
     assert info.value.backend == "lp" and info.value.variables == 6 and info.value.constraints == 24
 
 
-def test_conic_socp_too_large_is_refused_before_it_is_built(cube_space, monkeypatch) -> None:
+def test_exact_forces_of_too_many_facets_are_refused_before_anything_is_solved(cube_space, monkeypatch) -> None:
     import egws.backends.conic as conic
 
-    monkeypatch.setattr(conic, "MAX_SOCP_VARIABLES", 100)
+    monkeypatch.setattr(conic, "MAX_EXACT_FACETS", 5)
     space = cube_space("l1", 0.5, 1.0)
+    W = space.scale(face_pushes())
     with pytest.raises(
         ProblemTooLarge,
         match=exactly(
-            "method='conic' on 6 facets with 6 contacts would build an SOCP of 114 variables "
-            "(egws builds at most 100); use prune=True, method='hull', or a coarser mesh"
+            "exact cone forces of all 6 facets would take about 0 s (egws solves every facet up to 5); leave "
+            "all_facets=False (Q and the weakest facet stay exact) or use method='hull' for a heat map"
         ),
     ):
-        conic.CONIC.build(space, space.scale(face_pushes()))
+        conic.CONIC.build(space, W, all_facets=True)
+    screened = conic.CONIC.shoot(conic.CONIC.build(space, W, all_facets=False))  # no bound on the screened search
+    assert np.nanmin(screened.scales) > 0 and screened.verdict is not None and screened.verdict.force_closure
 
 
 @pytest.mark.parametrize("edges", [65, 200, 1000])

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ..arrays import FloatArray
+from ..closure import ClosureVerdict
 from ..exceptions import InvalidInput
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
@@ -53,6 +54,27 @@ class RayProblem:
     data: Any = field(repr=False)
 
 
+@dataclass(frozen=True, eq=False)
+class RayOutcome:
+    """What shooting the rays of a :class:`RayProblem` found.
+
+    Attributes
+    ----------
+    scales
+        :math:`s_f` [N], shape (F,): ``inf`` where unbounded, ``nan`` for rays the backend proved stronger than the
+        weakest one without solving them (screening).
+    verdict
+        The force-closure verdict when shooting decided it (the exact-cone search certifies closure from its
+        axis rays), else ``None`` and the backend's :data:`~egws.closure.CLOSURE_TESTS` entry decides.
+    notes
+        What the caller should know about how the scales were found.
+    """
+
+    scales: FloatArray
+    verdict: ClosureVerdict | None = None
+    notes: tuple[str, ...] = ()
+
+
 class Backend(ABC):
     """A ray-shooting backend: :meth:`build` the problem, :meth:`solve` it.
 
@@ -77,15 +99,25 @@ class Backend(ABC):
             raise InvalidInput(f"force limits need method={accepting}, got method={self.name!r}")
 
     @abstractmethod
-    def build(self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None) -> RayProblem:
-        """Build the problem for the task wrenches ``W`` (F, 6), without solving it."""
+    def build(
+        self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None, *, all_facets: bool = True
+    ) -> RayProblem:
+        """Build the problem for the task wrenches ``W`` (F, 6), without solving it.
+
+        ``all_facets=False`` lets a backend that can screen (the exact cones) solve only the rays that can be the
+        weakest; the others give every ray's scale whatever it says.
+        """
 
     @abstractmethod
     def solve(self, problem: RayProblem) -> FloatArray:
         """Solve a built problem: the scales :math:`s_f` [N], shape (F,)."""
 
+    def shoot(self, problem: RayProblem) -> RayOutcome:
+        """Solve a built problem and say what was found (default: :meth:`solve`, closure left to the caller)."""
+        return RayOutcome(self.solve(problem))
+
     def scales(self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None) -> FloatArray:
-        """Build and solve in one call: the scales :math:`s_f` [N], shape (F,)."""
+        """Build and solve in one call: the scales :math:`s_f` [N] of every ray, shape (F,)."""
         return self.solve(self.build(space, W, limits))
 
 

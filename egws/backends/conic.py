@@ -1,38 +1,42 @@
-r"""The conic backend: exact Coulomb cones, every facet in one separable second-order cone program.
+r"""The conic backend: exact Coulomb cones, the rays solved in batches of independent SOCP blocks.
+
+For every ray (facet :math:`f`, :math:`d_f = -w_f`)
 
 .. math::
 
-    \max \sum_f s_f \quad\text{s.t.}\quad \sum_i G_i f_{f,i} = -s_f w_f,\quad
-    \|f_{f,i,t}\| \le \mu_i f_{f,i,n},\quad \ell \le L(f_{f,\cdot}) \le u,\quad 0 \le s_f \le \bar s,
+    s_f = \max\ s \quad\text{s.t.}\quad \sum_i G_i f_{i} = s\, d_f,\quad
+    \|f_{i,t}\| \le \mu_i f_{i,n},\quad \ell \le L(f) \le u,\quad 0 \le s \le \bar s,
 
-where the linear force limits :math:`L` are :math:`\sum_i f_{f,i,n} / f_{c,\max,i} \le 1` for ``"l1"``,
-:math:`f_{f,i,n} \le f_{c,\max,i}` for ``"linf"``, or any :class:`~egws.limits.ForceLimits` (joint torques of a
-coupled hand). The blocks share no variable, so maximising the sum maximises every :math:`s_f`. The cap
-:math:`\bar s` keeps the problem bounded when some push is carried by the structure at no cost (a force in the null
-space of the finger Jacobians); a scale that reaches it is reported as ``inf``.
+where the linear force limits :math:`L` are :math:`\sum_i f_{i,n} / f_{c,\max,i} \le 1` for ``"l1"``,
+:math:`f_{i,n} \le f_{c,\max,i}` for ``"linf"``, or any :class:`~egws.limits.ForceLimits` (joint torques of a
+coupled hand). The cap :math:`\bar s` keeps a block bounded when some push is carried by the structure at no cost (a
+force in the null space of the finger Jacobians); a scale that reaches it is reported as ``inf``.
+
+The blocks are built from one template in Clarabel's standard form (:mod:`egws.backends.socp`) and solved in
+programs of at most :data:`~egws.backends.socp.BATCH` rays, so memory stays bounded whatever the mesh. By default
+(``all_facets=False``) only the facets that can still be the weakest are solved (:mod:`egws.backends.screening`):
+Q, the weakest facet and its ties are those of the full solve; the other facets' forces are ``nan``.
 """
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 
 from ..arrays import FloatArray
+from ..closure import CLOSURE_TESTS, ClosureVerdict
 from ..exceptions import ProblemTooLarge
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
-from ..solvers import problem_size, solve
-from ..tolerances import TOL
-from .base import Backend, RayProblem
+from .base import Backend, RayOutcome, RayProblem
+from .screening import screen_weakest
+from .socp import ray_scales, ray_template
 
-#: Largest number of scalar variables :math:`F (3k + 1)` of the SOCP that egws builds: cvxpy and Clarabel hold about
-#: 2.5 kB per variable while compiling (measured: 120,000 variables, 13.5 s and 0.3 GB; 1.3 million facets ended in
-#: ``std::bad_alloc``), so this bound is about 1 GB and a minute.
-MAX_SOCP_VARIABLES = 400_000
+#: Most facets whose exact forces are all computed (``all_facets=True``): about 0.1 ms each, so a few seconds.
+MAX_EXACT_FACETS = 60_000
 
 
 def socp_variables(facets: int, contacts: int) -> int:
-    """Scalar variables of the SOCP: one scale and three force components per contact for every facet."""
+    """Scalar variables of the exact problem of ``facets`` rays: one scale and three force components per contact."""
     return facets * (3 * contacts + 1)
 
 
@@ -42,78 +46,79 @@ def default_cap(space: GraspWrenchSpace) -> float:
 
 
 class ConicBackend(Backend):
-    """Exact friction cones in one SOCP for all facets (see the module docstring)."""
+    """Exact friction cones, the rays in batched SOCP blocks, screened by default (see the module docstring)."""
 
     name = "conic"
     closure = "exact"
     accepts_limits = True
-    summary = "exact Coulomb cones, one SOCP for all facets"
+    summary = "exact Coulomb cones, exact SOCPs only for the facets that can be the weakest"
 
     def build(
         self,
         space: GraspWrenchSpace,
         W: FloatArray,
         limits: ForceLimits | None = None,
+        *,
+        all_facets: bool = True,
         cap: float | None = None,
     ) -> RayProblem:
-        """The SOCP; ``data`` is ``(problem, s, cap)`` with ``s`` the scale variable.
+        """The block template and the rays; ``data`` is ``(template, directions, all_facets)``.
 
         Raises
         ------
         ProblemTooLarge
-            More than :data:`MAX_SOCP_VARIABLES` variables.
+            ``all_facets`` on more than :data:`MAX_EXACT_FACETS` facets (the screened default has no such bound).
         """
-        contacts = space.contacts
-        F, k = len(W), len(contacts)
-        size = socp_variables(F, k)
-        if size > MAX_SOCP_VARIABLES:
+        F, k = len(W), len(space.contacts)
+        if all_facets and F > MAX_EXACT_FACETS:
             raise ProblemTooLarge(
-                f"method='conic' on {F} facets with {k} contacts would build an SOCP of {size} variables (egws builds "
-                f"at most {MAX_SOCP_VARIABLES}); use prune=True, method='hull', or a coarser mesh"
+                f"exact cone forces of all {F} facets would take about {F * 1e-4:.0f} s (egws solves every facet "
+                f"up to {MAX_EXACT_FACETS}); leave all_facets=False (Q and the weakest facet stay exact) or use "
+                "method='hull' for a heat map"
             )
         limits = space.limits() if limits is None else limits
         cap = default_cap(space) if cap is None else cap
-        Gn, Gt1, Gt2 = space.frame_wrenches
-        mu = np.array([c.friction for c in contacts])
-
-        s = cp.Variable(F)
-        fn = cp.Variable((F, k), nonneg=True)
-        t1 = cp.Variable((F, k))
-        t2 = cp.Variable((F, k))
-        resultant = fn @ Gn + t1 @ Gt1 + t2 @ Gt2
-        constraints = [
-            resultant + cp.multiply(cp.reshape(s, (F, 1), order="F"), np.asarray(W)) == 0,
-            cp.SOC(
-                cp.reshape(fn @ np.diag(mu), (F * k,), order="F"),
-                cp.vstack([cp.reshape(t1, (F * k,), order="F"), cp.reshape(t2, (F * k,), order="F")]),
-                axis=0,
-            ),
-            s >= 0,
-            s <= cap,
-        ]
-        limited = fn @ limits.normal + t1 @ limits.tangent1 + t2 @ limits.tangent2  # (F, r)
-        upper, lower = np.isfinite(limits.upper), np.isfinite(limits.lower)
-        if upper.any():
-            constraints.append(limited[:, np.flatnonzero(upper)] <= np.tile(limits.upper[upper], (F, 1)))
-        if lower.any():
-            constraints.append(limited[:, np.flatnonzero(lower)] >= np.tile(limits.lower[lower], (F, 1)))
-        problem = cp.Problem(cp.Maximize(cp.sum(s)), constraints)
-        variables, count = problem_size(problem)
-        return RayProblem(self.name, space, W, limits, variables, count, (problem, s, cap))
+        mu = np.array([c.friction for c in space.contacts])
+        template = ray_template(space.frame_wrenches, mu, limits, cap)
+        rows = F if all_facets else min(F, 256)
+        blocks = template.sizes
+        return RayProblem(
+            self.name,
+            space,
+            W,
+            limits,
+            socp_variables(rows, k),
+            rows * sum(blocks),
+            (template, -np.asarray(W, dtype=float), all_facets),
+        )
 
     def solve(self, problem: RayProblem) -> FloatArray:
-        """Solve the SOCP; scales at the cap are ``inf``.
+        """The scales [N]; ``nan`` for facets screened out (see :meth:`shoot`)."""
+        return self.shoot(problem).scales
+
+    def shoot(self, problem: RayProblem) -> RayOutcome:
+        """Solve every ray, or screen: exact scales where the minimum can be, closure from the axis rays.
+
+        When the axis rays do not certify force closure the exact closure test decides; a grasp it finds closed
+        after all (a set only just containing the origin) has every ray solved.
 
         Raises
         ------
         SolverFailed
-            Clarabel raised or did not reach an optimum.
+            Clarabel did not solve a batch (status, backend and size carried).
         """
-        socp, s, cap = problem.data
-        solve(socp, name="conic ray SOCP", backend=self.name)
-        values = np.clip(np.asarray(s.value, dtype=float), 0.0, None)
-        values[values >= cap * (1.0 - TOL.cap)] = np.inf
-        return values
+        template, D, all_facets = problem.data
+        if all_facets:
+            return RayOutcome(ray_scales(template, D))
+        screening = screen_weakest(template, D)
+        if screening.certified:
+            note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
+            return RayOutcome(screening.scales, ClosureVerdict(True, None), (note,))
+        verdict = CLOSURE_TESTS[self.closure](problem.space)
+        if not verdict.force_closure:
+            note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
+            return RayOutcome(screening.scales, verdict, (note,))
+        return RayOutcome(ray_scales(template, D), verdict)
 
 
 CONIC = ConicBackend()
@@ -140,4 +145,4 @@ def scales_conic(
     SolverFailed
         Clarabel raised or did not reach an optimum.
     """
-    return CONIC.solve(CONIC.build(gws, W, limits, cap))
+    return CONIC.solve(CONIC.build(gws, W, limits, cap=cap))

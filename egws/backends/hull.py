@@ -22,7 +22,9 @@ class HullBackend(Backend):
     closure = "pyramid"
     summary = "Qhull facets of the linearised set, every facet's ray in one vectorised pass"
 
-    def build(self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None) -> RayProblem:
+    def build(
+        self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None, *, all_facets: bool = True
+    ) -> RayProblem:
         """The polytope of ``space`` (built and cached on first use; may raise DegenerateHull or ProblemTooLarge)."""
         self.check_limits(limits)
         polytope = space.polytope

@@ -53,7 +53,9 @@ class LPBackend(Backend):
     closure = "pyramid"
     summary = "the paper's eq. (5), one LP per facet on the linearised set"
 
-    def build(self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None) -> RayProblem:
+    def build(
+        self, space: GraspWrenchSpace, W: FloatArray, limits: ForceLimits | None = None, *, all_facets: bool = True
+    ) -> RayProblem:
         """The gauge LP with the ray as a Parameter; ``data`` is ``(problem, ray)``."""
         self.check_limits(limits)
         ray = cp.Parameter(6)

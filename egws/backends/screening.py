@@ -1,0 +1,139 @@
+r"""Exact Q with few exact-cone solves: inner bounds on every facet, exact solves only where the minimum can be.
+
+Let :math:`K` be the exact-cone wrench set and :math:`s_f = \max\{s : s\, d_f \in K\}` with :math:`d_f = -w_f`.
+Any points :math:`x_j \in K` give the inner set :math:`P = \mathrm{conv}\{x_j\} \subseteq K`, hence the lower bound
+
+.. math:: \underline{s}_f = \max\{s : s\, d_f \in P\} \le s_f
+
+for every facet in one matrix product, and any solved facet gives the upper bound :math:`U = \min_{\text{solved}}
+s_g \ge Q`. A facet with :math:`\underline{s}_f > U` cannot be the weakest, so only the facets with
+:math:`\underline{s}_f \le U (1 + \epsilon)` are solved exactly, the most promising first, and every solve adds its
+boundary point :math:`s_f d_f` to :math:`P`. The search ends when no unsolved facet can still be the minimum, so
+:math:`Q`, the weakest facet and every facet tied with it (relative :math:`\epsilon`) are those of the full solve.
+
+The first points are the twelve axis rays :math:`\pm a\, e_i`; their hull is a cross-polytope whose ray scale has
+the closed form :math:`1 / \sum_i \max(d_i / a^+_i, -d_i / a^-_i)`, so the first round needs no hull. When every
+axis scale is positive, :math:`K` contains a neighbourhood of the origin: that certifies force closure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arrays import FloatArray
+from ..polytope import DegenerateHull, compute_polytope
+from ..tolerances import TOL
+from .socp import RayTemplate, build_rays, solve_rays
+
+#: Rays solved in the first round (chosen by the cross-polytope bound), and in each later round.
+FIRST_ROUND = 24
+ROUND = 16
+
+#: When at most this many facets can still be the weakest, they are solved together and the search ends.
+DIRECT = 48
+
+#: An axis scale below this fraction of the cap does not certify force closure.
+AXIS_FLOOR = 1e-9
+
+
+@dataclass(frozen=True)
+class Screening:
+    """Outcome of :func:`screen_weakest`.
+
+    Attributes
+    ----------
+    scales
+        Exact :math:`s_f` [N] of the facets solved, ``nan`` for the others, shape (F,).
+    solved
+        Exact rays solved (the twelve axis rays included).
+    rounds
+        Rounds of the search.
+    certified
+        Whether the axis rays certified force closure (all twelve scales positive).
+    """
+
+    scales: FloatArray
+    solved: int
+    rounds: int
+    certified: bool
+
+
+def axis_rays(directions: FloatArray) -> FloatArray:
+    r"""The twelve rays :math:`\pm a e_i`, shape (12, 6), with :math:`a` the median length of ``directions``."""
+    length = float(np.median(np.linalg.norm(directions, axis=1))) if len(directions) else 1.0
+    return np.vstack([np.eye(6), -np.eye(6)]) * (length if length > 0.0 else 1.0)
+
+
+def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: FloatArray) -> FloatArray:
+    r"""Ray scales in :math:`\mathrm{conv}\{a^+_i e_i, -a^-_i e_i\}`: :math:`1 / \sum_i \max(d_i/a^+_i, -d_i/a^-_i)`.
+
+    Parameters
+    ----------
+    directions
+        Rays, shape (F, 6).
+    plus, minus
+        Extents :math:`a^\pm_i > 0` of the set along :math:`\pm e_i`, shape (6,) each (``inf`` allowed).
+    """
+    D = np.asarray(directions, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gauge = np.where(D > 0.0, D / plus, -D / minus).sum(axis=1)
+        return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
+
+
+def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float = TOL.tie) -> Screening:
+    """Exact scales of every facet that can be the weakest (see the module docstring).
+
+    Parameters
+    ----------
+    template
+        The ray-block template of the grasp (:func:`~egws.backends.socp.ray_template`).
+    directions
+        The rays :math:`d_f = -w_f`, shape (F, 6).
+    tie
+        Relative tolerance within which facets tie with the weakest one; all of them are solved exactly.
+
+    Returns
+    -------
+    Screening
+        ``scales`` hold ``nan`` for facets proven stronger than the weakest (and for every facet when the axis
+        rays do not certify force closure: then nothing is solved beyond them).
+
+    Raises
+    ------
+    SolverFailed
+        Clarabel did not solve a batch.
+    """
+    D = np.asarray(directions, dtype=float)
+    scales = np.full(len(D), np.nan)
+    axes = axis_rays(D)
+    axis = np.minimum(solve_rays(build_rays(template, axes)).scales, template.cap)
+    if len(D) == 0 or float(axis.min()) <= AXIS_FLOOR * template.cap:
+        return Screening(scales, 12, 0, False)
+    points = [axes * axis[:, None]]
+    extent = axis * np.linalg.norm(axes[0])
+    lower = cross_polytope_scales(D, extent[:6], extent[6:])
+    alive = np.arange(len(D))
+    best, solved, rounds, take = np.inf, 12, 0, FIRST_ROUND
+    while True:
+        keep = (lower <= best * (1.0 + tie)) & np.isnan(scales[alive])
+        alive, lower = alive[keep], lower[keep]
+        if alive.size == 0:
+            break
+        rounds += 1
+        final = alive.size <= DIRECT
+        chosen = alive if final else alive[np.argsort(lower, kind="stable")[:take]]
+        values = solve_rays(build_rays(template, D[chosen])).scales
+        scales[chosen] = values
+        solved += len(chosen)
+        best = min(best, float(values.min()))
+        if final:
+            break
+        points.append(D[chosen] * np.minimum(values, template.cap)[:, None])
+        take = ROUND
+        try:
+            lower = np.maximum(lower, compute_polytope(np.vstack(points)).scales(D[alive]))
+        except DegenerateHull:
+            pass  # keep the previous bounds; every round still solves new facets, so the search ends
+    return Screening(scales, solved, rounds, True)
