@@ -240,3 +240,19 @@ def test_squeeze_needs_no_physics_engine(pinch, monkeypatch: pytest.MonkeyPatch)
     result = squeeze(analyzer, grasp)
     assert np.abs(result.net_wrench).max() < 1e-6
     assert set(result.joint_torques) == set(analyzer.hand.joint_names)
+
+
+def test_simulate_refuses_bad_gravity_and_empty_grasps(pinch) -> None:
+    """A zero gravity direction is InvalidInput; a hand that closed on nothing is one SimulationError line."""
+    from egws.simulate import simulate
+
+    analyzer, grasp, _, _ = pinch
+    with pytest.raises(InvalidInput, match="gravity must be"):
+        simulate(analyzer, grasp, gravity=(0.0, 0.0, 0.0))
+    far = np.array(grasp.pose, dtype=float)
+    far[:3, 3] += np.asarray(grasp.pose)[:3, 2] * -0.5  # half a metre back along the approach: nothing to touch
+    empty = analyzer.close(grasp.preshape, far)
+    assert not empty.contacts
+    with pytest.raises(SimulationError) as info:
+        simulate(analyzer, empty, loads="none")
+    assert "no contact" in str(info.value) and "\n" not in str(info.value)
