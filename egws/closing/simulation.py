@@ -235,11 +235,20 @@ def close_fingers(run: ClosingRun, plan: ClosingPlan, q: np.ndarray, dist: np.nd
 
 
 def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray) -> tuple[str, int]:
-    """Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used."""
+    r"""Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used.
+
+    Distances are evaluated lazily, with the same decisions as evaluating every moving geometry at every step.
+    A step of :math:`\Delta t` moves geometry :math:`g` by at most :math:`\Delta t\, v_g`,
+    :math:`v_g = \sum_{j \in F} |r_j| L_{gj}`, so :math:`\ell_g = d_g - \Delta t\, v_g` is a lower bound of its
+    distance after the step (and at every state of the step); a geometry with :math:`\ell_g > \tau` can neither
+    touch nor intersect there, and keeps the bound until the advancement step needs it (:func:`_advancement`).
+    ``dist`` holds exact distances for the geometries within the tolerance and lower bounds above it.
+    """
     h, tol = run.step, run.tolerance
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
+    exact = np.ones(len(d), dtype=bool)  # d[g] is the distance at theta, else a lower bound above tol
     evaluations = 0
     free &= ~f.moves[d <= tol].any(axis=0)
     cause = "joint limits"
@@ -252,23 +261,29 @@ def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarra
         speed = np.abs(r)
         to_limit = np.full(len(r), np.inf)
         to_limit[free] = (f.target[free] - theta[free]) / r[free]
-        dt_ca = float(np.min((d[moving] - 0.5 * tol) / (f.lever[moving] @ speed)))
-        dt = min(float(np.min(to_limit)), max(dt_ca, h / float(speed.max())))
+        rate = f.lever[moving] @ speed
+        nominal = h / float(speed.max())
+        dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact)
+        dt = min(float(np.min(to_limit)), max(dt_ca, nominal))
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
         new[at_limit] = f.target[at_limit]
-        d_new = _finger_distances(run, f, moving, new, q)
+        lower = d[moving] - dt * rate
+        probe = moving[lower <= tol]  # the geometries that may touch or intersect after the step
+        d_probe = _finger_distances(run, f, probe, new, q)
         evaluations += 1
-        bisected = float(np.min(d_new)) <= 0.0
+        bisected = probe.size > 0 and float(np.min(d_probe)) <= 0.0
         if bisected:
-            new, d_new, used = _bisect(run, f, moving, theta, new, q)
+            new, d_probe, used = _bisect(run, f, probe, theta, new, q)
             evaluations += used
             at_limit[:] = False
         theta = new
-        d[moving] = d_new
+        d[moving], exact[moving] = lower, False
+        d[probe], exact[probe] = d_probe, True
         touching = f.moves[d <= tol].any(axis=0) & free
         if bisected and not touching.any():  # the distance jumped over (0, tol]: stop at the last clear state
-            touching = f.moves[moving[int(np.argmin(d_new))]] & free
+            d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
+            touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
         free &= ~touching & ~at_limit
         if touching.any():
             cause = "contact"
@@ -277,6 +292,34 @@ def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarra
     q[f.q_index] = theta
     dist[f.geoms] = d
     return cause, evaluations
+
+
+def _advancement(
+    run: ClosingRun,
+    f: FingerPlan,
+    moving: np.ndarray,
+    rate: np.ndarray,
+    nominal: float,
+    theta: np.ndarray,
+    q: np.ndarray,
+    d: np.ndarray,
+    exact: np.ndarray,
+) -> float:
+    r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g (d_g - \tau / 2) / v_g` [rad].
+
+    Geometries holding a lower bound are evaluated at ``theta`` (in place in ``d`` and ``exact``) only while one
+    of them is the minimum: a bound's ratio is below its true ratio, so a minimum reached at an exact distance is
+    the true one. Once an exact ratio is below ``nominal``, the step is ``nominal`` whatever the true minimum, and
+    that ratio is returned.
+    """
+    while True:
+        ratios = (d[moving] - 0.5 * run.tolerance) / rate
+        i = int(np.argmin(ratios))
+        known = exact[moving]
+        if known[i] or (known.any() and float(np.min(ratios[known])) < nominal):
+            return float(ratios[i]) if known[i] else float(np.min(ratios[known]))
+        g = moving[i : i + 1]
+        d[g], exact[g] = _finger_distances(run, f, g, theta, q), True
 
 
 def _bisect(
