@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import html
 import importlib
+import io
+import logging
 import time
 from collections.abc import Sequence
 from types import ModuleType
@@ -23,6 +26,16 @@ HAND_OPACITY = 0.35
 CONE_OPACITY = 0.35
 #: Stops of the colour bar's CSS gradient [-].
 BAR_STOPS = 11
+
+
+class _NoHandshakeNoise(logging.Filter):
+    """Drop websockets' "opening handshake failed" tracebacks: browsers open spare sockets and close them unused."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.getMessage() != "opening handshake failed"
+
+
+_HANDSHAKE_FILTER = _NoHandshakeNoise()
 
 
 class ViewerUnavailable(EgwsError):
@@ -73,7 +86,9 @@ class ViewerServer:
         if not self._views:
             raise InvalidInput("the viewer needs at least one evaluated grasp, got none")
         viser = import_viser()
-        self._server = viser.ViserServer(host=host, port=int(port), label=title, verbose=False)
+        logging.getLogger("websockets.server").addFilter(_HANDSHAKE_FILTER)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; egws prints the URL itself
+            self._server = viser.ViserServer(host=host, port=int(port), label=title, verbose=False)
         self._host = host
         self._nodes: list[Any] = []
         self._index = -1
@@ -152,7 +167,8 @@ class ViewerServer:
 
     def stop(self) -> None:
         """Stop the server and release its port."""
-        self._server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):  # viser's "Server stopped" line
+            self._server.stop()
 
     # ------------------------------------------------------------------------------------ drawing
 
