@@ -125,7 +125,9 @@ def gravity_load(
         Gravitational acceleration [m/s^2].
     method
         A backend of :data:`~egws.backends.BACKENDS`: ``"hull"`` or ``"lp"`` (the linearised GWS) or ``"conic"``
-        (exact cones for the given direction); the worst direction always comes from the hull's H-representation.
+        (exact cones, with the same force limits). The worst direction comes from the same set: the hull's
+        H-representation for the linearised set, sampled and refined exact rays for the cones
+        (:meth:`~egws.backends.base.Backend.worst_force`).
     limits
         Linear force limits for ``method="conic"`` (the coupled joint torques of :func:`egws.limits.coupled_limits`);
         default those of the GWS's aggregation.
@@ -147,7 +149,7 @@ def gravity_load(
     backend.check_limits(limits)
     W = gws.scale(gravity_wrench(g_hat)[None, :])
     scale = float(backend.scales(gws, W, limits)[0])
-    worst_scale, worst_direction = zero_torque_inscribed_radius(gws) if worst else (float("nan"), None)
+    worst_scale, worst_direction = backend.worst_force(gws, limits) if worst else (float("nan"), None)
     allowable = scale / gravity
     return GravityResult(
         gravity_direction=frozen(g_hat),

@@ -70,3 +70,26 @@ def test_gravity_backends_come_from_the_registry_and_limits_need_the_conic_one()
         gravity_load(grasp, [0, 0, -1], limits=egws.ForceLimits.l1(grasp.contacts))
     with pytest.raises(egws.InvalidInput, match=r"^gravity must be finite and > 0 \[m/s\^2\], got -9.8$"):
         gravity_load(grasp, [0, 0, -1], gravity=-9.8)
+
+
+def test_exact_cone_worst_direction_matches_dense_sampling(random_grasps) -> None:
+    """The conic worst direction (1024 screened samples, then Nelder-Mead) against 3000 exact directions."""
+    from egws.backends import BACKENDS
+    from egws.backends.conic import default_cap
+    from egws.backends.socp import ray_scales, ray_template
+    from egws.gws import GraspWrenchSpace
+    from egws.sphere import fibonacci_sphere
+
+    for contacts in random_grasps[:3]:
+        space = GraspWrenchSpace.build(tuple(contacts), np.zeros(3), "l1", 8, 0.03)
+        worst, direction = BACKENDS["conic"].worst_force(space)
+        mu = np.array([c.friction for c in contacts])
+        template = ray_template(space.frame_wrenches, mu, space.limits(), default_cap(space))
+        U = fibonacci_sphere(3000)
+        dense = ray_scales(template, -space.scale(np.hstack([U, np.zeros((len(U), 3))])))
+        assert worst <= dense.min() * (1 + 1e-6)
+        assert worst >= dense.min() * 0.98  # the dense samples are 0.065 rad apart
+        at = ray_scales(template, -space.scale(np.concatenate([direction, np.zeros(3)])[None, :]))[0]
+        assert at == pytest.approx(worst, rel=1e-6)
+        pyramid, _ = BACKENDS["hull"].worst_force(space)
+        assert pyramid <= worst * (1 + 1e-6)  # the inscribed pyramids hold less than the cones

@@ -112,6 +112,19 @@ class Backend(ABC):
     def solve(self, problem: RayProblem) -> FloatArray:
         """Solve a built problem: the scales :math:`s_f` [N], shape (F,)."""
 
+    def worst_force(
+        self, space: GraspWrenchSpace, limits: ForceLimits | None = None
+    ) -> tuple[float, FloatArray | None]:
+        r"""The smallest pure force [N] the set resists over every direction, and the direction of gravity reaching it.
+
+        :math:`\min_{\hat g} \max\{s : -s [\hat g; 0] \in \mathrm{GWS}\}`: for the linearised set, the inscribed
+        radius of its zero-torque slice from the H-representation (:func:`egws.gravity.zero_torque_inscribed_radius`);
+        backends with another set override it. ``(0, None)`` when the grasp is not force closure.
+        """
+        from ..gravity import zero_torque_inscribed_radius
+
+        return zero_torque_inscribed_radius(space)
+
     def shoot(self, problem: RayProblem) -> RayOutcome:
         """Solve a built problem and say what was found (default: :meth:`solve`, closure left to the caller)."""
         return RayOutcome(self.solve(problem))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..arrays import FloatArray
+from ..arrays import FloatArray, frozen
 from ..closure import CLOSURE_TESTS, ClosureVerdict
 from ..exceptions import ProblemTooLarge
 from ..gws import GraspWrenchSpace
@@ -30,6 +30,9 @@ from ..limits import ForceLimits
 from .base import Backend, RayOutcome, RayProblem
 from .screening import screen_weakest
 from .socp import ray_scales, ray_template
+
+#: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
+WORST_SAMPLES = 1024
 
 #: Most facets whose exact forces are all computed (``all_facets=True``): about 0.1 ms each, so a few seconds.
 MAX_EXACT_FACETS = 60_000
@@ -119,6 +122,57 @@ class ConicBackend(Backend):
             note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
             return RayOutcome(screening.scales, verdict, (note,))
         return RayOutcome(ray_scales(template, D), verdict)
+
+    def worst_force(
+        self, space: GraspWrenchSpace, limits: ForceLimits | None = None
+    ) -> tuple[float, FloatArray | None]:
+        r"""The weakest pure-force direction of the exact-cone set: sampled over the sphere, then refined.
+
+        :math:`s(\hat g) = \max\{s : -s [\hat g; 0] \in K\}` is evaluated exactly on
+        :data:`WORST_SAMPLES` evenly spread directions (screened, so only the candidates for the minimum are
+        solved) and minimised from the best of them by Nelder-Mead on the tangent plane, each step one exact ray.
+        The samples are about :math:`\sqrt{4\pi / N}` rad apart; a minimum narrower than that could be missed.
+        """
+        from scipy.optimize import minimize
+
+        from ..sphere import fibonacci_sphere
+
+        mu = np.array([c.friction for c in space.contacts])
+        template = ray_template(
+            space.frame_wrenches, mu, space.limits() if limits is None else limits, default_cap(space)
+        )
+        directions = fibonacci_sphere(WORST_SAMPLES)
+
+        def rays(g: FloatArray) -> FloatArray:
+            return -space.scale(np.hstack([g, np.zeros((len(g), 3))]))
+
+        screening = screen_weakest(template, rays(directions))
+        if not screening.certified:
+            return 0.0, None
+        best = directions[int(np.nanargmin(screening.scales))]
+        e1, e2 = _tangents(best)
+
+        def scale_at(ab: FloatArray) -> float:
+            g = best + ab[0] * e1 + ab[1] * e2
+            return float(ray_scales(template, rays((g / np.linalg.norm(g))[None, :]))[0])
+
+        step = 2.0 * np.sqrt(4.0 * np.pi / WORST_SAMPLES)
+        found = minimize(
+            scale_at,
+            np.zeros(2),
+            method="Nelder-Mead",
+            options={"initial_simplex": [[0.0, 0.0], [step, 0.0], [0.0, step]], "xatol": 1e-5, "fatol": 1e-9},
+        )
+        g = best + found.x[0] * e1 + found.x[1] * e2
+        value = min(float(found.fun), float(np.nanmin(screening.scales)))
+        return value, frozen(g / np.linalg.norm(g)) if value == float(found.fun) else frozen(best)
+
+
+def _tangents(u: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors spanning the plane normal to the unit vector ``u``."""
+    e1 = np.cross(u, np.eye(3)[int(np.argmin(np.abs(u)))])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(u, e1)
 
 
 CONIC = ConicBackend()
