@@ -11,6 +11,7 @@ from egws.evaluation import bound_contacts, closed_form_bounds
 from egws.hand import Hand
 from egws.hand.panda import panda_hand
 from egws.hand.transmission import (
+    TORQUE_MODELS,
     Transmission,
     barrett_transmission,
     hand_transmission,
@@ -97,6 +98,16 @@ def test_one_motor_per_joint_is_the_joint_model(box_pinch: tuple[egws.GraspAnaly
     joints = analyzer.evaluate(grasp).q
     assert joints > 0.0
     assert _motor_q(analyzer, grasp, identity_transmission(analyzer.hand)) == pytest.approx(joints, rel=1e-6)
+
+
+def test_torque_models_registry(box_pinch: tuple[egws.GraspAnalyzer, egws.Grasp]) -> None:
+    """TORQUE_MODELS["joints"] is the coupled joint model; ["motors"] the BH8's four motor rows (all loaded)."""
+    analyzer, grasp = box_pinch
+    bounded = bound_contacts(analyzer.hand.state(), grasp, analyzer.friction, PALM_MAX_FORCE, closed_form_bounds)
+    joints = TORQUE_MODELS["joints"](analyzer.hand, bounded.kinematics, PALM_MAX_FORCE)
+    np.testing.assert_array_equal(joints.normal, analyzer.evaluate(grasp).limits.normal)  # type: ignore[union-attr]
+    motors = TORQUE_MODELS["motors"](analyzer.hand, bounded.kinematics, PALM_MAX_FORCE)
+    assert motors.normal.shape == (len(bounded.kinematics), 4)
 
 
 def test_motor_q_is_linear_in_the_motor_limits(box_pinch: tuple[egws.GraspAnalyzer, egws.Grasp]) -> None:

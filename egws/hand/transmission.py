@@ -33,17 +33,20 @@ import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidHand, InvalidInput
-from ..limits import PALM_MAX_FORCE, ContactKinematics, ForceLimits
+from ..limits import PALM_MAX_FORCE, ContactKinematics, ForceLimits, coupled_limits
 from .barrett import BARRETT_DISTAL_RATIO, BARRETT_TORQUE_LIMIT
 from .model import Hand
 
 __all__ = [
+    "TORQUE_MODELS",
     "TRANSMISSIONS",
     "Transmission",
     "barrett_transmission",
     "hand_transmission",
     "identity_transmission",
+    "joint_torque_limits",
     "motor_limits",
+    "motor_torque_limits",
 ]
 
 
@@ -200,3 +203,30 @@ def hand_transmission(hand: Hand) -> Transmission:
             f"{', '.join(TRANSMISSIONS)}"
         )
     return make(hand)
+
+
+def joint_torque_limits(
+    hand: Hand, kinematics: Sequence[ContactKinematics], palm_max_force: float = PALM_MAX_FORCE
+) -> ForceLimits:
+    """Torque model ``"joints"``: every joint between its own limits (:func:`~egws.limits.coupled_limits`)."""
+    return coupled_limits(kinematics, hand.tau_min, hand.tau_max, palm_max_force)
+
+
+def motor_torque_limits(
+    hand: Hand, kinematics: Sequence[ContactKinematics], palm_max_force: float = PALM_MAX_FORCE
+) -> ForceLimits:
+    """Torque model ``"motors"``: the motors of the hand's transmission between their limits (:func:`motor_limits`).
+
+    Raises
+    ------
+    InvalidInput
+        The hand has no transmission in :data:`TRANSMISSIONS`.
+    """
+    return motor_limits(kinematics, hand_transmission(hand), palm_max_force)
+
+
+#: The coupled force model's torque models: ``name -> limits(hand, kinematics, palm_max_force)``.
+TORQUE_MODELS: dict[str, Callable[[Hand, Sequence[ContactKinematics], float], ForceLimits]] = {
+    "joints": joint_torque_limits,
+    "motors": motor_torque_limits,
+}
