@@ -11,6 +11,7 @@ Pinocchio, coal nor cvxpy until a hand, the closing simulation or a solver backe
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
@@ -91,7 +92,9 @@ def __getattr__(name: str) -> Any:
     """Import a public name from its module on first access and keep it in the package namespace."""
     module = _EXPORTS.get(name)
     if module is None:
-        raise AttributeError(f"module 'egws' has no attribute {name!r}")
+        if name.startswith("_") or importlib.util.find_spec(f"{__name__}.{name}") is None:
+            raise AttributeError(f"module 'egws' has no attribute {name!r}")
+        return importlib.import_module(f"{__name__}.{name}")  # a submodule: egws.objects.object_path(...)
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value

@@ -8,6 +8,8 @@ import sys
 
 import pytest
 
+import egws
+
 #: Libraries that ``import egws`` and the wrench-space core must not load.
 HEAVY = ("pinocchio", "coal", "cvxpy", "mujoco", "ray", "viser", "pyarrow", "matplotlib", "threadpoolctl")
 
@@ -73,3 +75,16 @@ def test_version_is_single_sourced() -> None:
     assert "version" in pyproject["project"]["dynamic"]
     assert pyproject["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "egws._version.__version__"}
     assert egws.__version__ == __version__
+
+
+def test_submodules_are_reachable_as_attributes_of_the_package() -> None:
+    """``egws.objects.object_path`` works after a bare ``import egws`` (the brief's public names)."""
+    out = subprocess.run(
+        [sys.executable, "-c", "import egws; print(egws.objects.object_path('box').name)"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == "box.obj"
+    with pytest.raises(AttributeError, match="no attribute 'no_such_thing'"):
+        egws.no_such_thing  # noqa: B018
