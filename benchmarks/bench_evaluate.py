@@ -1,7 +1,9 @@
 """Per-stage medians of a whole grasp evaluation on the 1200-facet box and the cup: LP bounds against the closed form.
 
-"old" is today's path, the paper's eq. (4) as one cvxpy LP per contact (``bounds="lp"``); "new" the closed form
-``max_normal_force(J, n, tau_min, tau_max)`` (``bounds="closed_form"``, the default). Both run in the same process,
+"old" is today's path: the paper's eq. (4) as one cvxpy LP per contact (``bounds="lp"``) and a closing that queries
+every moving geometry at every step (``scene.lazy_distances = False``); "new" the defaults: eq. (4) in closed form
+for all contacts at once (``bounds="closed_form"``) and the lazy distance queries (same grasps, bit for bit). Both
+run in the same process,
 interleaved, on the same grasps, through ``GraspAnalyzer.grasp(preshape, pose)`` at the case's palm pose (found once
 by ``approach_pose``, as the previous benchmark did): closing, jacobians, bounds, quality, total (closing plus
 evaluate). It prints medians and ratios and asserts nothing about time.
@@ -41,6 +43,7 @@ def main() -> None:
             name: GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, bounds=bounds)
             for name, bounds in (("old", "lp"), ("new", "closed_form"))
         }
+        paths["old"].scene.lazy_distances = False
         pose = paths["new"].scene.approach_pose(case.grasp, case.approach, case.roll, case.offset)
         samples: dict[str, dict[str, list[float]]] = {name: {s: [] for s in STAGES} for name in paths}
         results = {name: analyzer.grasp(case.grasp, pose) for name, analyzer in paths.items()}  # warm-up
@@ -54,6 +57,7 @@ def main() -> None:
             medians[case.object, name] = med
             print(f"{case.label:28s} {name:4s} " + " ".join(f"{med[s]:9.3f}" for s in STAGES))
         old, new = results["old"], results["new"]
+        assert old.grasp == new.grasp, "the lazy and the reference closing must give the same grasp"
         gap = max(abs(a.max_force - b.max_force) / a.max_force for a, b in zip(old.contacts, new.contacts, strict=True))
         print(
             f"{'':28s} Q old {old.q:.6g} N, new {new.q:.6g} N; largest relative gap of f_c,max {gap:.1e}, "
@@ -64,13 +68,9 @@ def main() -> None:
         lp, cf = medians[obj, "old"], medians[obj, "new"]
         whole = cf["total"] / lp["total"]
         evaluate = sum(cf[s] for s in EVALUATE) / sum(lp[s] for s in EVALUATE)
-        common = 0.5 * (lp["closing"] + cf["closing"])  # the same closing code runs on both paths
-        pooled = (common + sum(cf[s] for s in EVALUATE)) / (common + sum(lp[s] for s in EVALUATE))
+        closing = cf["closing"] / lp["closing"]
         target = " (target <= 0.70)" if obj == "cup" else ""
-        print(
-            f"{obj}: whole evaluation new/old = {whole:.3f}{target}; with the common closing {pooled:.3f}; "
-            f"evaluate alone {evaluate:.3f}"
-        )
+        print(f"{obj}: whole evaluation new/old = {whole:.3f}{target}; closing {closing:.3f}, evaluate {evaluate:.3f}")
     worst = float(np.max([medians[obj, "new"]["bounds"] for obj in ("box", "cup")]))
     print(f"force-bound stage, closed form: {worst:.3f} ms per grasp at most (target < 0.2 ms)")
 

@@ -455,3 +455,37 @@ def test_approach_pose_offset(scenes: dict[str, ClosingScene]) -> None:
     assert not moved.flags.writeable
     with pytest.raises(InvalidInput, match=re.escape("offset must have shape (3,)")):
         scene.approach_pose("pinch", DOWN, 0.0, (1.0,))
+
+
+def test_lazy_distances_close_exactly_like_the_reference(barrett: Hand, allegro: Hand) -> None:
+    """The lazy closing skips distance queries that cannot change a decision: on seeded approach directions,
+    rolls and settings, q, contacts, stops and evaluation counts equal those of evaluating every moving
+    geometry at every step, bit for bit, with fewer queries."""
+    rng = np.random.default_rng(11)
+    cases = [(barrett, "cup", "spherical"), (barrett, "box", "pinch"), (barrett, "arbitrary", "cylindrical")]
+    cases.append((allegro, "box", "power"))
+    for hand, name, shape in cases:
+        lazy = ClosingScene(hand, object_path(name))
+        reference = ClosingScene(hand, lazy.obj, lazy_distances=False)
+        for _ in range(3):
+            approach = rng.normal(size=3)
+            pose = lazy.approach_pose(shape, approach, rng.uniform(0.0, 2.0 * math.pi))
+            tolerance, step = float(rng.choice([1e-4, 1e-6])), math.radians(rng.uniform(0.1, 1.0))
+            once = lazy.close(shape, pose, tolerance=tolerance, step=step)
+            assert once == reference.close(shape, pose, tolerance=tolerance, step=step)
+    pose = lazy.approach_pose("power", (0.0, 0.0, 1.0))
+    assert _queries(lazy, "power", pose) < _queries(reference, "power", pose)
+
+
+def _queries(scene: ClosingScene, preshape: str, pose: np.ndarray) -> int:
+    """Geometry distance queries of one closing (the scene's collision queries are counted from here on)."""
+    count = [0]
+    distances = scene.collision.distances
+
+    def counted(geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
+        count[0] += len(geoms)
+        return distances(geoms, q, place)
+
+    scene.collision.distances = counted  # type: ignore[method-assign]
+    scene.close(preshape, pose)
+    return count[0]

@@ -62,9 +62,14 @@ class ClosingScene:
     obj
         The object: a path, a trimesh or an :class:`~egws.mesh.ObjectModel`. Zero-area facets are left out
         of the BVH.
+    lazy_distances
+        Evaluate only the distances that can change a closing decision (the default, about half the queries);
+        ``False`` evaluates every moving geometry at every step, the reference (same grasps, bit for bit). An
+        attribute, which can be changed between closings.
     """
 
-    def __init__(self, hand: Hand, obj: MeshLike) -> None:
+    def __init__(self, hand: Hand, obj: MeshLike, *, lazy_distances: bool = True) -> None:
+        self.lazy_distances = bool(lazy_distances)
         self._hand = hand
         self._obj = load_object(obj)
         self._key = object_key(self._obj)
@@ -243,7 +248,7 @@ class ClosingScene:
         steps = check_count(max_steps, "max_steps")
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
-        run = ClosingRun.at(self._collision, T_OB, h, tol, steps)
+        run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances)
         dist = check_start(run, q)
         stops, evaluations = close_fingers(run, plan, q, dist)
         contacts = find_contacts(run, q, dist)

@@ -180,6 +180,9 @@ class ClosingRun:
         Contact tolerance :math:`\tau` [m].
     max_steps
         Largest number of distance evaluations per finger.
+    lazy
+        Evaluate only the distances that can change a decision (:func:`_close_finger`); ``False`` evaluates every
+        moving geometry at every step, the reference the lazy closing is tested against (same result).
     """
 
     collision: HandCollision
@@ -188,13 +191,21 @@ class ClosingRun:
     step: float
     tolerance: float
     max_steps: int
+    lazy: bool = True
 
     @classmethod
     def at(
-        cls, collision: HandCollision, T_OB: FloatArray, step: float, tolerance: float, max_steps: int
+        cls,
+        collision: HandCollision,
+        T_OB: FloatArray,
+        step: float,
+        tolerance: float,
+        max_steps: int,
+        lazy: bool = True,
     ) -> ClosingRun:
         """The run of a hand placed at ``T_OB`` (4, 4) in the object frame."""
-        return cls(collision, T_OB, pin.SE3(np.asarray(T_OB, dtype=float)).inverse(), step, tolerance, max_steps)
+        place = pin.SE3(np.asarray(T_OB, dtype=float)).inverse()
+        return cls(collision, T_OB, place, step, tolerance, max_steps, lazy)
 
     def distances(self, geoms: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] of geometries ``geoms`` (G,) to the object at ``q``, shape (G,)."""
@@ -269,7 +280,7 @@ def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarra
         new = theta + r * dt
         new[at_limit] = f.target[at_limit]
         lower = d[moving] - dt * rate
-        probe = moving[lower <= tol]  # the geometries that may touch or intersect after the step
+        probe = moving[lower <= tol] if run.lazy else moving  # the geometries that may touch or intersect
         d_probe = _finger_distances(run, f, probe, new, q)
         evaluations += 1
         bisected = probe.size > 0 and float(np.min(d_probe)) <= 0.0
