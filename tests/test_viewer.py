@@ -120,6 +120,23 @@ def test_missing_viser_is_one_line(pinch: tuple[GraspAnalyzer, GraspQuality], mo
     assert err.getvalue().count("\n") == 1 and "pip install viser" in err.getvalue()
 
 
+def test_bad_viewer_input_is_refused(
+    pinch: tuple[GraspAnalyzer, GraspQuality], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from egws import InvalidInput
+    from egws.cli import main
+    from egws.viewer import show
+
+    with pytest.raises(InvalidInput, match="labels must have one name per evaluation"):
+        show([pinch[1]], pinch[0], labels=["a", "b"], block=False)
+    with pytest.raises(InvalidInput, match="at least one evaluated grasp"):
+        show([], pinch[0], block=False)
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    assert main(["view", "--object", "box", "--grasp", "pinch", "--port", "70000"]) == 2
+    assert err.getvalue() == "egws: error: --port must be in [0, 65535], got 70000\n"
+
+
 @pytest.mark.slow
 def test_page_renders_the_scene_and_server_stops(
     pinch: tuple[GraspAnalyzer, GraspQuality], tmp_path: pytest.TempPathFactory
