@@ -1,9 +1,9 @@
 """Grasp closing simulation: palm poses, preshapes, fingers closing on an object mesh, and the contacts found.
 
 Modules: :mod:`~egws.closing.poses` (palm poses), :mod:`~egws.closing.preshapes` (preshape names),
-:mod:`~egws.closing.collision` (coal BVH and distance queries), :mod:`~egws.closing.simulation` (the stepping
-and bisection of the fingers), :mod:`~egws.closing.grasp` (the results) and :mod:`~egws.closing.scene`
-(:class:`ClosingScene`, the facade).
+:mod:`~egws.closing.collision` (coal BVH and distance queries), :mod:`~egws.closing.plan` (preshapes prepared for
+a hand), :mod:`~egws.closing.simulation` (the stepping and bisection of the fingers), :mod:`~egws.closing.grasp`
+(the results) and :mod:`~egws.closing.scene` (:class:`ClosingScene`, the facade).
 """
 
 from __future__ import annotations

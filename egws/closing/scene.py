@@ -16,9 +16,10 @@ from ..mesh import MeshLike, ObjectModel, load_object
 from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
 from .collision import HandCollision, ObjectCollision
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
+from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
-from .simulation import ClosingPlan, ClosingRun, check_start, close_fingers, find_contacts, prepare, slide_to_clearance
+from .simulation import ClosingRun, check_start, close_fingers, find_contacts, slide_to_clearance
 
 __all__ = [
     "DEFAULT_CLEARANCE",
