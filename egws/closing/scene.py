@@ -213,7 +213,9 @@ class ClosingScene:
         accepted; one that brings a link to :math:`\le 0` is bisected until the closest link lies in
         :math:`(0, \tau]`. A touching link freezes every closing joint that moves it; the others carry on
         (Barrett: a blocked proximal link stops the proximal joint and the distal joint keeps closing alone,
-        the TorqueSwitch). A joint also stops at its limit; the finger stops when no joint is free.
+        the TorqueSwitch). A joint also stops at its limit; the finger stops when no joint is free. A geometry
+        whose lower bound :math:`d_g - \Delta t \sum_{j \in F} |r_j| L_{gj}` stays above :math:`\tau` is not
+        queried (:attr:`lazy_distances`), which decides every step as the full queries would.
 
         Parameters
         ----------
