@@ -12,6 +12,7 @@ from .grasp import Grasp, GraspContact, ObjectKey, object_key
 from .poses import DEFAULT_STANDOFF, check_pose, hand_pose, standoff_pose
 from .preshapes import (
     BARRETT_GRASP_PRESHAPES,
+    FLEXION,
     FingerClosing,
     Preshape,
     barrett_preshape,
@@ -35,6 +36,7 @@ __all__ = [
     "DEFAULT_STANDOFF",
     "DEFAULT_STEP",
     "DEFAULT_TOLERANCE",
+    "FLEXION",
     "ClosingScene",
     "FingerClosing",
     "Grasp",
