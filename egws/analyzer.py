@@ -30,10 +30,22 @@ from .quality import check_cone_edges, check_method, grasp_quality
 from .tolerances import TOL
 from .validation import check_choice, positive_scalar
 
-__all__ = ["FORCE_MODELS", "MIN_FORCE", "EvaluatedContact", "GraspAnalyzer", "GraspQuality", "grasp_wrench_space"]
+__all__ = [
+    "DEFAULT_METHOD",
+    "FORCE_MODELS",
+    "MIN_FORCE",
+    "EvaluatedContact",
+    "GraspAnalyzer",
+    "GraspQuality",
+    "grasp_wrench_space",
+]
 
 ForceModel = Literal["paper", "coupled"]
 FORCE_MODELS: tuple[str, ...] = ("paper", "coupled")
+
+#: The backend each force model is solved with unless ``method`` says otherwise: the coupled joint-torque limits
+#: need the exact cones (the only backend that takes :class:`~egws.limits.ForceLimits`).
+DEFAULT_METHOD: dict[str, str] = {"coupled": "conic", "paper": "hull"}
 
 #: A contact whose force bound is below this [N] cannot push along its normal and is left out of the GWS.
 MIN_FORCE = TOL.min_force
@@ -43,6 +55,10 @@ Vector = FloatArray | Sequence[float]
 
 class GraspAnalyzer:
     r"""Close a hand on an object and evaluate the torque-limited quality of the grasp.
+
+    :meth:`grasp` does both in one call; :meth:`close` and :meth:`evaluate` are its two halves. The analyzer
+    builds its closing scene (the object's BVH and :class:`~egws.closing.ObjectKey`) once and owns one hand state
+    and one collision request: it is not thread-safe (use one per thread or process; results pickle).
 
     Parameters
     ----------
@@ -56,12 +72,15 @@ class GraspAnalyzer:
     torque_limits
         Override of the hand's joint torque limits [N*m]: a scalar (every joint in :math:`[-x, x]`; the paper
         uses 1), a mapping per joint, or an array; ``None`` keeps the hand's.
-    gws, cone_edges, method
-        As in :func:`~egws.quality.grasp_quality`.
+    gws, cone_edges
+        As in :func:`~egws.quality.grasp_quality` (the pyramid of the paper's model and of epsilon and volume).
+    method
+        The backend (:func:`~egws.quality.grasp_quality`); default :data:`DEFAULT_METHOD` of the force model.
     force_model
-        ``"paper"``: one bound :math:`f_{c,\max}` per contact from eq. (4); ``"coupled"``: the contacts of a
-        finger share its joint torques (:func:`~egws.bounds.coupled_limits`), solved with exact cones
-        (``method`` must then be ``"conic"``).
+        ``"coupled"`` (default): the contacts of a finger share its joint torques
+        (:func:`~egws.limits.coupled_limits`), with exact friction cones: the force a real hand resists (a MuJoCo
+        check agrees within +-25 % on about 90 % of loads, docs/physics.md). ``"paper"``: one bound
+        :math:`f_{c,\max}` per contact from eq. (4) (the paper's model; ``method`` ``"hull"`` by default).
     palm_max_force
         Structural normal-force bound of palm contacts [N].
     bounds
@@ -77,12 +96,13 @@ class GraspAnalyzer:
         torque_limits: TorqueLimits = None,
         gws: str = "l1",
         cone_edges: int = 8,
-        method: str = "hull",
+        method: str | None = None,
         force_model: str = "paper",
         palm_max_force: float = PALM_MAX_FORCE,
         bounds: str = "closed_form",
     ) -> None:
         check_choice(force_model, "force_model", FORCE_MODELS)
+        method = DEFAULT_METHOD[force_model] if method is None else method
         if force_model == "coupled" and method != "conic":
             raise InvalidInput(f"force_model='coupled' needs method='conic', got method={method!r}")
         self.palm_max_force = positive_scalar(palm_max_force, "palm_max_force", unit="N")
@@ -115,6 +135,7 @@ class GraspAnalyzer:
         approach: Vector | None = None,
         roll: float = 0.0,
         offset: Vector | None = None,
+        all_facets: bool = False,
     ) -> GraspQuality:
         r"""Close the hand and evaluate the grasp in one call: :meth:`close` then :meth:`evaluate`.
 
@@ -135,6 +156,8 @@ class GraspAnalyzer:
             Roll about the approach direction [rad]; only with ``approach``.
         offset
             Translation :math:`\delta` [m] of the palm in the object frame, shape (3,).
+        all_facets
+            As in :meth:`evaluate`.
 
         Returns
         -------
@@ -161,7 +184,7 @@ class GraspAnalyzer:
             palm = shifted(check_pose(pose), offset)
         grasp = self._scene.close(preshape, palm)
         closing = time.perf_counter() - start
-        result = self.evaluate(grasp)
+        result = self.evaluate(grasp, all_facets=all_facets)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}
         return dataclasses.replace(result, timings=timings)
 
@@ -171,20 +194,22 @@ class GraspAnalyzer:
         """Allowable mass of the evaluated grasp under gravity (default direction: -z of the object frame).
 
         The objects stand upright in their frame (z up), so the world's gravity is :math:`-z` there unless the
-        caller says otherwise; see :func:`egws.gravity.gravity_load`. The allowable mass along the direction uses
-        the analyzer's model: the pyramid hull, or with ``method="conic"`` the exact cones (and the coupled torque
-        limits of a coupled analyzer); the worst direction always comes from the pyramid hull. A grasp without
-        usable contacts holds nothing: allowable masses are zero.
+        caller says otherwise; see :func:`egws.gravity.gravity_load`. The allowable mass along the direction and
+        the worst direction use the same model as Q: the analyzer's backend with the evaluation's force limits
+        (the coupled joint torques by default). A grasp without usable contacts holds nothing: allowable masses
+        are zero.
         """
         g_hat = np.array([0.0, 0.0, -1.0]) if direction is None else direction
         if not evaluation.contacts:
             return gravity_load_nothing(g_hat, mass)
-        method = "conic" if self.method == "conic" else "hull"
         space = grasp_wrench_space(self, evaluation)
-        return gravity_load(space, g_hat, mass, method=method, limits=evaluation.limits)
+        return gravity_load(space, g_hat, mass, method=self.method, limits=evaluation.limits)
 
-    def evaluate(self, grasp: Grasp) -> GraspQuality:
+    def evaluate(self, grasp: Grasp, *, all_facets: bool = False) -> GraspQuality:
         """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring).
+
+        ``all_facets=True`` solves every facet exactly with the conic backend (for a heat map); by default only
+        the facets that can be the weakest are (Q, the weakest facet and its ties are the same).
 
         Raises
         ------
@@ -208,6 +233,7 @@ class GraspAnalyzer:
                 cone_edges=self.cone_edges,
                 method=self.method,
                 limits=limits,
+                all_facets=all_facets,
             )
         else:
             reason = grasp.reason or "no contact that can push"
