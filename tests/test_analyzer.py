@@ -56,8 +56,9 @@ def test_q_scales_linearly_with_the_torque_limits(hand, cup_grasp):
 def test_coupled_model_runs_and_is_force_closure(hand, cup_grasp):
     coupled = GraspAnalyzer(hand, object_path("cup"), method="conic", force_model="coupled").evaluate(cup_grasp)
     assert coupled.force_closure and coupled.q > 0
+    assert GraspAnalyzer(hand, object_path("cup"), force_model="coupled").method == "conic"  # its default backend
     with pytest.raises(egws.InvalidInput, match="needs method='conic'"):
-        GraspAnalyzer(hand, object_path("cup"), force_model="coupled")
+        GraspAnalyzer(hand, object_path("cup"), force_model="coupled", method="hull")
 
 
 def test_a_pose_that_misses_gives_q_zero_with_a_reason(cup):
