@@ -8,6 +8,8 @@ interleaved, on the same grasps, through ``GraspAnalyzer.grasp(preshape, pose)``
 by ``approach_pose``, as the previous benchmark did): closing, jacobians, bounds, quality, total (closing plus
 evaluate). It prints medians and ratios and asserts nothing about time.
 
+The force model is the paper's per-contact eq. (4) (``force_model="paper"``, l1 hull), whatever the default.
+
 Targets (issue 7): the force-bound stage under 0.2 ms per grasp, the cup's whole evaluation new/old <= 0.70.
 
 Run: python benchmarks/bench_evaluate.py [--repeats N]
@@ -40,7 +42,7 @@ def main() -> None:
     medians: dict[tuple[str, str], dict[str, float]] = {}
     for case in (c for c in CASES if c.label in LABELS):
         paths = {
-            name: GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, bounds=bounds)
+            name: GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, force_model="paper", bounds=bounds)
             for name, bounds in (("old", "lp"), ("new", "closed_form"))
         }
         paths["old"].scene.lazy_distances = False
