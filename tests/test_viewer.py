@@ -161,7 +161,7 @@ def test_page_renders_the_scene_and_server_stops(
         server.select(1)
         server.select(0)
         assert server.index == 0
-        png = screenshot(server.url, tmp_path / "viewer.png", size=(720, 480), settle=1.0).read_bytes()  # type: ignore[operator]
+        png = screenshot(server.url, tmp_path / "viewer.png", size=(720, 480)).read_bytes()  # type: ignore[operator]
     finally:
         server.stop()
     assert _port_is_free(port), f"port {port} still bound after stop()"

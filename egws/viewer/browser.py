@@ -71,7 +71,7 @@ def screenshot(
     *,
     size: tuple[int, int] = (1280, 800),
     timeout: float = 60.0,
-    settle: float = 3.0,
+    settle: float = 1.0,
     min_colors: int = 200,
     close_notices: bool = False,
 ) -> Path:
@@ -88,7 +88,7 @@ def screenshot(
     timeout
         Longest wait for the page to render [s].
     settle
-        Wait after the first capture that shows a drawn scene, for the last meshes to arrive [s].
+        Time between captures [s]: the page counts as drawn when two captures in a row are equal and colourful.
     min_colors
         Distinct colours a capture needs to count as drawn (a blank canvas and the bare panel have far fewer).
     close_notices
@@ -158,12 +158,12 @@ def _page_socket(profile: Path, process: subprocess.Popen[bytes], timeout: float
 def _capture_when_drawn(
     ws: object, size: tuple[int, int], timeout: float, settle: float, min_colors: int, close_notices: bool
 ) -> bytes:
-    """Capture the page every second until a capture shows the scene, then once more after ``settle`` s.
+    """Capture the page every ``settle`` seconds until two captures in a row are the same and show a scene.
 
-    The viewport is set to ``size`` [px] first (the window's own includes no browser frame in headless mode, but
-    its height is not the page's).
-
-    With ``close_notices`` the page's notices are closed before the last capture.
+    A capture shows a scene when it has at least ``min_colors`` distinct colours; two equal ones mean that the
+    meshes have arrived and the page stopped changing. The viewport is set to ``size`` [px] first (the headless
+    window's height is not the page's). With ``close_notices`` the page's notices are closed once the page has
+    settled, and it is captured again after it settles anew.
     """
     counter = iter(range(1, 1 << 30))
 
@@ -177,18 +177,21 @@ def _capture_when_drawn(
                     raise BrowserUnavailable(f"chromium: {method} failed: {message['error']}")
                 return dict(message.get("result", {}))
 
+    def capture() -> bytes:
+        return base64.b64decode(str(call("Page.captureScreenshot")["data"]))
+
     call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1, mobile=False)
     deadline = time.monotonic() + timeout
-    png = b""
+    previous, png = b"", capture()
+    notices_open = close_notices
     while time.monotonic() < deadline:
-        png = base64.b64decode(str(call("Page.captureScreenshot")["data"]))
-        if distinct_colors(png) >= min_colors:
-            time.sleep(settle)
-            if close_notices:
-                call("Runtime.evaluate", expression=_HIDE_NOTIFICATIONS)
-                time.sleep(1.0)
-            return base64.b64decode(str(call("Page.captureScreenshot")["data"]))
-        time.sleep(1.0)
+        if png == previous and distinct_colors(png) >= min_colors:
+            if not notices_open:
+                return png
+            call("Runtime.evaluate", expression=_HIDE_NOTIFICATIONS)
+            notices_open = False
+        time.sleep(settle)
+        previous, png = png, capture()
     return png
 
 
