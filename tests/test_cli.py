@@ -451,3 +451,15 @@ def test_a_warning_is_one_line_once(capsys) -> None:
     assert code == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("egws: warning: friction 100 is above")
+
+
+def test_coupled_force_model_needs_no_method(capsys) -> None:
+    """``--force-model coupled`` is solved with the conic backend unless told otherwise; told hull, it refuses."""
+    data = run_json(
+        ["evaluate", "--object", "box", "--grasp", "pinch", "--roll", "90", "--force-model", "coupled", "--json"]
+    )
+    assert data["method"] == "conic" and data["q"] > 0.0
+    assert (
+        run(["evaluate", "--object", "box", "--grasp", "pinch", "--force-model", "coupled", "--method", "hull"])[0] == 2
+    )
+    assert "needs method='conic'" in one_error_line(capsys)

@@ -173,15 +173,25 @@ def palm_placement(args: argparse.Namespace) -> dict[str, Any]:
 # --- option groups --------------------------------------------------------------------------------------------
 
 
-def add_wrench_options(parser: argparse.ArgumentParser) -> None:
-    """``--gws``, ``--cone-edges`` and ``--method``: how Q is computed."""
+def add_wrench_options(parser: argparse.ArgumentParser, method: str | None = "hull") -> None:
+    """``--gws``, ``--cone-edges`` and ``--method``: how Q is computed.
+
+    Parameters
+    ----------
+    parser
+        The command's parser.
+    method
+        Default of ``--method``; None leaves the choice to the analyzer's force model (``hull`` for ``paper``,
+        ``conic`` for ``coupled``).
+    """
     from ..backends import METHODS
     from ..gws import AGGREGATIONS
 
     group = parser.add_argument_group("quality options")
     group.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation of the contacts (default l1)")
     group.add_argument("--cone-edges", type=int, default=8, metavar="M", help="friction pyramid edges (default 8)")
-    group.add_argument("--method", choices=METHODS, default="hull", help="ray-shooting backend (default hull)")
+    default = f"default {method}" if method else "default: hull for --force-model paper, conic for coupled"
+    group.add_argument("--method", choices=METHODS, default=method, help=f"ray-shooting backend ({default})")
 
 
 def add_output_options(parser: argparse.ArgumentParser, plot: bool = True) -> None:
@@ -323,7 +333,7 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
         "--force-model",
         choices=("paper", "coupled"),
         default="paper",
-        help="per-contact bounds (paper) or shared finger torques (coupled, needs --method conic)",
+        help="per-contact bounds (paper, default) or shared finger torques (coupled, solved with --method conic)",
     )
 
 

@@ -39,7 +39,7 @@ def add_closing_options(parser: argparse.ArgumentParser) -> None:
     add_grasp_options(parser)
     add_hand_options(parser)
     add_contact_model_options(parser)
-    add_wrench_options(parser)
+    add_wrench_options(parser, method=None)
     add_gravity_options(parser)
 
 
