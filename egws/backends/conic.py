@@ -29,7 +29,7 @@ from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from .base import Backend, RayOutcome, RayProblem
 from .screening import screen_weakest
-from .socp import ray_scales, ray_template
+from .socp import BATCH, ray_scales, ray_template
 
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
 WORST_SAMPLES = 1024
@@ -83,7 +83,7 @@ class ConicBackend(Backend):
         cap = default_cap(space) if cap is None else cap
         mu = np.array([c.friction for c in space.contacts])
         template = ray_template(space.frame_wrenches, mu, limits, cap)
-        rows = F if all_facets else min(F, 256)
+        rows = F if all_facets else min(F, BATCH)
         blocks = template.sizes
         return RayProblem(
             self.name,

@@ -30,8 +30,9 @@ from ..arrays import FloatArray
 from ..limits import ForceLimits
 from ..tolerances import TOL
 
-#: Rays per program when every facet is solved: bounds the memory of one program (about 1 MB per 256 rays).
-BATCH = 256
+#: Rays per program when every facet is solved: bounds the memory of one program (about 0.3 MB); 32 to 64 rays
+#: solve fastest per ray.
+BATCH = 64
 
 
 @dataclass(frozen=True, eq=False)
