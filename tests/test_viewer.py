@@ -159,8 +159,11 @@ def test_page_renders_the_scene_and_server_stops(
         with pytest.raises(Exception, match="candidate index"):
             server.select(2)
         server.select(1)
-        server.select(0)
+        server.step(1)  # wraps around to the first
         assert server.index == 0
+        server.step(-1)
+        assert server.index == 1
+        server.select(0)
         png = screenshot(server.url, tmp_path / "viewer.png", size=(720, 480)).read_bytes()  # type: ignore[operator]
     finally:
         server.stop()

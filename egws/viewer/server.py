@@ -96,6 +96,7 @@ class ViewerServer:
         server.scene.set_up_direction("+z")
         labels = [f"{k + 1}. {v.label}" for k, v in enumerate(self._views)]
         self._selector = server.gui.add_dropdown("candidate", labels, initial_value=labels[0])
+        self._step = server.gui.add_button_group("step", ("previous", "next"), visible=len(labels) > 1)
         self._show_hand = server.gui.add_checkbox("show hand", initial_value=True)
         self._numbers = server.gui.add_markdown("")
         self._bar = server.gui.add_html("")
@@ -104,6 +105,10 @@ class ViewerServer:
         @self._selector.on_update
         def _(_: Any) -> None:
             self.select(self._labels.index(self._selector.value))
+
+        @self._step.on_click
+        def _(event: Any) -> None:
+            self.step(1 if event.target.value == "next" else -1)
 
         @self._show_hand.on_update
         def _(_: Any) -> None:
@@ -154,6 +159,10 @@ class ViewerServer:
             client.camera.look_at = tuple(view.center)
         if self._selector.value != self._labels[index]:
             self._selector.value = self._labels[index]
+
+    def step(self, by: int) -> None:
+        """Show the candidate ``by`` places after the current one (negative: before), wrapping around."""
+        self.select((self._index + int(by)) % len(self._views))
 
     def serve_forever(self) -> None:
         """Block until Ctrl-C, then stop the server."""
