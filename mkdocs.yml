@@ -69,6 +69,7 @@ nav:
   - Physics check: physics.md
   - 3D viewer: viewer.md
   - Performance: performance.md
+  - Planning: planning.md
   - Limitations: limitations.md
   - Architecture: architecture.md
   - API reference: api.md

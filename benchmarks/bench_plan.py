@@ -17,13 +17,33 @@ Timings depend on the machine and its load; the run prints the load average it s
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import time
 
 import numpy as np
 
-from egws.planning import evaluate_batch, sample_candidates
+from egws.planning import evaluate_batch, make_engine, sample_candidates
 from egws.planning.table import STAGES
+
+
+def _spin(seconds: float) -> float:
+    """Fraction of a core a busy loop gets for ``seconds``."""
+    start, cpu = time.perf_counter(), time.process_time()
+    while time.perf_counter() - start < seconds:
+        pass
+    return (time.process_time() - cpu) / (time.perf_counter() - start)
+
+
+def machine_check(seconds: float = 1.5) -> None:
+    """Cores a busy loop gets in 1 and in 2 processes: what the worker counts can gain on this machine right now."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    for k in (1, 2):
+        with ProcessPoolExecutor(k, mp_context=multiprocessing.get_context("spawn")) as pool:
+            list(pool.map(_spin, [0.01] * k))  # start the processes first
+            shares = list(pool.map(_spin, [seconds] * k))
+        print(f"machine check: a busy loop in {k} process(es) gets {sum(shares):.2f} core(s) in all")
 
 
 def stage_line(table) -> str:  # type: ignore[no-untyped-def]
@@ -38,20 +58,26 @@ def stage_line(table) -> str:  # type: ignore[no-untyped-def]
 def throughput(count: int, workers: list[int], model: str, seed: int) -> None:
     method = "conic" if model == "coupled" else "hull"
     candidates = sample_candidates(count, ("spherical",), seed=seed)
+    settings = {"force_model": model, "method": method}
     rates: dict[int, float] = {}
     first = None
     for k in workers:
-        start = time.perf_counter()
-        table = evaluate_batch("barrett", "cup", candidates, workers=k, force_model=model, method=method)
-        wall = time.perf_counter() - start
+        with make_engine("local", k) as engine:
+            start = time.perf_counter()  # start the workers and build their analyzers on 2 candidates each
+            evaluate_batch("barrett", "cup", candidates[: 2 * k], engine=engine, **settings)
+            startup = time.perf_counter() - start
+            start = time.perf_counter()
+            table = evaluate_batch("barrett", "cup", candidates, engine=engine, **settings)
+            wall = time.perf_counter() - start
         cpu = float(np.nanmean(table["t_cpu"]))
         rates[k] = count / wall
         status, counts = np.unique(table["status"], return_counts=True)
         outcome = dict(zip(status.tolist(), counts.tolist(), strict=True))
         print(
             f"cup spherical, force model {model}, {count} candidates, {k} worker(s): {rates[k]:.1f} candidates/s "
-            f"(wall {wall:.1f} s incl. worker start-up); CPU {cpu * 1e3:.1f} ms per candidate, i.e. "
-            f"{k / cpu:.1f} candidates/s with {k} idle core(s); {outcome}"
+            f"(wall {wall:.1f} s; {count / (wall + startup):.1f} candidates/s counting the {startup:.1f} s start-up "
+            f"of the workers); CPU {cpu * 1e3:.1f} ms per candidate, i.e. {k / cpu:.1f} candidates/s on {k} idle "
+            f"core(s); {outcome}"
         )
         print(stage_line(table))
         if first is None:
@@ -97,6 +123,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (the machine may be shared)")
+    machine_check()
     workers = [int(w) for w in args.workers.split(",")]
     if args.part in ("throughput", "all"):
         for model in args.models.split(","):

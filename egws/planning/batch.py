@@ -9,11 +9,12 @@ evaluated on its own by an analyzer built from the same spec.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from ..exceptions import InvalidInput
 from .candidates import Candidate
-from .engines import DEFAULT_TIMEOUT, chunk_size, make_engine
+from .engines import DEFAULT_TIMEOUT, Engine, chunk_size, make_engine
 from .evaluate import AnalyzerSpec, analyzer_for
 from .table import GraspTable, concat
 
@@ -35,7 +36,7 @@ def evaluate_batch(
     gravity: bool = True,
     palm_frame: str | None = None,
     tip_frames: Sequence[str] | None = None,
-    engine: str = "local",
+    engine: str | Engine = "local",
     workers: int | None = None,
     address: str | None = None,
     timeout: float = DEFAULT_TIMEOUT,
@@ -61,9 +62,11 @@ def evaluate_batch(
     palm_frame, tip_frames
         Frames of a URDF hand (:func:`egws.hand.registry.load_hand`).
     engine
-        ``"local"`` (worker processes on this machine) or ``"ray"`` (:data:`~egws.planning.engines.ENGINES`).
+        ``"local"`` (worker processes on this machine) or ``"ray"`` (:data:`~egws.planning.engines.ENGINES`), or
+        a running :class:`~egws.planning.Engine` to reuse across calls (its workers and their analyzers stay up;
+        the caller closes it).
     workers
-        Worker processes (``None``: one per CPU; 1: this process).
+        Worker processes (``None``: one per CPU; 1: this process); ignored with a running engine.
     address, timeout
         Ray cluster address and how long it has to answer [s] (ray engine only).
     progress
@@ -95,7 +98,7 @@ def run_batch(
     spec: AnalyzerSpec,
     candidates: Sequence[Candidate],
     *,
-    engine: str = "local",
+    engine: str | Engine = "local",
     workers: int | None = None,
     address: str | None = None,
     timeout: float = DEFAULT_TIMEOUT,
@@ -106,11 +109,14 @@ def run_batch(
     if not items:
         raise InvalidInput("candidates must hold at least one candidate")
     check_preshapes(spec, (c.preshape for c in items))
-    with make_engine(engine, workers, address, timeout) as runner:
-        size = chunk_size(len(items), runner.workers)
+    runner: AbstractContextManager[Engine] = (
+        nullcontext(engine) if isinstance(engine, Engine) else make_engine(engine, workers, address, timeout)
+    )
+    with runner as running:
+        size = chunk_size(len(items), running.workers)
         tables = []
         done = 0
-        for table in runner.map((spec, chunk) for chunk in _chunks(items, size)):
+        for table in running.map((spec, chunk) for chunk in _chunks(items, size)):
             tables.append(table)
             done += len(table)
             if progress is not None:
