@@ -141,14 +141,18 @@ def test_bad_viewer_input_is_refused(
 def test_page_renders_the_scene_and_server_stops(
     pinch: tuple[GraspAnalyzer, GraspQuality], tmp_path: pytest.TempPathFactory
 ) -> None:
-    """Headless Chromium loads the page; the picture shows the colour-mapped object and the red weakest push."""
+    """Headless Chromium loads the page; the picture shows the object in the colour map's hues and the red weakest
+    push, and after stop() nothing listens on the port."""
     if find_chromium() is None:
         pytest.skip("headless Chromium is not installed (apt-get install chromium); the page cannot be rendered")
     pytest.importorskip("PIL")
+    from matplotlib import colormaps
+    from matplotlib.colors import rgb_to_hsv
     from PIL import Image
 
     from egws.viewer import show
     from egws.viewer.browser import distinct_colors, screenshot
+    from egws.viewer.scene import CMAP
 
     analyzer, evaluation = pinch
     other = dataclasses.replace(evaluation, quality=dataclasses.replace(evaluation.quality, q=0.0, force_closure=False))
@@ -171,7 +175,10 @@ def test_page_renders_the_scene_and_server_stops(
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
     assert image.shape == (480, 720, 3)
     assert distinct_colors(png) >= 200, "the page looks like a blank canvas"
-    saturated = image.max(axis=2) - image.min(axis=2) > 60  # colour-mapped facets (grey hand, white page: not)
+    hsv = rgb_to_hsv(image / 255.0).reshape(-1, 3)
+    colormap_hues = rgb_to_hsv(colormaps[CMAP](np.linspace(0.0, 1.0, 64))[:, :3])[:, 0]
+    colored = hsv[hsv[:, 1] > 0.3, 0]  # saturated pixels (the grey hand and the white page are not)
+    facets = int(np.count_nonzero(np.abs(colored[:, None] - colormap_hues[None, :]).min(axis=1) < 0.02))
     red = (image[..., 0] > 170) & (image[..., 1] < 70) & (image[..., 2] < 70)  # the weakest push
-    assert saturated.sum() > 2000, f"only {saturated.sum()} coloured pixels: the object was not drawn"
+    assert facets > 2000, f"only {facets} pixels of the colour map's hues: the object was not drawn"
     assert red.sum() > 30, f"only {red.sum()} red pixels: the weakest push was not drawn"
