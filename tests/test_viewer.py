@@ -8,7 +8,9 @@ import socket
 import subprocess
 import sys
 
+import coal
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from egws import GraspAnalyzer
@@ -16,6 +18,7 @@ from egws.analyzer import GraspQuality
 from egws.hand import Hand
 from egws.objects import object_path
 from egws.viewer.browser import find_chromium
+from egws.viewer.geometry import hand_meshes, shape_mesh, visual_geometry
 from egws.viewer.scene import NAN_RGB, WEAK_RGB, ColorScale, build_view, facet_colors
 
 
@@ -64,6 +67,36 @@ def test_color_scale_is_logarithmic_beyond_two_decades() -> None:
     assert facet_colors(np.full(4, np.nan))[1] is None
     _, linear = facet_colors(np.array([1.0, 50.0]))
     assert linear == ColorScale(1.0, 50.0, False)
+
+
+@pytest.mark.parametrize(
+    ("shape", "low", "high"),
+    [
+        (coal.Box(0.02, 0.04, 0.06), (-0.01, -0.02, -0.03), (0.01, 0.02, 0.03)),
+        (coal.Sphere(0.01), (-0.01, -0.01, -0.01), (0.01, 0.01, 0.01)),
+        (coal.Cylinder(0.01, 0.04), (-0.01, -0.01, -0.02), (0.01, 0.01, 0.02)),
+        (coal.Capsule(0.01, 0.04), (-0.01, -0.01, -0.03), (0.01, 0.01, 0.03)),
+        (coal.Cone(0.01, 0.04), (-0.01, -0.01, -0.02), (0.01, 0.01, 0.02)),
+    ],
+)
+def test_primitive_meshes_fill_coal_shapes(shape: object, low: tuple[float, ...], high: tuple[float, ...]) -> None:
+    """coal's primitives are centred on their frame, along z (a capsule's length excludes its caps, a cone's apex
+    is at +h/2): the meshes' bounds say the same."""
+    obj = pin.GeometryObject("g", 0, pin.SE3.Identity(), shape)
+    mesh = shape_mesh(obj)
+    assert mesh is not None
+    vertices, faces = mesh
+    np.testing.assert_allclose(vertices.min(axis=0), low, atol=1e-6)  # 24 segments and icospheres reach the axes
+    np.testing.assert_allclose(vertices.max(axis=0), high, atol=1e-6)
+    assert faces.shape[1] == 3 and faces.max() < len(vertices)
+
+
+def test_hand_without_urdf_is_drawn_from_its_collision_shapes(barrett: Hand) -> None:
+    bare = Hand(barrett.model, barrett.geometry, tip_frames=[f.tip_frame for f in barrett.fingers], palm_frame="palm")
+    geometry, kind = visual_geometry(bare)
+    assert kind == "collision" and geometry is bare.geometry
+    meshes = hand_meshes(bare, geometry, bare.neutral(), np.eye(4))
+    assert len(meshes) == len(bare.geometry.geometryObjects)
 
 
 def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:
