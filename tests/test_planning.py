@@ -122,7 +122,7 @@ def test_batch_rows_match_the_analyzer(box_table: GraspTable) -> None:
     from egws.planning import evaluate_candidate
     from egws.planning.evaluate import AnalyzerSpec, analyzer_for
 
-    analyzer = analyzer_for(AnalyzerSpec("barrett", "box"))
+    analyzer = analyzer_for(AnalyzerSpec(hand="barrett", object="box"))
     for row, candidate in enumerate(BOX_CANDIDATES[:3]):
         result = evaluate_candidate(analyzer, candidate)
         assert box_table.q[row] == result.q

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     settings = analyzer_settings(args)
     spec = settings["spec"]
     dataset = DatasetSettings(
-        **{k: v for k, v in spec.items() if k not in ("palm_frame", "tip_frames")},
+        **spec,
         preshapes=settings["preshapes"],
         samples_per_object=args.samples_per_object,
         seed=args.seed,

@@ -85,9 +85,18 @@ def evaluate_batch(
     EngineUnavailable
         The ray engine without Ray, or a cluster that does not answer.
     """
-    tips = None if tip_frames is None else tuple(tip_frames)
     spec = AnalyzerSpec(
-        str(hand), str(object), torque_limit, friction, gws, cone_edges, method, force_model, gravity, palm_frame, tips
+        hand=str(hand),
+        object=str(object),
+        torque_limit=torque_limit,
+        friction=friction,
+        gws=gws,
+        cone_edges=cone_edges,
+        method=method,
+        force_model=force_model,
+        gravity=gravity,
+        palm_frame=palm_frame,
+        tip_frames=None if tip_frames is None else tuple(tip_frames),
     )
     return run_batch(
         spec, candidates, engine=engine, workers=workers, address=address, timeout=timeout, progress=progress

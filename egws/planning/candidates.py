@@ -8,7 +8,6 @@ way whatever the number of workers that computed it.
 from __future__ import annotations
 
 import hashlib
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InvalidInput
+from ..validation import as_vector, finite_scalar, positive_scalar, unit_vector
 
 #: Default gap [m] between the nearest hand geometry and the object at the start pose (the closing's default).
 DEFAULT_STANDOFF = 1e-3
@@ -71,21 +71,12 @@ class Candidate:
         if (self.approach is None) == (self.pose is None):
             raise InvalidInput("a candidate needs exactly one of approach and pose")
         if self.approach is not None:
-            a = _floats(self.approach, 3, "approach")
-            norm = math.sqrt(sum(x * x for x in a))
-            if norm == 0.0:
-                raise InvalidInput("approach must be a non-zero vector")
-            object.__setattr__(self, "approach", tuple(x / norm for x in a))
+            object.__setattr__(self, "approach", tuple(unit_vector(self.approach, "approach", InvalidInput).tolist()))
         if self.pose is not None:
             object.__setattr__(self, "pose", _floats(self.pose, 16, "pose"))
         object.__setattr__(self, "offset", _floats(self.offset, 3, "offset"))
-        roll, standoff = float(self.roll), float(self.standoff)
-        if not math.isfinite(roll):
-            raise InvalidInput(f"roll must be finite [rad], got {self.roll!r}")
-        if not math.isfinite(standoff) or standoff < 0.0:
-            raise InvalidInput(f"standoff must be finite and >= 0 [m], got {self.standoff!r}")
-        object.__setattr__(self, "roll", roll)
-        object.__setattr__(self, "standoff", standoff)
+        object.__setattr__(self, "roll", finite_scalar(self.roll, "roll", unit="rad"))
+        object.__setattr__(self, "standoff", positive_scalar(self.standoff, "standoff", allow_zero=True, unit="m"))
 
     @classmethod
     def from_pose(cls, preshape: str, pose: Any) -> Candidate:
@@ -131,16 +122,8 @@ class Candidate:
 
 
 def _floats(values: Any, count: int, name: str) -> tuple[float, ...]:
-    """``values`` as a tuple of ``count`` finite floats."""
-    try:
-        arr = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError) as exn:
-        raise InvalidInput(f"{name} must be {count} numbers, got {values!r}") from exn
-    if arr.shape != (count,):
-        raise InvalidInput(f"{name} must have {count} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{name} must be finite, got {arr.tolist()}")
-    return tuple(float(x) for x in arr)
+    """``values`` (any shape with ``count`` entries) as a tuple of finite floats."""
+    return tuple(as_vector(np.ravel(values), name, count, error=InvalidInput).tolist())
 
 
 def candidate_ids(candidates: Sequence[Candidate]) -> np.ndarray:

@@ -22,10 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidInput
+from ..validation import check_count
 from .batch import Progress, check_preshapes
 from .candidates import DEFAULT_STANDOFF, Candidate
 from .engines import DEFAULT_TIMEOUT, make_engine
-from .evaluate import AnalyzerSpec
+from .evaluate import AnalyzerSettings, AnalyzerSpec
 from .sampling import sample_candidates
 from .table import GraspTable, egws_version, import_pyarrow
 
@@ -41,13 +42,13 @@ class DatasetMismatch(InvalidInput):
 
 
 @dataclass(frozen=True)
-class DatasetSettings:
+class DatasetSettings(AnalyzerSettings):
     """Everything the rows of a dataset depend on (the objects and the worker count excepted).
+
+    The analyzer settings of :class:`~egws.planning.evaluate.AnalyzerSettings`, and the sampling:
 
     Attributes
     ----------
-    hand, torque_limit, friction, gws, cone_edges, method, force_model
-        As in :class:`~egws.planning.AnalyzerSpec`.
     preshapes
         Preshapes sampled on every object.
     samples_per_object
@@ -62,13 +63,6 @@ class DatasetSettings:
         Candidates per Parquet file.
     """
 
-    hand: str = "barrett"
-    torque_limit: float | str = "default"
-    friction: float = 0.5
-    gws: str = "l1"
-    cone_edges: int = 8
-    method: str = "hull"
-    force_model: str = "paper"
     preshapes: tuple[str, ...] = ("spherical",)
     samples_per_object: int = 100
     seed: int = 0
@@ -77,18 +71,11 @@ class DatasetSettings:
     chunk_size: int = 256
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         object.__setattr__(self, "preshapes", tuple(self.preshapes))
         object.__setattr__(self, "standoff", tuple(float(x) for x in self.standoff))
         for name in ("samples_per_object", "chunk_size"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InvalidInput(f"{name} must be an integer >= 1, got {value!r}")
-
-    def spec(self, obj: str) -> AnalyzerSpec:
-        """The analyzer recipe for one object."""
-        return AnalyzerSpec(
-            self.hand, obj, self.torque_limit, self.friction, self.gws, self.cone_edges, self.method, self.force_model
-        )
+            check_count(getattr(self, name), name)
 
     def candidates(self, start: int = 0, stop: int | None = None) -> tuple[Candidate, ...]:
         """Candidates ``start:stop`` of every object's sampling."""
@@ -191,7 +178,7 @@ def write_dataset(
     if not names:
         raise InvalidInput("a dataset needs at least one object")
     for name in names:  # every object, hand and preshape checked before the first chunk runs
-        check_preshapes(settings.spec(name), settings.preshapes)
+        check_preshapes(settings.for_object(name), settings.preshapes)
     start = time.perf_counter()
     total = len(names) * settings.per_object
     counts = {"done": 0, "skipped": 0, "written": 0}
@@ -207,7 +194,7 @@ def write_dataset(
                     counts["skipped"] += len(chunk) - len(todo)
                     _tick(progress, counts, len(chunk) - len(todo), total)
                 if todo:
-                    yield settings.spec(name), todo
+                    yield settings.for_object(name), todo
 
     with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
         root = _open(Path(out), settings)

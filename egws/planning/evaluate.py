@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -28,15 +28,13 @@ _CACHE: dict[AnalyzerSpec, Any] = {}
 
 
 @dataclass(frozen=True)
-class AnalyzerSpec:
-    """Everything a worker needs to rebuild the analyzer: the hand and object by name or path, and the settings.
+class AnalyzerSettings:
+    """The analyzer's settings for every object of a batch or a dataset: the hand by name or path, contacts and Q.
 
     Attributes
     ----------
     hand
         A hand name of :data:`egws.hand.registry.HANDS` (``"barrett"``, ``"allegro"``...) or a URDF path.
-    object
-        A shipped object name (:data:`egws.objects.PAPER_OBJECTS`) or a mesh path.
     torque_limit
         Every joint's torque limit [N*m], ``"default"`` (the hand's: 1 N*m on every Barrett joint, as in the
         paper) or ``"urdf"`` (the URDF's limits); see :func:`egws.hand.registry.load_hand`.
@@ -49,7 +47,6 @@ class AnalyzerSpec:
     """
 
     hand: str = "barrett"
-    object: str = "box"
     torque_limit: float | str = "default"
     friction: float = 0.5
     gws: str = "l1"
@@ -64,15 +61,33 @@ class AnalyzerSpec:
         if self.tip_frames is not None:
             object.__setattr__(self, "tip_frames", tuple(self.tip_frames))
         object.__setattr__(self, "hand", str(self.hand))
-        object.__setattr__(self, "object", str(self.object))
         if not isinstance(self.torque_limit, str):
             object.__setattr__(self, "torque_limit", float(self.torque_limit))
 
+    def for_object(self, obj: str | Path) -> AnalyzerSpec:
+        """The analyzer recipe of these settings on one object."""
+        return AnalyzerSpec(object=str(obj), **{f.name: getattr(self, f.name) for f in fields(AnalyzerSettings)})
+
     def settings(self) -> dict[str, Any]:
-        """The settings of the spec (all but the object) as a JSON-ready dict, with the egws version."""
-        out = asdict(self)
-        del out["object"]
-        return {**out, "egws_version": egws_version()}
+        """The analyzer settings as a JSON-ready dict, with the egws version."""
+        return {**{f.name: getattr(self, f.name) for f in fields(AnalyzerSettings)}, "egws_version": egws_version()}
+
+
+@dataclass(frozen=True)
+class AnalyzerSpec(AnalyzerSettings):
+    """Everything a worker needs to rebuild the analyzer: the settings and the object by name or path.
+
+    Attributes
+    ----------
+    object
+        A shipped object name (:data:`egws.objects.PAPER_OBJECTS`) or a mesh path.
+    """
+
+    object: str = "box"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "object", str(self.object))
 
     def object_path(self) -> Path:
         """Path of the mesh: the shipped file of a paper object, or the path given.
