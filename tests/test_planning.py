@@ -252,6 +252,17 @@ def test_cli_plan_json(tmp_path: Path) -> None:
     assert len(list(tmp_path.glob("top-*.png"))) == 2
 
 
+def test_cli_plan_verify_simulates_the_best_grasp() -> None:
+    pytest.importorskip("mujoco")
+    argv = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "6", "--workers", "1", "--top", "1"]
+    code, text = run_cli([*argv, "--verify", "1", "--json"])
+    data = json.loads(text)
+    assert code == 0 and data["top"][0]["force_closure"]
+    (verified,) = data["verified"]
+    assert verified["id"] == data["top"][0]["id"] and verified["q"] == data["top"][0]["q"]
+    assert verified["simulated"] > 0 and set(verified["predicted"]) >= {"coupled", "paper_l1"}
+
+
 def test_cli_dataset_json_and_resume(tmp_path: Path) -> None:
     argv = ["dataset", "box", "--out", str(tmp_path / "d"), "--samples-per-object", "2", "--grasp", "pinch"]
     code, text = run_cli([*argv, "--workers", "1", "--json"])

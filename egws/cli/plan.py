@@ -58,6 +58,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--out", default=None, metavar="DIR", help="write DIR/grasps.parquet (every candidate) and pictures of the top"
     )
+    group.add_argument(
+        "--verify",
+        type=int,
+        default=0,
+        metavar="K",
+        help="simulate the K best force-closure grasps in MuJoCo (egws simulate's check of the weakest push)",
+    )
 
 
 def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -124,8 +131,12 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
 
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
-    if args.top < 0:
-        raise CliError(f"--top must be >= 0, got {args.top}")
+    if args.top < 0 or args.verify < 0:
+        raise CliError(f"--top and --verify must be >= 0, got {args.top} and {args.verify}")
+    if args.verify:
+        from ..simulate import require_mujoco
+
+        require_mujoco()  # a missing extra is one line before the batch, not after it
     settings = analyzer_settings(args)
     candidates = sample_candidates(
         args.samples,
@@ -147,7 +158,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             progress=tick,
         )
     seconds = time.perf_counter() - start
-    top = table.top(args.top)
+    ranked = table.top(max(args.top, args.verify))
+    top = ranked.top(args.top)
     files = _write_outputs(Path(args.out), spec, table, top, candidates) if args.out else []
     summary = {
         "object": args.object,
@@ -161,6 +173,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
         "files": [str(f) for f in files],
     }
+    if args.verify:
+        summary["verified"] = _verify(spec, ranked, candidates, args.verify)
     if args.json:
         json.dump(summary, out)
         out.write("\n")
@@ -219,15 +233,57 @@ def format_plan(summary: dict[str, Any]) -> str:
         if row["pose"] is not None:
             flat = ",".join(f"{x:.6g}" for x in np.ravel(row["pose"]))
             lines.append(f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {flat}")
+    for row in summary.get("verified", []):
+        predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items())
+        lines.append(
+            f"simulated #{row['rank']}: {row['load']} breaks at {row['simulated']:.3g} N (predicted {predicted} N)"
+        )
     lines += [f"wrote {f}" for f in summary["files"]]
     return "\n".join(lines) + "\n"
+
+
+def _closed(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...]) -> Iterator[tuple[int, Any]]:
+    """(rank, GraspQuality) of the ranked rows that closed, evaluated again in this process (the same result)."""
+    from ..planning import evaluate_candidate
+    from ..planning.evaluate import analyzer_for
+
+    analyzer = analyzer_for(spec)
+    by_id = {c.id: c for c in candidates}
+    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
+        if status not in ("failed", "error"):
+            yield rank, evaluate_candidate(analyzer, by_id[str(cid)])
+
+
+def _verify(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], count: int) -> list[dict[str, Any]]:
+    """MuJoCo's breaking force of the weakest push for the ``count`` best force-closure rows (:func:`simulate`)."""
+    from ..planning.evaluate import analyzer_for
+    from ..simulate import simulate
+
+    analyzer = analyzer_for(spec)
+    out: list[dict[str, Any]] = []
+    for rank, result in _closed(spec, top, candidates):
+        if len(out) == count:
+            break
+        if not result.force_closure:
+            continue
+        load = simulate(analyzer, result.grasp, loads="weakest").to_dict()["loads"][0]
+        out.append(
+            {
+                "rank": rank,
+                "id": str(top.candidate_id[rank - 1]),
+                "q": result.q,
+                "load": load["label"],
+                "predicted": load["predicted"],
+                "simulated": load["simulated"]["force"],
+            }
+        )
+    return out
 
 
 def _write_outputs(
     directory: Path, spec: AnalyzerSpec, table: GraspTable, top: GraspTable, candidates: tuple[Candidate, ...]
 ) -> list[Path]:
     """DIR/grasps.parquet with every row, and DIR/top-<rank>-<id>.png for the top rows that closed."""
-    from ..planning import evaluate_candidate
     from ..planning.evaluate import analyzer_for
     from ..planning.table import import_pyarrow
     from ..plotting import render_grasp
@@ -243,12 +299,8 @@ def _write_outputs(
     pq.write_table(table.to_arrow(), parquet)
     files = [parquet]
     analyzer = analyzer_for(spec)
-    by_id = {c.id: c for c in candidates}
-    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
-        if status in ("failed", "error"):
-            continue
-        result = evaluate_candidate(analyzer, by_id[str(cid)])
-        path = directory / f"top-{rank:02d}-{cid}.png"
+    for rank, result in _closed(spec, top, candidates):
+        path = directory / f"top-{rank:02d}-{top.candidate_id[rank - 1]}.png"
         title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
         files.append(
             render_grasp(analyzer.hand, analyzer.object, result, path, friction=analyzer.friction, title=title)
