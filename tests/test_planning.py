@@ -131,6 +131,19 @@ def test_batch_rows_match_the_analyzer(box_table: GraspTable) -> None:
         assert box_table["allowable_mass"][row] == analyzer.gravity(result).allowable_mass
 
 
+def test_candidates_on_an_analyzer_built_by_hand(box_table: GraspTable) -> None:
+    """evaluate_candidates on any GraspAnalyzer (the facade's in-process path) gives the batch's rows."""
+    from egws import GraspAnalyzer, barrett_hand
+    from egws.objects import object_path
+    from egws.planning import evaluate_candidates
+
+    analyzer = GraspAnalyzer(barrett_hand(torque_limits=1.0), object_path("box"))
+    table = evaluate_candidates(analyzer, BOX_CANDIDATES)
+    np.testing.assert_array_equal(table.q, box_table.q)
+    np.testing.assert_array_equal(table["pose"], box_table["pose"])
+    assert table["hand"][0] == analyzer.hand.name and table["object"][0].endswith("box.obj")
+
+
 def test_a_failing_candidate_is_a_row_with_its_reason() -> None:
     inside = Candidate.from_pose("spherical", np.eye(4))  # palm at the box's centre: the hand starts inside
     far = np.eye(4)

@@ -152,7 +152,25 @@ def evaluate_candidate(analyzer: Any, candidate: Candidate) -> Any:
     return analyzer.grasp(candidate.preshape, candidate.palm_pose(analyzer.scene))
 
 
-def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: AnalyzerSpec) -> GraspTable:
+def spec_of(analyzer: Any) -> AnalyzerSpec:
+    """The spec that describes an analyzer built by hand: its hand's name, its mesh's path and its settings.
+
+    The names fill the ``hand`` and ``object`` columns; they rebuild the analyzer in another process only when
+    they are a registry name (:data:`egws.hand.registry.HANDS`) and a readable mesh path.
+    """
+    source = analyzer.object.source
+    return AnalyzerSpec(
+        hand=analyzer.hand.name,
+        object=str(source) if source is not None else "mesh",
+        friction=analyzer.friction,
+        gws=analyzer.gws,
+        cone_edges=analyzer.cone_edges,
+        method=analyzer.method,
+        force_model=analyzer.force_model,
+    )
+
+
+def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: AnalyzerSpec | None = None) -> GraspTable:
     """Approach, close, evaluate and (optionally) load with gravity each candidate, in this process.
 
     Parameters
@@ -162,13 +180,14 @@ def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: An
     candidates
         The candidates, any number.
     spec
-        Names and settings written into the rows and the table's metadata.
+        Names and settings written into the rows and the table's metadata (default :func:`spec_of` the analyzer).
 
     Returns
     -------
     GraspTable
         One row per candidate, in the order given.
     """
+    spec = spec_of(analyzer) if spec is None else spec
     hand = analyzer.hand
     joints = tuple(hand.q_to_dict(np.zeros(hand.nq)))
     n, nq = len(candidates), hand.nq
