@@ -29,6 +29,8 @@ COMMANDS: dict[str, str] = {
     "view": "egws.cli.view",
     "plan": "egws.cli.plan",
     "dataset": "egws.cli.dataset",
+    "refine": "egws.cli.refine",
+    "robust": "egws.cli.robust",
 }
 
 #: Names this package exported when it was one module, now defined elsewhere (imported on first use).

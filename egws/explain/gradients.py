@@ -239,4 +239,4 @@ def soft_min_gradient(
     names = ("position", "normal", "friction", "upper", "lower", "normal_rows", "tangent1_rows", "tangent2_rows")
     summed = {name: frozen(sum(w * np.asarray(getattr(g, name)) for w, g in parts)) for name in names}
     fmax = None if parts[0][1].max_force is None else frozen(sum(w * np.asarray(g.max_force) for w, g in parts))
-    return ContactGradient(value=value, max_force=fmax, **summed)  # type: ignore[arg-type]
+    return ContactGradient(value=value, max_force=fmax, **summed)

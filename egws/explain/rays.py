@@ -23,6 +23,7 @@ The hull backend's facet (the l1 set, :math:`P = \{w : a_k \cdot w \le b_k\}` at
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,7 @@ from ..tolerances import TOL
 from ..tws import task_wrench_space
 
 __all__ = ["FacetSolution", "NoWeakestFacet", "solve_facets", "solve_hull_facet", "task_wrenches"]
+
 
 class NoWeakestFacet(InvalidInput):
     """The grasp is not force closure (Q = 0): no facet binds, there is nothing to explain or differentiate."""
@@ -91,8 +93,10 @@ class FacetSolution:
 
     @property
     def limit_dual(self) -> FloatArray:
-        r""":math:`\eta = \partial s_f / \partial u - (-\partial s_f / \partial \ell)`: :math:`\delta s_f = -\eta
-        \cdot \delta(L f)` for a change of the limit rows' coefficients at fixed forces, shape (r,)."""
+        r"""The limit rows' dual :math:`\eta = \partial s_f / \partial u + \partial s_f / \partial \ell`, shape (r,).
+
+        :math:`\delta s_f = -\eta \cdot \delta(L f)` for a change of the rows' coefficients at fixed forces.
+        """
         return np.asarray(self.upper + self.lower)
 
 
@@ -102,15 +106,19 @@ def task_wrenches(obj: ObjectModel, space: GraspWrenchSpace) -> FloatArray:
 
 
 def _max_force_l1(space: GraspWrenchSpace, components: FloatArray, eta: FloatArray) -> FloatArray:
-    r"""l1: :math:`N_{i,0} = 1 / f_{c,\max,i}`, so :math:`\partial s / \partial f_{c,\max,i} = \eta_0 f_{n,i} /
-    f_{c,\max,i}^2`."""
+    r"""l1: :math:`N_{i,0} = 1 / f_{c,\max,i}`, so :math:`\partial s / \partial f_{c,\max,i} = \eta_0 f_{n,i} / f^2`.
+
+    Here :math:`f = f_{c,\max,i}`.
+    """
     fmax = np.array([c.max_force for c in space.contacts])
     return np.asarray(eta[0] * components[:, 0] / fmax**2)
 
 
 def _max_force_linf(space: GraspWrenchSpace, components: FloatArray, eta: FloatArray) -> FloatArray:
-    r"""linf: :math:`u_i = f_{c,\max,i}`, so :math:`\partial s / \partial f_{c,\max,i} = \partial s / \partial
-    u_i` (the row's dual; :math:`\eta_i` since the lower bounds are absent)."""
+    r"""linf: :math:`u_i = f_{c,\max,i}`, so :math:`\partial s / \partial f_{c,\max,i} = \partial s / \partial u_i`.
+
+    That is the row's dual :math:`\eta_i` (the lower bounds are absent).
+    """
     return np.asarray(eta, dtype=float).copy()
 
 
@@ -121,7 +129,7 @@ MAX_FORCE_DERIVATIVES = {"l1": _max_force_l1, "linf": _max_force_linf}
 def solve_facets(
     obj: ObjectModel,
     space: GraspWrenchSpace,
-    facets: FloatArray | list[int],
+    facets: Sequence[int] | np.ndarray,
     limits: ForceLimits | None = None,
     *,
     cap: float | None = None,
@@ -234,17 +242,19 @@ def solve_hull_facet(obj: ObjectModel, space: GraspWrenchSpace, facet: int) -> F
     E = space.edges.reshape(-1, 6)
     on = np.flatnonzero(np.abs(E @ a - b_k) <= 1e-7 * max(poly.scale, 1.0))
     system = np.vstack([E[on].T, np.ones((1, len(on)))])
-    weights, _ = scipy.optimize.nnls(system, np.concatenate([s * d, [1.0]]))
-    lam = np.zeros(len(E))
-    lam[on] = weights
-    lam = lam.reshape(space.edges.shape[:2])  # (k, M)
+    weights = np.asarray(scipy.optimize.nnls(system, np.concatenate([s * d, [1.0]]))[0], dtype=float)
+    flat = np.zeros(len(E))
+    flat[on] = weights
+    lam = flat.reshape(space.edges.shape[:2])  # (k, M)
     M = space.edges.shape[1]
     theta = 2.0 * np.pi * np.arange(M) / M
     contacts = space.contacts
     fmax = np.array([c.max_force for c in contacts])
     mu = np.array([c.friction for c in contacts])
     fn = lam.sum(axis=1) * fmax
-    comp = np.stack([fn, (lam * np.cos(theta)).sum(axis=1) * fmax * mu, (lam * np.sin(theta)).sum(axis=1) * fmax * mu], 1)
+    comp = np.stack(
+        [fn, (lam * np.cos(theta)).sum(axis=1) * fmax * mu, (lam * np.sin(theta)).sum(axis=1) * fmax * mu], 1
+    )
     frames = [c.frame() for c in contacts]
     normals = np.array([c.normal for c in contacts])
     forces = comp[:, :1] * normals + np.array([comp[i, 1] * f[0] + comp[i, 2] * f[1] for i, f in enumerate(frames)])

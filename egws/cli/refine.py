@@ -1,0 +1,82 @@
+"""``egws refine``: a local ascent of Q over the palm pose from a start grasp, re-closing the hand at each step."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any, TextIO
+
+import numpy as np
+
+from .common import (
+    add_contact_model_options,
+    add_grasp_options,
+    add_hand_options,
+    add_object_options,
+    add_output_options,
+    add_wrench_options,
+    load_hand,
+    object_path,
+    palm_placement,
+)
+
+HELP = "improve a grasp: local ascent of Q over the palm pose, re-closing at each step"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The object, hand and grasp options, Q's options, ``--steps``, ``--step-mm``, ``--step-deg``, ``--json``."""
+    add_object_options(parser)
+    add_grasp_options(parser)
+    add_hand_options(parser)
+    add_contact_model_options(parser)
+    add_wrench_options(parser, method=None)
+    group = parser.add_argument_group("refine options")
+    group.add_argument("--steps", type=int, default=5, metavar="N", help="most steps taken (default 5)")
+    group.add_argument("--step-mm", type=float, default=2.0, metavar="MM", help="translation step [mm] (default 2)")
+    group.add_argument("--step-deg", type=float, default=2.0, metavar="DEG", help="rotation step [deg] (default 2)")
+    add_output_options(parser, plot=False)
+
+
+def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
+    """The start palm pose of ``--pose``, or of ``--approach``/``--roll``/``--offset`` (as ``egws evaluate``)."""
+    from ..closing.poses import shifted
+
+    placement = palm_placement(args)
+    if "pose" in placement:
+        return np.asarray(shifted(placement["pose"], placement["offset"]))
+    return np.asarray(
+        analyzer.scene.approach_pose(args.grasp, placement["approach"], placement["roll"], placement["offset"])
+    )
+
+
+def run(args: argparse.Namespace, out: TextIO) -> int:
+    """``egws refine``: print Q per step and the final pose (or one JSON object)."""
+    from ..analyzer import GraspAnalyzer
+    from ..explain.refine import refine
+
+    analyzer = GraspAnalyzer(
+        load_hand(args),
+        object_path(args.object),
+        friction=args.friction,
+        gws=args.gws,
+        cone_edges=args.cone_edges,
+        method=args.method,
+        force_model=args.force_model,
+    )
+    pose = start_pose(analyzer, args)
+
+    def progress(step: int, q: float, move: str) -> None:
+        if not args.json:
+            out.write(f"  step {step:3d}   Q = {q:9.4f} N   ({move})\n")
+
+    result = refine(
+        analyzer, args.grasp, pose, steps=args.steps, step_mm=args.step_mm, step_deg=args.step_deg, progress=progress
+    )
+    if args.json:
+        json.dump(result.to_dict(), out)
+        out.write("\n")
+        return 0
+    final = ",".join(f"{v:.6g}" for v in np.asarray(result.poses[-1]).ravel())
+    out.write(f"  Q {result.qualities[0]:.4f} N -> {result.qualities[-1]:.4f} N in {len(result.moves)} steps, ")
+    out.write(f"{result.closings} closings\n  final pose      {final}\n")
+    return 0

@@ -1,0 +1,209 @@
+r"""Gradients of Q with respect to a hand's joint angles and its palm pose, contacts carried by their links.
+
+Each contact point and normal is fixed on its link. A joint velocity :math:`\delta q` moves contact :math:`i` by
+:math:`\delta p_i = R\, J_{p,i} \delta q` and turns its link by :math:`\omega_i = R\, J_{\omega,i} \delta q`
+(Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobians in the hand's root frame, :math:`R` the root's rotation in the
+object frame); a palm twist :math:`\xi = (v, \omega)` in the object frame (:math:`T \leftarrow \exp(\hat\xi) T`)
+moves every point by :math:`v + \omega \times p_i` and turns every link by :math:`\omega`. The optimal forces turn
+with their links (the exact cone is invariant), so by the envelope theorem (:mod:`egws.explain.gradients`, with
+:math:`g_i = F_i \times a_t` and the force prices :math:`h_i`)
+
+.. math::
+
+    \frac{\partial Q}{\partial q} = \sum_i J_{p,i}^T R^T g_i + J_{\omega,i}^T R^T (F_i \times h_i)
+        - \eta \cdot \frac{\partial \tau}{\partial q}, \qquad
+    \frac{\partial Q}{\partial v} = \sum_i g_i, \quad
+    \frac{\partial Q}{\partial \omega} = \sum_i p_i \times g_i + F_i \times h_i .
+
+The limits' dependence on :math:`q` (the coupled rows :math:`\tau(q) = \sum_i J_i(q)^T F_i(q)`, or the paper's
+bounds :math:`f_{c,\max,i}(q)` of eq. (4) through :math:`J_i(q)`) is a central finite difference of the contact
+Jacobians only (step :data:`JACOBIAN_STEP`), not of Q; a palm twist leaves the limits unchanged (the hand moves
+rigidly). Exact-cone backend only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..arrays import FloatArray, frozen
+from ..evaluation import closed_form_bounds
+from .gradients import force_prices
+from .rays import NoWeakestFacet, solve_facets
+
+__all__ = ["HandGradient", "hand_gradient", "moved_grasp", "raw_contacts", "twist_pose"]
+
+#: Step [rad] of the central difference of the contact Jacobians in :math:`q` (the limits' dependence on q).
+JACOBIAN_STEP = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class HandGradient:
+    r"""Gradient of one facet's scale (Q at the weakest) with respect to the hand's configuration and palm pose.
+
+    Attributes
+    ----------
+    value
+        :math:`s_f` [N].
+    facet
+        The facet.
+    joints
+        :math:`\partial s / \partial q` [N/rad], shape (nq,), in ``hand.joint_names`` order.
+    twist
+        :math:`\partial s / \partial \xi` for :math:`\xi = (v, \omega)`: [N/m] for :math:`v`, [N/rad] for
+        :math:`\omega`, shape (6,), object frame.
+    """
+
+    value: float
+    facet: int
+    joints: FloatArray
+    twist: FloatArray
+
+
+def twist_pose(pose: FloatArray, twist: FloatArray) -> FloatArray:
+    r""":math:`\exp(\hat\xi)\, T` for a twist :math:`\xi = (v, \omega)` [m, rad] in the object frame, shape (4, 4)."""
+    xi = np.asarray(twist, dtype=float)
+    step = pin.exp6(pin.Motion(xi[:3], xi[3:])).homogeneous
+    return np.asarray(step @ np.asarray(pose, dtype=float))
+
+
+def moved_grasp(hand: Any, grasp: Any, q: FloatArray | None = None, twist: FloatArray | None = None) -> Any:
+    r"""The grasp with its contacts carried by their links to configuration ``q`` and the palm moved by ``twist``.
+
+    Each contact's point and normal keep their coordinates in their link's frame; nothing is re-closed.
+    """
+    q0 = np.asarray(grasp.q, dtype=float)
+    q1 = q0 if q is None else np.asarray(q, dtype=float)
+    pose1 = np.asarray(grasp.pose) if twist is None else twist_pose(grasp.pose, twist)
+    base0 = np.asarray(grasp.base_pose)
+    base1 = pose1 @ np.linalg.inv(np.asarray(grasp.pose)) @ base0
+    s0, s1 = hand.state(q0), hand.state(q1)
+    contacts = []
+    for c in grasp.contacts:
+        motion = base1 @ s1.frame_pose(c.link) @ np.linalg.inv(base0 @ s0.frame_pose(c.link))
+        position = motion[:3, :3] @ np.asarray(c.position) + motion[:3, 3]
+        contacts.append(dataclasses.replace(c, position=position, normal=motion[:3, :3] @ np.asarray(c.normal)))
+    return dataclasses.replace(
+        grasp,
+        pose=pose1,
+        q=q1,
+        base_pose=base1,
+        contacts=tuple(contacts),
+        joint_positions=dict(zip(hand.joint_names, q1.tolist(), strict=True)),
+    )
+
+
+def raw_contacts(grasp: Any, contacts: Any) -> list[Any]:
+    """The grasp's own contact (link frame data) behind each evaluated contact: same link, nearest point."""
+    out = []
+    for c in contacts:
+        same = [r for r in grasp.contacts if r.link == c.link]
+        out.append(min(same, key=lambda r: float(np.linalg.norm(np.asarray(r.position) - np.asarray(c.position)))))
+    return out
+
+
+def _link_jacobians(hand: Any, state: Any, link: str, point: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Point and angular Jacobians (3, nv) of a point fixed on ``link`` (root frame)."""
+    state.contact_jacobian(link, point)  # makes the state compute its joint Jacobians
+    fid = hand.link_frame_id(link)
+    J = pin.getFrameJacobian(hand.model, state.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    r = np.asarray(point) - state.data.oMf[fid].translation
+    return J[:3] - np.cross(r, J[3:], axis=0), np.array(J[3:])
+
+
+def _limit_rows(hand: Any, grasp: Any, contacts: Any, forces: FloatArray, coupled: bool) -> FloatArray:
+    r"""The limits as a function of the configuration: :math:`\tau(q)` (coupled, nv) or :math:`f_{c,\max}(q)` (k)."""
+    state = hand.state(grasp.q)
+    rotation = np.asarray(grasp.base_pose)[:3, :3]
+    fingers = {f.name: f for f in hand.fingers}
+    tau = np.zeros(hand.nv)
+    jacobians, normals, lower, upper, rows = [], [], [], [], []
+    for i, raw in enumerate(raw_contacts(grasp, contacts)):
+        if raw.finger is None:
+            continue
+        cols = list(fingers[raw.finger].v_indices)
+        J = state.contact_jacobian(raw.link, grasp.hand_point(raw))
+        tau[cols] += J.T @ (rotation.T @ forces[i])
+        jacobians.append(J)
+        normals.append(rotation.T @ np.asarray(raw.normal))
+        lower.append(np.asarray(hand.tau_min)[cols])
+        upper.append(np.asarray(hand.tau_max)[cols])
+        rows.append(i)
+    if coupled:
+        return tau
+    fmax = np.zeros(len(contacts))
+    if rows:
+        fmax[rows] = closed_form_bounds(jacobians, np.array(normals), lower, upper)
+    return fmax
+
+
+def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> HandGradient:
+    """The gradient of Q (or of facet ``facet``'s scale) of an evaluated grasp w.r.t. q and the palm twist.
+
+    Parameters
+    ----------
+    analyzer
+        The :class:`~egws.analyzer.GraspAnalyzer` (hand, object, force model).
+    evaluation
+        Its :class:`~egws.evaluation.GraspQuality` of the grasp.
+    facet
+        A facet; default the weakest.
+
+    Raises
+    ------
+    NoWeakestFacet
+        The grasp is not force closure, or the facet's scale is unbounded.
+    """
+    quality, grasp, hand = evaluation.quality, evaluation.grasp, analyzer.hand
+    chosen = quality.weakest_facet if facet is None else int(facet)
+    if chosen is None or quality.space is None or not evaluation.contacts:
+        raise NoWeakestFacet(f"Q = 0 has no gradient: {evaluation.reason or 'no weakest facet'}")
+    space = quality.space
+    (sol,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    if not np.isfinite(sol.scale):
+        raise NoWeakestFacet(f"facet {chosen} resists any push (scale at the cap): no gradient")
+    y = np.asarray(sol.wrench_dual)
+    a_t = y[3:] / space.torque_length
+    h = force_prices(space, y)
+    F = np.asarray(sol.forces)
+    p = np.array([c.position for c in space.contacts])
+    g = np.cross(F, a_t[None, :])
+    turn = np.cross(F, h)
+    twist = np.concatenate([g.sum(axis=0), (np.cross(p, g) + turn).sum(axis=0)])
+    rotation = np.asarray(grasp.base_pose)[:3, :3]
+    state = hand.state(grasp.q)
+    dq = np.zeros(hand.nq)
+    for i, raw in enumerate(raw_contacts(grasp, evaluation.contacts)):
+        Jp, Jw = _link_jacobians(hand, state, raw.link, grasp.hand_point(raw))
+        dq += Jp.T @ (rotation.T @ g[i]) + Jw.T @ (rotation.T @ turn[i])
+    coupled = evaluation.limits is not None
+    touching = {c.finger for c in evaluation.contacts}
+    joints = sorted({v for f in hand.fingers if f.name in touching for v in f.v_indices})
+    for j in range(hand.nq):
+        step = np.zeros(hand.nq)
+        step[j] = JACOBIAN_STEP
+        rows = [_carried_rows(hand, grasp, evaluation.contacts, F, sign * step, coupled) for sign in (1.0, -1.0)]
+        d_rows = (rows[0] - rows[1]) / (2.0 * JACOBIAN_STEP)
+        if coupled:
+            dq[j] -= float(np.asarray(sol.limit_dual)[: len(joints)] @ d_rows[joints])
+        elif sol.max_force is not None:
+            dq[j] += float(np.asarray(sol.max_force) @ d_rows)
+    return HandGradient(float(sol.scale), chosen, frozen(dq), frozen(twist))
+
+
+def _carried_rows(
+    hand: Any, grasp: Any, contacts: Any, forces: FloatArray, dq: FloatArray, coupled: bool
+) -> FloatArray:
+    """The limit rows at ``q + dq`` with the contacts and forces carried by their links."""
+    moved = moved_grasp(hand, grasp, np.asarray(grasp.q) + dq)
+    turned = np.zeros_like(forces)
+    s0, s1 = hand.state(grasp.q), hand.state(moved.q)
+    R = np.asarray(grasp.base_pose)[:3, :3]
+    for i, c in enumerate(contacts):
+        r = (s1.frame_pose(c.link) @ np.linalg.inv(s0.frame_pose(c.link)))[:3, :3]
+        turned[i] = R @ r @ R.T @ forces[i]
+    return _limit_rows(hand, moved, contacts, turned, coupled)
