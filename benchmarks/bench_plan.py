@@ -5,6 +5,8 @@ Part ``throughput``: the cup, spherical preshape, N sampled candidates (``--cand
 problems are much slower) the coupled one; prints candidates per second (wall time of the whole call, worker start-up
 included, and of the evaluation alone), the 1 -> 2 worker speedup, and the per-candidate time of each stage.
 
+Part ``memory``: the peak memory of a dataset run of 100 and then 1,000 candidates (chunks of 50): flat.
+
 Part ``best``: on each shipped object, the best Q of ``--best`` sampled candidates (the preshape of the object's
 ``egws reproduce`` case) against the Q of the pose that case uses (:data:`egws.reproduce.CASES`, stable contacts).
 
@@ -110,9 +112,27 @@ def best_vs_reproduce(count: int, objects: list[str], workers: int, seed: int) -
         )
 
 
+def memory(counts: list[int], chunk: int) -> None:
+    """Peak resident memory of this process after datasets of growing size (one worker: the rows pass through it)."""
+    import resource
+    import tempfile
+
+    from egws.planning import DatasetSettings, write_dataset
+
+    for count in counts:
+        settings = DatasetSettings(preshapes=("pinch",), samples_per_object=count, chunk_size=chunk)
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            summary = write_dataset(["box"], f"{tmp}/grasps.parquet", settings, workers=1)
+            wall = time.perf_counter() - start
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"dataset of {summary.written} rows in chunks of {chunk}: {wall:.1f} s, peak RSS so far {peak:.0f} MB")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("throughput", "best", "all"), default="all")
+    parser.add_argument("--part", choices=("throughput", "best", "memory", "all"), default="all")
+    parser.add_argument("--memory-counts", default="100,1000")
     parser.add_argument("--candidates", type=int, default=1000)
     parser.add_argument("--coupled-candidates", type=int, default=10)
     parser.add_argument("--models", default="paper,coupled")
@@ -131,6 +151,8 @@ def main() -> None:
             throughput(count, workers, model, args.seed)
     if args.part in ("best", "all"):
         best_vs_reproduce(args.best, args.objects.split(","), args.best_workers, args.seed)
+    if args.part in ("memory", "all"):
+        memory([int(n) for n in args.memory_counts.split(",")], 50)
 
 
 if __name__ == "__main__":

@@ -197,6 +197,22 @@ def test_dataset_resume_skips_written_rows(tmp_path: Path) -> None:
     assert sorted(set(full["object"])) == ["box", "cup"] and len(set(full.candidate_id)) == 3
 
 
+def test_interrupted_dataset_run_resumes(tmp_path: Path) -> None:
+    """A run stopped after its first chunk keeps that chunk; the rerun writes the rest and nothing twice."""
+    out = tmp_path / "grasps.parquet"
+
+    def stop(done: int, total: int) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_dataset(["box"], out, SETTINGS, workers=1, progress=stop)
+    assert len(read_dataset(out)) == 2  # the first chunk, whole
+    resumed = write_dataset(["box"], out, SETTINGS, workers=1)
+    assert (resumed.written, resumed.skipped) == (1, 2)
+    table = read_dataset(out)
+    assert len(table) == 3 and len(set(table.candidate_id)) == 3
+
+
 def test_dataset_of_other_version_or_settings_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "grasps.parquet"
     write_dataset(["box"], out, DatasetSettings(preshapes=("pinch",), samples_per_object=1), workers=1)
