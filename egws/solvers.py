@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
-from typing import Any
+from collections.abc import Callable, Collection, Sequence
+from typing import TYPE_CHECKING, Any
 
-import cvxpy as cp
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 from .exceptions import SolverFailed
 
@@ -48,6 +49,7 @@ def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL, 
         The solver raised, or finished with a status outside ``accept`` (inaccurate, infeasible...). The
         solver's own exception is chained, never leaked.
     """
+    import cvxpy as cp
 
     def failed(status: str, detail: str = "") -> SolverFailed:
         variables, constraints = problem_size(problem)
@@ -77,6 +79,7 @@ def solve_standard_form(
     *,
     name: str,
     backend: str | None = None,
+    certify: Callable[[Any, float], bool] | None = None,
 ) -> tuple[Any, Any]:
     r"""Solve a conic program in Clarabel's standard form directly (no modelling layer), a linear objective.
 
@@ -94,6 +97,12 @@ def solve_standard_form(
         ``(kind, size)`` pairs in row order, ``kind`` a key of :data:`CONES` (``"zero"``, ``"nonneg"``, ``"soc"``).
     name, backend
         What the problem is and which backend built it, for :class:`~egws.exceptions.SolverFailed`.
+    certify
+        For a problem whose conditioning keeps Clarabel from its full tolerances: called with the primal solution
+        and the absolute duality gap :math:`|p - d|` when Clarabel reports ``AlmostSolved`` (its reduced
+        tolerances met); the solution is accepted when it returns True (the caller's accuracy is certified by the
+        gap), else SolverFailed. The primal and dual residuals must also be within Clarabel's reduced feasibility
+        tolerance.
 
     Returns
     -------
@@ -136,6 +145,13 @@ def solve_standard_form(
     except Exception as exn:  # Clarabel raises plain exceptions (PanicException, ValueError) on bad data
         raise failed("solver_error", str(exn)) from exn
     status = str(solution.status)
+    if status == "AlmostSolved" and certify is not None:
+        gap = abs(float(solution.obj_val) - float(solution.obj_val_dual))
+        feasible = max(float(solution.r_prim), float(solution.r_dual)) <= settings.reduced_tol_feas
+        if feasible and certify(np.asarray(solution.x, dtype=float), gap):
+            status = "Solved"
+        else:
+            raise failed(status, f"duality gap {gap:.3g} too large for the accuracy asked")
     if status != "Solved":
         raise failed(status)
     return np.asarray(solution.x, dtype=float), np.asarray(solution.z, dtype=float)

@@ -28,6 +28,9 @@ class Tolerances:
     parallel: float = 1e-9
     #: Relative gap under which an LP value counts as reaching its cap, i.e. unbounded (dimensionless).
     cap: float = 1e-6
+    #: Relative accuracy of an exact-cone scale that a duality gap must certify when Clarabel stalls short of its
+    #: own tolerances (dimensionless; the agreement asked of Q between backends and paths).
+    accuracy: float = 1e-6
     #: Relative smallest singular value under which a wrench set is not full-dimensional (dimensionless).
     rank: float = 1e-9
 

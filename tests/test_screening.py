@@ -108,3 +108,30 @@ def test_ray_blocks_solve_a_hand_derived_case() -> None:
     np.testing.assert_allclose(solution.forces[0, 0], [2.0, 0.0, 0.0], atol=1e-7)
     assert solution.limit_duals[0][0, 0] == pytest.approx(1.0 / 1.0, rel=1e-6)  # ds/du = 1 for this ray
     assert screen_weakest(template, D).certified is False  # one contact holds nothing
+
+
+def test_an_ill_conditioned_sphere_grasp_is_solved_accurately_not_refused() -> None:
+    """The issue's 1280-facet icosphere: three contacts whose bounds span 2000x (100, 0.05 and 1 N), mu = 1.
+
+    Clarabel stalls near a 1e-7 relative duality gap on two facets (its default asks 1e-8) and reports
+    ``AlmostSolved`` (cvxpy: ``optimal_inaccurate``). The gap bounds each block's error, so the answer is accepted
+    when it certifies 1e-6 of the smallest scale: the full solve then runs and agrees with the screened one.
+    """
+    sphere = load_object(trimesh.creation.icosphere(subdivisions=3, radius=0.05))
+    points = np.array(
+        [
+            [0.00295350689831398, -0.04959257175269369, -0.0040802662878642],
+            [0.03588361264329363, 0.03428142673336959, -0.00429340134792697],
+            [-0.04915567576590664, 0.00778057960070669, -0.00374304967279565],
+        ]
+    )
+    facets = [773, 1261, 308]
+    contacts = [
+        Contact(p, -sphere.normals[f], 1.0, bound)
+        for p, f, bound in zip(points, facets, (100.0, 0.05, 1.0), strict=True)
+    ]
+    full = grasp_quality(sphere, contacts, method="conic", metrics=False, all_facets=True)
+    screened = grasp_quality(sphere, contacts, method="conic", metrics=False)
+    assert full.force_closure and full.q > 0
+    assert_same_weakest(screened, full)
+    assert np.isfinite(full.facet_forces).sum() > 1000

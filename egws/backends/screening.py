@@ -25,7 +25,7 @@ import numpy as np
 from ..arrays import FloatArray
 from ..polytope import DegenerateHull, compute_polytope
 from ..tolerances import TOL
-from .socp import RayTemplate, build_rays, solve_rays
+from .socp import RayTemplate, solve_scales
 
 #: Rays solved in the first round (chosen by the cross-polytope bound), and in each later round.
 FIRST_ROUND = 24
@@ -108,7 +108,7 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
     D = np.asarray(directions, dtype=float)
     scales = np.full(len(D), np.nan)
     axes = axis_rays(D)
-    axis = np.minimum(solve_rays(build_rays(template, axes)).scales, template.cap)
+    axis = np.minimum(solve_scales(template, axes), template.cap)
     if len(D) == 0 or float(axis.min()) <= AXIS_FLOOR * template.cap:
         return Screening(scales, 12, 0, False)
     points = [axes * axis[:, None]]
@@ -124,7 +124,7 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
         rounds += 1
         final = alive.size <= DIRECT
         chosen = alive if final else alive[np.argsort(lower, kind="stable")[:take]]
-        values = solve_rays(build_rays(template, D[chosen])).scales
+        values = solve_scales(template, D[chosen])
         scales[chosen] = values
         solved += len(chosen)
         best = min(best, float(values.min()))

@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..arrays import FloatArray
+from ..exceptions import SolverFailed
 from ..limits import ForceLimits
 from ..tolerances import TOL
 
@@ -231,7 +232,15 @@ def solve_rays(program: RayProgram, *, name: str = "conic ray SOCP", backend: st
     t = program.template
     B, n, k = program.blocks, t.block, t.contacts
     cones = [("zero", 6 * B), ("nonneg", t.sizes[1] * B)] + [("soc", 3)] * (k * B)
-    x, z = solve_standard_form(program.q, program.A, program.b, cones, name=name, backend=backend)
+
+    def certified(x: FloatArray, gap: float) -> bool:
+        # the blocks are independent, so each block's error is at most the total gap: accept it when that is within
+        # the relative accuracy asked of the smallest positive scale (ill-conditioned limits stall Clarabel near
+        # 1e-7 relative gap, short of its 1e-8 default, with the optimum already that accurate)
+        smallest = max(float(np.min(x[::n])), TOL.accuracy * t.cap)
+        return gap <= TOL.accuracy * smallest
+
+    x, z = solve_standard_form(program.q, program.A, program.b, cones, name=name, backend=backend, certify=certified)
     X = x.reshape(B, n)
     s = np.clip(X[:, 0], 0.0, None)
     s[s >= t.cap * (1.0 - TOL.cap)] = np.inf
@@ -245,10 +254,33 @@ def solve_rays(program: RayProgram, *, name: str = "conic ray SOCP", backend: st
     return RaySolution(s, forces, y, (up_duals, lo_duals))
 
 
+def solve_scales(template: RayTemplate, directions: FloatArray) -> FloatArray:
+    """Exact scales [N] of the rays (B, 6) in one program, halved where Clarabel stalls.
+
+    A stalled program (``AlmostSolved`` whose duality gap does not certify the accuracy asked, see
+    :func:`solve_rays`) is split in two and each half solved again: the gap of a program is the sum of its blocks'
+    gaps, so the few ill-conditioned rays end up in programs small enough to certify, or alone. A single ray
+    that still cannot be certified raises.
+
+    Raises
+    ------
+    SolverFailed
+        Clarabel failed on a single ray.
+    """
+    D = np.asarray(directions, dtype=float).reshape(-1, 6)
+    try:
+        return solve_rays(build_rays(template, D)).scales
+    except SolverFailed as exn:
+        if exn.status != "AlmostSolved" or len(D) == 1:
+            raise
+    half = len(D) // 2
+    return np.concatenate([solve_scales(template, D[:half]), solve_scales(template, D[half:])])
+
+
 def ray_scales(template: RayTemplate, directions: FloatArray, *, batch: int = BATCH) -> FloatArray:
     """Exact scales [N] of every ray (N, 6), solved in programs of at most ``batch`` rays (bounded memory)."""
     D = np.asarray(directions, dtype=float).reshape(-1, 6)
     out = np.empty(len(D))
     for start in range(0, len(D), batch):
-        out[start : start + batch] = solve_rays(build_rays(template, D[start : start + batch])).scales
+        out[start : start + batch] = solve_scales(template, D[start : start + batch])
     return out
