@@ -1,6 +1,7 @@
 r"""What binds at a facet: the contact forces and joint torques resisting a push of Q, and the marginal values.
 
-For facet :math:`f` (default the weakest) the exact-cone ray problem is re-solved (:mod:`egws.explain.rays`):
+For facet :math:`f` (default the weakest) its ray problem is re-solved (:mod:`egws.explain.rays`; the l1 pyramid
+hull's active facet for a ``"hull"`` result, the exact cones otherwise, so that :math:`s_f` is the result's):
 its optimal contact forces :math:`F_i` [N] resist a push of :math:`s_f` [N] (:math:`= Q` at the weakest facet) on
 the facet, and the joint torques that produce them are
 
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
-from .rays import FacetSolution, NoWeakestFacet, solve_facets
+from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
 __all__ = ["Binding", "explain", "hold_torques"]
 
@@ -51,7 +52,7 @@ class Binding:
     facet
         The facet.
     scale
-        :math:`s_f` [N] with exact cones (Q at the weakest facet).
+        :math:`s_f` [N] (Q at the weakest facet), of the result's backend (pyramid hull or exact cones).
     force_model
         ``"coupled"`` or ``"paper"``.
     links
@@ -116,7 +117,7 @@ class Binding:
         """A few lines for a terminal: the binding joints, sliding contacts and the largest marginal value."""
         j = int(np.argmax(np.abs(self.torque_limit))) if len(self.torque_limit) else 0
         lines = [
-            f"facet {self.facet}: s = {self.scale:.4g} N ({self.force_model} model, exact cones)",
+            f"facet {self.facet}: s = {self.scale:.4g} N ({self.force_model} model, {self.solution.method})",
             "binding joints: " + (", ".join(f"{n} ({s})" for n, s in self.binding_joints) or "none"),
             "sliding contacts: " + (", ".join(self.links[i] for i in self.sliding_contacts) or "none"),
         ]
@@ -151,7 +152,10 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
         raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
     hand, grasp = analyzer.hand, evaluation.grasp
     coupled = evaluation.limits is not None
-    (solution,) = solve_facets(analyzer.object, quality.space, [chosen], evaluation.limits)
+    if quality.method == "hull" and quality.space.aggregation == "l1":
+        solution = solve_hull_facet(analyzer.object, quality.space, chosen)
+    else:
+        (solution,) = solve_facets(analyzer.object, quality.space, [chosen], evaluation.limits)
     statics = grasp_statics(
         hand, grasp, evaluation.contacts, analyzer.friction, quality.space.reference, analyzer.palm_max_force
     )

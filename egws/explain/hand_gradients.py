@@ -82,26 +82,31 @@ def moved_grasp(hand: Any, grasp: Any, q: FloatArray | None = None, twist: Float
     base0 = np.asarray(grasp.base_pose)
     base1 = pose1 @ np.linalg.inv(np.asarray(grasp.pose)) @ base0
     s0, s1 = hand.state(q0), hand.state(q1)
-    contacts = []
-    for c in grasp.contacts:
+
+    def carried(c: Any) -> Any:
         motion = base1 @ s1.frame_pose(c.link) @ np.linalg.inv(base0 @ s0.frame_pose(c.link))
         position = motion[:3, :3] @ np.asarray(c.position) + motion[:3, 3]
-        contacts.append(dataclasses.replace(c, position=position, normal=motion[:3, :3] @ np.asarray(c.normal)))
+        return dataclasses.replace(c, position=position, normal=motion[:3, :3] @ np.asarray(c.normal))
+
+    moved = {"contacts": tuple(carried(c) for c in grasp.contacts)}
+    if getattr(grasp, "patches", ()):  # the patch contacts (corners of each touching region) move with their links
+        moved["patches"] = tuple(carried(c) for c in grasp.patches)
     return dataclasses.replace(
         grasp,
         pose=pose1,
         q=q1,
         base_pose=base1,
-        contacts=tuple(contacts),
         joint_positions=dict(zip(hand.joint_names, q1.tolist(), strict=True)),
+        **moved,
     )
 
 
 def raw_contacts(grasp: Any, contacts: Any) -> list[Any]:
-    """The grasp's own contact (link frame data) behind each evaluated contact: same link, nearest point."""
+    """The grasp's own contact behind each evaluated contact (a closest point or a patch corner): same link, nearest."""
+    pool = tuple(grasp.contacts) + tuple(getattr(grasp, "patches", ()))
     out = []
     for c in contacts:
-        same = [r for r in grasp.contacts if r.link == c.link]
+        same = [r for r in pool if r.link == c.link]
         out.append(min(same, key=lambda r: float(np.linalg.norm(np.asarray(r.position) - np.asarray(c.position)))))
     return out
 
