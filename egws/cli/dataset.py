@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--chunk-size", type=int, default=256, metavar="C", help="candidates per Parquet file")
     add_hand_options(parser)
     add_contact_model_options(parser)
-    add_wrench_options(parser)
+    add_wrench_options(parser, method=None)
     add_planning_options(parser)
     parser.set_defaults(object=None)
 

@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_object_options(parser)
     add_hand_options(parser)
     add_contact_model_options(parser)
-    add_wrench_options(parser)
+    add_wrench_options(parser, method=None)
     add_planning_options(parser)
     group = parser.add_argument_group("plan options")
     group.add_argument("--samples", type=int, default=100, metavar="N", help="candidates per preshape (default 100)")

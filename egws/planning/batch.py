@@ -31,8 +31,8 @@ def evaluate_batch(
     friction: float = 0.5,
     gws: str = "l1",
     cone_edges: int = 8,
-    method: str = "hull",
-    force_model: str = "paper",
+    method: str | None = None,
+    force_model: str | None = None,
     gravity: bool = True,
     palm_frame: str | None = None,
     tip_frames: Sequence[str] | None = None,
@@ -56,7 +56,7 @@ def evaluate_batch(
     torque_limit
         Every joint's torque limit [N*m], ``"default"`` (the hand's own default) or ``"urdf"``.
     friction, gws, cone_edges, method, force_model
-        As in :class:`~egws.analyzer.GraspAnalyzer`.
+        As in :class:`~egws.analyzer.GraspAnalyzer` (``None``: the analyzer's defaults).
     gravity
         Also compute each grasp's allowable mass against gravity along -z [kg].
     palm_frame, tip_frames

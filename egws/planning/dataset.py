@@ -26,7 +26,7 @@ from ..validation import check_count
 from .batch import Progress, check_preshapes
 from .candidates import DEFAULT_STANDOFF, Candidate
 from .engines import DEFAULT_TIMEOUT, make_engine
-from .evaluate import AnalyzerSettings, AnalyzerSpec
+from .evaluate import AnalyzerSettings, AnalyzerSpec, analyzer_for
 from .sampling import sample_candidates
 from .table import GraspTable, egws_version, import_pyarrow
 
@@ -179,6 +179,8 @@ def write_dataset(
         raise InvalidInput("a dataset needs at least one object")
     for name in names:  # every object, hand and preshape checked before the first chunk runs
         check_preshapes(settings.for_object(name), settings.preshapes)
+    analyzer = analyzer_for(settings.for_object(names[0]))
+    resolved = {"method": analyzer.method, "force_model": analyzer.force_model}  # what None chose
     start = time.perf_counter()
     total = len(names) * settings.per_object
     counts = {"done": 0, "skipped": 0, "written": 0}
@@ -197,7 +199,7 @@ def write_dataset(
                     yield settings.for_object(name), todo
 
     with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
-        root = _open(Path(out), settings)
+        root = _open(Path(out), {**settings.to_dict(), **resolved})
         for table in runner.map(tasks()):
             path = _part_path(root, table)
             tmp = path.with_name(f".{path.name}.tmp")
@@ -231,9 +233,9 @@ def written_ids(root: Path, obj: str) -> set[str]:
     return ids
 
 
-def _open(root: Path, settings: DatasetSettings) -> Path:
+def _open(root: Path, settings: dict[str, Any]) -> Path:
     """Create the dataset directory, or check an existing one against ``settings``; remove stale temporary files."""
-    expected: dict[str, Any] = {"format": FORMAT, "egws_version": egws_version(), "settings": settings.to_dict()}
+    expected: dict[str, Any] = {"format": FORMAT, "egws_version": egws_version(), "settings": settings}
     if root.exists() and not root.is_dir():
         raise DatasetMismatch(f"{root} is a file, not a dataset directory; choose a new --out")
     if root.is_dir() and any(root.iterdir()):

@@ -39,7 +39,8 @@ class AnalyzerSettings:
         Every joint's torque limit [N*m], ``"default"`` (the hand's: 1 N*m on every Barrett joint, as in the
         paper) or ``"urdf"`` (the URDF's limits); see :func:`egws.hand.registry.load_hand`.
     friction, gws, cone_edges, method, force_model
-        As in :class:`~egws.analyzer.GraspAnalyzer`.
+        As in :class:`~egws.analyzer.GraspAnalyzer`; ``None`` for ``method`` or ``force_model`` leaves the choice
+        to the analyzer (its default force model, and the backend of that model).
     gravity
         Whether to compute the allowable mass against gravity along -z (a fraction of a millisecond per grasp).
     palm_frame, tip_frames
@@ -51,8 +52,8 @@ class AnalyzerSettings:
     friction: float = 0.5
     gws: str = "l1"
     cone_edges: int = 8
-    method: str = "hull"
-    force_model: str = "paper"
+    method: str | None = None
+    force_model: str | None = None
     gravity: bool = True
     palm_frame: str | None = None
     tip_frames: tuple[str, ...] | None = None
@@ -111,14 +112,14 @@ class AnalyzerSpec(AnalyzerSettings):
         from ..analyzer import GraspAnalyzer
         from ..hand.registry import load_hand
 
+        chosen: dict[str, Any] = {"method": self.method, "force_model": self.force_model}
         return GraspAnalyzer(
             load_hand(self.hand, self.torque_limit, self.palm_frame, self.tip_frames),
             self.object_path(),
             friction=self.friction,
             gws=self.gws,
             cone_edges=self.cone_edges,
-            method=self.method,
-            force_model=self.force_model,
+            **{k: v for k, v in chosen.items() if v is not None},
         )
 
 
@@ -197,7 +198,8 @@ def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: An
     with single_threaded_blas():
         for row, candidate in enumerate(candidates):
             _evaluate_row(analyzer, candidate, row, cols, spec.gravity)
-    return GraspTable(cols, joints, spec.settings())
+    resolved = {"method": analyzer.method, "force_model": analyzer.force_model}  # the defaults the analyzer chose
+    return GraspTable(cols, joints, {**spec.settings(), **resolved})
 
 
 def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str, np.ndarray], gravity: bool) -> None:
