@@ -75,6 +75,8 @@ def build_parser(commands: Sequence[str] | None = None) -> Parser:
     parser = Parser(
         prog="egws",
         description="Grasp quality from the extended grasp wrench space (Q = the largest push on the weakest facet).",
+        epilog="'egws COMMAND --help' lists a command's options. Bad input ends in one line on stderr and exit "
+        "status 2.\nUnits: m, N, N*m, kg; poses and directions in the object's frame.",
     )
     parser.add_argument("--version", action="version", version=f"egws {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
