@@ -10,8 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from egws import GraspAnalyzer, barrett_hand
 from egws.cli import main
 from egws.exceptions import InvalidInput
+from egws.objects import object_path
 from egws.planning import (
     Candidate,
     DatasetSettings,
@@ -133,8 +135,6 @@ def test_batch_rows_match_the_analyzer(box_table: GraspTable) -> None:
 
 def test_candidates_on_an_analyzer_built_by_hand(box_table: GraspTable) -> None:
     """evaluate_candidates on any GraspAnalyzer (the facade's in-process path) gives the batch's rows."""
-    from egws import GraspAnalyzer, barrett_hand
-    from egws.objects import object_path
     from egws.planning import evaluate_candidates
 
     analyzer = GraspAnalyzer(barrett_hand(torque_limits=1.0), object_path("box"))
@@ -158,6 +158,29 @@ def test_a_failing_candidate_is_a_row_with_its_reason() -> None:
     assert table.ranking()[-1] == 1  # a failed row ranks last
     with pytest.raises(InvalidInput, match="preshape"):  # bad input fails once, before any candidate
         evaluate_batch("barrett", "box", [Candidate("nonsense", (0, 0, -1))], workers=1)
+
+
+def test_solver_failures_and_bugs_are_rows(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An EgwsError (a solver that fails) is status "failed", any other exception "error"; the other rows stay."""
+    from egws.exceptions import SolverFailed
+    from egws.planning import evaluate_candidates
+
+    analyzer = GraspAnalyzer(barrett_hand(torque_limits=1.0), object_path("box"))
+    middle = evaluate_candidates(analyzer, BOX_CANDIDATES[1:2])
+    real = analyzer.grasp
+    calls = iter([SolverFailed("ray LP", "infeasible_inaccurate"), None, ZeroDivisionError("boom")])
+
+    def flaky(*args: object, **kwargs: object) -> object:
+        failure = next(calls)
+        if failure is not None:
+            raise failure
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(analyzer, "grasp", flaky)
+    table = evaluate_candidates(analyzer, BOX_CANDIDATES[:3])
+    assert list(table["status"]) == ["failed", middle["status"][0], "error"] and table.q[1] == middle.q[0]
+    assert "infeasible_inaccurate" in table["reason"][0] and table["reason"][2] == "grasp: ZeroDivisionError: boom"
+    assert np.isfinite(table.q[1]) and np.isnan(table.q[[0, 2]]).all()
 
 
 def test_table_converts_to_pandas_and_arrow(box_table: GraspTable) -> None:
