@@ -67,6 +67,7 @@ nav:
   - Objects: objects.md
   - Gravity: gravity.md
   - Physics check: physics.md
+  - Why is my grasp weak?: why-weak.md
   - 3D viewer: viewer.md
   - Performance: performance.md
   - Planning: planning.md

@@ -23,7 +23,7 @@ from egws.explain.binding import explain
 from egws.explain.gradients import contact_gradient, quality_gradient, soft_min, soft_min_gradient
 from egws.explain.hand_gradients import hand_gradient, moved_grasp
 from egws.explain.rays import NoWeakestFacet, solve_facets, solve_hull_facet
-from egws.explain.refine import refine
+from egws.explain.refine import refine_pose
 from egws.explain.robust import perturbations, robust_quality
 from egws.gws import GraspWrenchSpace
 from egws.limits import ForceLimits
@@ -321,11 +321,17 @@ def test_soft_min_gradient_and_bounds(box: Any, random_grasps: list[list[Contact
 
 
 @pytest.mark.parametrize(
-    ("name", "model"), [("box pinch", "coupled"), ("box pinch", "paper"), ("cup spherical", "coupled")]
+    ("name", "model", "method"),
+    [
+        ("box pinch", "coupled", "conic"),
+        ("box pinch", "paper", "conic"),
+        ("box pinch", "paper", "hull"),
+        ("cup spherical", "coupled", "conic"),
+    ],
 )
-def test_hand_gradient_matches_finite_differences(name: str, model: str) -> None:
+def test_hand_gradient_matches_finite_differences(name: str, model: str, method: str) -> None:
     """dQ/dq and dQ/dxi, contacts carried by their links, against re-evaluating the moved grasp (same facet)."""
-    analyzer, evaluation = case(name, model)
+    analyzer, evaluation = case(name, model, method)
     hand, grasp = analyzer.hand, evaluation.grasp
     grad = hand_gradient(analyzer, evaluation)
     assert grad.value == pytest.approx(evaluation.q, rel=1e-6)
@@ -336,7 +342,10 @@ def test_hand_gradient_matches_finite_differences(name: str, model: str) -> None
         else:
             moved = moved_grasp(hand, grasp, twist=h * np.eye(6)[j])
         e = analyzer.evaluate(moved)
-        return solve_facets(analyzer.object, e.quality.space, [grad.facet], e.limits)[0].scale
+        space, _ = solved(e.quality)
+        if method == "hull":
+            return solve_hull_facet(analyzer.object, space, grad.facet).scale
+        return solve_facets(analyzer.object, space, [grad.facet], e.limits)[0].scale
 
     dq = [central(scale, "q", j, step=1e-5) for j in range(hand.nq)]  # 1e-5: above the solver's noise
     dx = [central(scale, "twist", j, step=1e-5) for j in range(6)]
@@ -386,7 +395,7 @@ def test_robust_quality_is_deterministic_over_workers() -> None:
 def test_refine_improves_the_reproduce_box_pinch(model: str) -> None:
     """From egws reproduce's box pinch pose: Q never decreases along the steps and ends at least as good."""
     analyzer, evaluation = case("box pinch", model, "hull" if model == "paper" else "conic")
-    result = refine(analyzer, "pinch", evaluation.grasp.pose, steps=2)
+    result = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2)
     q = np.array(result.qualities)
     assert q[0] == pytest.approx(evaluation.q)
     assert np.all(np.diff(q) > 0.0)

@@ -52,7 +52,7 @@ def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws refine``: print Q per step and the final pose (or one JSON object)."""
     from ..analyzer import GraspAnalyzer
-    from ..explain.refine import refine
+    from ..explain.refine import refine_pose
 
     analyzer = GraspAnalyzer(
         load_hand(args),
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         if not args.json:
             out.write(f"  step {step:3d}   Q = {q:9.4f} N   ({move})\n")
 
-    result = refine(
+    result = refine_pose(
         analyzer, args.grasp, pose, steps=args.steps, step_mm=args.step_mm, step_deg=args.step_deg, progress=progress
     )
     if args.json:

@@ -30,7 +30,7 @@ _LAZY = {
     "RobustQuality": "egws.explain.robust",
     "robust_quality": "egws.explain.robust",
     "Refinement": "egws.explain.refine",
-    "refine": "egws.explain.refine",
+    "refine_pose": "egws.explain.refine",
 }
 
 __all__ = sorted(_LAZY)

@@ -18,7 +18,14 @@ with their links (the exact cone is invariant), so by the envelope theorem (:mod
 The limits' dependence on :math:`q` (the coupled rows :math:`\tau(q) = \sum_i J_i(q)^T F_i(q)`, or the paper's
 bounds :math:`f_{c,\max,i}(q)` of eq. (4) through :math:`J_i(q)`) is a central finite difference of the contact
 Jacobians only (step :data:`JACOBIAN_STEP`), not of Q; a palm twist leaves the limits unchanged (the hand moves
-rigidly). Exact-cone backend only.
+rigidly).
+
+Exact cones are invariant under a spin of the contact frame about the normal, so the forces may turn rigidly with
+their links. The pyramid of the hull backend (l1, the paper's model) is not: its edges follow the tangents of
+:func:`egws.contacts.tangent_basis`, so for a hull result the turn of a link moves each force through the frame,
+:math:`\delta F_i = (f_n I + f_1 \partial t_1/\partial n + f_2 \partial t_2/\partial n)\, (\omega_i \times n_i)`,
+and the rotation term :math:`F_i \times h_i` becomes :math:`-[n_i]_\times^T M_i^T h_i` with :math:`M_i` that
+matrix.
 """
 
 from __future__ import annotations
@@ -32,8 +39,8 @@ import pinocchio as pin
 
 from ..arrays import FloatArray, frozen
 from ..evaluation import closed_form_bounds
-from .gradients import force_prices
-from .rays import NoWeakestFacet, solve_facets
+from .gradients import force_prices, tangent_derivatives
+from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
 __all__ = ["HandGradient", "hand_gradient", "moved_grasp", "raw_contacts", "twist_pose"]
 
@@ -168,7 +175,11 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     if chosen is None or quality.space is None or not evaluation.contacts:
         raise NoWeakestFacet(f"Q = 0 has no gradient: {evaluation.reason or 'no weakest facet'}")
     space = quality.space
-    (sol,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    hull = quality.method == "hull" and space.aggregation == "l1"
+    if hull:
+        sol = solve_hull_facet(analyzer.object, space, chosen)
+    else:
+        (sol,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
     if not np.isfinite(sol.scale):
         raise NoWeakestFacet(f"facet {chosen} resists any push (scale at the cap): no gradient")
     y = np.asarray(sol.wrench_dual)
@@ -177,7 +188,7 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     F = np.asarray(sol.forces)
     p = np.array([c.position for c in space.contacts])
     g = np.cross(F, a_t[None, :])
-    turn = np.cross(F, h)
+    turn = _frame_turn(space, sol, h) if hull else np.cross(F, h)
     twist = np.concatenate([g.sum(axis=0), (np.cross(p, g) + turn).sum(axis=0)])
     rotation = np.asarray(grasp.base_pose)[:3, :3]
     state = hand.state(grasp.q)
@@ -198,6 +209,19 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
         elif sol.max_force is not None:
             dq[j] += float(np.asarray(sol.max_force) @ d_rows)
     return HandGradient(float(sol.scale), chosen, frozen(dq), frozen(twist))
+
+
+def _frame_turn(space: Any, sol: FacetSolution, h: FloatArray) -> FloatArray:
+    r""":math:`\partial s / \partial \omega_i` of link turns, the forces following the contact frames, (k, 3)."""
+    out = np.zeros((len(space.contacts), 3))
+    comp = np.asarray(sol.components)
+    for i, c in enumerate(space.contacts):
+        dt1, dt2 = tangent_derivatives(c)
+        M = comp[i, 0] * np.eye(3) + comp[i, 1] * dt1 + comp[i, 2] * dt2
+        n = np.asarray(c.normal)
+        skew = np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
+        out[i] = (-skew).T @ (M.T @ h[i])
+    return out
 
 
 def _carried_rows(

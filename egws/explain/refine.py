@@ -23,7 +23,7 @@ from ..arrays import FloatArray, frozen
 from ..exceptions import EgwsError, InvalidInput
 from .hand_gradients import hand_gradient, twist_pose
 
-__all__ = ["Refinement", "refine"]
+__all__ = ["Refinement", "refine_pose"]
 
 #: Backtracking factors of a gradient step.
 BACKTRACK = (1.0, 0.5, 0.25)
@@ -36,7 +36,7 @@ Progress = Callable[[int, float, str], None]
 
 @dataclass(frozen=True, eq=False)
 class Refinement:
-    """Outcome of :func:`refine`.
+    """Outcome of :func:`refine_pose`.
 
     Attributes
     ----------
@@ -75,7 +75,7 @@ class Refinement:
         }
 
 
-def refine(
+def refine_pose(
     analyzer: Any,
     preshape: str,
     pose: FloatArray,
