@@ -73,7 +73,8 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``hand``, ``preshapes`` and the keyword arguments of :class:`~egws.planning.AnalyzerSpec`.
+        ``preshapes`` (names), ``standoff`` (low, high) [m] and ``spec``: the keyword arguments of
+        :class:`~egws.planning.AnalyzerSettings` (hand, torque limit, contact and quality options).
 
     Raises
     ------
