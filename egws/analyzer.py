@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 
 from .arrays import FloatArray
-from .bounds import PALM_MAX_FORCE, coupled_limits
+from .bounds import PALM_MAX_FORCE
 from .closing import ClosingScene, Grasp, Preshape
 from .closing.poses import check_pose, shifted
 from .contacts import check_friction
@@ -25,6 +25,7 @@ from .exceptions import InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace, check_aggregation
 from .hand import Hand, TorqueLimits
+from .hand.transmission import TORQUE_MODELS
 from .mesh import MeshLike, ObjectModel, load_object
 from .quality import check_cone_edges, check_method, grasp_quality
 from .tolerances import TOL
@@ -86,6 +87,15 @@ class GraspAnalyzer:
     bounds
         How eq. (4) is solved (a key of :data:`egws.evaluation.FORCE_BOUNDS`): ``"closed_form"``
         :math:`\sum_j \max(c_j \tau_{\min,j}, c_j \tau_{\max,j})` (default) or ``"lp"``, the cvxpy reference.
+    patches
+        Evaluate the grasp's patch contacts (:attr:`~egws.closing.Grasp.patches`: the corners or ends of each
+        link's touching region) instead of one closest point per link. Default: ``True`` for ``"coupled"``,
+        where a link's patch contacts share its finger's joint torques, and ``False`` for ``"paper"``, whose
+        per-contact bounds of eq. (4) would let every corner of a patch use the full torques at once.
+    torque_model
+        Where the coupled model's torque limits sit (a key of :data:`egws.hand.transmission.TORQUE_MODELS`):
+        ``"joints"`` (default, the paper's +-1 N*m per joint) or ``"motors"`` (the hand's motors through its
+        transmission, e.g. the BH8's four motors; docs/motors.md).
     """
 
     def __init__(
@@ -100,11 +110,16 @@ class GraspAnalyzer:
         force_model: str = "paper",
         palm_max_force: float = PALM_MAX_FORCE,
         bounds: str = "closed_form",
+        patches: bool | None = None,
+        torque_model: str = "joints",
     ) -> None:
         check_choice(force_model, "force_model", FORCE_MODELS)
         method = DEFAULT_METHOD[force_model] if method is None else method
         if force_model == "coupled" and method != "conic":
             raise InvalidInput(f"force_model='coupled' needs method='conic', got method={method!r}")
+        self.torque_model = check_choice(torque_model, "torque_model", TORQUE_MODELS)
+        if torque_model != "joints" and force_model != "coupled":
+            raise InvalidInput(f"torque_model={torque_model!r} needs force_model='coupled', got {force_model!r}")
         self.palm_max_force = positive_scalar(palm_max_force, "palm_max_force", unit="N")
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = load_object(mesh)
@@ -113,6 +128,7 @@ class GraspAnalyzer:
         self.cone_edges = check_cone_edges(cone_edges)
         self.method = check_method(method)
         self.force_model = force_model
+        self.patches = force_model == "coupled" if patches is None else bool(patches)
         self.bounds = check_choice(bounds, "bounds", FORCE_BOUNDS)
         self._scene = ClosingScene(self.hand, self.object)
         self._bound = FORCE_BOUNDS[self.bounds]()
@@ -220,12 +236,13 @@ class GraspAnalyzer:
         """
         start = time.perf_counter()
         self._check_object(grasp)
-        bounded = bound_contacts(self._state, grasp, self.friction, self.palm_max_force, self._bound)
+        evaluated = grasp.with_patch_contacts() if self.patches else grasp
+        bounded = bound_contacts(self._state, evaluated, self.friction, self.palm_max_force, self._bound)
         tick = time.perf_counter()
         limits = None
         if bounded.contacts:
             if self.force_model == "coupled":
-                limits = coupled_limits(bounded.kinematics, self.hand.tau_min, self.hand.tau_max, self.palm_max_force)
+                limits = TORQUE_MODELS[self.torque_model](self.hand, bounded.kinematics, self.palm_max_force)
             quality = grasp_quality(
                 self.object,
                 [c.to_contact() for c in bounded.contacts],

@@ -15,6 +15,7 @@ import pinocchio as pin
 from ..arrays import FloatArray, frozen
 from ..hand import Hand
 from ..mesh import ObjectModel
+from .patches import ShapeOutline, shape_outline
 
 __all__ = ["HandCollision", "ObjectCollision", "winding_numbers"]
 
@@ -82,6 +83,10 @@ class ObjectCollision:
         order = np.argsort(corners, kind="stable")
         self._vertex_facets = np.repeat(valid, 3)[order]
         self._vertex_start = np.searchsorted(corners[order], np.arange(self._merged_vertex.max() + 2))
+        # bounding spheres of the BVH's triangles, for the nearest-point search of closest_points
+        triangles = self.triangles[valid]
+        self._centroid = triangles.mean(axis=1)
+        self._reach = np.linalg.norm(triangles - self._centroid[:, None, :], axis=-1).max(axis=1)
 
     def inside(self, points: FloatArray) -> np.ndarray:
         r"""Which points [m] (P, 3) lie inside the object: in its bounding box and of winding number > 1/2."""
@@ -89,6 +94,52 @@ class ObjectCollision:
         out = np.zeros(len(points), dtype=bool)
         out[candidates] = winding_numbers(points[candidates], self.triangles[self.facet_of_triangle]) > 0.5
         return out
+
+    def slab_points(self, origin: FloatArray, normal: FloatArray, radius: float, width: float) -> FloatArray:
+        r"""The object's surface within ``width`` [m] below the plane through ``origin`` normal to ``normal`` (3,).
+
+        Of the triangles whose bounding sphere reaches within ``radius`` [m] of ``origin``, the corners of height
+        :math:`h = (v - o) \cdot n \ge -w` and the crossings of their edges with the plane :math:`h = -w`,
+        shape (p, 3): the object's side of a contact patch (:mod:`egws.closing.patches`).
+        """
+        near = np.linalg.norm(self._centroid - origin, axis=1) - self._reach <= radius
+        triangles = self.triangles[self.facet_of_triangle[near]]  # (T, 3, 3)
+        h = (triangles - origin) @ normal + width  # >= 0 inside the slab
+        corners = triangles[h >= 0.0]
+        a, b = triangles, np.roll(triangles, -1, axis=1)
+        ha, hb = h, np.roll(h, -1, axis=1)
+        crossing = ha * hb < 0.0
+        t = (ha / np.where(crossing, ha - hb, 1.0))[..., None]
+        return np.vstack([corners, (a + t * (b - a))[crossing]])
+
+    def closest_points(
+        self, points: FloatArray, bound: FloatArray, outward: FloatArray
+    ) -> tuple[np.ndarray, FloatArray, FloatArray]:
+        r"""Closest points of the object's surface to points [m] (P, 3): facets (P,), points (P, 3), distances (P,).
+
+        Only the triangles whose bounding sphere (centre :math:`c_t`, radius :math:`\rho_t`) can hold a point
+        within ``bound`` (P,) [m], :math:`|x - c_t| - \rho_t \le` bound, are searched: a point farther than its
+        bound from the surface gets facet -1, a NaN point and an infinite distance. Of the facets holding a
+        closest point (an edge or a vertex), the one whose outward normal is closest to ``outward`` (3,) is given,
+        as in :meth:`contact_facet`.
+        """
+        from trimesh.triangles import closest_point  # imported on first use (trimesh and scipy: 0.5 s)
+
+        gap = np.linalg.norm(points[:, None, :] - self._centroid[None, :, :], axis=-1) - self._reach[None, :]
+        p, t = np.nonzero(gap <= np.asarray(bound, dtype=float)[:, None] + 1e-12)
+        facets = self.facet_of_triangle[t]
+        near = closest_point(self.triangles[facets], points[p])
+        d = np.linalg.norm(near - points[p], axis=1)
+        least = np.full(len(points), np.inf)
+        np.minimum.at(least, p, d)
+        holding = d <= least[p] + 1e-9
+        score = np.where(holding, np.asarray(self.obj.normals)[facets] @ outward, -np.inf)
+        order = np.lexsort((-score, p))
+        found = np.isfinite(least)
+        first = order[np.searchsorted(p[order], np.flatnonzero(found))]
+        facet_out, point_out = np.full(len(points), -1, dtype=int), np.full((len(points), 3), np.nan)
+        facet_out[found], point_out[found], least[found] = facets[first], near[first], d[first]
+        return facet_out, point_out, least
 
     def contact_facet(self, facet: int, point: FloatArray, outward: FloatArray) -> tuple[int, FloatArray]:
         """The facet a contact lies on, and the point [m] projected onto it.
@@ -148,6 +199,10 @@ class HandCollision:
         self.local_centre = np.array(local)  # (K, 3) bounding-sphere centre in the geometry frame
         self.joint_centre = np.array([g.placement.act(c) for g, c in zip(geoms, local, strict=True)])  # joint frame
         self.radius = np.array(radii)  # (K,) bounding-sphere radius [m]
+        self.outline: tuple[ShapeOutline | None, ...] = tuple(shape_outline(s) for s in self.shapes)
+        self.geoms_of: dict[str, np.ndarray] = {
+            link: np.array([k for k in range(self.count) if self.link[k] == link]) for link in dict.fromkeys(self.link)
+        }
 
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
         """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K."""
@@ -183,12 +238,29 @@ class HandCollision:
 
         See :meth:`ObjectCollision.contact_facet` for the facet a point on an edge or a vertex is given.
         """
+        facet, point, outward, _ = self.separation(k, q, place, T_OB)
+        facet, point = self.target.contact_facet(facet, point, outward)
+        return facet, frozen(point), frozen(outward)
+
+    def separation(
+        self, k: int, q: np.ndarray, place: pin.SE3, T_OB: FloatArray
+    ) -> tuple[int, FloatArray, FloatArray, float]:
+        """Separation of geometry ``k``: coal's triangle (input facet), nearest point [m], normal toward it, gap [m].
+
+        Object frame; the point is coal's, not yet moved onto the facet of :meth:`ObjectCollision.contact_facet`.
+        """
         oMg = self.forward(q)
         self._result.clear()
-        coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, self._result)
+        d = coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, self._result)
         R, p = np.asarray(T_OB)[:3, :3], np.asarray(T_OB)[:3, 3]
         point = R @ np.asarray(self._result.getNearestPoint1()) + p
         outward = R @ np.asarray(self._result.normal)  # from the object toward the link
-        facet = int(self.target.facet_of_triangle[self._result.b1])
-        facet, point = self.target.contact_facet(facet, point, outward)
-        return facet, frozen(point), frozen(outward)
+        return int(self.target.facet_of_triangle[self._result.b1]), point, outward, float(d)
+
+    def outline_in(self, k: int, q: np.ndarray, T_OB: FloatArray) -> FloatArray | None:
+        """Corners [m] (m, 3) of geometry ``k``'s polytope (:attr:`outline`) in the object frame, or None."""
+        outline = self.outline[k]
+        if outline is None:
+            return None
+        M = np.asarray(T_OB) @ self.forward(q)[k].homogeneous
+        return outline.vertices @ M[:3, :3].T + M[:3, 3]

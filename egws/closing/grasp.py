@@ -176,6 +176,11 @@ class Grasp(ValueResult):
     object_key
         The object the grasp was closed on (:class:`ObjectKey`), or None when unknown; an analyzer refuses to
         evaluate a grasp closed on another object.
+    patches
+        The patch contacts: for each touching link, in :attr:`contacts` order, the corners or ends of the region
+        where it touches (:mod:`egws.closing.patches`: a segment's two ends, a face's corners, at most four), or
+        its closest point alone when it touches at a point. They share the link's finger, and so its joint
+        torques under the coupled force model. Empty for a grasp built without them (then :attr:`contacts`).
     """
 
     _proxies = ("joint_positions", "finger_stops")
@@ -190,6 +195,7 @@ class Grasp(ValueResult):
     finger_stops: Mapping[str, str] = field(default_factory=dict)
     evaluations: int = 0
     object_key: ObjectKey | None = None
+    patches: tuple[GraspContact, ...] = ()
 
     @property
     def links(self) -> tuple[str, ...]:
@@ -200,6 +206,15 @@ class Grasp(ValueResult):
     def fingers_in_contact(self) -> tuple[str, ...]:
         """Fingers with at least one contact, in first-contact order."""
         return tuple(dict.fromkeys(c.finger for c in self.contacts if c.finger is not None))
+
+    @property
+    def patch_contacts(self) -> tuple[GraspContact, ...]:
+        """The patch contacts (:attr:`patches`), or :attr:`contacts` for a grasp without them."""
+        return self.patches or self.contacts
+
+    def with_patch_contacts(self) -> Grasp:
+        """The grasp with its patch contacts as its :attr:`contacts` (what the coupled force model evaluates)."""
+        return dataclasses.replace(self, contacts=self.patch_contacts)
 
     def hand_point(self, contact: GraspContact) -> FloatArray:
         r"""A contact's position in the hand's root frame [m], shape (3,): :math:`x_B = T_{OB}^{-1} x_O`."""

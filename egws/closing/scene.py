@@ -19,7 +19,8 @@ from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
-from .simulation import ClosingRun, check_start, close_fingers, find_contacts, slide_to_clearance
+from .simulation import ClosingRun, check_start, close_fingers, slide_to_clearance
+from .touch import find_contacts
 
 __all__ = [
     "DEFAULT_CLEARANCE",
@@ -254,7 +255,7 @@ class ClosingScene:
         run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances)
         dist = check_start(run, q)
         stops, evaluations = close_fingers(run, plan, q, dist)
-        contacts = find_contacts(run, q, dist)
+        contacts, patches = find_contacts(self._collision, q, dist, run.place, T_OB, tol)
         return Grasp(
             preshape=plan.preshape.name,
             pose=T_OP,
@@ -266,6 +267,7 @@ class ClosingScene:
             finger_stops=MappingProxyType(stops),
             evaluations=evaluations,
             object_key=self._key,
+            patches=patches,
         )
 
     def _plan(self, preshape: str | Preshape) -> ClosingPlan:

@@ -19,14 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray, frozen
+from ..arrays import FloatArray
 from ..exceptions import InvalidInput
 from .collision import HandCollision
-from .grasp import GraspContact
 from .plan import ClosingPlan, FingerPlan
 from .poses import hand_pose
 
-__all__ = ["ClosingRun", "check_start", "close_fingers", "find_contacts", "slide_to_clearance"]
+__all__ = ["ClosingRun", "check_start", "close_fingers", "slide_to_clearance"]
 
 _MAX_BISECTIONS = 60
 _MAX_APPROACH_ITERATIONS = 200
@@ -231,26 +230,6 @@ def _finger_distances(
     """Set the finger's closing joints to ``values`` in ``q``; distances of its moving geometries."""
     q[f.q_index] = values
     return run.distances(f.geoms[moving], q)
-
-
-def find_contacts(run: ClosingRun, q: np.ndarray, d: np.ndarray) -> tuple[GraspContact, ...]:
-    """Contacts of every link within the tolerance of the object at ``q`` (closest geometry of each link).
-
-    ``d`` holds the distances (K,) of every collision geometry at ``q``; each contact's normal is the inward
-    normal :math:`-n_f` of the facet it lies on.
-    """
-    collision = run.collision
-    best: dict[str, int] = {}
-    for k in collision.every[d <= run.tolerance]:
-        link = collision.link[int(k)]
-        if link not in best or d[k] < d[best[link]]:
-            best[link] = int(k)
-    normals = np.asarray(collision.target.obj.normals)
-    out = []
-    for link, k in best.items():
-        facet, point, _ = collision.nearest(k, q, run.place, run.T_OB)
-        out.append(GraspContact(link, point, frozen(-normals[facet]), facet, collision.finger[k], float(d[k])))
-    return tuple(out)
 
 
 def slide_to_clearance(

@@ -1,0 +1,206 @@
+r"""Contact patches: the corners or ends of the region where a link touches the object.
+
+A link lying along a line or flat over a face touches over a region, not at a point. Its touching region is the
+part of its collision geometry within the contact tolerance :math:`\tau` of the object, measured from the plane
+through the object's closest point :math:`p_0` with unit normal :math:`n` (from the object toward the link), and
+from the link's own closest gap :math:`d_{\min}`: geometry :math:`g` of the link, at gap :math:`d_g`, keeps
+
+.. math::
+
+    R_g = \{x \in \partial g : (x - p_0) \cdot n \le s_g + \tau - (d_g - d_{\min})\},
+    \qquad s_g = \min_{x \in g} (x - p_0) \cdot n ,
+
+the slab of width :math:`\tau - (d_g - d_{\min})` [m] above its lowest point (so the region does not depend on
+where in :math:`(0, \tau]` the bisection of the closing left the gap). Each shape is a convex polytope (boxes
+exactly, cylinders and capsules as 48-sided prisms, meshes by their vertices), so :math:`R_g` is spanned by the
+vertices inside the slab and the crossings of its edges with the slab's upper plane, exactly. The patch of the
+link is the 2-D convex hull of :math:`\bigcup_g R_g` in the tangent plane :math:`(t_1, t_2) \perp n`, clipped
+by the hull of the object's surface within :math:`\tau` below that plane (:func:`convex_intersection`: a link
+reaching beyond an edge touches only over the object), reduced to at most four points (:func:`extreme_points`:
+a segment gives its two ends, a polygon its corners); each point is then moved onto the object's surface (its
+closest point) and takes the inward normal of the facet there. Spheres touch at a point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+
+from ..arrays import FloatArray
+
+__all__ = [
+    "PRISM_SIDES",
+    "SEGMENT_ASPECT",
+    "SINGLE_POINT",
+    "ShapeOutline",
+    "extreme_points",
+    "shape_outline",
+    "slab_region",
+]
+
+#: Sides of the prism that stands for a cylinder or a capsule: its flat sides are
+#: :math:`2 r \sin(\pi / 48)`, 1.2 mm for the Barrett fingertip's 9.5 mm radius, wide.
+PRISM_SIDES = 48
+
+#: A touching region whose extent in the tangent plane is below this [m] is one point: the closest one.
+SINGLE_POINT = 1e-3
+
+#: A touching region narrower across its longest chord than this fraction of the chord (or than
+#: :data:`SINGLE_POINT`) is a segment, its two ends: a cylinder lying on a face touches within :math:`\tau`
+#: over a strip :math:`2 \sqrt{2 r \tau}` wide (2.8 mm for the Barrett fingertip's 9.5 mm radius at 0.1 mm,
+#: an eighth of its 23 mm length), which is a line, not a face.
+SEGMENT_ASPECT = 0.2
+
+
+@dataclass(frozen=True)
+class ShapeOutline:
+    """A collision shape as a convex polytope in its geometry frame.
+
+    Attributes
+    ----------
+    vertices
+        Corners [m], shape (m, 3).
+    edges
+        Index pairs of the edges, shape (e, 2) (empty for a mesh: its vertices only).
+    """
+
+    vertices: FloatArray
+    edges: np.ndarray
+
+
+def shape_outline(shape: coal.CollisionGeometry) -> ShapeOutline | None:
+    """The polytope of a coal shape (box, cylinder, capsule, convex or BVH mesh), or None (a sphere, or unknown)."""
+    if isinstance(shape, coal.Box):
+        h = np.asarray(shape.halfSide, dtype=float)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+        pairs = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(signs[i] != signs[j]) == 1]
+        return ShapeOutline(signs * h, np.array(pairs))
+    if isinstance(shape, coal.Cylinder | coal.Capsule):  # a capsule's rounded caps are left out
+        r, half, n = float(shape.radius), float(shape.halfLength), PRISM_SIDES
+        angle = 2.0 * np.pi * np.arange(n) / n
+        ring = np.column_stack([r * np.cos(angle), r * np.sin(angle)])
+        vertices = np.vstack([np.column_stack([ring, np.full(n, -half)]), np.column_stack([ring, np.full(n, half)])])
+        i = np.arange(n)
+        edges = np.vstack([np.column_stack([i, (i + 1) % n]), np.column_stack([n + i, n + (i + 1) % n])])
+        return ShapeOutline(vertices, np.vstack([edges, np.column_stack([i, n + i])]))
+    if isinstance(shape, coal.ConvexBase):
+        return ShapeOutline(np.array([shape.point(i) for i in range(shape.num_points)], dtype=float), _NO_EDGES)
+    if isinstance(shape, coal.BVHModelBase):
+        return ShapeOutline(np.asarray(shape.vertices(), dtype=float).reshape(-1, 3), _NO_EDGES)
+    return None
+
+
+_NO_EDGES = np.zeros((0, 2), dtype=int)
+
+
+def slab_region(vertices: FloatArray, edges: np.ndarray, normal: FloatArray, width: float) -> FloatArray:
+    r"""Corners of a polytope's part within ``width`` [m] of its lowest point along ``normal``, shape (p, 3).
+
+    With heights :math:`s_i = v_i \cdot n`, the level is :math:`c = \min_i s_i + w`: the vertices with
+    :math:`s_i \le c` and, on every edge :math:`(i, j)` with :math:`s_i < c < s_j`, the crossing
+    :math:`v_i + \frac{c - s_i}{s_j - s_i} (v_j - v_i)`.
+
+    Parameters
+    ----------
+    vertices
+        Polytope corners [m], shape (m, 3), in the frame of ``normal``.
+    edges
+        Edges as index pairs, shape (e, 2).
+    normal
+        Unit direction of increasing height, shape (3,).
+    width
+        Slab width :math:`w \ge 0` [m].
+    """
+    s = vertices @ normal
+    level = float(np.min(s)) + width
+    inside = vertices[s <= level]
+    if len(edges) == 0:
+        return inside
+    a, b = s[edges[:, 0]], s[edges[:, 1]]
+    crossing = (a - level) * (b - level) < 0.0
+    i, j = edges[crossing, 0], edges[crossing, 1]
+    t = ((level - s[i]) / (s[j] - s[i]))[:, None]
+    return np.vstack([inside, vertices[i] + t * (vertices[j] - vertices[i])])
+
+
+def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray, single: float = SINGLE_POINT) -> FloatArray:
+    r"""At most four points standing for a touching region (P, 3) [m] seen in the tangent plane :math:`(t_1, t_2)`.
+
+    In the plane the region's hull has principal axes :math:`u, v` (of its vertices' covariance), a length
+    :math:`L` along :math:`u` and a width :math:`W` across. It is one point (its first vertex, shape (1, 3)) when
+    :math:`L <` ``single``; a segment, the two points :math:`\bar x \pm` of its extent along :math:`u` through
+    the centroid :math:`\bar x`, when :math:`W < \max(` ``single``, :data:`SEGMENT_ASPECT` :math:`L)`; otherwise
+    its corners, the hull vertices extreme along :math:`\pm u / L \pm v / W` (four for a rectangle, three for a
+    triangle).
+    """
+    basis = np.column_stack([t1, t2])
+    flat = region @ basis
+    hull = _hull(flat)
+    h = flat[hull]
+    centre = h.mean(axis=0)
+    _, vectors = np.linalg.eigh(np.cov((h - centre).T) if len(h) > 1 else np.eye(2))
+    u, v = vectors[:, 1], vectors[:, 0]
+    pu, pv = (h - centre) @ u, (h - centre) @ v
+    length, width = float(np.ptp(pu)), float(np.ptp(pv))
+    if length < single:
+        return region[hull[:1]]
+    if width < max(single, SEGMENT_ASPECT * length):
+        middle = region[hull].mean(axis=0) + basis @ (v * float(np.mean([pv.min(), pv.max()]) - pv.mean()))
+        axis = basis @ u
+        return np.array([middle + (t - pu.mean()) * axis for t in (pu.min(), pu.max())])
+    scores = np.column_stack([pu / length, pv / width])
+    picks = [int(np.argmax(scores @ np.array(d))) for d in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    return region[hull[list(dict.fromkeys(picks))]]
+
+
+def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:
+    """The intersection of two convex polygons (counter-clockwise vertices (m, 2), (k, 2)) [m], shape (p, 2).
+
+    Sutherland-Hodgman: ``subject`` clipped by each edge of ``clip`` in turn; empty (0, 2) when they do not
+    meet. A ``clip`` of one or two points (a degenerate hull) leaves ``subject`` as it is.
+    """
+    out = np.asarray(subject, dtype=float)
+    if len(clip) < 3:
+        return out
+    for a, b in zip(clip, np.roll(clip, -1, axis=0), strict=True):
+        if len(out) == 0:
+            break
+        e = b - a
+        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: on the inner (left) side
+        nxt, side_next = np.roll(out, -1, axis=0), np.roll(side, -1)
+        kept: list[FloatArray] = []
+        for p, q, sp, sq in zip(out, nxt, side, side_next, strict=True):
+            if sp >= 0.0:
+                kept.append(p)
+            if sp * sq < 0.0:
+                kept.append(p + (sp / (sp - sq)) * (q - p))
+        out = np.array(kept).reshape(-1, 2)
+    return out
+
+
+def hull(points: FloatArray) -> FloatArray:
+    """The 2-D convex hull of points (P, 2), its vertices counter-clockwise, shape (h, 2)."""
+    return np.asarray(points)[_hull(np.asarray(points))]
+
+
+def _hull(points: FloatArray) -> np.ndarray:
+    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise (Andrew's monotone chain)."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    if len(order) < 3:
+        return order
+
+    def chain(indices: np.ndarray) -> list[int]:
+        out: list[int] = []
+        for k in indices.tolist():
+            while len(out) >= 2:
+                o, a, b = points[out[-2]], points[out[-1]], points[k]
+                if (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]) > 1e-15:
+                    break
+                out.pop()
+            out.append(k)
+        return out
+
+    lower, upper = chain(order), chain(order[::-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=int)

@@ -1,0 +1,119 @@
+r"""The contacts at the end of a closing: one per touching link at its closest point, and its patch.
+
+Every link within the tolerance :math:`\tau` of the object gives one :class:`~egws.closing.GraspContact` at its
+closest point (:attr:`~egws.closing.Grasp.contacts`, the paper's contacts) and its patch contacts
+(:attr:`~egws.closing.Grasp.patches`): the corners or ends of its touching region (:mod:`egws.closing.patches`),
+or the closest point alone when the region is smaller than :data:`~egws.closing.patches.SINGLE_POINT`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..arrays import FloatArray, frozen
+from ..contacts import tangent_basis
+from .collision import HandCollision
+from .grasp import GraspContact
+from .patches import SINGLE_POINT, convex_intersection, extreme_points, hull, slab_region
+
+__all__ = ["find_contacts"]
+
+#: coal's separation of one geometry: triangle (input facet), nearest point [m], normal toward the link, distance.
+Separation = tuple[int, FloatArray, FloatArray, float]
+
+
+def find_contacts(
+    collision: HandCollision, q: np.ndarray, d: np.ndarray, place: pin.SE3, T_OB: FloatArray, tolerance: float
+) -> tuple[tuple[GraspContact, ...], tuple[GraspContact, ...]]:
+    """Contacts of every link within ``tolerance`` [m] of the object at ``q``: closest points, and patches.
+
+    ``d`` holds the distances (K,) of every collision geometry at ``q`` (exact up to ``tolerance``, lower
+    bounds above); each contact's normal is the inward normal :math:`-n_f` of the facet it lies on. Returns the
+    closest-point contacts (one per link, in geometry order) and the patch contacts (one or more per link, in
+    the same order).
+    """
+    best: dict[str, int] = {}
+    for k in collision.every[d <= tolerance]:
+        link = collision.link[int(k)]
+        if link not in best or d[k] < d[best[link]]:
+            best[link] = int(k)
+    normals = np.asarray(collision.target.obj.normals)
+    points: list[GraspContact] = []
+    patches: list[GraspContact] = []
+    for link, k in best.items():
+        separation = collision.separation(k, q, place, T_OB)
+        facet, point = collision.target.contact_facet(separation[0], separation[1], separation[2])
+        finger = collision.finger[k]
+        closest = GraspContact(link, frozen(point), frozen(-normals[facet]), facet, finger, float(d[k]))
+        points.append(closest)
+        # a link no finger moves (the palm) keeps one point: its structural bound is per contact
+        patch = None if finger is None else _link_patch(collision, (k, separation), d, q, place, T_OB, tolerance)
+        if patch is None:
+            patches.append(closest)
+            continue
+        for f, x, gap in patch:
+            patches.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap))
+    return tuple(points), tuple(patches)
+
+
+def _link_patch(
+    collision: HandCollision,
+    closest: tuple[int, Separation],
+    d: np.ndarray,
+    q: np.ndarray,
+    place: pin.SE3,
+    T_OB: FloatArray,
+    tolerance: float,
+) -> list[tuple[int, FloatArray, float]] | None:
+    r"""Facet, point on the object [m] and gap [m] of each corner of a link's patch; None for a point touch.
+
+    ``closest`` is the link's closest geometry and its separation: point :math:`p_0` on the object, unit normal
+    :math:`n` toward the link, gap :math:`d_{\min}`. Each geometry :math:`g` of the link with gap
+    :math:`d_g \le d_{\min} + \tau` adds its slab region (:func:`~egws.closing.patches.slab_region`, width
+    :math:`\tau - (d_g - d_{\min})` along its own separation direction). In the tangent plane
+    :math:`(t_1, t_2) \perp n` at :math:`p_0`, the hull of those regions is clipped by the hull of the object's
+    surface within :math:`\tau` below the plane (:meth:`~egws.closing.collision.ObjectCollision.slab_points`),
+    so that a link reaching beyond the object's edge touches only over the object; the clipped polygon's
+    corners (:func:`~egws.closing.patches.extreme_points`) move to their closest points on the object. Fewer
+    than two corners, or closer together than :data:`~egws.closing.patches.SINGLE_POINT`, make a point touch.
+    Every corner carries the link's gap :math:`d_{\min}`.
+    """
+    k0, (_, p0, n, d_min) = closest
+    link = collision.link[k0]
+    regions = []
+    for k in collision.geoms_of[link].tolist():
+        if collision.outline[k] is None or d[k] > d_min + tolerance:  # d[k] is exact or a lower bound
+            continue
+        _, _, outward, gap = closest[1] if k == k0 else collision.separation(k, q, place, T_OB)
+        width = tolerance - (gap - d_min)
+        corners = collision.outline_in(k, q, T_OB)
+        if corners is None or width < 0.0:
+            continue
+        edges = collision.outline[k].edges
+        regions.append(slab_region(corners, edges, outward / np.linalg.norm(outward), width))
+    if not regions:
+        return None
+    n = n / np.linalg.norm(n)
+    region = np.vstack(regions)
+    t1, t2 = tangent_basis(n)
+    basis = np.column_stack([t1, t2])
+    flat = (region - p0) @ basis
+    radius = float(np.max(np.linalg.norm(region - p0, axis=1)))
+    below = collision.target.slab_points(p0, n, radius, tolerance)
+    patch = convex_intersection(hull(flat), hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
+    if len(patch) < 2:
+        return None
+    chosen = extreme_points(p0 + patch @ basis.T, t1, t2)
+    if len(chosen) < 2:
+        return None
+    limit = np.full(len(chosen), 4.0 * tolerance)
+    facets, on_surface, gaps = collision.target.closest_points(chosen, limit, n)
+    keep = gaps <= limit
+    facets, on_surface = facets[keep], on_surface[keep]
+    if len(on_surface) < 2:
+        return None
+    spread = float(np.max(np.linalg.norm(on_surface[:, None, :] - on_surface[None, :, :], axis=-1)))
+    if spread < SINGLE_POINT:
+        return None
+    return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
