@@ -23,13 +23,18 @@ from .common import (
 HELP = "improve a grasp: local ascent of Q over the palm pose, re-closing at each step"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The object, hand and grasp options, Q's options, ``--steps``, ``--step-mm``, ``--step-deg``, ``--json``."""
+def add_start_options(parser: argparse.ArgumentParser) -> None:
+    """The options of a start grasp (``egws refine`` and ``egws robust``): object, grasp, hand, contacts, Q."""
     add_object_options(parser)
     add_grasp_options(parser)
     add_hand_options(parser)
     add_contact_model_options(parser)
     add_wrench_options(parser, method=None)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The start grasp's options, ``--steps``, ``--step-mm``, ``--step-deg`` and ``--json``."""
+    add_start_options(parser)
     group = parser.add_argument_group("refine options")
     group.add_argument("--steps", type=int, default=5, metavar="N", help="most steps taken (default 5)")
     group.add_argument("--step-mm", type=float, default=2.0, metavar="MM", help="translation step [mm] (default 2)")

@@ -6,28 +6,15 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import (
-    CliError,
-    add_contact_model_options,
-    add_grasp_options,
-    add_hand_options,
-    add_object_options,
-    add_output_options,
-    add_wrench_options,
-    numbers,
-    torque_limits,
-)
+from .common import CliError, add_output_options, numbers, torque_limits
+from .refine import add_start_options
 
 HELP = "robust Q: mean, 5th percentile and force-closure probability under pose and friction errors"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The object, hand and grasp options, Q's options, the noise, samples, seed, workers and ``--json``."""
-    add_object_options(parser)
-    add_grasp_options(parser)
-    add_hand_options(parser)
-    add_contact_model_options(parser)
-    add_wrench_options(parser, method=None)
+    """The start grasp's options (:func:`~egws.cli.refine.add_start_options`), the noise, samples, seed, workers."""
+    add_start_options(parser)
     group = parser.add_argument_group("robust options")
     group.add_argument("--pose-noise", default="2,2", metavar="MM,DEG", help="pose noise std [mm],[deg] (default 2,2)")
     group.add_argument("--friction-range", default=None, metavar="LO,HI", help="friction range (default --friction)")

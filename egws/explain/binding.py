@@ -34,7 +34,7 @@ from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
 from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
-__all__ = ["Binding", "explain", "hold_torques"]
+__all__ = ["Binding", "explain", "hold_torques", "weakest_binding"]
 
 #: Relative slack under which a torque limit or a friction cone counts as reached.
 ACTIVE = 1e-4
@@ -113,13 +113,43 @@ class Binding:
             },
         }
 
+    def table(self) -> str:
+        """Lines for ``egws evaluate``'s table: what binds at the weakest facet, forces, torques, marginal values."""
+
+        def row(label: str, text: str) -> str:
+            return f"  {label:16s}{text}"
+
+        joints = ", ".join(f"{n} ({s})" for n, s in self.binding_joints) or "none"
+        sliding = ", ".join(f"{i} ({self.links[i]})" for i in self.sliding_contacts) or "none"
+        largest = float(np.abs(self.torque_limit).max(initial=0.0))
+        marginal = ", ".join(
+            f"{n} {v:.4g}"
+            for n, v in zip(self.joint_names, self.torque_limit, strict=True)
+            if abs(v) > ACTIVE * largest > 0.0
+        )
+        lines = [
+            row("binding joints", joints),
+            row("sliding", sliding),
+            row("dQ/dtau_max", (marginal or "0") + "  [N/(N*m)]"),
+            row("dQ/dmu", ", ".join(f"{v:.4g}" for v in self.friction) + "  [N]"),
+            row(
+                "joint torques",
+                ", ".join(f"{n} {t:+.4f}" for n, t in zip(self.joint_names, self.joint_torques, strict=True))
+                + "  [N*m]",
+            ),
+            row("contact forces", f"[N], object frame, resisting a push of {self.scale:.4g} N on facet {self.facet}"),
+        ]
+        for link, force in zip(self.links, np.asarray(self.contact_forces), strict=True):
+            lines.append(row("", f"{link:24s}  (" + ", ".join(f"{v:+.4f}" for v in force) + ")"))
+        return "\n".join(lines)
+
     def summary(self) -> str:
         """A few lines for a terminal: the binding joints, sliding contacts and the largest marginal value."""
         j = int(np.argmax(np.abs(self.torque_limit))) if len(self.torque_limit) else 0
         lines = [
             f"facet {self.facet}: s = {self.scale:.4g} N ({self.force_model} model, {self.solution.method})",
             "binding joints: " + (", ".join(f"{n} ({s})" for n, s in self.binding_joints) or "none"),
-            "sliding contacts: " + (", ".join(self.links[i] for i in self.sliding_contacts) or "none"),
+            "sliding contacts: " + (", ".join(f"{i} ({self.links[i]})" for i in self.sliding_contacts) or "none"),
         ]
         if len(self.torque_limit):
             lines.append(f"dQ/dtau_max largest at {self.joint_names[j]}: {self.torque_limit[j]:.4g} N/(N*m)")
@@ -201,6 +231,13 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
         friction=frozen(np.asarray(solution.friction)),
         solution=solution,
     )
+
+
+def weakest_binding(analyzer: Any, evaluation: Any) -> Binding | None:
+    """:func:`explain` at the weakest facet, or ``None`` for a grasp that is not force closure (nothing binds)."""
+    if evaluation.quality.weakest_facet is None or not evaluation.contacts:
+        return None
+    return explain(analyzer, evaluation)
 
 
 def _touches(evaluation: Any, finger: str) -> bool:
