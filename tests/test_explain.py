@@ -266,6 +266,8 @@ def test_gradients_of_a_random_four_contact_grasp(box: Any, random_grasps: list[
     for method in ("conic", "hull"):
         result = grasp_quality(obj, contacts, method=method, metrics=method == "hull")
         check_contact_gradient(obj, *solved(result), None, hull=method == "hull")
+    lp = grasp_quality(obj, contacts, method="lp", metrics=False)  # the LP shoots at the same pyramid set as the hull
+    assert quality_gradient(obj, lp).value == pytest.approx(lp.q, rel=1e-6)
     limits = random_limits(4, np.random.default_rng(7))
     result = grasp_quality(obj, contacts, method="conic", limits=limits, metrics=False)
     space, facet = solved(result)

@@ -1,7 +1,8 @@
 r"""What binds at a facet: the contact forces and joint torques resisting a push of Q, and the marginal values.
 
 For facet :math:`f` (default the weakest) its ray problem is re-solved (:mod:`egws.explain.rays`; the l1 pyramid
-hull's active facet for a ``"hull"`` result, the exact cones otherwise, so that :math:`s_f` is the result's):
+hull's active facet for a ``"hull"`` or ``"lp"`` result, the exact cones otherwise, so that :math:`s_f` is the
+result's; a linf pyramid result is explained with exact cones, whose :math:`s_f` is larger):
 its optimal contact forces :math:`F_i` [N] resist a push of :math:`s_f` [N] (:math:`= Q` at the weakest facet) on
 the facet, and the joint torques that produce them are
 
@@ -32,7 +33,7 @@ import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
-from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
 __all__ = ["Binding", "explain", "hold_torques", "weakest_binding"]
 
@@ -182,7 +183,7 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
         raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
     hand, grasp = analyzer.hand, evaluation.grasp
     coupled = evaluation.limits is not None
-    if quality.method == "hull" and quality.space.aggregation == "l1":
+    if quality.method in PYRAMID_METHODS and quality.space.aggregation == "l1":
         solution = solve_hull_facet(analyzer.object, quality.space, chosen)
     else:
         (solution,) = solve_facets(analyzer.object, quality.space, [chosen], evaluation.limits)

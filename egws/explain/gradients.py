@@ -34,7 +34,7 @@ from ..contacts import Contact
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..quality import QualityResult
-from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
 __all__ = [
     "ContactGradient",
@@ -179,7 +179,8 @@ def quality_gradient(
         The limits passed to ``grasp_quality`` (``None``: the aggregation's).
     method
         ``"conic"`` (exact cones, any limits) or ``"hull"`` (the l1 pyramid hull's active facet); default the
-        result's own method, ``"conic"`` for ``"lp"``.
+        result's own set: ``"conic"`` for a conic result, ``"hull"`` for a hull or LP one (both shoot at the
+        pyramid set).
 
     Raises
     ------
@@ -188,7 +189,7 @@ def quality_gradient(
     """
     if quality.weakest_facet is None or quality.space is None:
         raise NoWeakestFacet(f"Q = 0 has no gradient: {quality.reason or 'no weakest facet'}")
-    chosen = method or ("hull" if quality.method == "hull" else "conic")
+    chosen = method or ("hull" if quality.method in PYRAMID_METHODS else "conic")
     if chosen == "hull":
         solution = solve_hull_facet(obj, quality.space, quality.weakest_facet)
     else:

@@ -40,7 +40,7 @@ import pinocchio as pin
 from ..arrays import FloatArray, frozen
 from ..evaluation import closed_form_bounds
 from .gradients import force_prices, tangent_derivatives
-from .rays import FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
 __all__ = ["HandGradient", "hand_gradient", "moved_grasp", "raw_contacts", "twist_pose"]
 
@@ -175,7 +175,7 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     if chosen is None or quality.space is None or not evaluation.contacts:
         raise NoWeakestFacet(f"Q = 0 has no gradient: {evaluation.reason or 'no weakest facet'}")
     space = quality.space
-    hull = quality.method == "hull" and space.aggregation == "l1"
+    hull = quality.method in PYRAMID_METHODS and space.aggregation == "l1"
     if hull:
         sol = solve_hull_facet(analyzer.object, space, chosen)
     else:

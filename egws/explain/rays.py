@@ -40,12 +40,15 @@ from ..solvers import solve_standard_form
 from ..tolerances import TOL
 from ..tws import task_wrench_space
 
-__all__ = ["FacetSolution", "NoWeakestFacet", "solve_facets", "solve_hull_facet", "task_wrenches"]
+__all__ = ["PYRAMID_METHODS", "FacetSolution", "NoWeakestFacet", "solve_facets", "solve_hull_facet", "task_wrenches"]
 
 
 class NoWeakestFacet(InvalidInput):
     """The grasp is not force closure (Q = 0): no facet binds, there is nothing to explain or differentiate."""
 
+
+#: Backends that shoot at the linearised (pyramid) set: their facets are re-solved on the l1 hull's active facet.
+PYRAMID_METHODS = ("hull", "lp")
 
 #: Facets per exact-cone program when many are re-solved (bounded memory, as the backend's batches).
 BATCH = 256
