@@ -32,7 +32,7 @@ import scipy.optimize
 from ..arrays import FloatArray, frozen
 from ..backends.conic import default_cap
 from ..backends.socp import RayTemplate, build_rays, ray_template
-from ..exceptions import InvalidInput
+from ..exceptions import InvalidInput, SolverFailed
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..mesh import ObjectModel
@@ -40,7 +40,15 @@ from ..solvers import solve_standard_form
 from ..tolerances import TOL
 from ..tws import task_wrench_space
 
-__all__ = ["PYRAMID_METHODS", "FacetSolution", "NoWeakestFacet", "solve_facets", "solve_hull_facet", "task_wrenches"]
+__all__ = [
+    "PYRAMID_METHODS",
+    "FacetSolution",
+    "NoWeakestFacet",
+    "facet_weights",
+    "solve_facets",
+    "solve_hull_facet",
+    "task_wrenches",
+]
 
 
 class NoWeakestFacet(InvalidInput):
@@ -213,6 +221,35 @@ def _solve_chunk(
     return out
 
 
+#: Distances of edge wrenches from the active facet's plane tried in turn, as fractions of the hull's scale.
+ON_FACET = (1e-9, 1e-7, 1e-5)
+
+
+def facet_weights(E: FloatArray, a: FloatArray, b: float, point: FloatArray, scale: float) -> FloatArray:
+    r"""Convex weights :math:`\lambda \ge 0`, :math:`\sum \lambda = 1`, of the points on a hull facet giving ``point``.
+
+    The points :math:`E` (N, 6) within a distance of the plane :math:`a \cdot w = b` (:data:`ON_FACET` times
+    ``scale``) are combined by non-negative least squares; the weights of the others are zero.
+
+    Raises
+    ------
+    SolverFailed
+        No tolerance represents the point to within :math:`10^{-7}` of ``scale``.
+    """
+    residual = np.inf
+    for tol in ON_FACET:
+        on = np.flatnonzero(np.abs(E @ a - b) <= tol * max(scale, 1.0))
+        if on.size == 0:
+            continue
+        system = np.vstack([E[on].T, np.ones((1, len(on)))])
+        weights, residual = scipy.optimize.nnls(system, np.concatenate([point, [1.0]]))
+        if residual <= 1e-7 * max(scale, 1.0):
+            flat = np.zeros(len(E))
+            flat[on] = weights
+            return flat
+    raise SolverFailed("hull facet weights", "inaccurate", f"the hit point is {residual:.3g} off the facet's points")
+
+
 def solve_hull_facet(obj: ObjectModel, space: GraspWrenchSpace, facet: int) -> FacetSolution:
     r"""The hull backend's ray of one facet (l1 set): active hull facet, barycentric weights, forces and :math:`y`.
 
@@ -243,11 +280,7 @@ def solve_hull_facet(obj: ObjectModel, space: GraspWrenchSpace, facet: int) -> F
     a, b_k = poly.A[active], float(poly.b[active])
     s = 1.0 / float(gauge[active])
     E = space.edges.reshape(-1, 6)
-    on = np.flatnonzero(np.abs(E @ a - b_k) <= 1e-7 * max(poly.scale, 1.0))
-    system = np.vstack([E[on].T, np.ones((1, len(on)))])
-    weights = np.asarray(scipy.optimize.nnls(system, np.concatenate([s * d, [1.0]]))[0], dtype=float)
-    flat = np.zeros(len(E))
-    flat[on] = weights
+    flat = facet_weights(E, a, b_k, s * d, poly.scale)
     lam = flat.reshape(space.edges.shape[:2])  # (k, M)
     M = space.edges.shape[1]
     theta = 2.0 * np.pi * np.arange(M) / M
