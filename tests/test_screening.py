@@ -135,3 +135,14 @@ def test_an_ill_conditioned_sphere_grasp_is_solved_accurately_not_refused() -> N
     assert full.force_closure and full.q > 0
     assert_same_weakest(screened, full)
     assert np.isfinite(full.facet_forces).sum() > 1000
+
+
+def test_a_blocked_axis_names_what_the_grasp_cannot_produce(make_box_contact) -> None:
+    """One frictionless contact on the +x face pushes along -x only: no force along +x, +-y, +-z, no torque."""
+    box = load_object(trimesh.creation.box(extents=[0.08, 0.06, 0.05]))
+    result = grasp_quality(box, [make_box_contact(0, 1, 0.0, 0.0, 0.0, 1.0)], method="conic", metrics=False)
+    assert result.q == 0.0 and not result.force_closure
+    assert result.reason is not None and result.reason.startswith("not force closure: the contacts can produce ")
+    for missing in ("no force along +x", "no force along +y", "no force along -z", "no torque about +x"):
+        assert missing in result.reason
+    assert "no force along -x" not in result.reason  # the one thing this contact does

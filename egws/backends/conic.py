@@ -34,6 +34,10 @@ from .socp import BATCH, ray_scales, ray_template
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
 WORST_SAMPLES = 1024
 
+#: An axis ray whose scale is below this fraction of the cap is blocked: the set does not extend that way, so the
+#: grasp is not force closure without the exact closure test (solver noise on a blocked ray is about 1e-13).
+AXIS_ZERO = 1e-11
+
 #: Most facets whose exact forces are all computed (``all_facets=True``): about 0.1 ms each, so a few seconds.
 MAX_EXACT_FACETS = 60_000
 
@@ -102,8 +106,9 @@ class ConicBackend(Backend):
     def shoot(self, problem: RayProblem) -> RayOutcome:
         """Solve every ray, or screen: exact scales where the minimum can be, closure from the axis rays.
 
-        When the axis rays do not certify force closure the exact closure test decides; a grasp it finds closed
-        after all (a set only just containing the origin) has every ray solved.
+        When an axis ray is blocked (scale below :data:`AXIS_ZERO` of the cap) the grasp is not force closure and
+        the reason names the wrenches it cannot produce; when the axis rays are merely small the exact closure test
+        decides, and a grasp it finds closed after all (a set only just containing the origin) has every ray solved.
 
         Raises
         ------
@@ -117,7 +122,8 @@ class ConicBackend(Backend):
         if screening.certified:
             note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
             return RayOutcome(screening.scales, ClosureVerdict(True, None), (note,))
-        verdict = CLOSURE_TESTS[self.closure](problem.space)
+        blocked = np.flatnonzero(screening.axis_scales <= AXIS_ZERO * template.cap)
+        verdict = blocked_verdict(blocked) if blocked.size else CLOSURE_TESTS[self.closure](problem.space)
         if not verdict.force_closure:
             note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
             return RayOutcome(screening.scales, verdict, (note,))
@@ -166,6 +172,15 @@ class ConicBackend(Backend):
         g = best + found.x[0] * e1 + found.x[1] * e2
         value = min(float(found.fun), float(np.nanmin(screening.scales)))
         return value, frozen(g / np.linalg.norm(g)) if value == float(found.fun) else frozen(best)
+
+
+def blocked_verdict(blocked: np.ndarray) -> ClosureVerdict:
+    """Not force closure: the contacts produce nothing along the axis rays ``blocked`` (indices 0 to 11)."""
+    names = []
+    for k in blocked.tolist():
+        sign, axis = ("+", "-")[k // 6], "xyz"[k % 3]
+        names.append(f"no force along {sign}{axis}" if k % 6 < 3 else f"no torque about {sign}{axis}")
+    return ClosureVerdict(False, "not force closure: the contacts can produce " + ", ".join(names))
 
 
 def _tangents(u: FloatArray) -> tuple[FloatArray, FloatArray]:

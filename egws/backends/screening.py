@@ -40,7 +40,7 @@ AXIS_FLOOR = 1e-9
 
 @dataclass(frozen=True)
 class Screening:
-    """Outcome of :func:`screen_weakest`.
+    r"""Outcome of :func:`screen_weakest`.
 
     Attributes
     ----------
@@ -52,12 +52,15 @@ class Screening:
         Rounds of the search.
     certified
         Whether the axis rays certified force closure (all twelve scales positive).
+    axis_scales
+        Scales [N] of the twelve axis rays :math:`+e_1 \dots +e_6, -e_1 \dots -e_6` (capped), shape (12,).
     """
 
     scales: FloatArray
     solved: int
     rounds: int
     certified: bool
+    axis_scales: FloatArray
 
 
 def axis_rays(directions: FloatArray) -> FloatArray:
@@ -110,7 +113,7 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
     axes = axis_rays(D)
     axis = np.minimum(solve_scales(template, axes), template.cap)
     if len(D) == 0 or float(axis.min()) <= AXIS_FLOOR * template.cap:
-        return Screening(scales, 12, 0, False)
+        return Screening(scales, 12, 0, False, axis)
     points = [axes * axis[:, None]]
     extent = axis * np.linalg.norm(axes[0])
     lower = cross_polytope_scales(D, extent[:6], extent[6:])
@@ -136,4 +139,4 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
             lower = np.maximum(lower, compute_polytope(np.vstack(points)).scales(D[alive]))
         except DegenerateHull:
             pass  # keep the previous bounds; every round still solves new facets, so the search ends
-    return Screening(scales, solved, rounds, True)
+    return Screening(scales, solved, rounds, True, axis)
