@@ -358,3 +358,16 @@ def test_batched_closed_form_matches_the_single_contact_bound():
     single = [max_normal_force(*args) for args in zip(jacobians, normals, lower, upper, strict=True)]
     np.testing.assert_allclose(batched, single, rtol=1e-10, atol=1e-12)
     assert closed_form_bounds([], np.zeros((0, 3)), [], []).shape == (0,)
+
+
+def test_motor_torque_model_through_the_analyzer(hand, cup_grasp):
+    """torque_model='motors' puts the coupled limits on the BH8's four motors (egws.hand.transmission)."""
+    joints = GraspAnalyzer(hand, object_path("cup"), force_model="coupled").evaluate(cup_grasp)
+    motors = GraspAnalyzer(hand, object_path("cup"), force_model="coupled", torque_model="motors").evaluate(cup_grasp)
+    assert motors.force_closure and 0 < motors.q < joints.q  # one motor drives two joints: less than joints alone
+    assert motors.limits is not None and joints.limits is not None
+    assert motors.limits.normal.shape[1] < joints.limits.normal.shape[1]  # 4 motor rows against 8 joint rows
+    with pytest.raises(egws.InvalidInput, match="torque_model='motors' needs force_model='coupled'"):
+        GraspAnalyzer(hand, object_path("cup"), force_model="paper", torque_model="motors")
+    with pytest.raises(egws.InvalidInput, match="torque_model must be one of"):
+        GraspAnalyzer(hand, object_path("cup"), force_model="coupled", torque_model="magic")
