@@ -55,8 +55,9 @@ def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
 
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
-    """``egws refine``: print Q per step and the final pose (or one JSON object)."""
+    """``egws refine``: print Q per step, the final pose and what binds there (or one JSON object)."""
     from ..analyzer import GraspAnalyzer
+    from ..explain.binding import weakest_binding
     from ..explain.refine import refine_pose
 
     analyzer = GraspAnalyzer(
@@ -77,11 +78,16 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     result = refine_pose(
         analyzer, args.grasp, pose, steps=args.steps, step_mm=args.step_mm, step_deg=args.step_deg, progress=progress
     )
+    binding = weakest_binding(analyzer, result.evaluation)
     if args.json:
-        json.dump(result.to_dict(), out)
+        data = result.to_dict()
+        data["binding"] = None if binding is None else binding.to_dict()
+        json.dump(data, out)
         out.write("\n")
         return 0
     final = ",".join(f"{v:.6g}" for v in np.asarray(result.poses[-1]).ravel())
     out.write(f"  Q {result.qualities[0]:.4f} N -> {result.qualities[-1]:.4f} N in {len(result.moves)} steps, ")
     out.write(f"{result.closings} closings\n  final pose      {final}\n")
+    if binding is not None:
+        out.write(binding.table() + "\n")
     return 0
