@@ -7,18 +7,19 @@ from the link's own closest gap :math:`d_{\min}`: geometry :math:`g` of the link
 
 .. math::
 
-    R_g = \{x \in \partial g : (x - p_0) \cdot n \le s_g + \tau - (d_g - d_{\min})\},
+    R_g = \{x \in \partial g : (x - p_0) \cdot n \le s_g + \tau / 2 - (d_g - d_{\min})\},
     \qquad s_g = \min_{x \in g} (x - p_0) \cdot n ,
 
-the slab of width :math:`\tau - (d_g - d_{\min})` [m] above its lowest point (so the region does not depend on
-where in :math:`(0, \tau]` the bisection of the closing left the gap). Each shape is a convex polytope (boxes
-exactly, cylinders and capsules as 48-sided prisms, meshes by their vertices), so :math:`R_g` is spanned by the
-vertices inside the slab and the crossings of its edges with the slab's upper plane, exactly. The patch of the
-link is the 2-D convex hull of :math:`\bigcup_g R_g` in the tangent plane :math:`(t_1, t_2) \perp n`, clipped
-by the hull of the object's surface within :math:`\tau` below that plane (:func:`convex_intersection`: a link
-reaching beyond an edge touches only over the object), reduced to at most four points (:func:`extreme_points`:
-a segment gives its two ends, a polygon its corners); each point is then moved onto the object's surface (its
-closest point) and takes the inward normal of the facet there. Spheres touch at a point.
+the slab of width :math:`\tau / 2 - (d_g - d_{\min})` [m] above its lowest point (so the region does not depend on
+where in :math:`(0, \tau]` the bisection of the closing left the gap), and the object keeps its surface within
+:math:`\tau / 2` below the plane: every point of the patch is within :math:`d_{\min} + \tau` of both. Each shape is
+a convex polytope (boxes exactly, cylinders and capsules as 48-sided prisms, meshes by their vertices), so
+:math:`R_g` is spanned by the vertices inside the slab and the crossings of its edges with the slab's upper plane,
+exactly. The patch of the link is the 2-D convex hull of :math:`\bigcup_g R_g` in the tangent plane :math:`(t_1,
+t_2) \perp n`, clipped by the hull of the object's surface within :math:`\tau / 2` below that plane
+(:func:`convex_intersection`: a link reaching beyond an edge touches only over the object), reduced to at most four
+points (:func:`extreme_points`: a segment gives its two ends, a polygon its corners); each point is then moved onto
+the object's surface (its closest point) and takes the inward normal of the facet there. Spheres touch at a point.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from ..arrays import FloatArray
 
 __all__ = [
     "PRISM_SIDES",
+    "FULL_PATCH",
     "SEGMENT_ASPECT",
     "SINGLE_POINT",
     "ShapeOutline",
@@ -44,13 +46,19 @@ __all__ = [
 #: :math:`2 r \sin(\pi / 48)`, 1.2 mm for the Barrett fingertip's 9.5 mm radius, wide.
 PRISM_SIDES = 48
 
-#: A touching region whose extent in the tangent plane is below this [m] is one point: the closest one.
-SINGLE_POINT = 1e-3
+#: A touching region shorter than this [m] in the tangent plane is one point (the link's closest point); from there
+#: to :data:`FULL_PATCH` its corners grow linearly from its centre to their place, so that Q does not jump when a
+#: tilted link comes to lie flat. A curved link on a curved object touches within the tolerance over a few mm (two
+#: crossed 9.5 mm and 35 mm radii: about 2 x 3 mm at 0.05 mm), which this keeps one point or nearly.
+SINGLE_POINT = 2e-3
 
-#: A touching region narrower across its longest chord than this fraction of the chord (or than
-#: :data:`SINGLE_POINT`) is a segment, its two ends: a cylinder lying on a face touches within :math:`\tau`
-#: over a strip :math:`2 \sqrt{2 r \tau}` wide (2.8 mm for the Barrett fingertip's 9.5 mm radius at 0.1 mm,
-#: an eighth of its 23 mm length), which is a line, not a face.
+#: Length [m] from which a touching region is represented by its full corners or ends.
+FULL_PATCH = 6e-3
+
+#: A touching region narrower than this fraction of its length is a segment (its two ends); from there to twice
+#: the fraction its corners part linearly from the centre line, so that a line does not jump into a face. A
+#: cylinder lying on a face touches within :math:`\tau / 2` over a strip :math:`2 \sqrt{r \tau}` wide (1.9 mm
+#: for the Barrett fingertip's 9.5 mm radius at 0.1 mm, a twelfth of its 23 mm length): a line, not a face.
 SEGMENT_ASPECT = 0.2
 
 
@@ -125,34 +133,43 @@ def slab_region(vertices: FloatArray, edges: np.ndarray, normal: FloatArray, wid
     return np.vstack([inside, vertices[i] + t * (vertices[j] - vertices[i])])
 
 
-def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray, single: float = SINGLE_POINT) -> FloatArray:
+def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatArray:
     r"""At most four points standing for a touching region (P, 3) [m] seen in the tangent plane :math:`(t_1, t_2)`.
 
-    In the plane the region's hull has principal axes :math:`u, v` (of its vertices' covariance), a length
-    :math:`L` along :math:`u` and a width :math:`W` across. It is one point (its first vertex, shape (1, 3)) when
-    :math:`L <` ``single``; a segment, the two points :math:`\bar x \pm` of its extent along :math:`u` through
-    the centroid :math:`\bar x`, when :math:`W < \max(` ``single``, :data:`SEGMENT_ASPECT` :math:`L)`; otherwise
-    its corners, the hull vertices extreme along :math:`\pm u / L \pm v / W` (four for a rectangle, three for a
-    triangle).
+    In the plane, the hull of the region has principal axes :math:`u, v` (of its vertices' covariance), a length
+    :math:`L` along :math:`u`, a width :math:`W` across and the centre :math:`c` of that box. Its corners are the
+    hull vertices extreme along :math:`\pm u / L \pm v / W` (four for a rectangle, three for a triangle), with
+    their offsets across :math:`u` scaled by :math:`\psi = \mathrm{clip}(W / (a L) - 1, 0, 1)`, :math:`a` =
+    :data:`SEGMENT_ASPECT`: a strip narrower than :math:`a L` gives its two ends on the centre line. All offsets
+    from :math:`c` are then scaled by :math:`\phi = \mathrm{clip}((L - L_0) / (L_1 - L_0), 0, 1)`,
+    :math:`L_0` = :data:`SINGLE_POINT`, :math:`L_1` = :data:`FULL_PATCH`; :math:`\phi = 0` gives one point (the
+    region's first hull vertex, shape (1, 3)). The points are in the plane of the region's mean height.
     """
     basis = np.column_stack([t1, t2])
     flat = region @ basis
     hull = _hull(flat)
     h = flat[hull]
-    centre = h.mean(axis=0)
-    _, vectors = np.linalg.eigh(np.cov((h - centre).T) if len(h) > 1 else np.eye(2))
+    mean = h.mean(axis=0)
+    _, vectors = np.linalg.eigh(np.cov((h - mean).T) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0]))
     u, v = vectors[:, 1], vectors[:, 0]
-    pu, pv = (h - centre) @ u, (h - centre) @ v
+    pu, pv = h @ u, h @ v
     length, width = float(np.ptp(pu)), float(np.ptp(pv))
-    if length < single:
+    phi = float(np.clip((length - SINGLE_POINT) / (FULL_PATCH - SINGLE_POINT), 0.0, 1.0))
+    if phi == 0.0:
         return region[hull[:1]]
-    if width < max(single, SEGMENT_ASPECT * length):
-        middle = region[hull].mean(axis=0) + basis @ (v * float(np.mean([pv.min(), pv.max()]) - pv.mean()))
-        axis = basis @ u
-        return np.array([middle + (t - pu.mean()) * axis for t in (pu.min(), pu.max())])
-    scores = np.column_stack([pu / length, pv / width])
-    picks = [int(np.argmax(scores @ np.array(d))) for d in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
-    return region[hull[list(dict.fromkeys(picks))]]
+    cu, cv = 0.5 * (pu.min() + pu.max()), 0.5 * (pv.min() + pv.max())
+    psi = float(np.clip(width / (SEGMENT_ASPECT * length) - 1.0, 0.0, 1.0))
+    if psi == 0.0:
+        corners = np.array([[pu.min(), cv], [pu.max(), cv]])
+    else:
+        scores = np.column_stack([(pu - cu) / length, (pv - cv) / width])
+        picks = [int(np.argmax(scores @ np.array(d))) for d in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+        chosen = list(dict.fromkeys(picks))
+        corners = np.column_stack([pu[chosen], cv + psi * (pv[chosen] - cv)])
+    corners = np.array([cu, cv]) + phi * (corners - np.array([cu, cv]))
+    plane = corners @ np.vstack([u, v])  # back to (t1, t2) coordinates
+    height = region[hull].mean(axis=0) - basis @ mean
+    return height + plane @ basis.T
 
 
 def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:

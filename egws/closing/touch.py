@@ -15,7 +15,7 @@ from ..arrays import FloatArray, frozen
 from ..contacts import tangent_basis
 from .collision import HandCollision
 from .grasp import GraspContact
-from .patches import SINGLE_POINT, convex_intersection, extreme_points, hull, slab_region
+from .patches import convex_intersection, extreme_points, hull, slab_region
 
 __all__ = ["find_contacts"]
 
@@ -70,23 +70,24 @@ def _link_patch(
 
     ``closest`` is the link's closest geometry and its separation: point :math:`p_0` on the object, unit normal
     :math:`n` toward the link, gap :math:`d_{\min}`. Each geometry :math:`g` of the link with gap
-    :math:`d_g \le d_{\min} + \tau` adds its slab region (:func:`~egws.closing.patches.slab_region`, width
-    :math:`\tau - (d_g - d_{\min})` along its own separation direction). In the tangent plane
+    :math:`d_g \le d_{\min} + \tau / 2` adds its slab region (:func:`~egws.closing.patches.slab_region`, width
+    :math:`\tau / 2 - (d_g - d_{\min})` along its own separation direction). In the tangent plane
     :math:`(t_1, t_2) \perp n` at :math:`p_0`, the hull of those regions is clipped by the hull of the object's
-    surface within :math:`\tau` below the plane (:meth:`~egws.closing.collision.ObjectCollision.slab_points`),
+    surface within :math:`\tau / 2` below the plane (:meth:`~egws.closing.collision.ObjectCollision.slab_points`),
     so that a link reaching beyond the object's edge touches only over the object; the clipped polygon's
     corners (:func:`~egws.closing.patches.extreme_points`) move to their closest points on the object. Fewer
-    than two corners, or closer together than :data:`~egws.closing.patches.SINGLE_POINT`, make a point touch.
+    than two corners (a region shorter than :data:`~egws.closing.patches.SINGLE_POINT`) make a point touch.
     Every corner carries the link's gap :math:`d_{\min}`.
     """
     k0, (_, p0, n, d_min) = closest
+    half = 0.5 * tolerance  # the link's and the object's share of the band
     link = collision.link[k0]
     regions = []
     for k in collision.geoms_of[link].tolist():
-        if collision.outline[k] is None or d[k] > d_min + tolerance:  # d[k] is exact or a lower bound
+        if collision.outline[k] is None or d[k] > d_min + half:  # d[k] is exact or a lower bound
             continue
         _, _, outward, gap = closest[1] if k == k0 else collision.separation(k, q, place, T_OB)
-        width = tolerance - (gap - d_min)
+        width = half - (gap - d_min)
         corners = collision.outline_in(k, q, T_OB)
         if corners is None or width < 0.0:
             continue
@@ -100,7 +101,7 @@ def _link_patch(
     basis = np.column_stack([t1, t2])
     flat = (region - p0) @ basis
     radius = float(np.max(np.linalg.norm(region - p0, axis=1)))
-    below = collision.target.slab_points(p0, n, radius, tolerance)
+    below = collision.target.slab_points(p0, n, radius, half)
     patch = convex_intersection(hull(flat), hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
     if len(patch) < 2:
         return None
@@ -112,8 +113,5 @@ def _link_patch(
     keep = gaps <= limit
     facets, on_surface = facets[keep], on_surface[keep]
     if len(on_surface) < 2:
-        return None
-    spread = float(np.max(np.linalg.norm(on_surface[:, None, :] - on_surface[None, :, :], axis=-1)))
-    if spread < SINGLE_POINT:
         return None
     return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
