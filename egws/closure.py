@@ -129,6 +129,61 @@ def exact_cone_closure(space: GraspWrenchSpace) -> ClosureVerdict:
     return ClosureVerdict(False, reason, polytope)
 
 
+def blocked_verdict(blocked: np.ndarray, why: str = "") -> ClosureVerdict:
+    r"""Not force closure: the contacts produce nothing along the axis directions ``blocked`` (indices 0 to 11).
+
+    Index :math:`k < 6` is :math:`+e_k`, :math:`k \ge 6` is :math:`-e_{k-6}`; components 0 to 2 are forces,
+    3 to 5 torques, in the object frame. ``why`` opens the reason when given.
+    """
+    names = []
+    for k in np.asarray(blocked).tolist():
+        sign, axis = ("+", "-")[k // 6], "xyz"[k % 3]
+        names.append(f"no force along {sign}{axis}" if k % 6 < 3 else f"no torque about {sign}{axis}")
+    return ClosureVerdict(False, f"not force closure: {why}the contacts can produce " + ", ".join(names))
+
+
+def separating_axes(space: GraspWrenchSpace) -> np.ndarray:
+    r"""The axis directions :math:`y = \pm e_k` that no contact force has a positive component along.
+
+    A unit force in contact :math:`i`'s cone has the wrench :math:`G_i f` with
+    :math:`\max_{f \in C_i,\, f_n = 1} y \cdot G_i f = a_n + \mu_i \|a_t\|`,
+    :math:`a_n = y \cdot G^n_i`, :math:`a_t = (y \cdot G^1_i, y \cdot G^2_i)`. When that is :math:`\le 0` for every
+    contact, every wrench of the set (exact cones, and the pyramids inscribed in them) has
+    :math:`y \cdot w \le 0`: the origin is on the boundary and the grasp is not force closure. Microseconds, so it
+    runs before any hull or cone program.
+
+    Returns
+    -------
+    numpy.ndarray
+        Indices (0 to 11, as in :func:`blocked_verdict`) of the separating axes; empty when none separates.
+    """
+    Gn, G1, G2 = space.frame_wrenches  # (k, 6) each
+    mu = np.array([c.friction for c in space.contacts])
+    reach = np.concatenate([Gn, -Gn], axis=1) + mu[:, None] * np.hypot(
+        np.concatenate([G1, -G1], axis=1), np.concatenate([G2, -G2], axis=1)
+    )  # (k, 12): largest y . w of a unit normal force of each contact, per axis direction y
+    scale = float(np.max(np.abs(reach))) if reach.size else 1.0
+    return np.flatnonzero(np.all(reach <= TOL.rank * scale, axis=0))
+
+
+def quick_closure(space: GraspWrenchSpace) -> ClosureVerdict | None:
+    """A non-closure verdict when an axis separates the contact cones (:func:`separating_axes`), else ``None``.
+
+    The reason also says whether the pyramid edge wrenches span fewer than six dimensions (as the hull test would).
+    """
+    blocked = separating_axes(space)
+    if not blocked.size:
+        return None
+    edges = np.asarray(space.edges, dtype=float).reshape(-1, 6)
+    sing = np.linalg.svd(edges, compute_uv=False)
+    rank = int(np.sum(sing > TOL.hull * float(np.linalg.norm(edges, axis=1).max()) * np.sqrt(len(edges))))
+    if rank < 6:
+        why = f"the contact wrenches span only a {rank}-dimensional subspace of the 6-D wrench space; "
+    else:
+        why = "the origin lies on the boundary of the grasp wrench space; "
+    return blocked_verdict(blocked, why)
+
+
 #: Force-closure test of each kind of set, by the name a backend gives in :attr:`~egws.backends.base.Backend.closure`.
 CLOSURE_TESTS: dict[str, Callable[[GraspWrenchSpace], ClosureVerdict]] = {
     "pyramid": pyramid_closure,

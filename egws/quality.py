@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 from .arrays import FloatArray, as_vector, finite_or_none, frozen, single_threaded_blas
 from .backends import BACKENDS, Backend
-from .closure import CLOSURE_TESTS
+from .closure import CLOSURE_TESTS, quick_closure
 from .contacts import Contact, check_contacts
 from .exceptions import InvalidInput, ProblemTooLarge
 from .gws import GraspWrenchSpace, check_aggregation
@@ -326,18 +326,26 @@ def _evaluate(
         notes.extend([pruning.note] if pruning.note else [])
     after_tws = time.perf_counter()
 
-    polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
+    # microseconds: an axis that separates every contact's cone proves the grasp holds nothing, before any hull
+    verdict = quick_closure(space)
+    skip = verdict is not None and not all_facets
+    polytope, hull_problem = (None, None)
+    if backend.uses_hull and not skip:
+        polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     after_gws = time.perf_counter()
 
     forces = np.full(tws.facet_count, np.nan)
-    verdict = None
-    if polytope is not None or not backend.uses_hull:  # else there is nothing to shoot rays at; the reason says why
+    if skip:
+        notes.append("facet forces not computed: not force closure (all_facets=True computes them)")
+    elif polytope is not None or not backend.uses_hull:  # else there is nothing to shoot rays at; the reason says why
         outcome = backend.shoot(backend.build(space, W[rows], limits, all_facets=all_facets))
         forces[rows] = outcome.scales
-        verdict = outcome.verdict
+        verdict = outcome.verdict if verdict is None else verdict
         notes.extend(outcome.notes)
     if verdict is None:
         verdict = CLOSURE_TESTS[backend.closure](space)
+    if metrics and polytope is None and not backend.uses_hull and (verdict.force_closure or all_facets):
+        polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     after_rays = time.perf_counter()
 
     reason = verdict.reason
@@ -355,6 +363,9 @@ def _evaluate(
     epsilon, volume = float("nan"), float("nan")
     if polytope is not None and metrics:
         epsilon, volume = polytope.inscribed_radius(), polytope.volume
+    elif metrics and not verdict.force_closure:  # nothing is held: no ball around the origin fits
+        epsilon = 0.0
+        notes.append("volume not computed: not force closure (all_facets=True computes it)")
     end = time.perf_counter()
     return QualityResult(
         q=q,

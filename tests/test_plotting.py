@@ -200,7 +200,7 @@ def test_q_zero_has_no_weakest_facet_and_says_why(tmp_path: Path, box: ObjectMod
     from egws.plotting.drawing import open_grasp_line, summary
 
     contacts = [contact([0.03, 0.0, 0.0], [-1, 0, 0], 0.5, 2.0), contact([-0.03, 0.0, 0.0], [1, 0, 0], 0.5, 2.0)]
-    quality = grasp_quality(box, contacts)
+    quality = grasp_quality(box, contacts, all_facets=True)  # a heat map asks for every facet
     assert quality.q == 0.0 and np.count_nonzero(quality.facet_forces > 0.0) == 400
     pixels = read_png(render_quality(box, quality, contacts, tmp_path / "open.png", name="two fingers"))
     assert red_pixels(pixels) == 0

@@ -142,7 +142,8 @@ def test_a_blocked_axis_names_what_the_grasp_cannot_produce(make_box_contact) ->
     box = load_object(trimesh.creation.box(extents=[0.08, 0.06, 0.05]))
     result = grasp_quality(box, [make_box_contact(0, 1, 0.0, 0.0, 0.0, 1.0)], method="conic", metrics=False)
     assert result.q == 0.0 and not result.force_closure
-    assert result.reason is not None and result.reason.startswith("not force closure: the contacts can produce ")
+    assert result.reason is not None and result.reason.startswith("not force closure: the contact wrenches span only")
+    assert "; the contacts can produce " in result.reason
     for missing in ("no force along +x", "no force along +y", "no force along -z", "no torque about +x"):
         assert missing in result.reason
     assert "no force along -x" not in result.reason  # the one thing this contact does

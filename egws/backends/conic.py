@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arrays import FloatArray, frozen
-from ..closure import CLOSURE_TESTS, ClosureVerdict
+from ..closure import CLOSURE_TESTS, ClosureVerdict, blocked_verdict
 from ..exceptions import ProblemTooLarge
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
@@ -172,15 +172,6 @@ class ConicBackend(Backend):
         g = best + found.x[0] * e1 + found.x[1] * e2
         value = min(float(found.fun), float(np.nanmin(screening.scales)))
         return value, frozen(g / np.linalg.norm(g)) if value == float(found.fun) else frozen(best)
-
-
-def blocked_verdict(blocked: np.ndarray) -> ClosureVerdict:
-    """Not force closure: the contacts produce nothing along the axis rays ``blocked`` (indices 0 to 11)."""
-    names = []
-    for k in blocked.tolist():
-        sign, axis = ("+", "-")[k // 6], "xyz"[k % 3]
-        names.append(f"no force along {sign}{axis}" if k % 6 < 3 else f"no torque about {sign}{axis}")
-    return ClosureVerdict(False, "not force closure: the contacts can produce " + ", ".join(names))
 
 
 def _tangents(u: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -60,8 +60,11 @@ class GraspRun:
     gravity: GravityResult | None
 
 
-def run_grasp(args: argparse.Namespace) -> GraspRun:
-    """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked)."""
+def run_grasp(args: argparse.Namespace, *, picture: bool = False) -> GraspRun:
+    """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked).
+
+    ``picture``: every facet's force is solved, for the heat map (the default solves only the weakest candidates).
+    """
     from ..analyzer import GraspAnalyzer
 
     hand = load_hand(args)
@@ -75,7 +78,7 @@ def run_grasp(args: argparse.Namespace) -> GraspRun:
         method=args.method,
         force_model=args.force_model,
     )
-    evaluation = analyzer.grasp(args.grasp, **palm_placement(args))
+    evaluation = analyzer.grasp(args.grasp, **palm_placement(args), all_facets=picture)
     gravity = None
     if args.mass is not None or args.gravity is not None:
         direction = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
@@ -118,7 +121,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
     from .tables import format_gravity, format_table, vector
 
-    grasp_run = run_grasp(args)
+    grasp_run = run_grasp(args, picture=args.plot is not None)
     path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
     if args.plot is not None:
         picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name))
@@ -153,7 +156,7 @@ def _add_render_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run_render(args: argparse.Namespace, out: TextIO) -> int:
     """``egws render``: close a hand on an object and draw the grasp coloured by the facets' forces."""
-    grasp_run = run_grasp(args)
+    grasp_run = run_grasp(args, picture=True)
     path = _render(grasp_run, args.out, _title(grasp_run, args, grasp_run.object_path.name))
     out.write(f"wrote {path} (Q = {grasp_run.evaluation.q:.4g} N)\n")
     return 0

@@ -300,7 +300,8 @@ def _write_outputs(
     pq.write_table(table.to_arrow(), parquet)
     files = [parquet]
     analyzer = analyzer_for(spec)
-    for rank, result in _closed(spec, top, candidates):
+    for rank, ranked in _closed(spec, top, candidates):
+        result = analyzer.evaluate(ranked.grasp, all_facets=True)  # the heat map needs every facet's force
         path = directory / f"top-{rank:02d}-{top.candidate_id[rank - 1]}.png"
         title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
         files.append(

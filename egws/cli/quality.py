@@ -51,6 +51,7 @@ def evaluate_file(args: argparse.Namespace, out: TextIO, mesh: str | Path, conta
         cone_edges=args.cone_edges,
         method=args.method,
         torque_length=args.torque_length,
+        all_facets=args.facets or args.plot is not None,
     )
     if args.plot is not None:
         from ..plotting import render_quality

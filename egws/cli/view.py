@@ -43,7 +43,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     for name in names:
         one = copy.copy(args)
         one.grasp = name
-        runs.append(run_grasp(one))
+        runs.append(run_grasp(one, picture=True))
     evaluations = [r.evaluation for r in runs]
     # every candidate has the same hand, object and settings: the first analyzer draws them all
     server = show(evaluations, runs[0].analyzer, port=args.port, host=args.host, block=False)
