@@ -205,7 +205,12 @@ class GraspAnalyzer:
         return dataclasses.replace(result, timings=timings)
 
     def gravity(
-        self, evaluation: GraspQuality, mass: float | None = None, direction: FloatArray | None = None
+        self,
+        evaluation: GraspQuality,
+        mass: float | None = None,
+        direction: FloatArray | None = None,
+        *,
+        worst: bool = True,
     ) -> GravityResult:
         """Allowable mass of the evaluated grasp under gravity (default direction: -z of the object frame).
 
@@ -213,13 +218,14 @@ class GraspAnalyzer:
         caller says otherwise; see :func:`egws.gravity.gravity_load`. The allowable mass along the direction and
         the worst direction use the same model as Q: the analyzer's backend with the evaluation's force limits
         (the coupled joint torques by default). A grasp without usable contacts holds nothing: allowable masses
-        are zero.
+        are zero. ``worst=False`` skips the worst direction (a search over the sphere for the exact cones, several
+        milliseconds): its fields are then ``nan`` and ``None``.
         """
         g_hat = np.array([0.0, 0.0, -1.0]) if direction is None else direction
         if not evaluation.contacts:
             return gravity_load_nothing(g_hat, mass)
         space = grasp_wrench_space(self, evaluation)
-        return gravity_load(space, g_hat, mass, method=self.method, limits=evaluation.limits)
+        return gravity_load(space, g_hat, mass, method=self.method, worst=worst, limits=evaluation.limits)
 
     def evaluate(self, grasp: Grasp, *, all_facets: bool = False) -> GraspQuality:
         """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring).

@@ -233,7 +233,7 @@ def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str,
         cols["n_contacts"][row] = len(result.contacts)
         if gravity:
             stage, tick = "gravity", time.perf_counter()
-            cols["allowable_mass"][row] = analyzer.gravity(result).allowable_mass
+            cols["allowable_mass"][row] = analyzer.gravity(result, worst=False).allowable_mass
             cols["t_gravity"][row] = time.perf_counter() - tick
     except EgwsError as exn:
         cols["status"][row], cols["reason"][row] = "failed", f"{stage}: {exn}"
