@@ -297,13 +297,77 @@ def test_tighter_tolerance_and_smaller_step(scenes: dict[str, ClosingScene], bar
 
 
 def test_far_pose_reports_no_contact(scenes: dict[str, ClosingScene], barrett: Hand) -> None:
-    grasp = scenes["box"].close("spherical", hand_pose((0.0, 0.0, 1.0), DOWN))
+    """Without the hand's own collisions the fingers close to their limits (through each other, see
+    test_fingers_closing_on_nothing_stop_at_each_other)."""
+    scene = ClosingScene(barrett, scenes["box"].obj, self_collision=False)
+    grasp = scene.close("spherical", hand_pose((0.0, 0.0, 1.0), DOWN))
     assert grasp.contacts == ()
     assert grasp.reason == "no contact: the hand closed on nothing"
     assert set(grasp.finger_stops.values()) == {"joint limits"}
     j = grasp.joint_positions
     assert j["f1_proximal"] == pytest.approx(math.radians(140))
     assert j["f1_distal"] == pytest.approx(math.radians(48))  # past 140/3 deg: the distal closed alone at the end
+    assert scenes["box"].close("spherical", hand_pose((0.0, 0.0, 1.0), DOWN)).contacts == ()
+
+
+def hand_pair_distances(hand: Hand, q: np.ndarray) -> dict[tuple[str, str], float]:
+    """Smallest coal distance between every two links of the hand at ``q`` (hand.forward, its own geometry)."""
+    hand.forward(q)
+    geoms = hand.geometry.geometryObjects
+    oMg = hand.geometry_data.oMg
+    out: dict[tuple[str, str], float] = {}
+    for a in range(len(geoms)):
+        for b in range(a + 1, len(geoms)):
+            la, lb = (hand.model.frames[geoms[k].parentFrame].name for k in (a, b))
+            if la == lb:
+                continue
+            res = coal.DistanceResult()
+            d = coal.distance(geoms[a].geometry, oMg[a], geoms[b].geometry, oMg[b], coal.DistanceRequest(), res)
+            out[(la, lb)] = min(out.get((la, lb), math.inf), d)
+    return out
+
+
+@pytest.mark.parametrize("preshape", ["spherical", "pinch"])
+def test_fingers_closing_on_nothing_stop_at_each_other(
+    scenes: dict[str, ClosingScene], barrett: Hand, preshape: str
+) -> None:
+    """Closing on nothing, the Barrett fingers meet (each other and F3's knuckle) before their limits: with the
+    hand's own collisions every finger stops "hand", and no two links that were apart in the preshape intersect
+    (each finger's last link within the tolerance of another part); without them, links pass through each
+    other and through the palm by up to centimetres."""
+    scene = scenes["box"]
+    pose = hand_pose((0.0, 0.0, 1.0), DOWN)
+    start = hand_pair_distances(barrett, scene.start_configuration(preshape))
+    grasp = scene.close(preshape, pose)
+    assert dict(grasp.finger_stops) == {"f1": "hand", "f2": "hand", "f3": "hand"}
+    end = hand_pair_distances(barrett, grasp.q)
+    apart = [pair for pair, d in start.items() if d > 0.0]
+    assert min(end[pair] for pair in apart) > 0.0
+    for finger in ("f1", "f2", "f3"):
+        assert min(d for pair, d in end.items() if pair in apart and f"{finger}_distal_link" in pair) <= TOL
+    through = ClosingScene(barrett, scene.obj, self_collision=False).close(preshape, pose)
+    crossed = hand_pair_distances(barrett, through.q)
+    assert min(crossed[pair] for pair in apart) < -5e-3
+    assert crossed[("bh_base_link", "f1_distal_link")] < 0.0  # F1's tip inside the palm
+
+
+def test_shipped_grasps_do_not_meet_the_hand(barrett: Hand) -> None:
+    """The reproduce grasps: no finger meets another part of the hand, so the closing (q, contacts, patches,
+    stops) is bit for bit the closing without the hand's own collisions; only the evaluations count differs."""
+    import dataclasses
+
+    from egws.analyzer import GraspAnalyzer
+    from egws.reproduce import CASES, case_pose
+
+    for case in CASES:
+        scene = ClosingScene(barrett, object_path(case.object))
+        pose = case_pose(GraspAnalyzer(barrett, scene.obj), case)
+        swept = scene.close(case.grasp, pose)
+        scene.self_collision = False
+        plain = scene.close(case.grasp, pose)
+        assert "hand" not in swept.finger_stops.values()
+        assert swept == dataclasses.replace(plain, evaluations=swept.evaluations)
+        assert swept.evaluations >= plain.evaluations
 
 
 def test_palm_contact(barrett: Hand) -> None:

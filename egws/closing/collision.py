@@ -228,6 +228,31 @@ class HandCollision:
             out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
         return out
 
+    def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).
+
+        ``pairs`` holds geometry indices, shape (P, 2); the result has shape (P,).
+        """
+        oMg = self.forward(q)
+        out = np.empty(len(pairs))
+        request, result, shapes = self._request, self._result, self.shapes
+        for i, (g, h) in enumerate(pairs.tolist()):
+            result.clear()
+            out[i] = coal.distance(shapes[g], oMg[g], shapes[h], oMg[h], request, result)
+        return out
+
+    def pair_bounds(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        r"""Lower bounds [m] of the pair distances from the bounding spheres, :math:`|c_g - c_h| - \rho_g - \rho_h`.
+
+        ``pairs`` has shape (P, 2); the result (P,).
+        """
+        c = self.centres(q)
+        return (
+            np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1)
+            - self.radius[pairs[:, 0]]
+            - self.radius[pairs[:, 1]]
+        )
+
     def centres(self, q: np.ndarray) -> FloatArray:
         """Bounding-sphere centres of every geometry in the hand's root frame [m], shape (K, 3)."""
         oMg = self.forward(q)

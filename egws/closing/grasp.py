@@ -168,9 +168,9 @@ class Grasp(ValueResult):
         Pose of the hand's root frame (the URDF's "world", ``bh_base_link`` for the Barrett) in the object
         frame, shape (4, 4).
     finger_stops
-        Why each finger stopped: ``"contact"`` (its last free joint was blocked by a touching link),
-        ``"joint limits"`` (its last free joint reached its limit), ``"idle"`` (it does not close in this
-        preshape) or ``"max_steps"``.
+        Why each finger stopped: ``"contact"`` (its last free joint was blocked by a link touching the object),
+        ``"hand"`` (by a link touching another finger or the palm), ``"joint limits"`` (its last free joint
+        reached its limit), ``"idle"`` (it does not close in this preshape) or ``"max_steps"``.
     evaluations
         Distance evaluations used (steps and bisection halvings, all fingers).
     object_key

@@ -186,14 +186,13 @@ def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:
             break
         e = b - a
         side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: on the inner (left) side
+        if np.all(side >= 0.0):
+            continue
         nxt, side_next = np.roll(out, -1, axis=0), np.roll(side, -1)
-        kept: list[FloatArray] = []
-        for p, q, sp, sq in zip(out, nxt, side, side_next, strict=True):
-            if sp >= 0.0:
-                kept.append(p)
-            if sp * sq < 0.0:
-                kept.append(p + (sp / (sp - sq)) * (q - p))
-        out = np.array(kept).reshape(-1, 2)
+        crossing = side * side_next < 0.0
+        t = np.where(crossing, side / np.where(crossing, side - side_next, 1.0), 0.0)[:, None]
+        slots = np.stack([out, out + t * (nxt - out)], axis=1).reshape(-1, 2)  # p_i, then its edge's crossing
+        out = slots[np.stack([side >= 0.0, crossing], axis=1).reshape(-1)]
     return out
 
 
@@ -203,7 +202,15 @@ def hull(points: FloatArray) -> FloatArray:
 
 
 def _hull(points: FloatArray) -> np.ndarray:
-    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise (Andrew's monotone chain)."""
+    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise.
+
+    Qhull (joggled, so that collinear points give their ends) for more than a dozen points, Andrew's monotone
+    chain otherwise.
+    """
+    if len(points) > 12:
+        from scipy.spatial import ConvexHull  # imported with trimesh's closest points anyway
+
+        return np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
     order = np.lexsort((points[:, 1], points[:, 0]))
     if len(order) < 3:
         return order

@@ -2,13 +2,15 @@ r"""Preshapes prepared for one hand: start configuration, closing joints, moved 
 
 For each closing finger the plan holds, per collision geometry :math:`g` it moves and closing joint :math:`j`,
 the bound :math:`L_{gj}` [m/rad] on the speed of any point of :math:`g` per unit speed of :math:`j`, on which
-the conservative advancement of :mod:`egws.closing.simulation` rests.
+the conservative advancement of :mod:`egws.closing.simulation` rests; and the pairs :math:`(g, h)` of a moved
+geometry and another of the hand that may collide (:func:`hand_pairs`), whose distance changes at most at the
+speed :math:`L_{gj} + L_{hj}`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -17,7 +19,7 @@ from ..exceptions import InvalidInput, LinkNotFound
 from .collision import HandCollision
 from .preshapes import FingerClosing, Preshape
 
-__all__ = ["ClosingPlan", "FingerPlan", "prepare"]
+__all__ = ["ClosingPlan", "FingerPlan", "hand_pairs", "prepare"]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
@@ -34,6 +36,10 @@ class FingerPlan:
     geoms: np.ndarray  # (G,) geometry indices moved by at least one closing joint
     moves: np.ndarray  # (G, n) closing joint j moves geometry g
     lever: np.ndarray  # (G, n) bound on the speed [m/rad] of geometry g per unit speed of joint j
+    pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))  # (P, 2) hand geometry pairs
+    pair_moves: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (P, n) j moves pair p
+    pair_lever: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (P, n) speed bound [m/rad] of p
+    pair_start: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P,) distance [m] in the preshape
 
 
 @dataclass(frozen=True)
@@ -73,6 +79,7 @@ def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
                 f"fingers: {', '.join(fingers)}"
             )
         plans.append(_prepare_finger(collision, shape.name, closing, fingers[closing.finger].joint_names))
+    plans = [_with_pairs(collision, plan, q0) for plan in plans]
     closed = {c.finger for c in shape.closing}
     return ClosingPlan(
         preshape=shape,
@@ -139,3 +146,43 @@ def _lever(collision: HandCollision, k: int, joint: int) -> float:
             qi = int(model.idx_qs[i])
             arm += max(abs(float(model.lowerPositionLimit[qi])), abs(float(model.upperPositionLimit[qi])))
     return arm
+
+
+def hand_pairs(collision: HandCollision, geoms: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (P, 2) of a geometry in ``geoms`` and another geometry of the hand that may collide while it closes.
+
+    Left out: two geometries of one link, of adjacent links (one's parent joint is the other's, or its parent:
+    they touch by construction, at the joint) and pairs that intersect at the start configuration ``q0``. A pair
+    of two moved geometries is listed once. Returns the pairs and their distances [m] at ``q0``, shape (P,).
+    """
+    parents = collision.hand.model.parents
+    joint = collision.joint
+    moved = set(geoms.tolist())
+    pairs = []
+    for g in geoms.tolist():
+        for h in range(collision.count):
+            if h in moved and h <= g or collision.link[g] == collision.link[h]:
+                continue
+            a, b = int(joint[g]), int(joint[h])
+            if a == b or parents[a] == b or parents[b] == a:
+                continue
+            pairs.append((g, h))
+    out = np.array(pairs, dtype=int).reshape(-1, 2)
+    start = collision.pair_distances(out, q0)
+    return out[start > 0.0], start[start > 0.0]
+
+
+def _with_pairs(collision: HandCollision, plan: FingerPlan, q0: np.ndarray) -> FingerPlan:
+    r"""The finger's plan with its hand pairs, the joints moving each, their speed bounds :math:`L_{gj} + L_{hj}`."""
+    pairs, start = hand_pairs(collision, plan.geoms, q0)
+    row = {int(g): i for i, g in enumerate(plan.geoms)}
+    n = len(plan.q_index)
+    moves, lever = np.zeros((len(pairs), n), dtype=bool), np.zeros((len(pairs), n))
+    for p, (g, h) in enumerate(pairs.tolist()):
+        for k in (g, h):
+            if k in row:
+                moves[p] |= plan.moves[row[k]]
+                lever[p] += plan.lever[row[k]]
+    return replace(
+        plan, pairs=pairs, pair_moves=frozen(moves, dtype=bool), pair_lever=frozen(lever), pair_start=frozen(start)
+    )

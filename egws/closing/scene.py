@@ -54,8 +54,8 @@ class ClosingScene:
     paper's meshes), the object's :class:`~egws.closing.ObjectKey` and each prepared preshape are built once.
     The object frame is the world frame; for a palm pose :math:`T_{OP}` the hand's root frame is placed at
     :math:`T_{OB} = T_{OP} T_{BP}^{-1}`, with :math:`T_{BP}` the palm frame in the root frame at the start
-    configuration. Finger-finger and finger-palm collisions are not checked. Not thread-safe (it owns one
-    :class:`~egws.hand.HandState` and one coal request).
+    configuration. A closing finger also stops at the other fingers and the palm (:attr:`self_collision`). Not
+    thread-safe (it owns one :class:`~egws.hand.HandState` and one coal request).
 
     Parameters
     ----------
@@ -68,10 +68,16 @@ class ClosingScene:
         Evaluate only the distances that can change a closing decision (the default, about half the queries);
         ``False`` evaluates every moving geometry at every step, the reference (same grasps, bit for bit). An
         attribute, which can be changed between closings.
+    self_collision
+        Stop a closing finger when it comes within the tolerance of another finger or of the palm, as on the
+        object (the default); pairs of adjacent links, which touch at their joint by construction, and pairs that
+        intersect in the preshape are left out (:func:`~egws.closing.plan.hand_pairs`). ``False`` lets fingers
+        pass through each other, as in egws 0.1.0. An attribute, which can be changed between closings.
     """
 
-    def __init__(self, hand: Hand, obj: MeshLike, *, lazy_distances: bool = True) -> None:
+    def __init__(self, hand: Hand, obj: MeshLike, *, lazy_distances: bool = True, self_collision: bool = True) -> None:
         self.lazy_distances = bool(lazy_distances)
+        self.self_collision = bool(self_collision)
         self._hand = hand
         self._obj = load_object(obj)
         self._key = object_key(self._obj)
@@ -196,9 +202,10 @@ class ClosingScene:
     ) -> Grasp:
         r"""Close the hand from a preshape at a palm pose until its links touch the object.
 
-        Fingers close one after the other and independently (finger-finger collisions are ignored). For a
-        finger with closing joints :math:`j` (rates :math:`r_j`, free set :math:`F`), one step advances the motor
-        angle by :math:`\Delta t` and each free joint by :math:`r_j \Delta t`, with
+        Fingers close one after the other, each against the object and (with :attr:`self_collision`) the
+        rest of the hand as it stands: the fingers closed before it in their final configuration, the others in
+        the preshape. For a finger with closing joints :math:`j` (rates :math:`r_j`, free set :math:`F`), one step
+        advances the motor angle by :math:`\Delta t` and each free joint by :math:`r_j \Delta t`, with
 
         .. math::
 
@@ -214,9 +221,11 @@ class ClosingScene:
         accepted; one that brings a link to :math:`\le 0` is bisected until the closest link lies in
         :math:`(0, \tau]`. A touching link freezes every closing joint that moves it; the others carry on
         (Barrett: a blocked proximal link stops the proximal joint and the distal joint keeps closing alone,
-        the TorqueSwitch). A joint also stops at its limit; the finger stops when no joint is free. A geometry
-        whose lower bound :math:`d_g - \Delta t \sum_{j \in F} |r_j| L_{gj}` stays above :math:`\tau` is not
-        queried (:attr:`lazy_distances`), which decides every step as the full queries would.
+        the TorqueSwitch). A link coming within :math:`\tau` of another finger or of the palm freezes its joints
+        the same way (the pair's distance, stepped and bisected like the object's: stop ``"hand"``). A joint also
+        stops at its limit; the finger stops when no joint is free. A geometry whose lower bound
+        :math:`d_g - \Delta t \sum_{j \in F} |r_j| L_{gj}` stays above :math:`\tau` is not queried
+        (:attr:`lazy_distances`), which decides every step as the full queries would.
 
         Parameters
         ----------
@@ -252,7 +261,7 @@ class ClosingScene:
         steps = check_count(max_steps, "max_steps")
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
-        run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances)
+        run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision)
         dist = check_start(run, q)
         stops, evaluations = close_fingers(run, plan, q, dist)
         contacts, patches = find_contacts(self._collision, q, dist, run.place, T_OB, tol)

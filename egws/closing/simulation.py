@@ -9,7 +9,10 @@ One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) adva
     \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{d_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
 
 a conservative-advancement step that cannot reach the object far from it and the nominal step :math:`h`
-[rad] near it (see :meth:`egws.closing.ClosingScene.close`).
+[rad] near it (see :meth:`egws.closing.ClosingScene.close`). Each step is then swept for collisions with the rest
+of the hand (:class:`_HandPairs`): the step is cut where a link first comes within the tolerance of another
+finger or of the palm, and left as it is otherwise, so that a closing that meets no part of the hand is the same
+as without the sweep, bit for bit.
 """
 
 from __future__ import annotations
@@ -52,6 +55,9 @@ class ClosingRun:
     lazy
         Evaluate only the distances that can change a decision (:func:`_close_finger`); ``False`` evaluates every
         moving geometry at every step, the reference the lazy closing is tested against (same result).
+    self_collision
+        Also stop a finger at the other fingers and the palm (the pairs of :func:`~egws.closing.plan.hand_pairs`,
+        swept by :class:`_HandPairs` in both modes).
     """
 
     collision: HandCollision
@@ -61,6 +67,7 @@ class ClosingRun:
     tolerance: float
     max_steps: int
     lazy: bool = True
+    self_collision: bool = True
 
     @classmethod
     def at(
@@ -71,10 +78,11 @@ class ClosingRun:
         tolerance: float,
         max_steps: int,
         lazy: bool = True,
+        self_collision: bool = True,
     ) -> ClosingRun:
         """The run of a hand placed at ``T_OB`` (4, 4) in the object frame."""
         place = pin.SE3(np.asarray(T_OB, dtype=float)).inverse()
-        return cls(collision, T_OB, place, step, tolerance, max_steps, lazy)
+        return cls(collision, T_OB, place, step, tolerance, max_steps, lazy, self_collision)
 
     def distances(self, geoms: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] of geometries ``geoms`` (G,) to the object at ``q``, shape (G,)."""
@@ -108,13 +116,17 @@ def close_fingers(run: ClosingRun, plan: ClosingPlan, q: np.ndarray, dist: np.nd
     """Close every finger of the plan in turn, in place in ``q`` and ``dist``; why each stopped, evaluations used."""
     stops = dict.fromkeys(plan.idle, "idle")
     evaluations = 0
+    moved = np.zeros(run.collision.count, dtype=bool)  # geometries moved by the fingers closed so far
     for finger in plan.fingers:
-        stops[finger.name], used = _close_finger(run, finger, q, dist)
+        stops[finger.name], used = _close_finger(run, finger, q, dist, moved)
         evaluations += used
+        moved[finger.geoms] = True
     return {f.name: stops[f.name] for f in run.collision.hand.fingers if f.name in stops}, evaluations
 
 
-def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray) -> tuple[str, int]:
+def _close_finger(
+    run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray, moved: np.ndarray
+) -> tuple[str, int]:
     r"""Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used.
 
     Distances are evaluated lazily, with the same decisions as evaluating every moving geometry at every step.
@@ -122,16 +134,22 @@ def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarra
     :math:`v_g = \sum_{j \in F} |r_j| L_{gj}`, so :math:`\ell_g = d_g - \Delta t\, v_g` is a lower bound of its
     distance after the step (and at every state of the step); a geometry with :math:`\ell_g > \tau` can neither
     touch nor intersect there, and keeps the bound until the advancement step needs it (:func:`_advancement`).
-    ``dist`` holds exact distances for the geometries within the tolerance and lower bounds above it.
+    ``dist`` holds exact distances for the geometries within the tolerance and lower bounds above it; ``moved``
+    (K,) marks the geometries that fingers closed before moved. With
+    ``run.self_collision`` every step is swept against the rest of the hand (:class:`_HandPairs`): a link
+    coming within the tolerance of another finger or of the palm cuts the step there and freezes its joints
+    (stop ``"hand"``).
     """
     h, tol = run.step, run.tolerance
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
     exact = np.ones(len(d), dtype=bool)  # d[g] is the distance at theta, else a lower bound above tol
+    hand = _HandPairs(run, f, q, moved)
     evaluations = 0
-    free &= ~f.moves[d <= tol].any(axis=0)
-    cause = "joint limits"
+    touching_hand = hand.touching() & free
+    free &= ~f.moves[d <= tol].any(axis=0) & ~touching_hand
+    cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
     while free.any():
         if evaluations >= run.max_steps:
             cause = "max_steps"
@@ -157,21 +175,105 @@ def _close_finger(run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarra
             new, d_probe, used = _bisect(run, f, probe, theta, new, q)
             evaluations += used
             at_limit[:] = False
+        hit, used = hand.sweep(theta, new, speed * dt, q)
+        evaluations += used
+        if hit is not None:  # a link meets the hand first: the step ends there, distances exact at that state
+            new = theta + hit * (new - theta)
+            at_limit[:] = False
+            d_probe, probe = _finger_distances(run, f, moving, new, q), moving
         theta = new
         d[moving], exact[moving] = lower, False
         d[probe], exact[probe] = d_probe, True
         touching = f.moves[d <= tol].any(axis=0) & free
-        if bisected and not touching.any():  # the distance jumped over (0, tol]: stop at the last clear state
+        if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
             touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
-        free &= ~touching & ~at_limit
+        by_hand = hand.touching() & free & ~touching
+        free &= ~touching & ~by_hand & ~at_limit
         if touching.any():
             cause = "contact"
+        elif by_hand.any():
+            cause = "hand"
         elif at_limit.any():
             cause = "joint limits"
     q[f.q_index] = theta
     dist[f.geoms] = d
     return cause, evaluations
+
+
+class _HandPairs:
+    r"""The pairs of a closing finger's geometries with the rest of the hand, and their distances [m].
+
+    Each pair :math:`p = (g, h)` holds its distance :math:`d_p` at the finger's current state, exact or a lower
+    bound: at the start its distance in the preshape (:attr:`~egws.closing.plan.FingerPlan.pair_start`) unless a
+    finger closed before moved :math:`h` (then the bounding spheres' :math:`|c_g - c_h| - \rho_g - \rho_h`), then
+    the last exact value less the motion since, :math:`d_p - \Delta t\, v_p` with
+    :math:`v_p = \sum_{j \in F} |r_j| (L_{gj} + L_{hj})`; exact when within the tolerance. The same in the lazy and
+    the reference closing: pairs are always evaluated lazily.
+    """
+
+    def __init__(self, run: ClosingRun, f: FingerPlan, q: np.ndarray, moved: np.ndarray) -> None:
+        self.run, self.f = run, f
+        count = len(f.pairs) if run.self_collision else 0
+        self.pairs, self.moves, self.lever = f.pairs[:count], f.pair_moves[:count], f.pair_lever[:count]
+        self.d = np.array(f.pair_start[:count], dtype=float)
+        self.exact = ~moved[self.pairs[:, 1]]
+        stale = np.flatnonzero(~self.exact)
+        self.d[stale] = run.collision.pair_bounds(self.pairs[stale], q)
+        near = stale[self.d[stale] <= run.tolerance]
+        self.d[near], self.exact[near] = run.collision.pair_distances(self.pairs[near], q), True
+
+    def touching(self) -> np.ndarray:
+        """Closing joints (n,) that move a pair known to lie within the tolerance."""
+        return np.asarray(self.moves[self.exact & (self.d <= self.run.tolerance)].any(axis=0), dtype=bool)
+
+    def sweep(self, theta: np.ndarray, new: np.ndarray, travel: np.ndarray, q: np.ndarray) -> tuple[float | None, int]:
+        r"""Sweep the step ``theta -> new`` for the first state where a pair comes within the tolerance.
+
+        ``travel`` (n,) bounds each closing joint's motion over the step, :math:`\Delta t |r_j|` [rad] (zero for
+        a frozen joint). Along the step :math:`\theta + s (\theta' - \theta)`, :math:`s \in [0, 1]`, a pair's
+        distance changes by at most :math:`r_p = \sum_j \Delta t |r_j| (L_{gj} + L_{hj})` per unit :math:`s`. A
+        pair known at :math:`s` to be :math:`d_p(s)` away cannot come within :math:`\tau / 2` before
+        :math:`s_p = s + (d_p(s) - \tau / 2) / r_p`: it is done once :math:`s_p \ge 1`; the others are all
+        evaluated at the smallest :math:`s_p` (conservative advancement), until one lies within :math:`\tau`.
+        Returns the :math:`s` where the step is cut (``None`` if no pair comes within :math:`\tau`) and the
+        evaluations used; the closing joints in ``q`` are left at the last state evaluated.
+        """
+        if len(self.pairs) == 0:
+            return None, 0
+        f, tol = self.f, self.run.tolerance
+        rate = self.lever @ travel  # bound on the change of each pair's distance per unit s [m]
+        start = self.d
+        self.d = start - rate  # bounds at the end of the step
+        still = rate == 0.0
+        if np.all((self.d > tol) | still):
+            self.exact &= still
+            return None, 0
+        known = self.exact & ~still
+        self.exact &= still
+        open_ = np.flatnonzero((self.d <= tol) & ~still)  # pairs that may come within tol
+        s, used, d = 0.0, 0, start[open_]
+        unknown = open_[~known[open_]]
+        if len(unknown):
+            q[f.q_index] = theta
+            d[~known[open_]] = self.run.collision.pair_distances(self.pairs[unknown], q)
+            used += 1
+        while len(open_):
+            if np.any(d <= tol):
+                self.d = start - s * rate
+                self.d[open_], self.exact[open_] = d, True
+                return s, used
+            reach = s + (d - 0.5 * tol) / rate[open_]
+            self.d[open_] = d - (1.0 - s) * rate[open_]
+            keep = reach < 1.0
+            open_, d, reach = open_[keep], d[keep], reach[keep]
+            if not len(open_) or used >= self.run.max_steps:
+                break
+            s = float(np.min(reach))
+            q[f.q_index] = theta + s * (new - theta)
+            d = self.run.collision.pair_distances(self.pairs[open_], q)
+            used += 1
+        return None, used
 
 
 def _advancement(
