@@ -167,3 +167,25 @@ def test_box_pinch_sweep_is_continuous(hand: Hand, box: GraspAnalyzer) -> None:
         assert min(q) > 0.0 and float(np.max(steps)) <= 0.05, (axis, np.round(q, 4))
         if axis == 0:
             assert float(np.max(np.abs(np.diff(q_points)) / np.minimum(q_points[:-1], q_points[1:]))) > 0.5
+
+
+def test_links_near_the_object_are_kept_clear_and_listed(box: GraspAnalyzer, pinch: Grasp) -> None:
+    """After approach_pose the Barrett knuckles sit at its 1 mm clearance above the box top, ten contact
+    tolerances away: not contacts (no load in Q), listed in near_links with their gap; egws simulate reports the
+    same links as touching or within its break distance (2 mm = DEFAULT_NEAR) that egws did not count."""
+    from egws.closing import DEFAULT_CLEARANCE, DEFAULT_NEAR, DEFAULT_TOLERANCE
+
+    knuckles = {f"f{k}_knuckle" for k in (1, 2, 3)}
+    assert set(pinch.near_links) == knuckles and not knuckles & set(pinch.links)
+    for gap in pinch.near_links.values():
+        assert gap == pytest.approx(DEFAULT_CLEARANCE, abs=1e-9) and gap > 10 * DEFAULT_TOLERANCE - 1e-12
+    gaps = box.scene.link_distances(pinch.q, pinch.pose)
+    expected = {link for link, d in gaps.items() if DEFAULT_TOLERANCE < d <= DEFAULT_NEAR} - set(pinch.links)
+    assert set(pinch.near_links) == expected
+    pytest.importorskip("mujoco")
+    from egws.simulate import simulate
+    from egws.simulate.settings import SimSettings
+
+    assert SimSettings().break_distance == DEFAULT_NEAR
+    report = simulate(box, pinch, loads="none")
+    assert {link for link, _ in report.unexpected} == set(pinch.near_links)

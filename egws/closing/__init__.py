@@ -23,6 +23,7 @@ from .preshapes import (
 from .scene import (
     DEFAULT_CLEARANCE,
     DEFAULT_MAX_STEPS,
+    DEFAULT_NEAR,
     DEFAULT_STEP,
     DEFAULT_TOLERANCE,
     ClosingScene,
@@ -33,6 +34,7 @@ __all__ = [
     "BARRETT_GRASP_PRESHAPES",
     "DEFAULT_CLEARANCE",
     "DEFAULT_MAX_STEPS",
+    "DEFAULT_NEAR",
     "DEFAULT_STANDOFF",
     "DEFAULT_STEP",
     "DEFAULT_TOLERANCE",

@@ -181,9 +181,15 @@ class Grasp(ValueResult):
         where it touches (:mod:`egws.closing.patches`: a segment's two ends, a face's corners, at most four), or
         its closest point alone when it touches at a point. They share the link's finger, and so its joint
         torques under the coupled force model. Empty for a grasp built without them (then :attr:`contacts`).
+    near_links
+        ``{link: gap [m]}`` of the links that are not contacts (farther than the tolerance) but within
+        :data:`~egws.closing.DEFAULT_NEAR` (2 mm) of the object: kept clear, they take no load in Q, while a
+        physics engine lets them take some once the object moves by that much (``egws simulate`` reports the same
+        links, "within the break distance"). The Barrett knuckles sit at the 1 mm clearance after
+        :meth:`~egws.closing.ClosingScene.approach_pose`.
     """
 
-    _proxies = ("joint_positions", "finger_stops")
+    _proxies = ("joint_positions", "finger_stops", "near_links")
 
     preshape: str
     pose: FloatArray
@@ -196,6 +202,7 @@ class Grasp(ValueResult):
     evaluations: int = 0
     object_key: ObjectKey | None = None
     patches: tuple[GraspContact, ...] = ()
+    near_links: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def links(self) -> tuple[str, ...]:

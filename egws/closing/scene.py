@@ -20,11 +20,12 @@ from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
 from .simulation import ClosingRun, check_start, close_fingers, slide_to_clearance
-from .touch import find_contacts
+from .touch import find_contacts, near_links
 
 __all__ = [
     "DEFAULT_CLEARANCE",
     "DEFAULT_MAX_STEPS",
+    "DEFAULT_NEAR",
     "DEFAULT_STEP",
     "DEFAULT_TOLERANCE",
     "ClosingScene",
@@ -43,6 +44,11 @@ DEFAULT_MAX_STEPS = 2000
 
 #: Default gap [m] between the nearest hand geometry and the object in :meth:`ClosingScene.approach_pose`.
 DEFAULT_CLEARANCE = 1e-3
+
+#: Links within this gap [m] of the object that are not contacts are listed in :attr:`Grasp.near_links`: the
+#: distance the object may move in ``egws simulate`` before the grasp counts as broken (its default
+#: ``break_distance``), within which such a link can take load in the simulation.
+DEFAULT_NEAR = 2e-3
 
 Pose = FloatArray | Sequence[Sequence[float]]
 
@@ -265,6 +271,7 @@ class ClosingScene:
         dist = check_start(run, q)
         stops, evaluations = close_fingers(run, plan, q, dist)
         contacts, patches = find_contacts(self._collision, q, dist, run.place, T_OB, tol)
+        near = near_links(self._collision, q, dist, run.place, tol, max(DEFAULT_NEAR, tol))
         return Grasp(
             preshape=plan.preshape.name,
             pose=T_OP,
@@ -277,6 +284,7 @@ class ClosingScene:
             evaluations=evaluations,
             object_key=self._key,
             patches=patches,
+            near_links=MappingProxyType(near),
         )
 
     def _plan(self, preshape: str | Preshape) -> ClosingPlan:

@@ -17,7 +17,7 @@ from .collision import HandCollision
 from .grasp import GraspContact
 from .patches import convex_intersection, extreme_points, hull, slab_region
 
-__all__ = ["find_contacts"]
+__all__ = ["find_contacts", "near_links"]
 
 #: coal's separation of one geometry: triangle (input facet), nearest point [m], normal toward the link, distance.
 Separation = tuple[int, FloatArray, FloatArray, float]
@@ -115,3 +115,22 @@ def _link_patch(
     if len(on_surface) < 2:
         return None
     return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
+
+
+def near_links(
+    collision: HandCollision, q: np.ndarray, d: np.ndarray, place: pin.SE3, tolerance: float, near: float
+) -> dict[str, float]:
+    """Links not within ``tolerance`` of the object but within ``near`` [m]: ``{link: gap [m]}``, geometry order.
+
+    ``d`` (K,) holds the distances of every geometry at ``q``, exact up to ``tolerance`` and lower bounds above;
+    the geometries whose bound is within ``near`` are evaluated.
+    """
+    touching = {collision.link[int(k)] for k in collision.every[d <= tolerance]}
+    candidates = np.array([k for k in collision.every[d <= near] if collision.link[int(k)] not in touching], dtype=int)
+    gaps = collision.distances(candidates, q, place) if len(candidates) else np.zeros(0)
+    out: dict[str, float] = {}
+    for k, gap in zip(candidates.tolist(), gaps.tolist(), strict=True):
+        if gap <= near:
+            link = collision.link[k]
+            out[link] = min(gap, out.get(link, np.inf))
+    return out
