@@ -2,8 +2,10 @@
 
 Modules: :mod:`~egws.closing.poses` (palm poses), :mod:`~egws.closing.preshapes` (preshape names),
 :mod:`~egws.closing.collision` (coal BVH and distance queries), :mod:`~egws.closing.plan` (preshapes prepared for
-a hand), :mod:`~egws.closing.simulation` (the stepping and bisection of the fingers), :mod:`~egws.closing.grasp`
-(the results) and :mod:`~egws.closing.scene` (:class:`ClosingScene`, the facade).
+a hand, with the pairs of the hand that may collide), :mod:`~egws.closing.simulation` (the stepping and bisection
+of the fingers, swept against the rest of the hand), :mod:`~egws.closing.touch` (the contacts found) and
+:mod:`~egws.closing.patches` (the corners of a touching region), :mod:`~egws.closing.grasp` (the results) and
+:mod:`~egws.closing.scene` (:class:`ClosingScene`, the facade).
 """
 
 from __future__ import annotations

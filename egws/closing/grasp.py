@@ -172,7 +172,7 @@ class Grasp(ValueResult):
         ``"hand"`` (by a link touching another finger or the palm), ``"joint limits"`` (its last free joint
         reached its limit), ``"idle"`` (it does not close in this preshape) or ``"max_steps"``.
     evaluations
-        Distance evaluations used (steps and bisection halvings, all fingers).
+        Distance evaluations used (steps, bisection halvings and the hand sweep's advancements, all fingers).
     object_key
         The object the grasp was closed on (:class:`ObjectKey`), or None when unknown; an analyzer refuses to
         evaluate a grasp closed on another object.
