@@ -539,6 +539,12 @@ def test_lazy_distances_close_exactly_like_the_reference(barrett: Hand, allegro:
             assert once == reference.close(shape, pose, tolerance=tolerance, step=step)
     pose = lazy.approach_pose("power", (0.0, 0.0, 1.0))
     assert _queries(lazy, "power", pose) < _queries(reference, "power", pose)
+    box = ClosingScene(barrett, object_path("box"))
+    nothing = hand_pose((0.0, 0.0, 1.0), DOWN)  # the fingers meet each other: the hand sweep decides the stops
+    for shape in ("spherical", "pinch"):
+        once = box.close(shape, nothing)
+        assert set(once.finger_stops.values()) == {"hand"}
+        assert once == ClosingScene(barrett, box.obj, lazy_distances=False).close(shape, nothing)
 
 
 def _queries(scene: ClosingScene, preshape: str, pose: np.ndarray) -> int:
