@@ -63,7 +63,8 @@ def same_value(a: Any, b: Any) -> bool:
 class ValueResult:
     """Mixin of the frozen results: equality by :func:`same_value`; pickling that keeps arrays read-only.
 
-    Mapping proxies (which do not pickle) are stored as dicts and wrapped again on loading.
+    Mapping proxies (which do not pickle) are stored as dicts and wrapped again on loading; a field added since
+    a value was pickled takes its default.
     """
 
     __hash__ = None  # type: ignore[assignment]  # arrays are not hashable
@@ -78,6 +79,9 @@ class ValueResult:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         proxies = getattr(type(self), "_proxies", ())
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]  # a field added since the value was pickled
+            if f.name not in state and f.default_factory is not dataclasses.MISSING:
+                state = {**state, f.name: f.default_factory()}
         for key, value in state.items():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
