@@ -19,7 +19,8 @@ def hand():
 
 @pytest.fixture(scope="module")
 def cup(hand):
-    return GraspAnalyzer(hand, object_path("cup"), friction=0.5)
+    """The paper's force model (eq. 4 per contact, l1 hull), named: the tests below are of its bounds."""
+    return GraspAnalyzer(hand, object_path("cup"), friction=0.5, force_model="paper")
 
 
 @pytest.fixture(scope="module")
@@ -312,7 +313,7 @@ def test_results_pickle_and_compare_by_value(cup, cup_grasp):
 
 def test_lp_bounds_agree_with_the_closed_form(hand, cup, cup_grasp):
     """bounds='lp' (the cvxpy reference of eq. 4) and the closed form give the same f_c,max and Q."""
-    lp = GraspAnalyzer(hand, cup.object, friction=0.5, bounds="lp").evaluate(cup_grasp)
+    lp = GraspAnalyzer(hand, cup.object, friction=0.5, bounds="lp", force_model="paper").evaluate(cup_grasp)
     fast = cup.evaluate(cup_grasp)
     assert cup.bounds == "closed_form" and len(lp.contacts) == len(fast.contacts) == 3
     for a, b in zip(lp.contacts, fast.contacts, strict=True):
