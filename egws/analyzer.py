@@ -107,7 +107,7 @@ class GraspAnalyzer:
         gws: str = "l1",
         cone_edges: int = 8,
         method: str | None = None,
-        force_model: str = "paper",
+        force_model: str = "coupled",
         palm_max_force: float = PALM_MAX_FORCE,
         bounds: str = "closed_form",
         patches: bool | None = None,

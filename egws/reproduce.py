@@ -170,12 +170,16 @@ CASES: tuple[Case, ...] = (
 
 @dataclass(frozen=True)
 class CaseResult:
-    """A reproduced case: the grasp, its quality and the time of each stage."""
+    """A reproduced case: the grasp, its quality under the paper's model, the time of each stage.
+
+    ``coupled`` is the same grasp under the coupled (physical, default) model, shown beside the paper's.
+    """
 
     case: Case
     grasp: Grasp
     evaluation: GraspQuality
     closing_time: float
+    coupled: GraspQuality | None = None
 
     @property
     def time_s(self) -> float:
@@ -199,6 +203,7 @@ class CaseResult:
             "timings": {"closing": self.closing_time, **self.evaluation.timings},
             "direction": None if quality.direction is None else quality.direction.tolist(),
             "n_contacts": len(self.evaluation.contacts),
+            "coupled_q": None if self.coupled is None else self.coupled.q,
             "paper": self.case.paper.to_dict(),
         }
 
@@ -223,23 +228,28 @@ def run_cases(
         Called with each case before it runs.
     """
     hand = barrett_hand(torque_limits=TORQUE_LIMIT) if hand is None else hand
-    analyzers: dict[str, GraspAnalyzer] = {}
+    analyzers: dict[str, tuple[GraspAnalyzer, GraspAnalyzer]] = {}
     for case in cases:
         if progress is not None:
             progress(case)
         if case.object not in analyzers:
-            analyzers[case.object] = GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
-        evaluation = analyzers[case.object].grasp(
-            case.grasp, approach=case.approach, roll=case.roll, offset=case.offset
-        )
-        yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"])
+            paper = GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, force_model="paper")
+            analyzers[case.object] = (paper, GraspAnalyzer(hand, paper.object, friction=FRICTION))
+        paper, coupled = analyzers[case.object]
+        evaluation = paper.grasp(case.grasp, approach=case.approach, roll=case.roll, offset=case.offset)
+        coupled_evaluation = coupled.evaluate(evaluation.grasp)
+        yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"], coupled_evaluation)
 
 
 def reproduce_table(results: Sequence[CaseResult]) -> str:
-    """The paper's Tables 1 and 2 with our values (first line of a row) and the paper's (second line)."""
+    """The paper's Tables 1 and 2 with our values (first line of a row) and the paper's (second line).
+
+    Q, the direction and the time are the paper's model; the last column is the same grasp's Q under the coupled
+    model (egws's default: the contacts of a finger share its joint torques, exact cones).
+    """
     header = (
         f"{'table':5s} {'object':9s} {'grasp':9s} {'contacts':8s} {'':5s} {'Q [N]':>10s} {'meshes':>6s} "
-        f"{'time [s]':>9s}   {'X':>7s} {'Y':>7s} {'Z':>7s} {'Rx':>7s} {'Ry':>7s} {'Rz':>7s}"
+        f"{'time [s]':>9s}   {'X':>7s} {'Y':>7s} {'Z':>7s} {'Rx':>7s} {'Ry':>7s} {'Rz':>7s}  {'coupled Q':>9s}"
     )
     lines = [header, "-" * len(header)]
     for r in results:
@@ -249,6 +259,7 @@ def reproduce_table(results: Sequence[CaseResult]) -> str:
         lines.append(
             f"{head} {'ours':5s} {row['q']:10.4g} {row['facet_count']:6d} {row['time_s']:9.4f}   "
             + " ".join(f"{v:7.3f}" for v in direction)
+            + ("" if row["coupled_q"] is None else f"  {row['coupled_q']:9.4g}")
         )
         paper = row["paper"]
         lines.append(

@@ -463,3 +463,13 @@ def test_coupled_force_model_needs_no_method(capsys) -> None:
         run(["evaluate", "--object", "box", "--grasp", "pinch", "--force-model", "coupled", "--method", "hull"])[0] == 2
     )
     assert "needs method='conic'" in one_error_line(capsys)
+
+
+def test_model_choices_of_the_command_line_are_the_registries() -> None:
+    """The parser writes the choices out (no robot import to build it); they must stay the registries' keys."""
+    from egws.analyzer import FORCE_MODELS
+    from egws.cli.common import FORCE_MODEL_CHOICES, TORQUE_MODEL_CHOICES
+    from egws.hand.transmission import TORQUE_MODELS
+
+    assert set(FORCE_MODEL_CHOICES) == set(FORCE_MODELS)
+    assert set(TORQUE_MODEL_CHOICES) == set(TORQUE_MODELS)

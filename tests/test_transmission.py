@@ -86,7 +86,9 @@ def box_pinch(barrett: Hand) -> tuple[egws.GraspAnalyzer, egws.Grasp]:
 
 
 def _motor_q(analyzer: egws.GraspAnalyzer, grasp: egws.Grasp, transmission: Transmission) -> float:
-    bounded = bound_contacts(analyzer.hand.state(), grasp, analyzer.friction, PALM_MAX_FORCE, closed_form_bounds)
+    bounded = bound_contacts(
+        analyzer.hand.state(), grasp.with_patch_contacts(), analyzer.friction, PALM_MAX_FORCE, closed_form_bounds
+    )
     limits = motor_limits(bounded.kinematics, transmission, PALM_MAX_FORCE)
     contacts = [c.to_contact() for c in bounded.contacts]
     return grasp_quality(analyzer.object, contacts, method="conic", limits=limits).q
@@ -103,7 +105,9 @@ def test_one_motor_per_joint_is_the_joint_model(box_pinch: tuple[egws.GraspAnaly
 def test_torque_models_registry(box_pinch: tuple[egws.GraspAnalyzer, egws.Grasp]) -> None:
     """TORQUE_MODELS["joints"] is the coupled joint model; ["motors"] the BH8's four motor rows (all loaded)."""
     analyzer, grasp = box_pinch
-    bounded = bound_contacts(analyzer.hand.state(), grasp, analyzer.friction, PALM_MAX_FORCE, closed_form_bounds)
+    bounded = bound_contacts(
+        analyzer.hand.state(), grasp.with_patch_contacts(), analyzer.friction, PALM_MAX_FORCE, closed_form_bounds
+    )
     joints = TORQUE_MODELS["joints"](analyzer.hand, bounded.kinematics, PALM_MAX_FORCE)
     np.testing.assert_array_equal(joints.normal, analyzer.evaluate(grasp).limits.normal)  # type: ignore[union-attr]
     motors = TORQUE_MODELS["motors"](analyzer.hand, bounded.kinematics, PALM_MAX_FORCE)

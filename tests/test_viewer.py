@@ -24,11 +24,11 @@ from egws.viewer.scene import NAN_RGB, WEAK_RGB, ColorScale, build_view, facet_c
 
 @pytest.fixture(scope="module")
 def pinch(barrett: Hand) -> tuple[GraspAnalyzer, GraspQuality]:
-    """The Barrett pinch of the box from above (force closure, 3 contacts)."""
+    """The Barrett pinch of the box from above (force closure; each fingertip touches along a line: 6 contacts)."""
     analyzer = GraspAnalyzer(barrett.with_torque_limits(1.0), object_path("box"), friction=0.5)
     pose = analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), np.pi / 2)
-    evaluation = analyzer.evaluate(analyzer.close("pinch", pose))
-    assert evaluation.force_closure and len(evaluation.contacts) == 3
+    evaluation = analyzer.evaluate(analyzer.close("pinch", pose), all_facets=True)  # the heat map: every facet
+    assert evaluation.force_closure and len(evaluation.contacts) == 6
     return analyzer, evaluation
 
 
@@ -111,7 +111,7 @@ def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) 
     np.testing.assert_allclose(view.weakest.tip, point)
     push = view.weakest.tip - view.weakest.tail
     np.testing.assert_allclose(push / np.linalg.norm(push), direction[:3] / np.linalg.norm(direction[:3]), atol=1e-12)
-    assert len(view.cones) == 3 and all(c.faces.shape == (24, 3) for c in view.cones)
+    assert len(view.cones) == 6 and all(c.faces.shape == (24, 3) for c in view.cones)  # one cone per contact
     for cone, contact in zip(view.cones, evaluation.contacts, strict=True):
         np.testing.assert_allclose(cone.vertices[0], contact.position)  # apex on the contact
         assert np.all((cone.vertices[1:] - contact.position) @ contact.normal < 0.0)  # opening outward
@@ -119,7 +119,7 @@ def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) 
     numbers = dict(view.numbers)
     assert numbers["Q"] == f"{evaluation.q:.4g} N"
     assert numbers["allowable mass"].endswith("kg (gravity -z)")
-    assert numbers["force model"].startswith("paper")
+    assert numbers["force model"].startswith("coupled")  # the default model
 
 
 def test_view_without_force_closure_has_no_weakest_push(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:

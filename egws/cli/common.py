@@ -325,15 +325,34 @@ def add_grasp_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+#: ``--force-model`` choices: :data:`egws.analyzer.FORCE_MODELS`.
+FORCE_MODEL_CHOICES: tuple[str, ...] = ("paper", "coupled")
+
+#: ``--torque-model`` choices: the keys of :data:`egws.hand.transmission.TORQUE_MODELS`.
+TORQUE_MODEL_CHOICES: tuple[str, ...] = ("joints", "motors")
+
+
 def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
-    """``--friction`` and ``--force-model``: the contacts a closed hand makes."""
+    """``--friction``, ``--force-model`` and ``--torque-model``: the contacts a closed hand makes.
+
+    The choices are :data:`FORCE_MODEL_CHOICES` and :data:`TORQUE_MODEL_CHOICES`, the keys of the analyzer's
+    registries (a test keeps them equal) written out so that building the parser imports no robot library.
+    """
     group = parser.add_argument_group("contact options")
     group.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
     group.add_argument(
         "--force-model",
-        choices=("paper", "coupled"),
-        default="paper",
-        help="per-contact bounds (paper, default) or shared finger torques (coupled, solved with --method conic)",
+        choices=FORCE_MODEL_CHOICES,
+        default="coupled",
+        help="coupled (default: the contacts of a finger share its joint torques, exact cones; the force a real "
+        "hand resists) or paper (the paper's per-contact bounds of eq. (4), l1 hull)",
+    )
+    group.add_argument(
+        "--torque-model",
+        choices=TORQUE_MODEL_CHOICES,
+        default="joints",
+        help="where the coupled model's torque limits sit: joints (default, each joint its own) or motors (the "
+        "hand's motors through its transmission: the BH8's four)",
     )
 
 

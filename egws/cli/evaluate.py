@@ -77,6 +77,7 @@ def run_grasp(args: argparse.Namespace, *, picture: bool = False) -> GraspRun:
         cone_edges=args.cone_edges,
         method=args.method,
         force_model=args.force_model,
+        torque_model=args.torque_model,
     )
     evaluation = analyzer.grasp(args.grasp, **palm_placement(args), all_facets=picture)
     gravity = None
