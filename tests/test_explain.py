@@ -436,3 +436,15 @@ def test_cli_refine_and_robust_json() -> None:
     )
     assert robust["samples"] == 3 and len(robust["sample_q"]) == 3
     assert robust["nominal_q"] == pytest.approx(refined["start_q"])
+
+
+def test_motor_rows_are_refused_not_misnamed() -> None:
+    """Under torque_model='motors' the limit rows are motors: explain says so instead of naming them as joints."""
+    from egws.exceptions import InvalidInput
+    from egws.explain.binding import weakest_binding
+
+    analyzer = egws.GraspAnalyzer(egws.barrett_hand(), object_path("box"), force_model="coupled", torque_model="motors")
+    evaluation = analyzer.evaluate(case("box pinch", "coupled")[1].grasp)
+    with pytest.raises(InvalidInput, match="motor"):
+        explain(analyzer, evaluation)
+    assert weakest_binding(analyzer, evaluation) is None

@@ -68,6 +68,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         cone_edges=args.cone_edges,
         method=args.method,
         force_model=args.force_model,
+        torque_model=args.torque_model,
     )
     pose = start_pose(analyzer, args)
 

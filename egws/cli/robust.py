@@ -33,6 +33,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     tips = None if args.tip_frames is None else tuple(t.strip() for t in args.tip_frames.split(",") if t.strip())
     noise = numbers(args.pose_noise, 2, "--pose-noise")
     span = None if args.friction_range is None else numbers(args.friction_range, 2, "--friction-range")
+    if args.torque_model != "joints":
+        raise CliError(f"egws robust evaluates the joint-torque model only, got --torque-model {args.torque_model}")
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
     method = args.method or ("conic" if args.force_model == "coupled" else "hull")
