@@ -36,7 +36,7 @@ from ..bounds import normal_force_gain
 from ..exceptions import InvalidInput
 from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
 
-__all__ = ["Binding", "explain", "hold_torques", "weakest_binding"]
+__all__ = ["EVALUATE_KEYS", "Binding", "evaluate_entries", "explain", "hold_torques", "weakest_binding"]
 
 #: Relative slack under which a torque limit or a friction cone counts as reached.
 ACTIVE = 1e-4
@@ -250,6 +250,16 @@ def weakest_binding(analyzer: Any, evaluation: Any) -> Binding | None:
     if evaluation.limits is not None and getattr(analyzer, "torque_model", "joints") != "joints":
         return None
     return explain(analyzer, evaluation)
+
+
+#: The entries ``egws evaluate --json`` takes from :meth:`Binding.to_dict` (the weakest facet's).
+EVALUATE_KEYS = ("contact_forces", "joint_torques", "binding", "sensitivities")
+
+
+def evaluate_entries(binding: Binding | None) -> dict[str, Any]:
+    """The weakest facet's :data:`EVALUATE_KEYS` for ``egws evaluate --json``; ``null`` each when nothing binds."""
+    data = {} if binding is None else binding.to_dict()
+    return {key: data.get(key) for key in EVALUATE_KEYS}
 
 
 def _touches(evaluation: Any, finger: str) -> bool:
