@@ -141,7 +141,7 @@ class GraspAnalyzer:
 
     def close(self, preshape: str | Preshape, pose: FloatArray) -> Grasp:
         """Close the hand from ``preshape`` at ``pose``, the palm frame's (4, 4) pose in the object frame."""
-        return self._scene.close(preshape, pose)
+        return self._scene.close(preshape, pose, patches=self.patches)
 
     def grasp(
         self,
@@ -198,7 +198,7 @@ class GraspAnalyzer:
             raise InvalidInput(f"roll applies to an approach direction, not to a given pose (got roll={roll!r})")
         else:
             palm = shifted(check_pose(pose), offset)
-        grasp = self._scene.close(preshape, palm)
+        grasp = self._scene.close(preshape, palm, patches=self.patches)
         closing = time.perf_counter() - start
         result = self.evaluate(grasp, all_facets=all_facets)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}
@@ -242,6 +242,11 @@ class GraspAnalyzer:
         """
         start = time.perf_counter()
         self._check_object(grasp)
+        if self.patches and grasp.contacts and not grasp.patches:
+            raise InvalidInput(
+                "the grasp was closed without patch contacts (ClosingScene.close(patches=False), or a paper-model "
+                "analyzer); close it with this analyzer, or evaluate it with GraspAnalyzer(patches=False)"
+            )
         evaluated = grasp.with_patch_contacts() if self.patches else grasp
         bounded = bound_contacts(self._state, evaluated, self.friction, self.palm_max_force, self._bound)
         tick = time.perf_counter()

@@ -9,6 +9,7 @@ grasp is weaker, and that a pinch on marginal contact points has a Q orders of m
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -236,8 +237,11 @@ def run_cases(
             paper = GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, force_model="paper")
             analyzers[case.object] = (paper, GraspAnalyzer(hand, paper.object, friction=FRICTION))
         paper, coupled = analyzers[case.object]
-        evaluation = paper.grasp(case.grasp, approach=case.approach, roll=case.roll, offset=case.offset)
-        coupled_evaluation = coupled.evaluate(evaluation.grasp)
+        coupled_evaluation = coupled.grasp(case.grasp, approach=case.approach, roll=case.roll, offset=case.offset)
+        grasp, closing = coupled_evaluation.grasp, coupled_evaluation.timings["closing"]
+        evaluation = paper.evaluate(grasp)  # one closing (with its patches), both models
+        total = closing + evaluation.timings["total"]
+        evaluation = dataclasses.replace(evaluation, timings={"closing": closing, **evaluation.timings, "total": total})
         yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"], coupled_evaluation)
 
 

@@ -25,7 +25,8 @@ def cup(hand):
 
 @pytest.fixture(scope="module")
 def cup_grasp(cup):
-    return cup.close("spherical", cup.scene.approach_pose("spherical", [0, 0, -1]))
+    """The cup from above, closed by the scene (with its patch contacts, so that either force model evaluates it)."""
+    return cup.scene.close("spherical", cup.scene.approach_pose("spherical", [0, 0, -1]))
 
 
 def test_evaluate_bounds_every_contact_by_its_finger_torques(cup, cup_grasp, hand):
@@ -49,8 +50,8 @@ def test_evaluate_bounds_every_contact_by_its_finger_torques(cup, cup_grasp, han
 
 def test_q_scales_linearly_with_the_torque_limits(hand, cup_grasp):
     """f_c,max is linear in the torque box, and Q in the force bounds: doubling every limit doubles Q."""
-    one = GraspAnalyzer(hand, object_path("cup"), torque_limits=1.0).evaluate(cup_grasp)
-    two = GraspAnalyzer(hand, object_path("cup"), torque_limits=2.0).evaluate(cup_grasp)
+    one = GraspAnalyzer(hand, object_path("cup"), torque_limits=1.0, force_model="paper").evaluate(cup_grasp)
+    two = GraspAnalyzer(hand, object_path("cup"), torque_limits=2.0, force_model="paper").evaluate(cup_grasp)
     assert two.q == pytest.approx(2.0 * one.q, rel=1e-6)
 
 
@@ -250,16 +251,17 @@ def test_a_contact_on_a_link_of_no_finger_is_an_error(cup_grasp):
 # ------------------------------------------------------------------------------------------ the whole-evaluation call
 
 
-def test_grasp_equals_close_then_evaluate(cup, cup_grasp):
+def test_grasp_equals_close_then_evaluate(cup):
     """grasp(approach=...) is approach_pose + close + evaluate; grasp(pose) is close + evaluate; both timed."""
     down = [0.0, 0.0, -1.0]
     once = cup.grasp("spherical", approach=down)
-    assert once == cup.evaluate(cup_grasp)
-    assert once.grasp == cup_grasp and once.q > 0
+    closed = cup.close("spherical", cup.scene.approach_pose("spherical", down))  # the analyzer's closing (no patches)
+    assert once == cup.evaluate(closed)
+    assert once.grasp == closed and once.q > 0
     assert set(once.timings) == {"closing", "jacobians", "bounds", "quality", "total"}
     assert all(t >= 0.0 for t in once.timings.values())
     assert once.timings["total"] >= once.timings["closing"] + once.timings["quality"]
-    again = cup.grasp("spherical", cup_grasp.pose)
+    again = cup.grasp("spherical", closed.pose)
     assert again == once
     assert cup.grasp("pinch", approach=down) != once  # equality compares values: another grasp differs
 
@@ -372,3 +374,12 @@ def test_motor_torque_model_through_the_analyzer(hand, cup_grasp):
         GraspAnalyzer(hand, object_path("cup"), force_model="paper", torque_model="motors")
     with pytest.raises(egws.InvalidInput, match="torque_model must be one of"):
         GraspAnalyzer(hand, object_path("cup"), force_model="coupled", torque_model="magic")
+
+
+def test_a_grasp_without_patches_is_refused_by_a_patch_model(hand, cup):
+    """A paper analyzer closes without patch contacts; the coupled one says so instead of scoring closest points."""
+    bare = cup.close("spherical", cup.scene.approach_pose("spherical", [0, 0, -1]))
+    assert bare.contacts and not bare.patches
+    with pytest.raises(egws.InvalidInput, match="closed without patch contacts"):
+        GraspAnalyzer(hand, cup.object, force_model="coupled").evaluate(bare)
+    assert GraspAnalyzer(hand, cup.object, force_model="coupled", patches=False).evaluate(bare).force_closure

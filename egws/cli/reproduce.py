@@ -35,7 +35,10 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         json.dump({"rows": [r.to_dict() for r in results], "note": UNPUBLISHED}, out)
         out.write("\n")
         return 0
-    out.write("Barrett BH8, +-1 N*m on every joint, friction 0.5; Q by ray shooting (hull, l1, 8 cone edges)\n")
+    out.write(
+        "Barrett BH8, +-1 N*m on every joint, friction 0.5; Q by the paper's model (eq. (4) per contact, hull, l1, "
+        "8 cone edges); coupled Q: egws's default (shared finger torques, exact cones, patch contacts)\n"
+    )
     out.write(reproduce_table(results) + "\n")
     out.write(UNPUBLISHED + "\n")
     return 0

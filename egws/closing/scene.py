@@ -205,8 +205,12 @@ class ClosingScene:
         step: float = DEFAULT_STEP,
         tolerance: float = DEFAULT_TOLERANCE,
         max_steps: int = DEFAULT_MAX_STEPS,
+        patches: bool = True,
     ) -> Grasp:
         r"""Close the hand from a preshape at a palm pose until its links touch the object.
+
+        ``patches=False`` skips the patch contacts (:attr:`Grasp.patches` is then empty): the paper's force model
+        evaluates one closest point per link and need not pay for them.
 
         Fingers close one after the other, each against the object and (with :attr:`self_collision`) the
         rest of the hand as it stands: the fingers closed before it in their final configuration, the others in
@@ -270,7 +274,7 @@ class ClosingScene:
         run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision)
         dist = check_start(run, q)
         stops, evaluations = close_fingers(run, plan, q, dist)
-        contacts, patches = find_contacts(self._collision, q, dist, run.place, T_OB, tol)
+        contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches)
         near = near_links(self._collision, q, dist, run.place, tol, max(DEFAULT_NEAR, tol))
         return Grasp(
             preshape=plan.preshape.name,
@@ -283,7 +287,7 @@ class ClosingScene:
             finger_stops=MappingProxyType(stops),
             evaluations=evaluations,
             object_key=self._key,
-            patches=patches,
+            patches=found,
             near_links=MappingProxyType(near),
         )
 

@@ -24,14 +24,21 @@ Separation = tuple[int, FloatArray, FloatArray, float]
 
 
 def find_contacts(
-    collision: HandCollision, q: np.ndarray, d: np.ndarray, place: pin.SE3, T_OB: FloatArray, tolerance: float
+    collision: HandCollision,
+    q: np.ndarray,
+    d: np.ndarray,
+    place: pin.SE3,
+    T_OB: FloatArray,
+    tolerance: float,
+    *,
+    patches: bool = True,
 ) -> tuple[tuple[GraspContact, ...], tuple[GraspContact, ...]]:
     """Contacts of every link within ``tolerance`` [m] of the object at ``q``: closest points, and patches.
 
     ``d`` holds the distances (K,) of every collision geometry at ``q`` (exact up to ``tolerance``, lower
     bounds above); each contact's normal is the inward normal :math:`-n_f` of the facet it lies on. Returns the
     closest-point contacts (one per link, in geometry order) and the patch contacts (one or more per link, in
-    the same order).
+    the same order; none when ``patches`` is False).
     """
     best: dict[str, int] = {}
     for k in collision.every[d <= tolerance]:
@@ -40,21 +47,23 @@ def find_contacts(
             best[link] = int(k)
     normals = np.asarray(collision.target.obj.normals)
     points: list[GraspContact] = []
-    patches: list[GraspContact] = []
+    corners: list[GraspContact] = []
     for link, k in best.items():
         separation = collision.separation(k, q, place, T_OB)
         facet, point = collision.target.contact_facet(separation[0], separation[1], separation[2])
         finger = collision.finger[k]
         closest = GraspContact(link, frozen(point), frozen(-normals[facet]), facet, finger, float(d[k]))
         points.append(closest)
+        if not patches:
+            continue
         # a link no finger moves (the palm) keeps one point: its structural bound is per contact
         patch = None if finger is None else _link_patch(collision, (k, separation), d, q, place, T_OB, tolerance)
         if patch is None:
-            patches.append(closest)
+            corners.append(closest)
             continue
         for f, x, gap in patch:
-            patches.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap))
-    return tuple(points), tuple(patches)
+            corners.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap))
+    return tuple(points), tuple(corners)
 
 
 def _link_patch(
