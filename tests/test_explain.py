@@ -448,3 +448,14 @@ def test_motor_rows_are_refused_not_misnamed() -> None:
     with pytest.raises(InvalidInput, match="motor"):
         explain(analyzer, evaluation)
     assert weakest_binding(analyzer, evaluation) is None
+
+
+def test_cli_evaluate_json_has_the_weakest_facets_binding() -> None:
+    """``egws evaluate --json``: contact forces (one per contact), joint torques, binding, sensitivities."""
+    data = run_cli("evaluate", "--object", "box", "--grasp", "pinch", "--roll", "90", "--json")
+    assert len(data["contact_forces"]) == len(data["contacts"]) == len(data["sensitivities"]["friction"])
+    assert set(data["joint_torques"]) == set(egws.barrett_hand().joint_names)
+    assert data["binding"]["joints"] and set(data["binding"]["joints"]) <= set(data["sensitivities"]["torque_limit"])
+    net = np.array(data["contact_forces"]).sum(axis=0)  # = -Q w_f: opposite to the push's force part
+    push = np.array(data["direction"][:3])
+    assert float(net @ push) < 0.0 and np.linalg.norm(np.cross(net, push)) < 1e-6 * np.linalg.norm(net)

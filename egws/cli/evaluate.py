@@ -119,11 +119,13 @@ def _title(run: GraspRun, args: argparse.Namespace, path: Path | str) -> str:
 
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
-    """``egws evaluate``: close a hand on an object and print the quality of the grasp."""
+    """``egws evaluate``: close a hand on an object and print the quality of the grasp and what binds."""
+    from ..explain.binding import evaluate_entries, weakest_binding
     from .tables import format_gravity, format_table, vector
 
     grasp_run = run_grasp(args, picture=args.plot is not None)
     path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
+    binding = weakest_binding(grasp_run.analyzer, evaluation)  # forces, torques and marginal values at Q's facet
     if args.plot is not None:
         picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name))
         if not args.json:
@@ -132,6 +134,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         data = evaluation_dict(evaluation, path, dict(evaluation.grasp.joint_positions))
         if gravity is not None:
             data.update(gravity.to_dict())
+        data.update(evaluate_entries(binding))
         json.dump(data, out)
         out.write("\n")
         return 0
@@ -143,6 +146,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         out.write(f"                  {c.link:24s}  {vector(c.position)}  {c.max_force:8.3f}\n")
     for note in evaluation.left_out:
         out.write(f"  left out        {note}\n")
+    if binding is not None:
+        out.write(binding.table() + "\n")
     if gravity is not None:
         out.write(format_gravity(gravity) + "\n")
     stages = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in evaluation.timings.items() if k != "total")
