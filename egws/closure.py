@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import FloatArray
 from .gws import GraspWrenchSpace
 from .polytope import DegenerateHull, Polytope
 from .tolerances import TOL
@@ -85,48 +86,73 @@ def conic_force_closure(gws: GraspWrenchSpace) -> bool:
         t \le f_{i,n} \le 1,
 
     with force closure iff :math:`t^* >` :data:`CLOSURE_MARGIN` (for :math:`\mu_i = 0` the cone is the normal ray
-    and only :math:`f_{i,n} > 0` is asked). cvxpy is imported here, on first use.
+    and only :math:`f_{i,n} > 0` is asked).
     """
+    if _cone_span_dimension(gws) < 6:
+        return False
     Gn, Gt1, Gt2 = gws.frame_wrenches
     mu = np.array([c.friction for c in gws.contacts])
-    rubbing = mu > 0.0
-    span = np.vstack([Gn, Gt1[rubbing], Gt2[rubbing]])
-    sing = np.linalg.svd(span, compute_uv=False)
-    if len(sing) < 6 or sing[5] <= TOL.rank * sing[0]:
-        return False
-    import cvxpy as cp
+    return _interior_margin(Gn, Gt1, Gt2, mu) > CLOSURE_MARGIN
 
-    from .solvers import solve
 
-    k = len(gws.contacts)
-    fn, f1, f2, t = cp.Variable(k), cp.Variable(k), cp.Variable(k), cp.Variable()
-    constraints = [
-        Gn.T @ fn + Gt1.T @ f1 + Gt2.T @ f2 == 0,
-        cp.SOC(cp.multiply(mu, fn - t), cp.vstack([f1, f2]), axis=0),
-        fn >= t,
-        fn <= 1.0,
-    ]
-    problem = cp.Problem(cp.Maximize(t), constraints)
-    solve(problem, name="force-closure SOCP", backend="conic")
-    return t.value is not None and float(np.asarray(t.value)) > CLOSURE_MARGIN
+def _interior_margin(Gn: FloatArray, Gt1: FloatArray, Gt2: FloatArray, mu: FloatArray) -> float:
+    r""":math:`t^*` of the closure program, solved in Clarabel's standard form.
+
+    With :math:`x = (t, f_n, f_1, f_2)`: :math:`\min -t` subject to the six equalities
+    :math:`G^n f_n + G^1 f_1 + G^2 f_2 = 0`, the inequalities :math:`t - f_{n,i} \le 0` and :math:`f_{n,i} \le 1`,
+    and one cone :math:`(\mu_i (f_{n,i} - t), f_{1,i}, f_{2,i}) \in \mathcal{L}^3` per contact. The program is
+    always feasible (:math:`x = 0`) and bounded (:math:`t \le 1`).
+    """
+    import scipy.sparse as sp
+
+    from .solvers import solve_standard_form
+
+    k = len(mu)
+    n = 1 + 3 * k
+    i = np.arange(k)
+    eq = np.hstack([np.zeros((6, 1)), Gn.T, Gt1.T, Gt2.T])
+    ineq = np.zeros((2 * k, n))
+    ineq[i, 0], ineq[i, 1 + i] = 1.0, -1.0
+    ineq[k + i, 1 + i] = 1.0
+    cone = np.zeros((3 * k, n))
+    cone[3 * i, 0], cone[3 * i, 1 + i] = mu, -mu
+    cone[3 * i + 1, 1 + k + i] = -1.0
+    cone[3 * i + 2, 1 + 2 * k + i] = -1.0
+    A = sp.csc_matrix(np.vstack([eq, ineq, cone]))
+    b = np.concatenate([np.zeros(6 + k), np.ones(k), np.zeros(3 * k)])
+    q = np.zeros(n)
+    q[0] = -1.0
+    cones = [("zero", 6), ("nonneg", 2 * k)] + [("soc", 3)] * k
+    x, _ = solve_standard_form(
+        q, A, b, cones, name="force-closure SOCP", backend="conic", certify=lambda _x, gap: gap <= CLOSURE_MARGIN
+    )
+    return float(x[0])
 
 
 def exact_cone_closure(space: GraspWrenchSpace) -> ClosureVerdict:
     """Force closure of the exact-cone set (:func:`conic_force_closure`).
 
-    The l1 pyramid hull is built only when the test fails, to say why: the pyramids are inscribed in the cones, so
-    a set the cones do not close is not closed by the pyramids either.
+    When the test fails the reason says how many independent directions the cones' wrenches span (a singular value
+    decomposition, no hull).
     """
     if conic_force_closure(space):
         return ClosureVerdict(True, None)
-    polytope, problem = _pyramid_hull(space)
     reason = (
         "not force closure: the exact friction cones do not span every wrench "
         "(no internal force strictly inside every cone, or fewer than 6 independent wrench directions)"
     )
-    if polytope is not None and polytope.dim < 6:
-        reason += f"; the contact wrenches span only a {polytope.dim}-dimensional subspace"
-    return ClosureVerdict(False, reason, polytope)
+    dim = _cone_span_dimension(space)
+    if dim < 6:
+        reason += f"; the contact wrenches span only a {dim}-dimensional subspace"
+    return ClosureVerdict(False, reason)
+
+
+def _cone_span_dimension(space: GraspWrenchSpace) -> int:
+    """Dimension of the span of the contacts' cone wrenches (normals, and tangents where there is friction)."""
+    Gn, Gt1, Gt2 = space.frame_wrenches
+    rubbing = np.array([c.friction > 0.0 for c in space.contacts])
+    sing = np.linalg.svd(np.vstack([Gn, Gt1[rubbing], Gt2[rubbing]]), compute_uv=False)
+    return int(np.sum(sing > TOL.rank * sing[0])) if sing.size and sing[0] > 0 else 0
 
 
 def blocked_verdict(blocked: np.ndarray, why: str = "") -> ClosureVerdict:

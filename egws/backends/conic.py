@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arrays import FloatArray, frozen
-from ..closure import CLOSURE_TESTS, ClosureVerdict, blocked_verdict
+from ..closure import CLOSURE_TESTS
 from ..exceptions import ProblemTooLarge
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
@@ -33,10 +33,6 @@ from .socp import BATCH, ray_scales, ray_template
 
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
 WORST_SAMPLES = 1024
-
-#: An axis ray whose scale is below this fraction of the cap is blocked: the set does not extend that way, so the
-#: grasp is not force closure without the exact closure test (solver noise on a blocked ray is about 1e-13).
-AXIS_ZERO = 1e-11
 
 #: Most facets whose exact forces are all computed (``all_facets=True``): about 0.1 ms each, so a few seconds.
 MAX_EXACT_FACETS = 60_000
@@ -106,9 +102,9 @@ class ConicBackend(Backend):
     def shoot(self, problem: RayProblem) -> RayOutcome:
         """Solve every ray, or screen: exact scales where the minimum can be, closure from the axis rays.
 
-        When an axis ray is blocked (scale below :data:`AXIS_ZERO` of the cap) the grasp is not force closure and
-        the reason names the wrenches it cannot produce; when the axis rays are merely small the exact closure test
-        decides, and a grasp it finds closed after all (a set only just containing the origin) has every ray solved.
+        The exact closure test (one small SOCP) runs first: a grasp that is not force closure solves no ray. A
+        closed grasp whose axis rays are too small to certify the screening (a set only just containing the
+        origin) has every ray solved.
 
         Raises
         ------
@@ -118,16 +114,15 @@ class ConicBackend(Backend):
         template, D, all_facets = problem.data
         if all_facets:
             return RayOutcome(ray_scales(template, D))
+        verdict = CLOSURE_TESTS[self.closure](problem.space)  # one small SOCP: most candidates end here
+        if not verdict.force_closure:
+            note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
+            return RayOutcome(np.full(len(D), np.nan), verdict, (note,))
         screening = screen_weakest(template, D)
         if screening.certified:
             note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
-            return RayOutcome(screening.scales, ClosureVerdict(True, None), (note,))
-        blocked = np.flatnonzero(screening.axis_scales <= AXIS_ZERO * template.cap)
-        verdict = blocked_verdict(blocked) if blocked.size else CLOSURE_TESTS[self.closure](problem.space)
-        if not verdict.force_closure:
-            note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
             return RayOutcome(screening.scales, verdict, (note,))
-        return RayOutcome(ray_scales(template, D), verdict)
+        return RayOutcome(ray_scales(template, D), verdict)  # closed, but only just: every facet is solved
 
     def worst_force(
         self, space: GraspWrenchSpace, limits: ForceLimits | None = None
