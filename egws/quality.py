@@ -328,6 +328,10 @@ def _evaluate(
 
     # microseconds: an axis that separates every contact's cone proves the grasp holds nothing, before any hull
     verdict = quick_closure(space)
+    if verdict is None and not all_facets and not backend.decides_closure:
+        # one small SOCP: cones that do not close leave the pyramids inscribed in them open too
+        exact = CLOSURE_TESTS["exact"](space)
+        verdict = None if exact.force_closure else exact
     skip = verdict is not None and not all_facets
     polytope, hull_problem = (None, None)
     if backend.uses_hull and not skip:

@@ -87,6 +87,8 @@ class Backend(ABC):
     uses_hull: ClassVar[bool] = False
     #: Key of :data:`egws.closure.CLOSURE_TESTS` that decides force closure for this backend's set.
     closure: ClassVar[str] = "pyramid"
+    #: Whether :meth:`shoot` decides force closure itself before solving rays (then the caller need not).
+    decides_closure: ClassVar[bool] = False
     #: Whether :class:`~egws.limits.ForceLimits` other than the aggregation's can be imposed.
     accepts_limits: ClassVar[bool] = False
     #: One line for documentation and ``--help``.

@@ -53,6 +53,7 @@ class ConicBackend(Backend):
 
     name = "conic"
     closure = "exact"
+    decides_closure = True
     accepts_limits = True
     summary = "exact Coulomb cones, exact SOCPs only for the facets that can be the weakest"
 
