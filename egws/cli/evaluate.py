@@ -12,13 +12,8 @@ import numpy as np
 
 from .common import (
     Command,
-    add_contact_model_options,
-    add_grasp_options,
     add_gravity_options,
-    add_hand_options,
-    add_object_options,
     add_output_options,
-    add_wrench_options,
     load_hand,
     numbers,
     object_path,
@@ -34,12 +29,10 @@ HELP = "close a hand on an object and evaluate the grasp"
 
 
 def add_closing_options(parser: argparse.ArgumentParser) -> None:
-    """What both commands need: the object, the hand, the grasp, the contacts, Q's options and gravity."""
-    add_object_options(parser)
-    add_grasp_options(parser)
-    add_hand_options(parser)
-    add_contact_model_options(parser)
-    add_wrench_options(parser, method=None)
+    """What both commands need: a start grasp (:func:`~egws.cli.refine.add_start_options`) and gravity."""
+    from .refine import add_start_options
+
+    add_start_options(parser)
     add_gravity_options(parser)
 
 
