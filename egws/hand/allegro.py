@@ -31,7 +31,7 @@ import pinocchio as pin
 from .model import Hand
 from .preshape import Preshape, PreshapeFactory, flexion_preshape
 from .torque import TorqueLimits
-from .urdf import example_robot_data_dir, load_urdf
+from .urdf import example_robot_data_dir, example_robot_data_file, load_urdf
 
 __all__ = [
     "ALLEGRO_PRESHAPES",
@@ -126,10 +126,7 @@ def allegro_urdf_path() -> Path:
     FileNotFoundError
         When example-robot-data is not installed or the URDF is missing.
     """
-    path = example_robot_data_dir() / _ALLEGRO_RIGHT_URDF
-    if not path.is_file():
-        raise FileNotFoundError(f"Allegro URDF not found at {path}")
-    return path
+    return example_robot_data_file(_ALLEGRO_RIGHT_URDF, "Allegro URDF")
 
 
 def allegro_right_hand(torque_limits: TorqueLimits = None, *, palm_frame: str = ALLEGRO_RIGHT_PALM_FRAME) -> Hand:

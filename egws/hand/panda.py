@@ -37,7 +37,7 @@ from ..exceptions import InvalidHand
 from .model import Hand
 from .preshape import FingerClosing, Preshape, PreshapeFactory
 from .torque import TorqueLimits
-from .urdf import example_robot_data_dir
+from .urdf import example_robot_data_dir, example_robot_data_file
 
 __all__ = [
     "PANDA_FINGER_JOINTS",
@@ -88,10 +88,7 @@ def panda_urdf_path() -> Path:
     FileNotFoundError
         When example-robot-data is not installed or the URDF is missing.
     """
-    path = example_robot_data_dir() / _PANDA_URDF
-    if not path.is_file():
-        raise FileNotFoundError(f"Panda URDF not found at {path}")
-    return path
+    return example_robot_data_file(_PANDA_URDF, "Panda URDF")
 
 
 def panda_hand_urdf(source: str | Path | None = None) -> str:

@@ -82,6 +82,20 @@ def example_robot_data_dir() -> Path:
     return share
 
 
+def example_robot_data_file(relative: str, what: str) -> Path:
+    """A file of example-robot-data's package directory (:func:`example_robot_data_dir`), ``relative`` to it.
+
+    Raises
+    ------
+    FileNotFoundError
+        example-robot-data is not installed or the file is missing (``what`` names it in the message).
+    """
+    path = example_robot_data_dir() / relative
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} not found at {path}")
+    return path
+
+
 def package_dirs(dirs: str | Path | Iterable[str | Path] | None) -> list[str]:
     """Normalise package directories (where ``package://`` URIs resolve) to strings.
 
