@@ -344,3 +344,32 @@ def test_cli_bad_input_is_one_line_and_status_2(
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and len(err.splitlines()) == 1
     assert not (tmp_path / "d").exists()  # nothing written for a run that could not start
+
+
+def test_cli_plan_view_serves_the_top_grasps_and_stops(monkeypatch) -> None:
+    """``egws plan --view`` serves the best grasps on the loopback interface; Ctrl-C (here at once) stops it."""
+    pytest.importorskip("viser")
+    import socket
+    import time
+
+    import egws.viewer.server as server_module
+
+    served: list[str] = []
+
+    monkeypatch.setattr(server_module.ViewerServer, "serve_forever", server_module.ViewerServer.stop)  # Ctrl-C at once
+    original_show = __import__("egws.viewer", fromlist=["show"]).show
+
+    def spy(*args, **kwargs):
+        server = original_show(*args, **kwargs)
+        served.append(server.url)
+        return server
+
+    monkeypatch.setattr("egws.viewer.show", spy)
+    argv = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "4", "--seed", "3", "--workers", "1"]
+    code, text = run_cli([*argv, "--top", "2", "--view", "--port", "0"])
+    assert code == 0 and served and served[0].startswith("http://127.0.0.1:")
+    assert f"egws plan --view: {served[0]}" in text
+    port = int(served[0].rstrip("/").rsplit(":", 1)[1])
+    time.sleep(0.2)
+    with socket.socket() as probe:  # the server released its port
+        probe.bind(("127.0.0.1", port))

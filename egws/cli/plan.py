@@ -65,6 +65,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="K",
         help="simulate the K best force-closure grasps in MuJoCo (egws simulate's check of the weakest push)",
     )
+    group.add_argument(
+        "--view", action="store_true", help="serve the top grasps in the 3-D viewer until Ctrl-C (extra: viewer)"
+    )
+    group.add_argument("--port", type=int, default=8080, help="viewer port (default 8080; 0: any free port)")
+    group.add_argument("--host", default="127.0.0.1", help="viewer interface (default 127.0.0.1, this machine)")
 
 
 def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -181,7 +186,26 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         out.write("\n")
     else:
         out.write(format_plan(summary))
+    if args.view:
+        _view(spec, top, candidates, args, sys.stderr if args.json else out)
     return 0
+
+
+def _view(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], args: Any, log: TextIO) -> None:
+    """Serve the top rows that closed in the 3-D viewer (every facet's force for the colours) until Ctrl-C."""
+    from ..planning.evaluate import analyzer_for
+    from ..viewer import show
+
+    analyzer = analyzer_for(spec)
+    ranked = list(_closed(spec, top, candidates))
+    if not ranked:
+        raise CliError("--view: none of the top candidates closed on the object; nothing to show")
+    evaluations = [analyzer.evaluate(result.grasp, all_facets=True) for _, result in ranked]
+    labels = [f"#{rank} {e.grasp.preshape}: Q = {e.q:.4g} N" for (rank, _), e in zip(ranked, evaluations, strict=True)]
+    server = show(evaluations, analyzer, labels=labels, port=args.port, host=args.host, block=False)
+    log.write(f"egws plan --view: {server.url} ({len(evaluations)} candidates), serving until Ctrl-C\n")
+    log.flush()
+    server.serve_forever()
 
 
 def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, Any]:
