@@ -459,3 +459,26 @@ def test_cli_evaluate_json_has_the_weakest_facets_binding() -> None:
     net = np.array(data["contact_forces"]).sum(axis=0)  # = -Q w_f: opposite to the push's force part
     push = np.array(data["direction"][:3])
     assert float(net @ push) < 0.0 and np.linalg.norm(np.cross(net, push)) < 1e-6 * np.linalg.norm(net)
+
+
+def test_the_picture_marks_the_sliding_contacts_and_binding_joints(tmp_path, monkeypatch) -> None:
+    """render_grasp(binding=...) labels each sliding contact and lists the joints at a torque limit."""
+    from egws.explain.binding import weakest_binding
+    from egws.plotting import drawing, render_grasp
+
+    analyzer, evaluation = case("box pinch", "coupled")
+    binding = weakest_binding(analyzer, evaluation)
+    assert binding is not None and binding.binding_joints and binding.sliding_contacts
+    seen: dict[str, Any] = {}
+    original = drawing.summary
+
+    def spy(quality, weak, markers, info, reason):
+        seen.update(labels=[m.label for m in markers], info=list(info))
+        return original(quality, weak, markers, info, reason)
+
+    monkeypatch.setattr("egws.plotting.grasp.summary", spy)
+    path = render_grasp(analyzer.hand, analyzer.object, evaluation, tmp_path / "b.png", binding=binding)
+    assert path.stat().st_size > 0
+    assert all(seen["labels"][k].endswith(" sliding") for k in binding.sliding_contacts)
+    joints = next(line for line in seen["info"] if line.startswith("binding "))
+    assert all(joint in joints for joint, _ in binding.binding_joints)

@@ -100,10 +100,18 @@ def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: di
 
 
 def _render(run: GraspRun, target: str, title: str) -> Path:
+    from ..explain.binding import weakest_binding
     from ..plotting import render_grasp
 
+    binding = weakest_binding(run.analyzer, run.evaluation)  # the sliding contacts and binding joints, marked
     return render_grasp(
-        run.hand, run.analyzer.object, run.evaluation, target, friction=run.analyzer.friction, title=title
+        run.hand,
+        run.analyzer.object,
+        run.evaluation,
+        target,
+        friction=run.analyzer.friction,
+        title=title,
+        binding=binding,
     )
 
 

@@ -35,6 +35,7 @@ from .style import ARROW_LENGTH, CMAP, DEFAULT_DPI, FIGSIZE, HAND_COLOR, HAND_MA
 
 if TYPE_CHECKING:
     from ..analyzer import GraspQuality
+    from ..explain.binding import Binding
     from ..hand import Hand
 
 
@@ -49,6 +50,7 @@ def render_grasp(
     title: str | None = None,
     view: tuple[float, float] | None = None,
     dpi: int = DEFAULT_DPI,
+    binding: Binding | None = None,
 ) -> Path:
     """Draw a closed grasp: the heat-mapped object, the hand at the grasp, the contact cones and the weakest push.
 
@@ -73,6 +75,9 @@ def render_grasp(
         Grasp name in the text box; default the grasp's preshape.
     title, view, dpi
         As in :func:`render_quality`.
+    binding
+        What binds at the weakest facet (:func:`egws.explain.binding.weakest_binding`): the sliding contacts are
+        labelled ``sliding`` and the joints at a torque limit listed in the text box.
 
     Returns
     -------
@@ -92,12 +97,18 @@ def render_grasp(
             "result must be a GraspQuality from GraspAnalyzer.evaluate, got "
             f"{type(result).__name__} (use render_quality for a QualityResult and contacts)"
         )
-    markers = [Marker(c.position, c.normal, c.max_force, friction, c.finger or short(c.link)) for c in result.contacts]
+    sliding = set() if binding is None else set(binding.sliding_contacts)
+    markers = [
+        Marker(c.position, c.normal, c.max_force, friction, (c.finger or short(c.link)) + (" sliding" * (k in sliding)))
+        for k, c in enumerate(result.contacts)
+    ]
     grasp = result.grasp
     polygons = hand_polygons(hand, grasp.q, grasp.base_pose)
     label = name or grasp.preshape
     reason = result.reason if result.q == 0.0 else None
     info = [f"hand    {hand.name}", f"grasp   {label}"]
+    if binding is not None and binding.binding_joints:
+        info.append("binding " + ", ".join(f"{joint} ({side})" for joint, side in binding.binding_joints))
     return _render(load_object(obj), result.quality, markers, polygons, label, info, reason, path, title, view, dpi)
 
 
