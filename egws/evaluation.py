@@ -25,7 +25,8 @@ import numpy as np
 from .arrays import FloatArray, frozen
 from .bounds import ContactKinematics, ForceBoundLP, contact_kinematics
 from .closing.grasp import Grasp, ValueResult
-from .contacts import Contact
+from .contacts import MAX_FORCE, Contact
+from .exceptions import InvalidHand
 from .gws import ForceLimits
 from .hand import HandState
 from .mesh import ObjectModel
@@ -245,6 +246,12 @@ def bound_contacts(
         )
     out.jacobians, out.bounds = tock - tick, time.perf_counter() - tock
     for (raw, contact, kin, finger), f in zip(rows, f_max.tolist(), strict=True):
+        if f > MAX_FORCE:
+            joints = ", ".join(finger.joint_names) if finger is not None else raw.link
+            raise InvalidHand(
+                f"the torque limits of {joints} give a contact force bound of {f:.3g} N at {raw.link}, above the "
+                f"{MAX_FORCE:g} N egws accepts; use the hand's physical torque limits [N*m]"
+            )
         if f <= TOL.min_force:
             out.left_out.append(f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {f:.3g} N)")
             continue

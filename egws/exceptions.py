@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
 
 
@@ -40,7 +41,12 @@ class LinkNotFound(InvalidHand, KeyError):
         self.name = name
         self.available = sorted(available)
         self.kind = kind
-        shown = ", ".join(self.available[:40]) + (" ..." if len(self.available) > 40 else "")
+        listed = self.available
+        if len(listed) > 40:  # too many to list: the names like the one asked for first
+            like = difflib.get_close_matches(name, listed, n=5, cutoff=0.6)
+            like += [a for a in listed if name.lower() in a.lower() and a not in like]
+            listed = like + [a for a in listed if a not in like][: 40 - len(like)]
+        shown = ", ".join(listed) + (" ..." if len(listed) < len(self.available) else "")
         super().__init__(f"{kind} {name!r} is not in the model; available: {shown}")
 
     def __str__(self) -> str:  # KeyError would otherwise print the repr of the message

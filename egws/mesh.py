@@ -157,6 +157,8 @@ def load_object(mesh: MeshLike) -> ObjectModel:
 
 
 def _build(vertices: FloatArray, faces: np.ndarray, source: Path | None, name: str) -> ObjectModel:
+    if vertices.size == 0 and source is not None:
+        raise InvalidMesh(f"{name} has no vertices (empty or not an OBJ file)")
     if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] < 3:
         raise InvalidMesh(f"{name}: vertices must have shape (V, 3) with V >= 3, got {vertices.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or faces.shape[0] == 0:

@@ -416,3 +416,19 @@ def test_a_grasp_on_the_box_evaluated_on_the_box_moved_by_1_mm_is_refused(analyz
     grasp = box.close("pinch", box.scene.approach_pose("pinch", [-1, 0, 0]))
     with pytest.raises(InvalidInput, match=r"closed on .* \[[0-9a-f]+\] but this analyzer evaluates .* \[[0-9a-f]+\]"):
         analyzers["box moved 1 mm"].evaluate(grasp)
+
+
+def test_messages_in_the_users_words(tmp_path) -> None:
+    """Issue 9: an empty OBJ, a mistyped frame and an absurd torque limit each get a sentence about what came."""
+    import egws
+    from egws.hand import allegro_urdf_path
+
+    empty = tmp_path / "empty.obj"
+    empty.write_text("")
+    with pytest.raises(egws.InvalidMesh, match=r"empty\.obj has no vertices \(empty or not an OBJ file\)$"):
+        egws.load_object(empty)
+    with pytest.raises(egws.LinkNotFound, match=r"frame 'palm' is not in the model; available: palm_link, "):
+        egws.Hand.from_urdf(allegro_urdf_path(), palm_frame="palm")
+    analyzer = egws.GraspAnalyzer(egws.barrett_hand(torque_limits=1e9), egws.objects.object_path("box"))
+    with pytest.raises(egws.InvalidHand, match=r"^the torque limits of .* give a contact force bound of .* N at "):
+        analyzer.grasp("pinch", approach=[0, 0, -1])

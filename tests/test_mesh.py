@@ -76,8 +76,8 @@ def test_missing_file(tmp_path: Path) -> None:
     ("name", "content", "message"),
     [
         ("broken.ply", "ply\nbroken", "cannot read mesh {path}: "),
-        ("garbage.obj", "this is not a mesh\n", "{path}: vertices must have shape (V, 3) with V >= 3, got (0, 3)"),
-        ("empty.obj", "", "{path}: vertices must have shape (V, 3) with V >= 3, got (0, 3)"),
+        ("garbage.obj", "this is not a mesh\n", "{path} has no vertices (empty or not an OBJ file)"),  # issue 9
+        ("empty.obj", "", "{path} has no vertices (empty or not an OBJ file)"),
         ("bad_index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "cannot read mesh {path}: "),
     ],
 )
