@@ -473,3 +473,24 @@ def test_model_choices_of_the_command_line_are_the_registries() -> None:
 
     assert set(FORCE_MODEL_CHOICES) == set(FORCE_MODELS)
     assert set(TORQUE_MODEL_CHOICES) == set(TORQUE_MODELS)
+
+
+def test_quality_surface_options_as_a_user_types_them(tmp_path, capsys) -> None:
+    """--flip-normals reverses an outward normal (a warning, the same Q); --surface-tolerance admits a contact off."""
+    import dataclasses
+
+    box = str(object_path("box"))
+    contacts = read_contacts(DEMO_CONTACTS)
+    flipped = [dataclasses.replace(contacts[0], normal=-contacts[0].normal), *contacts[1:]]
+    path = save_contacts(tmp_path / "flipped.json", flipped)
+    assert run(["quality", "--mesh", box, "--contacts", str(path), "--json"])[0] == 2
+    assert "points out of the object" in one_error_line(capsys)
+    code, text = run(["quality", "--mesh", box, "--contacts", str(path), "--json", "--flip-normals"])
+    reference = run_json(["quality", "--mesh", box, "--contacts", str(DEMO_CONTACTS), "--json"])
+    assert code == 0 and json.loads(text)["q"] == pytest.approx(reference["q"], rel=1e-12)
+    assert "flipped" in capsys.readouterr().err
+    off = [dataclasses.replace(contacts[0], position=contacts[0].position + [0.003, 0, 0]), *contacts[1:]]
+    path = save_contacts(tmp_path / "off.json", off)
+    assert run(["quality", "--mesh", box, "--contacts", str(path), "--json"])[0] == 2
+    capsys.readouterr()
+    assert run(["quality", "--mesh", box, "--contacts", str(path), "--json", "--surface-tolerance", "0.005"])[0] == 0

@@ -23,6 +23,18 @@ def add_quality_options(parser: argparse.ArgumentParser) -> None:
         help="torque-scaling length [m] for epsilon and volume (default: Dex-Net's, from the mesh)",
     )
     parser.add_argument("--facets", action="store_true", help="also print every facet's force (JSON: facet_forces)")
+    parser.add_argument(
+        "--surface-tolerance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="largest distance [m] of a contact from the mesh's surface (default: 1 %% of its bounding-box diagonal)",
+    )
+    parser.add_argument(
+        "--flip-normals",
+        action="store_true",
+        help="reverse contact normals that point out of the object (with a warning) instead of refusing them",
+    )
     add_output_options(parser)
 
 
@@ -52,6 +64,8 @@ def evaluate_file(args: argparse.Namespace, out: TextIO, mesh: str | Path, conta
         method=args.method,
         torque_length=args.torque_length,
         all_facets=args.facets or args.plot is not None,
+        surface_tolerance=args.surface_tolerance,
+        flip_normals=args.flip_normals,
     )
     if args.plot is not None:
         from ..plotting import render_quality
