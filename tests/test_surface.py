@@ -291,23 +291,23 @@ def test_zero_area_facets_are_not_part_of_the_surface(box):
 
 
 def test_surface_data_is_built_once_per_object(box):
-    from egws import surface
+    from egws import proximity
 
-    first = surface._surface(box)
-    assert surface._surface(box) is first
+    first = proximity.surface_data(box)
+    assert proximity.surface_data(box) is first
     other = load_object(trimesh.creation.box(extents=2.0 * HALF))
-    assert surface._surface(other) is not first
+    assert proximity.surface_data(other) is not first
 
 
 def test_blocks_of_points_and_pairs_give_the_same_answer(monkeypatch):
     """Large meshes go through in blocks (one point, 7 pairs at a time here): nothing changes."""
-    from egws import surface
+    from egws import proximity
 
     obj = load_object(object_path("cylinder"))
     points = np.random.default_rng(5).normal(scale=0.04, size=(12, 3))
     whole = closest_points(obj, points)
-    monkeypatch.setattr(surface, "BOUND_BLOCK", 100)
-    monkeypatch.setattr(surface, "PAIR_BLOCK", 7)
+    monkeypatch.setattr(proximity, "BOUND_BLOCK", 100)
+    monkeypatch.setattr(proximity, "PAIR_BLOCK", 7)
     blocks = closest_points(obj, points)
     for name in ("distances", "points", "facets", "pseudo_normals", "outside"):
         np.testing.assert_array_equal(getattr(blocks, name), getattr(whole, name))
