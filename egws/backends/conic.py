@@ -104,8 +104,9 @@ class ConicBackend(Backend):
         """Solve every ray, or screen: exact scales where the minimum can be, closure from the axis rays.
 
         The exact closure test (one small SOCP) runs first: a grasp that is not force closure solves no ray. A
-        closed grasp whose axis rays are too small to certify the screening (a set only just containing the
-        origin) has every ray solved.
+        closed grasp is screened from any positive axis rays, however small; one with an axis ray of exactly zero
+        (closed by the test's margin, yet holding nothing along an axis) has every ray solved, up to
+        :data:`MAX_EXACT_FACETS` facets.
 
         Raises
         ------
@@ -119,11 +120,16 @@ class ConicBackend(Backend):
         if not verdict.force_closure:
             note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
             return RayOutcome(np.full(len(D), np.nan), verdict, (note,))
-        screening = screen_weakest(template, D)
+        screening = screen_weakest(template, D, floor=0.0)  # closure is established: any positive axis bounds
         if screening.certified:
             note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
             return RayOutcome(screening.scales, verdict, (note,))
-        return RayOutcome(ray_scales(template, D), verdict)  # closed, but only just: every facet is solved
+        if len(D) > MAX_EXACT_FACETS:  # closed by the test, yet an axis ray is zero: only every facet can tell
+            raise ProblemTooLarge(
+                f"this grasp is only just force closure (an axis ray holds nothing) and its {len(D)} facets would all "
+                f"have to be solved (egws solves at most {MAX_EXACT_FACETS}); use method='hull' or a coarser mesh"
+            )
+        return RayOutcome(ray_scales(template, D), verdict)
 
     def worst_force(
         self, space: GraspWrenchSpace, limits: ForceLimits | None = None

@@ -85,7 +85,9 @@ def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: Float
         return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
 
 
-def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float = TOL.tie) -> Screening:
+def screen_weakest(
+    template: RayTemplate, directions: FloatArray, *, tie: float = TOL.tie, floor: float = AXIS_FLOOR
+) -> Screening:
     """Exact scales of every facet that can be the weakest (see the module docstring).
 
     Parameters
@@ -96,6 +98,9 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
         The rays :math:`d_f = -w_f`, shape (F, 6).
     tie
         Relative tolerance within which facets tie with the weakest one; all of them are solved exactly.
+    floor
+        Axis scales at or below this fraction of the cap do not certify force closure (0 when the caller has
+        established closure and only the bounds are wanted).
 
     Returns
     -------
@@ -112,7 +117,7 @@ def screen_weakest(template: RayTemplate, directions: FloatArray, *, tie: float 
     scales = np.full(len(D), np.nan)
     axes = axis_rays(D)
     axis = np.minimum(solve_scales(template, axes), template.cap)
-    if len(D) == 0 or float(axis.min()) <= AXIS_FLOOR * template.cap:
+    if len(D) == 0 or float(axis.min()) <= floor * template.cap or float(axis.min()) <= 0.0:
         return Screening(scales, 12, 0, False, axis)
     points = [axes * axis[:, None]]
     extent = axis * np.linalg.norm(axes[0])
