@@ -211,12 +211,15 @@ class RaySolution:
         added to the grasp's side of the balance).
     limit_duals
         Multipliers of the finite upper and lower limit rows, each shape (B, r): zero where a row is absent.
+    cone_duals
+        Multipliers of each contact's cone :math:`(\mu_i f_n, f_1, f_2) \in \mathcal{L}^3`, shape (B, k, 3).
     """
 
     scales: FloatArray
     forces: FloatArray
     wrench_duals: FloatArray
     limit_duals: tuple[FloatArray, FloatArray]
+    cone_duals: FloatArray
 
 
 def solve_rays(program: RayProgram, *, name: str = "conic ray SOCP", backend: str = "conic") -> RaySolution:
@@ -251,7 +254,8 @@ def solve_rays(program: RayProgram, *, name: str = "conic ray SOCP", backend: st
     up_duals, lo_duals = np.zeros((B, t.limit_count)), np.zeros((B, t.limit_count))
     up_duals[:, upper] = ineq[:, : len(upper)]
     lo_duals[:, lower] = ineq[:, len(upper) : len(upper) + len(lower)]
-    return RaySolution(s, forces, y, (up_duals, lo_duals))
+    cone = z[6 * B + t.sizes[1] * B :].reshape(B, k, 3)
+    return RaySolution(s, forces, y, (up_duals, lo_duals), cone)
 
 
 def solve_scales(template: RayTemplate, directions: FloatArray) -> FloatArray:

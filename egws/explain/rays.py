@@ -31,13 +31,11 @@ import scipy.optimize
 
 from ..arrays import FloatArray, frozen
 from ..backends.conic import default_cap
-from ..backends.socp import RayTemplate, build_rays, ray_template
+from ..backends.socp import RayTemplate, build_rays, ray_template, solve_rays
 from ..exceptions import InvalidInput, SolverFailed
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..mesh import ObjectModel
-from ..solvers import solve_standard_form
-from ..tolerances import TOL
 from ..tws import task_wrench_space
 
 __all__ = [
@@ -183,38 +181,28 @@ def _solve_chunk(
     space: GraspWrenchSpace, t: RayTemplate, D: FloatArray, facets: np.ndarray, aggregation: bool
 ) -> list[FacetSolution]:
     """Solve one batch of blocks and read each block's forces and multipliers."""
-    program = build_rays(t, D)
-    B, n, k, m = program.blocks, t.block, t.contacts, t.sizes[1]
-    cones = [("zero", 6 * B), ("nonneg", m * B)] + [("soc", 3)] * (k * B)
-    x, z = solve_standard_form(program.q, program.A, program.b, cones, name="conic ray SOCP", backend="explain")
-    X = x.reshape(B, n)
-    z_eq = z[: 6 * B].reshape(B, 6)
-    z_in = z[6 * B : 6 * B + m * B].reshape(B, m)
-    z_cone = z[6 * B + m * B :].reshape(B, k, 3)
-    upper, lower = t.limit_rows
+    solution = solve_rays(build_rays(t, D), backend="explain")
     normals = np.array([c.normal for c in space.contacts])
     frames = [c.frame() for c in space.contacts]
     t1 = np.array([f[0] for f in frames])
     t2 = np.array([f[1] for f in frames])
+    up, lo = solution.limit_duals
     out = []
-    for b in range(B):
-        s = max(float(X[b, 0]), 0.0)
-        comp = np.stack([X[b, 1 : 1 + k], X[b, 1 + k : 1 + 2 * k], X[b, 1 + 2 * k :]], axis=1)
-        du, dl = np.zeros(t.limit_count), np.zeros(t.limit_count)
-        du[upper] = z_in[b, : len(upper)]
-        dl[lower] = -z_in[b, len(upper) : len(upper) + len(lower)]
+    for b in range(len(D)):
+        comp = solution.forces[b]
+        du, dl = up[b], -lo[b]
         forces = comp[:, :1] * normals + comp[:, 1:2] * t1 + comp[:, 2:3] * t2
         fmax = MAX_FORCE_DERIVATIVES[space.aggregation](space, comp, du + dl) if aggregation else None
         out.append(
             FacetSolution(
                 facet=int(facets[b]),
-                scale=np.inf if s >= t.cap * (1.0 - TOL.cap) else s,
+                scale=float(solution.scales[b]),
                 components=frozen(comp),
                 forces=frozen(forces),
-                wrench_dual=frozen(-z_eq[b]),
+                wrench_dual=frozen(-solution.wrench_duals[b]),
                 upper=frozen(du),
                 lower=frozen(dl),
-                friction=frozen(z_cone[b, :, 0] * comp[:, 0]),
+                friction=frozen(solution.cone_duals[b, :, 0] * comp[:, 0]),
                 max_force=None if fmax is None else frozen(fmax),
             )
         )
