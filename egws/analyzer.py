@@ -188,21 +188,38 @@ class GraspAnalyzer:
             offset, or a preshape that does not fit the hand.
         """
         start = time.perf_counter()
-        if pose is not None and approach is not None:
-            raise InvalidInput("grasp() needs exactly one of pose and approach, got both")
-        if approach is not None:
-            palm = self._scene.approach_pose(preshape, approach, roll, offset)
-        elif pose is None:
-            raise InvalidInput("grasp() needs exactly one of pose and approach, got neither")
-        elif roll != 0.0:
-            raise InvalidInput(f"roll applies to an approach direction, not to a given pose (got roll={roll!r})")
-        else:
-            palm = shifted(check_pose(pose), offset)
+        palm = self.palm_pose(preshape, pose, approach=approach, roll=roll, offset=offset)
         grasp = self._scene.close(preshape, palm, patches=self.patches)
         closing = time.perf_counter() - start
         result = self.evaluate(grasp, all_facets=all_facets)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}
         return dataclasses.replace(result, timings=timings)
+
+    def palm_pose(
+        self,
+        preshape: str | Preshape,
+        pose: FloatArray | Sequence[Sequence[float]] | None = None,
+        *,
+        approach: Vector | None = None,
+        roll: float = 0.0,
+        offset: Vector | None = None,
+    ) -> FloatArray:
+        """The palm pose :meth:`grasp` closes at, from exactly one of ``pose`` and ``approach`` (see there).
+
+        Raises
+        ------
+        InvalidInput
+            Neither or both of ``pose`` and ``approach``, a roll with a pose, or a bad pose, approach or offset.
+        """
+        if pose is not None and approach is not None:
+            raise InvalidInput("grasp() needs exactly one of pose and approach, got both")
+        if approach is not None:
+            return self._scene.approach_pose(preshape, approach, roll, offset)
+        if pose is None:
+            raise InvalidInput("grasp() needs exactly one of pose and approach, got neither")
+        if roll != 0.0:
+            raise InvalidInput(f"roll applies to an approach direction, not to a given pose (got roll={roll!r})")
+        return shifted(check_pose(pose), offset)
 
     def gravity(
         self,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any, TextIO
+from typing import TextIO
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from .common import (
     load_hand,
     numbers,
     object_path,
-    read_pose,
+    palm_placement,
 )
 
 HELP = "check a grasp's predicted forces in the MuJoCo physics engine (needs egws[sim])"
@@ -53,17 +53,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_output_options(parser)
 
 
-def _pose(args: argparse.Namespace, analyzer: Any) -> np.ndarray:
-    if args.pose is not None:
-        pose = read_pose(args.pose)
-    else:
-        approach = numbers(args.approach, 3, "--approach")
-        pose = np.array(analyzer.scene.approach_pose(args.grasp, approach, np.radians(args.roll)))
-    if args.offset is not None:
-        pose[:3, 3] += numbers(args.offset, 3, "--offset")
-    return pose
-
-
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws simulate``: the table (or ``--json``) of predicted against simulated force per load."""
     from ..analyzer import GraspAnalyzer
@@ -76,7 +65,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     hand = load_hand(args)
     path = object_path(args.object)
     analyzer = GraspAnalyzer(hand, path, friction=args.friction)
-    grasp = analyzer.close(args.grasp, _pose(args, analyzer))
+    grasp = analyzer.close(args.grasp, analyzer.palm_pose(args.grasp, **palm_placement(args)))
     if not grasp.contacts:
         raise CliError(f"the hand closed on nothing: {grasp.reason}")
     bar = None
