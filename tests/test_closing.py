@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import pickle
 import re
+from collections.abc import Callable
 from pathlib import Path
 from types import MappingProxyType
 
@@ -523,8 +524,8 @@ def test_approach_pose_offset(scenes: dict[str, ClosingScene]) -> None:
 
 def test_lazy_distances_close_exactly_like_the_reference(barrett: Hand, allegro: Hand) -> None:
     """The lazy closing skips distance queries that cannot change a decision: on seeded approach directions,
-    rolls and settings, q, contacts, stops and evaluation counts equal those of evaluating every moving
-    geometry at every step, bit for bit, with fewer queries."""
+    rolls and settings, the approach poses, q, contacts, stops and evaluation counts equal those of evaluating
+    every moving geometry at every step, bit for bit, with fewer queries."""
     rng = np.random.default_rng(11)
     cases = [(barrett, "cup", "spherical"), (barrett, "box", "pinch"), (barrett, "arbitrary", "cylindrical")]
     cases.append((allegro, "box", "power"))
@@ -533,12 +534,19 @@ def test_lazy_distances_close_exactly_like_the_reference(barrett: Hand, allegro:
         reference = ClosingScene(hand, lazy.obj, lazy_distances=False)
         for _ in range(3):
             approach = rng.normal(size=3)
-            pose = lazy.approach_pose(shape, approach, rng.uniform(0.0, 2.0 * math.pi))
+            roll = rng.uniform(0.0, 2.0 * math.pi)
+            pose = lazy.approach_pose(shape, approach, roll)
+            np.testing.assert_array_equal(pose, reference.approach_pose(shape, approach, roll))
             tolerance, step = float(rng.choice([1e-4, 1e-6])), math.radians(rng.uniform(0.1, 1.0))
             once = lazy.close(shape, pose, tolerance=tolerance, step=step)
             assert once == reference.close(shape, pose, tolerance=tolerance, step=step)
     pose = lazy.approach_pose("power", (0.0, 0.0, 1.0))
     assert _queries(lazy, "power", pose) < _queries(reference, "power", pose)
+
+    def approach(scene: ClosingScene) -> object:
+        return scene.approach_pose("power", (0.3, -0.2, 1.0))
+
+    assert _queries(lazy, "power", pose, approach) < _queries(reference, "power", pose, approach)
     box = ClosingScene(barrett, object_path("box"))
     nothing = hand_pose((0.0, 0.0, 1.0), DOWN)  # the fingers meet each other: the hand sweep decides the stops
     for shape in ("spherical", "pinch"):
@@ -547,8 +555,10 @@ def test_lazy_distances_close_exactly_like_the_reference(barrett: Hand, allegro:
         assert once == ClosingScene(barrett, box.obj, lazy_distances=False).close(shape, nothing)
 
 
-def _queries(scene: ClosingScene, preshape: str, pose: np.ndarray) -> int:
-    """Geometry distance queries of one closing (the scene's collision queries are counted from here on)."""
+def _queries(
+    scene: ClosingScene, preshape: str, pose: np.ndarray, run: Callable[[ClosingScene], object] | None = None
+) -> int:
+    """Geometry distance queries of one closing, or of ``run`` (the scene's queries are counted from here on)."""
     count = [0]
     distances = scene.collision.distances
 
@@ -557,5 +567,8 @@ def _queries(scene: ClosingScene, preshape: str, pose: np.ndarray) -> int:
         return distances(geoms, q, place)
 
     scene.collision.distances = counted  # type: ignore[method-assign]
-    scene.close(preshape, pose)
+    if run is None:
+        scene.close(preshape, pose)
+    else:
+        run(scene)
     return count[0]

@@ -253,6 +253,18 @@ class HandCollision:
             - self.radius[pairs[:, 1]]
         )
 
+    def box_bounds(self, centres: FloatArray) -> FloatArray:
+        r"""Lower bounds [m] of every geometry's distance to the object from its bounding sphere, shape (K,).
+
+        The object lies in its bounding box :math:`B`, so a geometry whose bounding sphere (centre :math:`c_k`
+        in the object frame, ``centres`` (K, 3), radius :math:`\rho_k`) has its centre outside :math:`B` is at
+        least :math:`\mathrm{dist}(c_k, B) - \rho_k` away; a centre inside the box bounds nothing (``-inf``).
+        """
+        lower, upper = self.target.lower, self.target.upper
+        outside = np.maximum(np.maximum(lower - centres, centres - upper), 0.0)
+        gap = np.linalg.norm(outside, axis=1)
+        return np.where(gap > 0.0, gap - self.radius, -np.inf)
+
     def centres(self, q: np.ndarray) -> FloatArray:
         """Bounding-sphere centres of every geometry in the hand's root frame [m], shape (K, 3)."""
         oMg = self.forward(q)

@@ -195,7 +195,7 @@ class ClosingScene:
         a = unit_vector(approach, "approach", error=InvalidInput)
         rho = finite_scalar(roll, "roll", unit="rad")
         eps = positive_scalar(clearance, "clearance", allow_zero=True, unit="m")
-        return shifted(slide_to_clearance(self._collision, plan, a, rho, eps), offset)
+        return shifted(slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances), offset)
 
     def close(
         self,
@@ -272,8 +272,8 @@ class ClosingScene:
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
         run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision)
-        dist = check_start(run, q)
-        stops, evaluations = close_fingers(run, plan, q, dist)
+        dist, exact = check_start(run, q)
+        stops, evaluations = close_fingers(run, plan, q, dist, exact)
         contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches)
         near = near_links(self._collision, q, dist, run.place, tol, max(DEFAULT_NEAR, tol))
         return Grasp(

@@ -89,21 +89,26 @@ class ClosingRun:
         return self.collision.distances(geoms, q, self.place)
 
 
-def check_start(run: ClosingRun, q: np.ndarray) -> np.ndarray:
-    """Distances (K,) of every collision geometry at the start; InvalidInput if one intersects the object.
+def check_start(run: ClosingRun, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (K,) of every collision geometry at the start and which are exact; InvalidInput if one intersects.
 
     A geometry intersects when its distance is below ``-tolerance``, or when it lies entirely inside the object:
-    its bounding-sphere centre inside the object's bounding box and of winding number above 1/2.
+    its bounding-sphere centre inside the object's bounding box and of winding number above 1/2. With
+    ``run.lazy`` a geometry whose bounding sphere keeps it farther than the tolerance from the object's bounding
+    box (:meth:`~egws.closing.collision.HandCollision.box_bounds`) is not queried: it keeps that lower bound,
+    which can neither touch nor intersect, and is marked inexact; otherwise every distance is exact.
     """
     collision, T_OB, tol = run.collision, run.T_OB, run.tolerance
-    d = run.distances(collision.every, q)
+    centres = collision.centres(q) @ T_OB[:3, :3].T + T_OB[:3, 3]
+    d = collision.box_bounds(centres) if run.lazy else np.full(collision.count, -np.inf)
+    exact = d <= tol
+    d[exact] = run.distances(collision.every[exact], q)
     deep = [(collision.link[k], float(d[k])) for k in collision.every if d[k] < -tol]
     where = f"deeper than the tolerance {tol:g} m"
     if not deep:
-        centres = collision.centres(q) @ T_OB[:3, :3].T + T_OB[:3, 3]
         deep = [(collision.link[int(k)], float(d[int(k)])) for k in np.flatnonzero(collision.target.inside(centres))]
         if not deep:
-            return d
+            return d, exact
         where = "inside the object"
     links = ", ".join(f"{link} (distance {dist:.4g} m)" for link, dist in deep)
     raise InvalidInput(
@@ -112,22 +117,30 @@ def check_start(run: ClosingRun, q: np.ndarray) -> np.ndarray:
     )
 
 
-def close_fingers(run: ClosingRun, plan: ClosingPlan, q: np.ndarray, dist: np.ndarray) -> tuple[dict[str, str], int]:
-    """Close every finger of the plan in turn, in place in ``q`` and ``dist``; why each stopped, evaluations used."""
+def close_fingers(
+    run: ClosingRun, plan: ClosingPlan, q: np.ndarray, dist: np.ndarray, exact: np.ndarray
+) -> tuple[dict[str, str], int]:
+    """Close every finger of the plan in turn, in place in ``q``, ``dist`` and ``exact``; why each stopped, evaluations.
+
+    ``dist`` (K,) holds every geometry's distance, exact where ``exact`` (K,) says so and a lower bound above the
+    tolerance elsewhere (:func:`check_start`); so it does when the fingers are closed.
+    """
     stops = dict.fromkeys(plan.idle, "idle")
     evaluations = 0
     moved = np.zeros(run.collision.count, dtype=bool)  # geometries moved by the fingers closed so far
     for finger in plan.fingers:
-        stops[finger.name], used = _close_finger(run, finger, q, dist, moved)
+        stops[finger.name], used = _close_finger(run, finger, q, dist, exact, moved)
         evaluations += used
         moved[finger.geoms] = True
     return {f.name: stops[f.name] for f in run.collision.hand.fingers if f.name in stops}, evaluations
 
 
 def _close_finger(
-    run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray, moved: np.ndarray
+    run: ClosingRun, f: FingerPlan, q: np.ndarray, dist: np.ndarray, known: np.ndarray, moved: np.ndarray
 ) -> tuple[str, int]:
-    r"""Close one finger in place in ``q`` (and its distances in ``dist``); why it stopped, evaluations used.
+    r"""Close one finger in place in ``q`` (its distances in ``dist``, which are exact in ``known``); why it stopped.
+
+    Returns the cause and the evaluations used.
 
     Distances are evaluated lazily, with the same decisions as evaluating every moving geometry at every step.
     A step of :math:`\Delta t` moves geometry :math:`g` by at most :math:`\Delta t\, v_g`,
@@ -144,7 +157,7 @@ def _close_finger(
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
-    exact = np.ones(len(d), dtype=bool)  # d[g] is the distance at theta, else a lower bound above tol
+    exact = known[f.geoms]  # d[g] is the distance at theta, else a lower bound above tol
     hand = _HandPairs(run, f, q, moved)
     evaluations = 0
     touching_hand = hand.touching() & free
@@ -197,7 +210,7 @@ def _close_finger(
         elif at_limit.any():
             cause = "joint limits"
     q[f.q_index] = theta
-    dist[f.geoms] = d
+    dist[f.geoms], known[f.geoms] = d, exact
     return cause, evaluations
 
 
@@ -335,13 +348,19 @@ def _finger_distances(
 
 
 def slide_to_clearance(
-    collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float
+    collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float, lazy: bool = True
 ) -> FloatArray:
     r"""Palm pose on the line :math:`p(s) = c - s\,a` where the preshaped hand is :math:`\epsilon` off the object.
 
     Conservative advancement: a translation by :math:`\delta` along :math:`a` shortens every distance by at most
     :math:`\delta`, so :math:`s \leftarrow s - (m(s) - \epsilon)`, with :math:`m(s)` the smallest distance of any
     collision geometry [m], never overshoots (see :meth:`egws.closing.ClosingScene.approach_pose`).
+
+    With ``lazy`` the minimum :math:`m(s)` is found without querying every geometry: each keeps a lower bound
+    :math:`\ell_k`, the larger of its bounding sphere's distance to the object's bounding box
+    (:meth:`~egws.closing.collision.HandCollision.box_bounds`) and its last distance less the travel since; the
+    geometry of the smallest bound is queried until that smallest value is a distance, which is then the
+    minimum itself. The poses are those of querying every geometry, bit for bit.
 
     Raises
     ------
@@ -361,17 +380,40 @@ def slide_to_clearance(
     )
     s = float(np.max((vertices - c) @ -a)) + reach + eps + 0.01
     s_end = -float(np.max((vertices - c) @ a)) - reach
+    centres = collision.centres(plan.q0)  # (K, 3) in the root frame
+    bound = np.full(collision.count, -np.inf)  # lower bound of each geometry's distance at s
     gap = np.inf
     for _ in range(_MAX_APPROACH_ITERATIONS):
         pose = hand_pose(c - s * a, a, roll)
-        place = pin.SE3(np.asarray(pose @ plan.base_in_palm, dtype=float)).inverse()
-        gap = float(np.min(collision.distances(collision.every, plan.q0, place))) - eps
+        T_OB = np.asarray(pose @ plan.base_in_palm, dtype=float)
+        place = pin.SE3(T_OB).inverse()
+        if lazy:
+            bound = np.maximum(bound, collision.box_bounds(centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
+            least = _least_distance(collision, plan.q0, place, bound)
+        else:
+            least = float(np.min(collision.distances(collision.every, plan.q0, place)))
+        gap = least - eps
         if gap <= max(1e-7, 1e-3 * eps):
             return pose
         s -= gap
+        bound -= abs(gap)  # the translation by |gap| shortens no distance by more
         if s < s_end:
             raise InvalidInput(f"the hand slides past the object along approach {a.tolist()} without touching it")
     raise InvalidInput(
         f"the approach along {a.tolist()} did not settle within {_MAX_APPROACH_ITERATIONS} distance queries "
         f"(last gap {gap:.3g} m); pass an explicit pose"
     )
+
+
+def _least_distance(collision: HandCollision, q: np.ndarray, place: pin.SE3, bound: np.ndarray) -> float:
+    """The smallest distance [m] of any geometry, querying those of smallest lower bound ``bound`` (K,) in turn.
+
+    ``bound`` is updated in place: a queried geometry's entry becomes its distance.
+    """
+    exact = np.zeros(len(bound), dtype=bool)
+    while True:
+        k = int(np.argmin(bound))
+        if exact[k]:
+            return float(bound[k])
+        bound[k] = collision.distances(collision.every[k : k + 1], q, place)[0]
+        exact[k] = True
