@@ -147,9 +147,10 @@ def gravity_load(
     mass = check_mass(mass)
     backend = BACKENDS[check_choice(method, "method", BACKENDS)]
     backend.check_limits(limits)
+    # the worst direction first: a backend that builds a set for it (the hull) then shoots the ray on that set
+    worst_scale, worst_direction = backend.worst_force(gws, limits) if worst else (float("nan"), None)
     W = gws.scale(gravity_wrench(g_hat)[None, :])
     scale = float(backend.scales(gws, W, limits)[0])
-    worst_scale, worst_direction = backend.worst_force(gws, limits) if worst else (float("nan"), None)
     allowable = scale / gravity
     return GravityResult(
         gravity_direction=frozen(g_hat),

@@ -179,6 +179,20 @@ class GraspWrenchSpace:
         self.check_hull_size()
         return HULLS[self.aggregation](self)
 
+    @property
+    def hull_built(self) -> bool:
+        """Whether :attr:`polytope` is already computed (and cached on this space)."""
+        return "closure_polytope" in vars(self) if self.aggregation == "l1" else "polytope" in vars(self)
+
+    @property
+    def generator_groups(self) -> np.ndarray:
+        r"""Group of each contact's edges, shape (k,) (:data:`GENERATOR_GROUPS`).
+
+        The set is :math:`\{\sum_{i,m} \lambda_{im} e_{im} : \lambda \ge 0,\
+        \sum_{i \in g} \sum_m \lambda_{im} \le 1 \ \forall g\}`.
+        """
+        return GENERATOR_GROUPS[self.aggregation](len(self.contacts))
+
     def scale(self, wrenches: FloatArray) -> FloatArray:
         """Torque-scaled copies of ``wrenches`` [N; N*m], shape (N, 6)."""
         return np.asarray(wrenches) * torque_scaling(self.torque_length)
@@ -198,6 +212,13 @@ def _linf_hull(space: GraspWrenchSpace) -> Polytope:
 
 #: How each aggregation's linearised set is built.
 HULLS: dict[str, Callable[[GraspWrenchSpace], Polytope]] = {"l1": _l1_hull, "linf": _linf_hull}
+
+#: Each aggregation's set as weighted edges: the group of each contact, whose weights sum to at most 1 (l1: one
+#: budget shared by every contact; linf: one per contact, the Minkowski sum of the pyramids).
+GENERATOR_GROUPS: dict[str, Callable[[int], np.ndarray]] = {
+    "l1": lambda k: np.zeros(k, dtype=int),
+    "linf": lambda k: np.arange(k),
+}
 
 #: How each aggregation's hull size is estimated before it is built (``None``: always affordable).
 HULL_SIZES: dict[str, Callable[[FloatArray], int] | None] = {"l1": None, "linf": linf_hull_sums}

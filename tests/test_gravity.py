@@ -93,3 +93,37 @@ def test_exact_cone_worst_direction_matches_dense_sampling(random_grasps) -> Non
         assert at == pytest.approx(worst, rel=1e-6)
         pyramid, _ = BACKENDS["hull"].worst_force(space)
         assert pyramid <= worst * (1 + 1e-6)  # the inscribed pyramids hold less than the cones
+
+
+def _one_sided_grasps(random_grasps) -> list[GraspWrenchSpace]:
+    """Force-closure grasps and, from the same contacts, grasps that are not (the first contact or two only)."""
+    spaces = []
+    for contacts in random_grasps:
+        for count in (len(contacts), 2, 1):
+            for gws in ("l1", "linf"):
+                spaces.append(GraspWrenchSpace.build(tuple(contacts[:count]), np.zeros(3), gws, 4, 0.03))
+    return spaces
+
+
+def test_few_rays_without_a_hull_are_the_hull_rays(random_grasps) -> None:
+    """A few rays on a space whose hull is not built are LPs on its edges: the hull's scales to 1e-6 of the set's
+    reach along each ray, zeros included (rays that leave the set at once), for both aggregations; with the hull
+    built the hull answers."""
+    from egws.backends.hull import FEW_RAYS, HULL, generator_scales
+
+    rng = np.random.default_rng(5)
+    zeros = 0
+    for space in _one_sided_grasps(random_grasps):
+        W = space.scale(np.hstack([rng.normal(size=(FEW_RAYS, 3)), rng.normal(size=(FEW_RAYS, 3)) * 0.01]))
+        fast = HULL.scales(space, W)
+        assert not space.hull_built  # answered without Qhull
+        hull = space.polytope.scales(-W)
+        assert space.hull_built
+        reach = len(set(space.generator_groups.tolist())) * np.linalg.norm(space.edges, axis=2).max()
+        reach = reach / np.linalg.norm(W, axis=1)
+        np.testing.assert_allclose(fast, hull, rtol=0.0, atol=1e-6 * reach.max())
+        np.testing.assert_array_equal(fast == 0.0, hull == 0.0)
+        zeros += int(np.sum(hull == 0.0))
+        np.testing.assert_array_equal(HULL.scales(space, W), hull)  # now from the hull
+        np.testing.assert_allclose(generator_scales(space, W), hull, atol=1e-6 * reach.max())
+    assert zeros > 10  # the one- and two-contact grasps hold nothing along most rays
