@@ -6,7 +6,9 @@ side of the object and gravity along -z, each bisected to 1 %, with and without 
 Prints the validation table (per force model: median of simulated / predicted, range, share within +-25 %, rank
 correlation) and the feed-forward check, in Markdown, ready to paste into docs/physics.md.
 
-Usage: ``python benchmarks/validate_physics.py [--contacts probe|geometry] [--json out.json] [--plot out.png]``.
+Usage: ``python benchmarks/validate_physics.py [--contacts probe|geometry] [--json out.json] [--plot out.png]``;
+``--break-mm``/``--break-deg`` set the squeeze runs' break criterion, ``--ff-break-mm``/``--ff-break-deg`` and
+``--ff-stiffness`` the feed-forward check's (see :class:`egws.simulate.SimSettings`).
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ def summary(reports: list, models: dict[str, str]) -> str:
     if ff.size:
         lines += [
             "",
-            "| feed-forward (coupled torques fed to the servos) | loads | median sim/coupled | range | within +-5 % |",
+            "| feed-forward (coupled torques fed to the hand) | loads | median sim/coupled | range | within +-5 % |",
             "|---|---|---|---|---|",
             f"| coupled | {ff.size} | {np.median(ff):.3f} | {ff.min():.3f} to {ff.max():.3f} | "
             f"{100 * np.mean(np.abs(ff - 1.0) <= 0.05):.0f} % |",
@@ -93,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-feed-forward", action="store_true")
     parser.add_argument("--break-mm", type=float, default=None, help="break distance [mm] (default 2)")
     parser.add_argument("--break-deg", type=float, default=None, help="break angle [deg] (default 2)")
+    parser.add_argument("--ff-break-mm", type=float, default=None, help="feed-forward break distance [mm] (0.5)")
+    parser.add_argument("--ff-break-deg", type=float, default=None, help="feed-forward break angle [deg] (0.5)")
+    parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (5)")
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
     parser.add_argument("--json", default=None, help="write every load's result here")
     parser.add_argument("--plot", default=None, help="PNG of simulated against predicted forces")
@@ -111,6 +116,12 @@ def main(argv: list[str] | None = None) -> int:
         settings = replace(settings, break_distance=1e-3 * args.break_mm)
     if args.break_deg is not None:
         settings = replace(settings, break_angle=np.radians(args.break_deg))
+    if args.ff_break_mm is not None:
+        settings = replace(settings, feed_forward_break_distance=1e-3 * args.ff_break_mm)
+    if args.ff_break_deg is not None:
+        settings = replace(settings, feed_forward_break_angle=np.radians(args.ff_break_deg))
+    if args.ff_stiffness is not None:
+        settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
     cases = [c for c in CASES if c.label in CASE_LABELS and (not args.cases or c.object in args.cases)]
     reports = []
@@ -134,8 +145,15 @@ def main(argv: list[str] | None = None) -> int:
     loads = sum(len(r.loads) for r in reports)
     print(
         f"MuJoCo check, {args.contacts} contacts, squeeze cone fraction {settings.squeeze_cone_fraction}, "
-        f"break at {1e3 * settings.break_distance:g} mm or {np.degrees(settings.break_angle):g} deg: "
-        f"{len(reports)} grasps ({', '.join(r.label for r in reports)}), {loads} loads, {elapsed:.0f} s"
+        f"break at {1e3 * settings.break_distance:g} mm or {np.degrees(settings.break_angle):g} deg"
+        + (
+            ""
+            if args.no_feed_forward
+            else f" (feed-forward: {1e3 * settings.feed_forward_break_distance:g} mm or "
+            f"{np.degrees(settings.feed_forward_break_angle):g} deg, stiffness {settings.feed_forward_stiffness:g} "
+            "N*m/rad)"
+        )
+        + f": {len(reports)} grasps ({', '.join(r.label for r in reports)}), {loads} loads, {elapsed:.0f} s"
     )
     print()
     print(summary(reports, FORCE_MODELS))

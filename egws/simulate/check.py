@@ -4,7 +4,7 @@ Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads
 -> build the MuJoCo model (:func:`~egws.simulate.model.build_model`) -> settle under the balancing squeeze
 (:func:`~egws.simulate.statics.balancing_squeeze`) -> for each load bisect the force at which the object moves
 ``break_distance`` or turns ``break_angle`` (and, with ``feed_forward``, again with the coupled joint torques
-:math:`\tau(s)` of :func:`~egws.simulate.statics.coupled_hold` fed to the servos).
+:math:`\tau(s)` of :func:`~egws.simulate.statics.coupled_hold` fed forward, under the feed-forward break criterion).
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from ._mujoco import SimulationError, require_mujoco
 from .loads import PRIMARY, Load, check_selection, facet_load, gravity_load, select_facets
 from .model import build_model
 from .report import LoadResult, SimulationReport
-from .servo import Simulator, bisect
+from .servo import Bisection, Simulator, bisect
 from .settings import SimSettings
-from .statics import GraspStatics, Squeeze, balancing_squeeze, coupled_hold, grasp_statics
+from .statics import GraspStatics, Hold, Squeeze, balancing_squeeze, coupled_hold, grasp_statics
 
 Progress = Callable[[int, int, str], None]
 
@@ -284,13 +284,23 @@ def _run_load(
         return simulator.holds(load.point, load.direction, force)
 
     simulated = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
-    fed = None
-    if feed_forward and np.isfinite(hold.scale) and hold.scale > 0.0:
-
-        def forward(force: float) -> bool:
-            return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
-
-        fed = bisect(
-            forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
-        )
+    fed = _feed_forward(simulator, hold, squeeze, load, settings) if feed_forward else None
     return LoadResult(load, simulated, fed, hold.scale)
+
+
+def _feed_forward(
+    simulator: Simulator, hold: Hold, squeeze: Squeeze, load: Load, settings: SimSettings
+) -> Bisection | None:
+    r"""The breaking force with the coupled torques :math:`\tau(s)` fed forward, bracketed from :math:`s^\star`.
+
+    ``None`` when :math:`s^\star` is not a positive finite force.
+    """
+    if not (np.isfinite(hold.scale) and hold.scale > 0.0):
+        return None
+
+    def forward(force: float) -> bool:
+        return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
+
+    return bisect(
+        forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
+    )

@@ -5,9 +5,15 @@ The servo of joint :math:`j` commands :math:`\tau_j = \mathrm{clamp}(k_p (u_j - 
 squeeze :math:`\tau_0`), ramped in; while the grasp settles the targets are corrected so that the servos exert
 :math:`\tau_0` where the hand comes to rest. A load of magnitude :math:`s` [N] is the force :math:`s\, d` at a point
 of the object (a facet's centroid moving with the object, or the centre of mass) ramped over ``load_ramp`` and held
-for ``hold_time``; with a feed-forward the targets move by :math:`r(t)\,(\tau(s) - \tau_0) / k_p` as the load ramps
-(:math:`0 \le r \le 1`). The grasp breaks when the object's centre of mass moves ``break_distance`` or the object
-turns ``break_angle`` from where it settled.
+for ``hold_time``. The grasp breaks when the object's centre of mass moves ``break_distance`` or the object turns
+``break_angle`` from where it settled.
+
+With a feed-forward the hand is an impedance about the settled joints :math:`q_{rest}` instead: every step the
+target is set to :math:`u = q + (\tau(t) + K (q_{rest} - q)) / k_p`, so that the servo exerts
+:math:`\tau(t) + K (q_{rest} - q) - k_v \dot q` (clamped at the limits), with
+:math:`\tau(t) = \tau_0 + r(t)\,(\tau(s) - \tau_0)` as the load ramps (:math:`0 \le r \le 1`) and the weak
+:math:`K` = ``feed_forward_stiffness``; it breaks at ``feed_forward_break_distance`` or ``feed_forward_break_angle``
+(see :mod:`~egws.simulate.settings` for why both differ from the servo's).
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ class Settled:
         Centre of mass of the object [m], shape (3,).
     quaternion
         Orientation of the object (w, x, y, z).
+    joints
+        Joint positions at rest [rad], in the hand's joint order, shape (nv,).
     drift
         How far the centre of mass moved while settling [m].
     turn
@@ -56,6 +64,7 @@ class Settled:
     ctrl: FloatArray
     position: FloatArray
     quaternion: FloatArray
+    joints: FloatArray
     drift: float
     turn: float
     torques: FloatArray
@@ -125,6 +134,7 @@ class Simulator:
             ctrl=d.ctrl.copy(),
             position=position,
             quaternion=quaternion,
+            joints=d.qpos[self.sim.qpos].copy(),
             drift=float(np.linalg.norm(position - start)),
             turn=rotation_angle(quaternion, start_quat),
             torques=self._servo_torques(),
@@ -144,16 +154,21 @@ class Simulator:
         magnitude
             Force [N].
         feed_forward
-            Joint torques :math:`\tau(s)` [N*m] the servos move to as the load ramps, or ``None``.
+            Joint torques :math:`\tau(s)` [N*m] the hand exerts once the load has ramped in (the impedance of the
+            module docstring, with the feed-forward break criterion), or ``None`` (the servos hold their targets).
         """
         mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
         rest = self.settled
         mj.mj_setState(m, d, rest.state, self._spec)
         d.ctrl[:] = rest.ctrl
         mj.mj_forward(m, d)
-        body = self.sim.object_body
+        body, actuators, qpos = self.sim.object_body, self.sim.actuators, self.sim.qpos
         force = magnitude * np.asarray(direction, dtype=float)
-        shift = None if feed_forward is None else (np.asarray(feed_forward) - self.squeeze) / s.kp
+        fed = feed_forward is not None
+        change = np.asarray(feed_forward, dtype=float) - self.squeeze if fed else None
+        limit = (
+            (s.feed_forward_break_distance, s.feed_forward_break_angle) if fed else (s.break_distance, s.break_angle)
+        )
         ramp_steps = max(1, round(s.load_ramp / s.timestep))
         total = ramp_steps + max(1, round(s.hold_time / s.timestep))
         point = np.asarray(point, dtype=float)
@@ -164,19 +179,19 @@ class Simulator:
             R = xmat.reshape(3, 3)
             ax, ay, az = xpos + R @ point - xipos  # lever arm from the centre of mass
             xfrc[:] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
-            if shift is not None and k < ramp_steps:
-                d.ctrl[self.sim.actuators] = rest.ctrl[self.sim.actuators] + r * shift
+            if change is not None:  # the impedance: tau(t) + K (q_rest - q), whatever the joints do
+                q = d.qpos[qpos]
+                torque = self.squeeze + r * change + s.feed_forward_stiffness * (rest.joints - q)
+                d.ctrl[actuators] = q + torque / s.kp
             mj.mj_step(m, d)
-            if k % BREAK_CHECK == 0 and self._broken(rest):
+            if k % BREAK_CHECK == 0 and self._broken(rest, *limit):
                 return False
-        return not self._broken(rest)
+        return not self._broken(rest, *limit)
 
-    def _broken(self, rest: Settled) -> bool:
+    def _broken(self, rest: Settled, distance: float, angle: float) -> bool:
         d, body = self.data, self.sim.object_body
         moved = float(np.linalg.norm(d.xipos[body] - rest.position))
-        return moved > self.settings.break_distance or (
-            rotation_angle(d.xquat[body], rest.quaternion) > self.settings.break_angle
-        )
+        return moved > distance or rotation_angle(d.xquat[body], rest.quaternion) > angle
 
     def contacts(self) -> list[tuple[str, float]]:
         """Hand links touching the object at rest: (link, distance [m]) from MuJoCo's contact list."""

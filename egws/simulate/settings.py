@@ -15,6 +15,18 @@ the answer by factors and are fixed on purpose:
   16 to 37 %; the ramp of 0.05 s and the hold of 0.4 s make the check quasi-static.
 - **a balancing squeeze**: egws's closed grasp is not in equilibrium under equal joint torques; the servo targets
   hold the preload of :func:`~egws.simulate.statics.balancing_squeeze`, whose contact forces sum to zero.
+
+The feed-forward check (the coupled statics' joint torques fed to the hand) has its own controller and break
+criterion, because it tests the statics *at the grasp's configuration*:
+
+- **an impedance, not the stiff servo** (``feed_forward_stiffness``): the servo's 300 N*m/rad turns a joint motion
+  of 1 mrad into 0.3 N*m, so the fed torques are not the torques exerted once the object moves a fraction of a
+  millimetre (the box pinch's push up: the thumb's joints exert half of theirs and the push breaks at 0.88 of
+  :math:`s_f`); the hand exerts :math:`\tau(s) + K (q_{rest} - q)` with a weak :math:`K` instead. :math:`K = 0`
+  (pure torques) lets the grasp creep, because its sticking contacts leave it a (near-)mechanism.
+- **a tighter break** (``feed_forward_break_distance``, ``feed_forward_break_angle``): within 2 mm and 2 degrees the
+  object turns into a configuration whose coupled statics are up to 11 % stronger (the cup's rim pushes hold 1.06
+  of :math:`s_f`); within 0.5 mm and 0.5 degrees it stays near 3 % (1.03 after a turn of 0.42 degrees).
 """
 
 from __future__ import annotations
@@ -71,6 +83,14 @@ class SimSettings:
     break_distance, break_angle
         The grasp breaks when the object moves ``break_distance`` [m] or turns ``break_angle`` [rad] from where it
         settled.
+    feed_forward_stiffness
+        Stiffness :math:`K` [N*m/rad] of the feed-forward controller :math:`\tau(s) + K (q_{rest} - q) - k_v \dot q`
+        about the settled joints (``>= 0``; 0 is a pure torque source). A joint that moves 5 mrad (0.25 mm at 5 cm)
+        changes its torque by 0.05 N*m, against 1.5 N*m under the 300 N*m/rad servo. Measured on the validation
+        loads: 5 to 20 hold every load within 5 % of :math:`s_f`; 0 and 2 creep (down to 0.79 and 0.91), 30 and
+        more bias the torques (down to 0.93, and 0.88 at the servo's 300); 10 is the middle of that range.
+    feed_forward_break_distance, feed_forward_break_angle
+        The break criterion of the feed-forward check [m], [rad] (see the module docstring).
     bisection_tolerance
         Bisection stops when the bracket of the breaking force is within this fraction of its upper end.
     bracket_factor, max_bracket_steps
@@ -103,6 +123,9 @@ class SimSettings:
     hold_time: float = 0.4
     break_distance: float = 2e-3
     break_angle: float = math.radians(2.0)
+    feed_forward_stiffness: float = 10.0
+    feed_forward_break_distance: float = 5e-4
+    feed_forward_break_angle: float = math.radians(0.5)
     bisection_tolerance: float = 0.01
     bracket_factor: float = 1.25
     max_bracket_steps: int = 16
@@ -120,9 +143,13 @@ class SimSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
                 raise InvalidInput(f"{name} must be an integer >= 0, got {value!r}")
+        stiffness = self.feed_forward_stiffness
+        if not (isinstance(stiffness, int | float) and math.isfinite(stiffness) and stiffness >= 0):
+            raise InvalidInput(f"feed_forward_stiffness must be finite and >= 0, got {stiffness!r}")
+        skip = ("contacts", "cone", "condim", "noslip_iterations", "max_bracket_steps", "feed_forward_stiffness")
         for item in fields(self):
             value = getattr(self, item.name)
-            if item.name in ("contacts", "cone", "condim", "noslip_iterations", "max_bracket_steps"):
+            if item.name in skip:
                 continue
             values = value if isinstance(value, tuple) else (value,)
             if not all(isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in values):
