@@ -111,7 +111,7 @@ def test_squeeze_balances_and_holds(pinch) -> None:
 
 
 def test_feed_forward_holds_the_coupled_force(pinch) -> None:
-    """With the coupled torques fed forward MuJoCo breaks the weakest push within +-5 % of egws's coupled s_f."""
+    """The box pinch's weakest push: the statics SOCP is egws's s_f; fed forward and under the squeeze alone."""
     from egws.simulate.check import _run_load
     from egws.simulate.loads import facet_load
     from egws.simulate.model import build_model
@@ -131,6 +131,51 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     assert result.statics == pytest.approx(load.predicted["coupled"], rel=1e-6)  # the SOCP is egws's s_f
     assert 0.95 <= result.feed_forward_ratio <= 1.05
     assert result.simulated.force <= 1.05 * load.predicted["coupled"]
+
+
+@pytest.mark.parametrize(
+    "label",
+    [
+        "T1 box pinch (stable)",
+        "T2 box spherical (stable)",
+        "T1 cup spherical (stable)",
+        "T1 cylinder spherical (stable)",
+    ],
+)
+def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
+    """Issue 8's target: with the coupled torques fed forward, every load breaks within +-5 % of egws's coupled s_f.
+
+    The loads of ``benchmarks/validate_physics.py`` for one grasp: each model's weakest facet, the weakest facet on
+    each side and gravity along -z. They include the three that missed before the feed-forward impedance and its
+    tighter break criterion (the box pinch's push up at 0.88, the cup's rim pushes at 1.05 and 1.06) and the box
+    spherical push that a pure torque source lets creep (0.79).
+    """
+    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
+    from egws.simulate.check import Predictions, _feed_forward, _loads
+    from egws.simulate.model import build_model
+    from egws.simulate.servo import Simulator
+    from egws.simulate.statics import balancing_squeeze, coupled_hold, grasp_statics
+
+    (case,) = [c for c in CASES if c.label == label]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(
+            egws.barrett_hand(torque_limits=TORQUE_LIMIT), object_path(case.object), friction=FRICTION
+        )
+        grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+    predictions = Predictions(analyzer, grasp)
+    settings = SimSettings()
+    statics = grasp_statics(analyzer.hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
+    squeeze = balancing_squeeze(statics, settings.squeeze_cone_fraction)
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, FRICTION, settings)
+    simulator = Simulator(sim, squeeze.torques, settings)
+    ratios = {}
+    for load in _loads(predictions, "weakest+faces", np.array([0.0, 0.0, -1.0])):
+        fed = _feed_forward(simulator, coupled_hold(statics, load.wrench), squeeze, load, settings)
+        assert fed is not None
+        ratios[load.label] = fed.force / load.predicted["coupled"]
+    assert len(ratios) >= 7
+    assert all(0.95 <= r <= 1.05 for r in ratios.values()), ratios
 
 
 def test_bad_input_is_one_line() -> None:
@@ -220,6 +265,7 @@ def test_model_builds_for_a_hand_with_mesh_geometry() -> None:
     from egws.simulate.model import build_model, hand_urdf
 
     hand = load_hand("allegro")
+    assert hand.urdf_path is not None
     text = hand_urdf(hand.urdf_path)
     assert "package://" not in text and "<compiler" in text
     with warnings.catch_warnings():
