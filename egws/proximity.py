@@ -119,7 +119,7 @@ class SurfacePoints:
     outside: np.ndarray
 
 
-def _closest_on_triangles(
+def closest_on_triangles(
     obj: ObjectModel, points: FloatArray, facets: np.ndarray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""Closest points of triangles ``facets`` (input indices, shape (K,)) to ``points`` (shape (K, 3)), pairwise.
@@ -217,13 +217,13 @@ def _closest_block(obj: ObjectModel, surf: _Surface, p: FloatArray) -> tuple[Flo
     dist = np.empty(rows.size)
     for start in range(0, rows.size, PAIR_BLOCK):  # distances only, a bounded number of pairs at a time
         part = slice(start, start + PAIR_BLOCK)
-        closest, _, _ = _closest_on_triangles(obj, p[rows[part]], surf.index[facets[part]])
+        closest, _, _ = closest_on_triangles(obj, p[rows[part]], surf.index[facets[part]])
         dist[part] = np.linalg.norm(p[rows[part]] - closest, axis=1)
     starts = _run_starts(rows)  # every row has a candidate: its nearest centroid
     nearest = np.minimum.reduceat(dist, starts)
     meets = np.flatnonzero(dist <= nearest[rows] + snap)  # the facets meeting at the closest point (a few a row)
     rows, facets = rows[meets], surf.index[facets[meets]]
-    closest, bary, tri = _closest_on_triangles(obj, p[rows], facets)
+    closest, bary, tri = closest_on_triangles(obj, p[rows], facets)
     weight = _facet_angles(tri, bary, snap)
     starts = _run_starts(rows)
     pseudo = np.add.reduceat(weight[:, None] * obj.normals[facets], starts, axis=0)

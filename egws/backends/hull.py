@@ -99,19 +99,21 @@ def generator_scales(space: GraspWrenchSpace, W: FloatArray) -> FloatArray:
 
     k, M, _ = space.edges.shape
     n = k * M
-    E = space.edges.reshape(n, 6).T  # (6, n)
     groups = space.generator_groups
-    budget = sp.csr_matrix((np.ones(n), (np.repeat(groups, M), np.arange(n))), shape=(int(groups.max()) + 1, n + 1))
-    signs = -sp.identity(n + 1, format="csr")
+    count = int(groups.max()) + 1
+    A = np.zeros((6 + n + 1 + count, n + 1))  # rows: the 6 equalities, x >= 0, the group budgets
+    A[:6, :n] = space.edges.reshape(n, 6).T
+    A[6 : 7 + n] = -np.eye(n + 1)
+    A[7 + n + np.repeat(groups, M), np.arange(n)] = 1.0
     q = np.zeros(n + 1)
     q[-1] = -1.0
-    b = np.concatenate([np.zeros(6 + n + 1), np.ones(budget.shape[0])])
-    cones = [("zero", 6), ("nonneg", n + 1 + budget.shape[0])]
+    b = np.concatenate([np.zeros(7 + n), np.ones(count)])
+    cones = [("zero", 6), ("nonneg", n + 1 + count)]
     W = np.asarray(W, dtype=float)
-    reach = budget.shape[0] * float(np.linalg.norm(E, axis=0).max()) / np.linalg.norm(W, axis=1)
+    reach = count * float(np.linalg.norm(A[:6, :n], axis=0).max()) / np.linalg.norm(W, axis=1)
     out = np.empty(len(W))
     for f, w in enumerate(W):
-        A = sp.vstack([sp.csr_matrix(np.column_stack([E, w])), signs, budget])
-        x, _ = solve_standard_form(q, A, b, cones, name="ray LP on the edges", backend="hull")
+        A[:6, n] = w
+        x, _ = solve_standard_form(q, sp.csc_matrix(A), b, cones, name="ray LP on the edges", backend="hull")
         out[f] = float(x[-1]) if x[-1] > TOL.accuracy * reach[f] else 0.0
     return out

@@ -15,6 +15,7 @@ import pinocchio as pin
 from ..arrays import FloatArray, frozen
 from ..hand import Hand
 from ..mesh import ObjectModel
+from ..proximity import closest_on_triangles
 from .patches import ShapeOutline, shape_outline
 
 __all__ = ["HandCollision", "ObjectCollision", "winding_numbers"]
@@ -148,13 +149,11 @@ class ObjectCollision:
         there holds it, and the one whose outward normal is closest to the separation direction ``outward``
         (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
         """
-        from trimesh.triangles import closest_point  # imported on first use: trimesh and scipy take 0.5 s to import
-
         merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
         candidates = np.unique(
             np.concatenate([self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged])
         )
-        projected = closest_point(self.triangles[candidates], np.tile(point, (len(candidates), 1)))
+        projected, _, _ = closest_on_triangles(self.obj, np.tile(point, (len(candidates), 1)), candidates)
         gap = np.linalg.norm(projected - point, axis=1)
         holding = gap <= gap.min() + 1e-9
         score = np.where(holding, np.asarray(self.obj.normals)[candidates] @ outward, -np.inf)
