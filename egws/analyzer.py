@@ -279,6 +279,7 @@ class GraspAnalyzer:
                 method=self.method,
                 limits=limits,
                 all_facets=all_facets,
+                facets=[c.facet for c in bounded.contacts],
             )
         else:
             reason = grasp.reason or "no contact that can push"

@@ -124,6 +124,8 @@ class EvaluatedContact(ValueResult):
         Name of the finger owning the link, or ``None`` for the palm.
     friction
         Its Coulomb coefficient.
+    facet
+        The object facet the point lies on (input-file order), or ``None`` when not known.
     """
 
     link: str
@@ -132,6 +134,7 @@ class EvaluatedContact(ValueResult):
     max_force: float
     finger: str | None
     friction: float = 0.5
+    facet: int | None = None
 
     def to_contact(self) -> Contact:
         """The contact as the quality pipeline takes it."""
@@ -258,7 +261,7 @@ def bound_contacts(
         out.kinematics.append(kin)
         owner = None if finger is None else finger.name
         out.contacts.append(
-            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f, owner, friction)
+            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f, owner, friction, raw.facet)
         )
     return out
 

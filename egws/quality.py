@@ -176,6 +176,7 @@ def grasp_quality(
     surface_tolerance: float | None = None,
     flip_normals: bool = False,
     all_facets: bool = False,
+    facets: Sequence[int | None] | None = None,
 ) -> QualityResult:
     r"""Quality Q of a grasp: ray shooting from every facet's task wrench to the grasp wrench space boundary.
 
@@ -223,6 +224,10 @@ def grasp_quality(
         facets that can still be the weakest (:mod:`egws.backends.screening`): Q, the weakest facet and its ties
         are the same, the other facets' forces are ``nan`` and a note says how many were solved. The hull and LP
         backends always give every facet.
+    facets
+        The input facet each contact lies on, where known (a closing's contacts): a contact within the surface
+        tolerance of its facet, with that facet's inward normal, is accepted without searching the mesh
+        (:func:`egws.surface.check_contacts`).
 
     Returns
     -------
@@ -252,6 +257,7 @@ def grasp_quality(
             surface_tolerance,
             flip_normals,
             all_facets,
+            facets,
         )
 
 
@@ -303,6 +309,7 @@ def _evaluate(
     surface_tolerance: float | None,
     flip_normals: bool,
     all_facets: bool,
+    facets: Sequence[int | None] | None = None,
 ) -> QualityResult:
     start = time.perf_counter()
     obj = load_object(mesh)
@@ -310,7 +317,9 @@ def _evaluate(
     aggregation = check_aggregation(gws)
     backend = BACKENDS[check_method(method)]
     edges = check_cone_edges(cone_edges)
-    items, surface_notes = check_on_surface(obj, items, tolerance=surface_tolerance, flip_normals=flip_normals)
+    items, surface_notes = check_on_surface(
+        obj, items, tolerance=surface_tolerance, flip_normals=flip_normals, facets=facets
+    )
     notes = list(surface_notes)
     backend.check_limits(limits)
     if limits is not None and limits.normal.shape[0] != len(items):

@@ -25,11 +25,18 @@ Baerentzen and Aanaes (2005), so on a face it is the face's normal, on an edge t
 and on a vertex the angle-weighted sum of the facets meeting there. Every direction of the (negated) normal cone
 of a convex edge or vertex passes the test, and every such direction reversed fails it. :math:`\delta` is
 :data:`RELATIVE_SNAP` times :math:`L`: facets that close to the nearest count as meeting at the contact.
+
+A contact that names the facet :math:`f` it lies on (a closing's contacts do) is checked on that facet alone: when
+it lies within :math:`\varepsilon` of :math:`T_f` and its normal is :math:`-n_f`, it is on the surface (its
+distance to the surface is at most that to :math:`T_f`) and its normal points into the object through
+:math:`T_f`, which the search would confirm (:math:`-n_f \cdot m < 0` wherever :math:`T_f` meets a face, an
+edge or a vertex that is not a knife edge); a contact that fails this is searched as any other.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -39,7 +46,7 @@ from .contacts import Contact
 from .contacts import check_contacts as check_contact_items
 from .exceptions import EgwsWarning, InvalidContact, InvalidInput
 from .mesh import ObjectModel, load_object
-from .proximity import RELATIVE_SNAP, SurfacePoints, closest_points, object_size, surface_data
+from .proximity import RELATIVE_SNAP, SurfacePoints, closest_on_triangles, closest_points, object_size, surface_data
 from .tolerances import TOL
 from .validation import positive_scalar
 
@@ -127,12 +134,28 @@ def _off_surface_message(
     return message
 
 
+def _on_their_facets(obj: ObjectModel, items: Sequence[Contact], facets: Sequence[int | None], eps: float) -> bool:
+    """Whether every contact lies within ``eps`` [m] of its named facet (of positive area) with its inward normal."""
+    if len(facets) != len(items) or any(f is None or not 0 <= int(f) < obj.facet_count for f in facets):
+        return False
+    index = np.array([int(f) for f in facets if f is not None])
+    if not np.all(np.asarray(obj.valid)[index]):
+        return False
+    positions = np.array([c.position for c in items])
+    normals = np.array([c.normal for c in items])
+    nearest, _, _ = closest_on_triangles(obj, positions, index)
+    near = np.linalg.norm(positions - nearest, axis=1) <= eps
+    inward = np.einsum("ij,ij->i", normals, -np.asarray(obj.normals)[index]) >= 1.0 - TOL.orthonormal
+    return bool(np.all(near & inward))
+
+
 def check_contacts(
     obj: ObjectModel,
     contacts: tuple[Contact, ...],
     *,
     tolerance: float | None = None,
     flip_normals: bool = False,
+    facets: Sequence[int | None] | None = None,
 ) -> tuple[tuple[Contact, ...], tuple[str, ...]]:
     r"""Check that every contact lies on the object's surface with its normal pointing into the object.
 
@@ -148,6 +171,10 @@ def check_contacts(
     flip_normals
         Reverse a normal that points out of the object (:math:`n \cdot m > 0`) instead of refusing it; each flip
         is returned as a note and issued as an :class:`~egws.exceptions.EgwsWarning`.
+    facets
+        The input facet each contact lies on, where known (``None`` entries for the others), one per contact:
+        when every contact is within the tolerance of its facet with that facet's inward normal, no search is
+        needed (see the module docstring); otherwise every contact is searched.
 
     Returns
     -------
@@ -174,6 +201,8 @@ def check_contacts(
         else positive_scalar(tolerance, "surface tolerance", InvalidInput, allow_zero=True, unit="m")
     )
     positions = np.array([c.position for c in items])
+    if facets is not None and _on_their_facets(obj, items, facets, eps):
+        return items, ()
     found = closest_points(obj, positions)
     off = np.flatnonzero(found.distances > eps)
     if off.size:

@@ -339,3 +339,53 @@ def test_distances_follow_rigid_motions_and_scaling(seed):
     np.testing.assert_allclose(there.pseudo_normals, here.pseudo_normals @ R.T, atol=1e-9)
     np.testing.assert_array_equal(there.outside, here.outside)
     np.testing.assert_allclose(bigger.distances, s * here.distances, rtol=1e-9, atol=1e-14)
+
+
+def _facet_on_plus_x(box, point) -> int:
+    """The +x facet of ``box`` holding ``point`` (the search's own answer)."""
+    return int(closest_points(box, [point]).facets[0])
+
+
+def test_named_facets_pass_without_a_search_only_when_they_hold_the_contact(box, monkeypatch):
+    """A contact naming its facet, on it and with its inward normal, is accepted on that facet alone; a wrong
+    facet, a wrong normal or an off-surface point falls back to the search, which decides as without facets."""
+    import egws.surface as surface
+
+    on = [0.04, 0.01, 0.005]
+    facet = _facet_on_plus_x(box, on)
+    good = contact(on, [-1.0, 0.0, 0.0])
+    searched = []
+    search = surface.closest_points
+    monkeypatch.setattr(surface, "closest_points", lambda *a: searched.append(1) or search(*a))
+    items, notes = check_contacts(box, [good], facets=[facet])
+    assert items == (good,) and notes == () and not searched  # no search
+    other = next(f for f in range(box.facet_count) if box.normals[f][0] < 0.5)  # not a +x facet
+    assert check_contacts(box, [good], facets=[other]) == ((good,), ())  # searched, and on the surface
+    assert check_contacts(box, [good], facets=[None]) == ((good,), ())
+    assert len(searched) == 2
+    off = contact([0.06, 0.01, 0.005], [-1.0, 0.0, 0.0])  # 2 cm out: the facet does not hold it
+    with pytest.raises(InvalidContact, match="contact 0 at"):
+        check_contacts(box, [off], facets=[facet])
+    outward = contact(on, [1.0, 0.0, 0.0])
+    with pytest.raises(InvalidContact, match="points out of the object"):
+        check_contacts(box, [outward], facets=[facet])
+    with pytest.raises(InvalidContact, match="points out of the object"):
+        check_contacts(box, [outward, good], facets=[facet, 10**6])  # a facet out of range: searched
+
+
+def test_a_closings_contacts_pass_on_their_facets(barrett, monkeypatch) -> None:
+    """The contacts a closing finds lie on the facets they name with those facets' inward normals: no search."""
+    import egws.surface as surface
+    from egws.closing import ClosingScene
+
+    scene = ClosingScene(barrett, object_path("cup"))
+    grasp = scene.close("spherical", scene.approach_pose("spherical", (0.0, 0.0, -1.0)))
+    contacts = [Contact(c.position, c.normal, 0.5, 1.0) for c in grasp.patches]
+    assert len(contacts) >= 3
+
+    def no_search(*args: object) -> None:
+        raise AssertionError("searched")
+
+    monkeypatch.setattr(surface, "closest_points", no_search)
+    items, _ = check_contacts(scene.obj, contacts, tolerance=1e-9, facets=[c.facet for c in grasp.patches])
+    assert items == tuple(contacts)
