@@ -156,9 +156,11 @@ def closest_on_triangles(
         (vb <= 0) & (d2 >= 0) & (d6 <= 0),  # edge ac
         (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),  # edge bc
     ]
-    zero, one = np.zeros_like(d1), np.ones_like(d1)
-    v = np.select(conditions, [zero, one, zero, t_ab, zero, 1.0 - t_bc], v_in)
-    w = np.select(conditions, [zero, zero, one, zero, t_ac, t_bc], w_in)
+    v, w = v_in, w_in  # the first region that holds wins (np.select's order; where() is faster on few rows)
+    for region, v_region, w_region in reversed(
+        list(zip(conditions, [0.0, 1.0, 0.0, t_ab, 0.0, 1.0 - t_bc], [0.0, 0.0, 1.0, 0.0, t_ac, t_bc], strict=True))
+    ):
+        v, w = np.where(region, v_region, v), np.where(region, w_region, w)
     bary = np.stack([1.0 - v - w, v, w], axis=1)
     return a + v[:, None] * ab + w[:, None] * ac, bary, tri
 

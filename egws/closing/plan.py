@@ -51,6 +51,8 @@ class ClosingPlan:
     base_in_palm: np.ndarray  # (4, 4) pose T_PB of the hand's root frame in the palm frame at q0
     fingers: tuple[FingerPlan, ...]
     idle: tuple[str, ...]
+    centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) bounding-sphere centres at q0
+    reach: float = 0.0  # [m] bound on the distance from the palm origin to any point of the hand at q0
 
 
 def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
@@ -81,12 +83,23 @@ def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
         plans.append(_prepare_finger(collision, shape.name, closing, fingers[closing.finger].joint_names))
     plans = [_with_pairs(collision, plan, q0) for plan in plans]
     closed = {c.finger for c in shape.closing}
+    base_in_palm = np.linalg.inv(hand.frame_pose(hand.palm_frame, q0))
+    palm = np.linalg.inv(base_in_palm)[:3, 3]  # palm origin in the root frame
+    oMg = collision.forward(q0)
+    reach = max(
+        float(np.linalg.norm(np.asarray(oMg[k].translation) - palm))
+        + float(np.linalg.norm(collision.local_centre[k]))
+        + float(collision.radius[k])
+        for k in range(collision.count)
+    )
     return ClosingPlan(
         preshape=shape,
         q0=frozen(q0),
-        base_in_palm=frozen(np.linalg.inv(hand.frame_pose(hand.palm_frame, q0))),
+        base_in_palm=frozen(base_in_palm),
         fingers=tuple(plans),
         idle=tuple(f for f in fingers if f not in closed),
+        centres=frozen(collision.centres(q0)),
+        reach=reach,
     )
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray
+from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
 from .collision import HandCollision
 from .plan import ClosingPlan, FingerPlan
@@ -370,25 +370,18 @@ def slide_to_clearance(
     obj = collision.target.obj
     c = np.asarray(obj.center_of_mass)
     vertices = np.asarray(obj.vertices)
-    palm = np.linalg.inv(plan.base_in_palm)[:3, 3]  # palm origin in the root frame
-    oMg = collision.forward(plan.q0)
-    reach = max(
-        float(np.linalg.norm(np.asarray(oMg[k].translation) - palm))
-        + float(np.linalg.norm(collision.local_centre[k]))
-        + float(collision.radius[k])
-        for k in range(collision.count)
-    )
-    s = float(np.max((vertices - c) @ -a)) + reach + eps + 0.01
-    s_end = -float(np.max((vertices - c) @ a)) - reach
-    centres = collision.centres(plan.q0)  # (K, 3) in the root frame
+    s = float(np.max((vertices - c) @ -a)) + plan.reach + eps + 0.01
+    s_end = -float(np.max((vertices - c) @ a)) - plan.reach
+    oriented = np.array(hand_pose(c, a, roll))  # the orientation; the position is set at each s
     bound = np.full(collision.count, -np.inf)  # lower bound of each geometry's distance at s
     gap = np.inf
     for _ in range(_MAX_APPROACH_ITERATIONS):
-        pose = hand_pose(c - s * a, a, roll)
+        oriented[:3, 3] = c - s * a
+        pose = frozen(oriented.copy())
         T_OB = np.asarray(pose @ plan.base_in_palm, dtype=float)
         place = pin.SE3(T_OB).inverse()
         if lazy:
-            bound = np.maximum(bound, collision.box_bounds(centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
+            bound = np.maximum(bound, collision.box_bounds(plan.centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
             least = _least_distance(collision, plan.q0, place, bound)
         else:
             least = float(np.min(collision.distances(collision.every, plan.q0, place)))
