@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Collection, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -67,6 +68,14 @@ def solve(problem: cp.Problem, *, name: str, accept: Collection[str] = OPTIMAL, 
     return status
 
 
+@functools.lru_cache(maxsize=64)
+def _zero_objective(n: int) -> Any:
+    """The empty (n, n) quadratic term of a linear objective, built once per size (Clarabel does not modify it)."""
+    import scipy.sparse as sp
+
+    return sp.csc_matrix((n, n))
+
+
 #: Clarabel cone constructors by the names :func:`solve_standard_form` accepts.
 CONES: dict[str, str] = {"zero": "ZeroConeT", "nonneg": "NonnegativeConeT", "soc": "SecondOrderConeT"}
 
@@ -118,7 +127,7 @@ def solve_standard_form(
     import numpy as np
     import scipy.sparse as sp
 
-    A_csc = sp.csc_matrix(A)
+    A_csc = A if sp.issparse(A) and A.format == "csc" else sp.csc_matrix(A)
     m, n = A_csc.shape
 
     def failed(status: str, detail: str = "") -> SolverFailed:
@@ -134,7 +143,7 @@ def solve_standard_form(
     clarabel_cones = [getattr(clarabel, CONES[kind])(int(dim)) for kind, dim in cones]
     try:
         solver = clarabel.DefaultSolver(
-            sp.csc_matrix((n, n)),
+            _zero_objective(n),
             np.asarray(q, dtype=float),
             A_csc,
             np.asarray(b, dtype=float),

@@ -163,17 +163,20 @@ def _close_finger(
     touching_hand = hand.touching() & free
     free &= ~f.moves[d <= tol].any(axis=0) & ~touching_hand
     cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
+    state = b""  # the free joints the quantities below were computed for: they change only with them
     while free.any():
         if evaluations >= run.max_steps:
             cause = "max_steps"
             break
-        moving = np.flatnonzero(f.moves[:, free].any(axis=1))
-        r = np.where(free, f.rates, 0.0)
-        speed = np.abs(r)
-        to_limit = np.full(len(r), np.inf)
-        to_limit[free] = (f.target[free] - theta[free]) / r[free]
-        rate = f.lever[moving] @ speed
-        nominal = h / float(speed.max())
+        if free.tobytes() != state:
+            state = free.tobytes()
+            moving = np.flatnonzero(f.moves[:, free].any(axis=1))
+            r = np.where(free, f.rates, 0.0)
+            speed = np.abs(r)
+            rate = f.lever[moving] @ speed
+            nominal = h / float(speed.max())
+            r_free = np.where(free, r, 1.0)
+        to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
         dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact)
         dt = min(float(np.min(to_limit)), max(dt_ca, nominal))
         at_limit = free & (to_limit <= dt)
