@@ -411,6 +411,14 @@ def test_start_intersection_is_rejected(scenes: dict[str, ClosingScene], barrett
     big = ClosingScene(barrett, trimesh.creation.box(extents=(2.0, 2.0, 2.0)))
     with pytest.raises(InvalidInput, match="inside the object"):
         big.close("pinch", hand_pose((0.0, 0.0, 0.0), DOWN))
+    # the distances kept from an approach serve a closing at that pose only: not one shifted into the object
+    pose = big.approach_pose("pinch", DOWN, offset=(0.0, 0.0, -1.5))
+    with pytest.raises(InvalidInput, match="inside the object"):
+        big.close("pinch", pose)
+    pose = big.approach_pose("pinch", DOWN)
+    big.close("pinch", pose)  # clear: the approach's own pose
+    with pytest.raises(InvalidInput, match="inside the object"):
+        big.close("pinch", hand_pose((0.0, 0.0, 0.0), DOWN))
 
 
 def test_bad_closing_arguments(scenes: dict[str, ClosingScene]) -> None:

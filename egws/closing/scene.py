@@ -89,6 +89,8 @@ class ClosingScene:
         self._key = object_key(self._obj)
         self._collision = HandCollision(hand, ObjectCollision(self._obj))
         self._plans: dict[tuple[object, ...], ClosingPlan] = {}
+        # the last approach pose found: (plan, palm pose bytes, lower bounds of the distances there)
+        self._cleared: tuple[ClosingPlan, bytes, np.ndarray] | None = None
 
     @property
     def hand(self) -> Hand:
@@ -165,7 +167,10 @@ class ClosingScene:
         advancement: with :math:`m(s)` the smallest distance from any collision geometry to the object, a
         translation by :math:`\delta` along :math:`a` shortens every distance by at most :math:`\delta`, so
         :math:`s \leftarrow s - (m(s) - \epsilon)` never overshoots and converges to the first pose with
-        :math:`m = \epsilon` = ``clearance``. The pose is then translated by ``offset``.
+        :math:`m = \epsilon` = ``clearance``. The pose is then translated by ``offset``. The scene keeps the lower
+        bounds of the distances found there, so that a :meth:`close` at exactly this pose (and preshape, with no
+        offset) queries only the geometries within the tolerance and needs no inside-the-object test: the slide
+        brought every geometry from beyond the object without reaching its surface.
 
         Parameters
         ----------
@@ -195,7 +200,10 @@ class ClosingScene:
         a = unit_vector(approach, "approach", error=InvalidInput)
         rho = finite_scalar(roll, "roll", unit="rad")
         eps = positive_scalar(clearance, "clearance", allow_zero=True, unit="m")
-        return shifted(slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances), offset)
+        pose, bounds = slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances)
+        palm = shifted(pose, offset)
+        self._cleared = (plan, palm.tobytes(), bounds) if np.array_equal(palm, pose) else None
+        return palm
 
     def close(
         self,
@@ -272,7 +280,9 @@ class ClosingScene:
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
         run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision)
-        dist, exact = check_start(run, q)
+        cleared = self._cleared
+        known = cleared[2] if cleared is not None and cleared[0] is plan and cleared[1] == T_OP.tobytes() else None
+        dist, exact = check_start(run, q, known)
         stops, evaluations = close_fingers(run, plan, q, dist, exact)
         contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches)
         near = near_links(self._collision, q, dist, run.place, tol, max(DEFAULT_NEAR, tol))

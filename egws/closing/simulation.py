@@ -89,7 +89,7 @@ class ClosingRun:
         return self.collision.distances(geoms, q, self.place)
 
 
-def check_start(run: ClosingRun, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def check_start(run: ClosingRun, q: np.ndarray, cleared: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K,) of every collision geometry at the start and which are exact; InvalidInput if one intersects.
 
     A geometry intersects when its distance is below ``-tolerance``, or when it lies entirely inside the object:
@@ -97,15 +97,26 @@ def check_start(run: ClosingRun, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     ``run.lazy`` a geometry whose bounding sphere keeps it farther than the tolerance from the object's bounding
     box (:meth:`~egws.closing.collision.HandCollision.box_bounds`) is not queried: it keeps that lower bound,
     which can neither touch nor intersect, and is marked inexact; otherwise every distance is exact.
+
+    ``cleared`` (K,) holds lower bounds of the distances at this start found by :func:`slide_to_clearance`,
+    which slid the hand here from beyond the object without any geometry reaching its surface: none can be
+    inside it, and only those whose bound is within the tolerance are queried (``run.lazy`` only).
     """
     collision, T_OB, tol = run.collision, run.T_OB, run.tolerance
     centres = collision.centres(q) @ T_OB[:3, :3].T + T_OB[:3, 3]
-    d = collision.box_bounds(centres) if run.lazy else np.full(collision.count, -np.inf)
+    if not run.lazy:
+        d = np.full(collision.count, -np.inf)
+    elif cleared is None:
+        d = collision.box_bounds(centres)
+    else:
+        d = np.maximum(collision.box_bounds(centres), cleared)
     exact = d <= tol
     d[exact] = run.distances(collision.every[exact], q)
     deep = [(collision.link[k], float(d[k])) for k in collision.every if d[k] < -tol]
     where = f"deeper than the tolerance {tol:g} m"
     if not deep:
+        if cleared is not None and run.lazy:
+            return d, exact
         deep = [(collision.link[int(k)], float(d[int(k)])) for k in np.flatnonzero(collision.target.inside(centres))]
         if not deep:
             return d, exact
@@ -352,7 +363,7 @@ def _finger_distances(
 
 def slide_to_clearance(
     collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float, lazy: bool = True
-) -> FloatArray:
+) -> tuple[FloatArray, np.ndarray]:
     r"""Palm pose on the line :math:`p(s) = c - s\,a` where the preshaped hand is :math:`\epsilon` off the object.
 
     Conservative advancement: a translation by :math:`\delta` along :math:`a` shortens every distance by at most
@@ -363,7 +374,8 @@ def slide_to_clearance(
     :math:`\ell_k`, the larger of its bounding sphere's distance to the object's bounding box
     (:meth:`~egws.closing.collision.HandCollision.box_bounds`) and its last distance less the travel since; the
     geometry of the smallest bound is queried until that smallest value is a distance, which is then the
-    minimum itself. The poses are those of querying every geometry, bit for bit.
+    minimum itself. The poses are those of querying every geometry, bit for bit. Returns the pose, shape (4, 4),
+    and lower bounds of every geometry's distance there [m], shape (K,) (:func:`check_start` starts from them).
 
     Raises
     ------
@@ -387,10 +399,11 @@ def slide_to_clearance(
             bound = np.maximum(bound, collision.box_bounds(plan.centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
             least = _least_distance(collision, plan.q0, place, bound)
         else:
-            least = float(np.min(collision.distances(collision.every, plan.q0, place)))
+            bound = collision.distances(collision.every, plan.q0, place)
+            least = float(np.min(bound))
         gap = least - eps
         if gap <= max(1e-7, 1e-3 * eps):
-            return pose
+            return pose, bound
         s -= gap
         bound -= abs(gap)  # the translation by |gap| shortens no distance by more
         if s < s_end:
