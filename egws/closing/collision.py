@@ -227,6 +227,13 @@ class HandCollision:
             out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
         return out
 
+    def distance(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
+        """Distance [m] of collision geometry ``k`` to the object (negative when intersecting); see :meth:`distances`."""
+        self._result.clear()
+        return float(
+            coal.distance(self.target.bvh, place, self.shapes[k], self.forward(q)[k], self._request, self._result)
+        )
+
     def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).
 

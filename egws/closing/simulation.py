@@ -321,14 +321,20 @@ def _advancement(
     the true one. Once an exact ratio is below ``nominal``, the step is ``nominal`` whatever the true minimum, and
     that ratio is returned.
     """
+    half = 0.5 * run.tolerance
     while True:
-        ratios = (d[moving] - 0.5 * run.tolerance) / rate
+        ratios = (d[moving] - half) / rate
         i = int(np.argmin(ratios))
         known = exact[moving]
-        if known[i] or (known.any() and float(np.min(ratios[known])) < nominal):
-            return float(ratios[i]) if known[i] else float(np.min(ratios[known]))
-        g = moving[i : i + 1]
-        d[g], exact[g] = _finger_distances(run, f, g, theta, q), True
+        if known[i]:
+            return float(ratios[i])
+        if known.any():
+            least = float(np.min(ratios[known]))
+            if least < nominal:
+                return least
+        g = int(moving[i])
+        q[f.q_index] = theta
+        d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
 
 
 def _bisect(
