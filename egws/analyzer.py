@@ -152,6 +152,7 @@ class GraspAnalyzer:
         roll: float = 0.0,
         offset: Vector | None = None,
         all_facets: bool = False,
+        metrics: bool = True,
     ) -> GraspQuality:
         r"""Close the hand and evaluate the grasp in one call: :meth:`close` then :meth:`evaluate`.
 
@@ -172,7 +173,7 @@ class GraspAnalyzer:
             Roll about the approach direction [rad]; only with ``approach``.
         offset
             Translation :math:`\delta` [m] of the palm in the object frame, shape (3,).
-        all_facets
+        all_facets, metrics
             As in :meth:`evaluate`.
 
         Returns
@@ -191,7 +192,7 @@ class GraspAnalyzer:
         palm = self.palm_pose(preshape, pose, approach=approach, roll=roll, offset=offset)
         grasp = self._scene.close(preshape, palm, patches=self.patches)
         closing = time.perf_counter() - start
-        result = self.evaluate(grasp, all_facets=all_facets)
+        result = self.evaluate(grasp, all_facets=all_facets, metrics=metrics)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}
         return dataclasses.replace(result, timings=timings)
 
@@ -244,11 +245,13 @@ class GraspAnalyzer:
         space = grasp_wrench_space(self, evaluation)
         return gravity_load(space, g_hat, mass, method=self.method, worst=worst, limits=evaluation.limits)
 
-    def evaluate(self, grasp: Grasp, *, all_facets: bool = False) -> GraspQuality:
+    def evaluate(self, grasp: Grasp, *, all_facets: bool = False, metrics: bool = True) -> GraspQuality:
         """Force bounds of the grasp's contacts, then Q by ray shooting (see the module docstring).
 
         ``all_facets=True`` solves every facet exactly with the conic backend (for a heat map); by default only
         the facets that can be the weakest are (Q, the weakest facet and its ties are the same).
+        ``metrics=False`` skips Ferrari-Canny epsilon and the GWS volume (``nan``): with the exact cones they need
+        the linearised hull, which nothing else does (about 10 ms for six contacts in 6-D).
 
         Raises
         ------
@@ -279,6 +282,7 @@ class GraspAnalyzer:
                 method=self.method,
                 limits=limits,
                 all_facets=all_facets,
+                metrics=metrics,
                 facets=[c.facet for c in bounded.contacts],
             )
         else:

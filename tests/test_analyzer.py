@@ -1,4 +1,5 @@
 import json
+import math
 
 import numpy as np
 import pytest
@@ -61,6 +62,17 @@ def test_coupled_model_runs_and_is_force_closure(hand, cup_grasp):
     assert GraspAnalyzer(hand, object_path("cup"), force_model="coupled").method == "conic"  # its default backend
     with pytest.raises(egws.InvalidInput, match="needs method='conic'"):
         GraspAnalyzer(hand, object_path("cup"), force_model="coupled", method="hull")
+
+
+def test_metrics_off_skips_only_epsilon_and_volume(hand, cup, cup_grasp):
+    """Without the metrics, Q and the weakest facet are the same; the coupled model then builds no hull at all."""
+    coupled = GraspAnalyzer(hand, object_path("cup"), force_model="coupled")
+    for analyzer in (cup, coupled):
+        full, bare = analyzer.evaluate(cup_grasp), analyzer.evaluate(cup_grasp, metrics=False)
+        assert full.force_closure and bare.q == full.q and bare.quality.weakest_facet == full.quality.weakest_facet
+        assert full.quality.epsilon > 0.0 and math.isnan(bare.quality.epsilon) and math.isnan(bare.quality.volume)
+    assert not bare.quality.space.hull_built
+    assert cup.grasp("spherical", approach=[0, 0, -1], metrics=False).q == cup.evaluate(cup_grasp).q
 
 
 def test_a_pose_that_misses_gives_q_zero_with_a_reason(cup):

@@ -228,7 +228,7 @@ class HandCollision:
         return out
 
     def distance(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
-        """Distance [m] of collision geometry ``k`` to the object (negative when intersecting); see :meth:`distances`."""
+        """Distance [m] of collision geometry ``k`` to the object (negative: intersecting), as :meth:`distances`."""
         self._result.clear()
         return float(
             coal.distance(self.target.bvh, place, self.shapes[k], self.forward(q)[k], self._request, self._result)

@@ -218,7 +218,7 @@ def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str,
         pose = candidate.palm_pose(analyzer.scene)
         cols["pose"][row] = pose.ravel()
         cols["t_approach"][row], stage = time.perf_counter() - tick, "grasp"
-        result = analyzer.grasp(candidate.preshape, pose)
+        result = analyzer.grasp(candidate.preshape, pose, metrics=False)  # the table has no epsilon or volume
         cols["joint_positions"][row] = result.grasp.q
         for name in ("closing", "jacobians", "bounds", "quality"):
             cols[f"t_{name}"][row] = result.timings.get(name, np.nan)
