@@ -176,24 +176,32 @@ def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:
     """The intersection of two convex polygons (counter-clockwise vertices (m, 2), (k, 2)) [m], shape (p, 2).
 
     Sutherland-Hodgman: ``subject`` clipped by each edge of ``clip`` in turn; empty (0, 2) when they do not
-    meet. A ``clip`` of one or two points (a degenerate hull) leaves ``subject`` as it is.
+    meet. A ``clip`` of one or two points (a degenerate hull) leaves ``subject`` as it is. The polygons have a
+    few to a few dozen vertices, so the clipping runs over Python floats (the same IEEE arithmetic as numpy's,
+    without its cost per call).
     """
     out = np.asarray(subject, dtype=float)
     if len(clip) < 3:
         return out
-    for a, b in zip(clip, np.roll(clip, -1, axis=0), strict=True):
-        if len(out) == 0:
+    polygon: list[list[float]] = out.tolist()
+    corners: list[list[float]] = np.asarray(clip, dtype=float).tolist()
+    clipped = False
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
+        if not polygon:
             break
-        e = b - a
-        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: on the inner (left) side
-        if np.all(side >= 0.0):
+        ex, ey = bx - ax, by - ay
+        side = [ex * (y - ay) - ey * (x - ax) for x, y in polygon]  # >= 0: on the inner (left) side
+        if all(s >= 0.0 for s in side):
             continue
-        nxt, side_next = np.roll(out, -1, axis=0), np.roll(side, -1)
-        crossing = side * side_next < 0.0
-        t = np.where(crossing, side / np.where(crossing, side - side_next, 1.0), 0.0)[:, None]
-        slots = np.stack([out, out + t * (nxt - out)], axis=1).reshape(-1, 2)  # p_i, then its edge's crossing
-        out = slots[np.stack([side >= 0.0, crossing], axis=1).reshape(-1)]
-    return out
+        clipped, kept = True, []
+        for p, s, q, s_next in zip(polygon, side, polygon[1:] + polygon[:1], side[1:] + side[:1], strict=True):
+            if s >= 0.0:
+                kept.append(p)
+            if s * s_next < 0.0:  # p's edge crosses the line
+                t = s / (s - s_next)
+                kept.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+        polygon = kept
+    return np.array(polygon, dtype=float).reshape(-1, 2) if clipped else out
 
 
 def hull(points: FloatArray) -> FloatArray:
@@ -214,17 +222,20 @@ def _hull(points: FloatArray) -> np.ndarray:
     order = np.lexsort((points[:, 1], points[:, 0]))
     if len(order) < 3:
         return order
+    xy: list[list[float]] = points.tolist()  # Python floats: the same arithmetic, without numpy's cost per element
 
-    def chain(indices: np.ndarray) -> list[int]:
+    def chain(indices: list[int]) -> list[int]:
         out: list[int] = []
-        for k in indices.tolist():
+        for k in indices:
+            bx, by = xy[k]
             while len(out) >= 2:
-                o, a, b = points[out[-2]], points[out[-1]], points[k]
-                if (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]) > 1e-15:
+                (ox, oy), (ax, ay) = xy[out[-2]], xy[out[-1]]
+                if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) > 1e-15:
                     break
                 out.pop()
             out.append(k)
         return out
 
-    lower, upper = chain(order), chain(order[::-1])
+    indices = order.tolist()
+    lower, upper = chain(indices), chain(indices[::-1])
     return np.array(lower[:-1] + upper[:-1], dtype=int)
