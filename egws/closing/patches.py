@@ -150,17 +150,18 @@ def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatA
     hull = _hull(flat)
     h = flat[hull]
     mean = h.mean(axis=0)
-    _, vectors = np.linalg.eigh(np.cov((h - mean).T) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0]))
+    _, vectors = np.linalg.eigh(_covariance(h - mean) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0]))
     u, v = vectors[:, 1], vectors[:, 0]
     pu, pv = h @ u, h @ v
-    length, width = float(np.ptp(pu)), float(np.ptp(pv))
-    phi = float(np.clip((length - SINGLE_POINT) / (FULL_PATCH - SINGLE_POINT), 0.0, 1.0))
+    lo_u, hi_u, lo_v, hi_v = float(pu.min()), float(pu.max()), float(pv.min()), float(pv.max())
+    length, width = hi_u - lo_u, hi_v - lo_v
+    phi = _unit_clip((length - SINGLE_POINT) / (FULL_PATCH - SINGLE_POINT))
     if phi == 0.0:
         return region[hull[:1]]
-    cu, cv = 0.5 * (pu.min() + pu.max()), 0.5 * (pv.min() + pv.max())
-    psi = float(np.clip(width / (SEGMENT_ASPECT * length) - 1.0, 0.0, 1.0))
+    cu, cv = 0.5 * (lo_u + hi_u), 0.5 * (lo_v + hi_v)
+    psi = _unit_clip(width / (SEGMENT_ASPECT * length) - 1.0)
     if psi == 0.0:
-        corners = np.array([[pu.min(), cv], [pu.max(), cv]])
+        corners = np.array([[lo_u, cv], [hi_u, cv]])
     else:
         scores = np.column_stack([(pu - cu) / length, (pv - cv) / width])
         picks = [int(np.argmax(scores @ np.array(d))) for d in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
@@ -170,6 +171,25 @@ def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatA
     plane = corners @ np.vstack([u, v])  # back to (t1, t2) coordinates
     height = region[hull].mean(axis=0) - basis @ mean
     return height + plane @ basis.T
+
+
+def _covariance(centred: FloatArray) -> FloatArray:
+    r"""The sample covariance (2, 2) of points (N, 2), :math:`N > 1`: ``np.cov(centred.T)`` bit for bit.
+
+    The same operations on arrays of the same layout (a second centring, :math:`X X^T`, times
+    :math:`1 / (N - 1)`) without ``np.cov``'s argument handling, which costs more than the product itself.
+    ``centred`` is overwritten.
+    """
+    X = centred.T
+    X -= X.mean(axis=1)[:, None]
+    C = np.dot(X, X.T.conj())  # a copy as the second factor, as np.cov has it (the same buffer would take syrk)
+    C *= 1.0 / (len(centred) - 1)
+    return C
+
+
+def _unit_clip(x: float) -> float:
+    """``x`` clipped to [0, 1] (NaN stays NaN), as ``float(np.clip(x, 0.0, 1.0))`` without its cost per call."""
+    return min(max(x, 0.0), 1.0)
 
 
 def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:
