@@ -14,6 +14,7 @@ from egws.closing.patches import (
     FULL_PATCH,
     SINGLE_POINT,
     convex_intersection,
+    diameter,
     extreme_points,
     hull,
     shape_outline,
@@ -87,6 +88,12 @@ def test_convex_intersection_of_two_squares() -> None:
     assert len(convex_intersection(a, b + 5.0)) == 0
 
 
+def test_diameter_of_a_rectangle_is_its_diagonal() -> None:
+    """A 3 x 4 rectangle's two farthest points are opposite corners, 5 apart; one point has diameter 0."""
+    corners = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0], [0.0, 4.0]])
+    assert diameter(corners) == 5.0 and diameter(corners[:1]) == 0.0
+
+
 # ------------------------------------------------------------------------------------------ patches of closings
 
 
@@ -132,6 +139,39 @@ def test_a_point_touch_stays_one_contact(hand: Hand) -> None:
     cube = ClosingScene(hand, trimesh.creation.box(extents=(0.006, 0.006, 0.006)))
     palm = cube.close("pinch", hand_pose((0.0, -0.0155, 0.00305), (0, 0, -1)))
     assert palm.patches == palm.contacts and len(palm.contacts) == 1
+
+
+def test_a_small_link_region_is_a_point_touch_before_any_clipping(hand: Hand, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A link region of a diameter below POINT_REGION returns a point touch before the object's slab is taken and
+    clipped; spherical closings of the cylinder and the cup from six directions each, where it happens for some
+    links, give the same patch contacts bit for bit with the shortcut disabled (POINT_REGION = 0)."""
+    import egws.closing.touch as touch
+
+    scenes = [ClosingScene(hand, object_path(name)) for name in ("cylinder", "cup")]
+    directions = [
+        (np.cos(a) * np.sin(b), np.sin(a) * np.sin(b), -np.cos(b)) for a in (0.0, 2.0) for b in (0.0, 0.6, 1.2)
+    ]
+    poses = [(scene, scene.approach_pose("spherical", d)) for scene in scenes for d in directions]
+
+    def patches() -> list[tuple[str, int, bytes, bytes, float]]:
+        return [
+            (c.link, c.facet, c.position.tobytes(), c.normal.tobytes(), c.distance)
+            for scene, pose in poses
+            for c in scene.close("spherical", pose).patches
+        ]
+
+    small: list[bool] = []
+
+    def recorded(points: np.ndarray) -> float:
+        d = diameter(points)
+        small.append(d < touch.POINT_REGION)
+        return d
+
+    monkeypatch.setattr(touch, "diameter", recorded)
+    fast = patches()
+    assert any(small) and not all(small)
+    monkeypatch.setattr(touch, "POINT_REGION", 0.0)
+    assert patches() == fast
 
 
 def test_the_coupled_model_evaluates_patches_the_paper_model_points(

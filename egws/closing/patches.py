@@ -37,6 +37,7 @@ __all__ = [
     "SEGMENT_ASPECT",
     "SINGLE_POINT",
     "ShapeOutline",
+    "diameter",
     "extreme_points",
     "shape_outline",
     "slab_region",
@@ -190,6 +191,12 @@ def _covariance(centred: FloatArray) -> FloatArray:
 def _unit_clip(x: float) -> float:
     """``x`` clipped to [0, 1] (NaN stays NaN), as ``float(np.clip(x, 0.0, 1.0))`` without its cost per call."""
     return min(max(x, 0.0), 1.0)
+
+
+def diameter(points: FloatArray) -> float:
+    r"""The largest distance [m] between two of points (P, 2), :math:`\max_{i, j} |x_i - x_j|` (0 for one point)."""
+    gaps = points[:, None, :] - points[None, :, :]
+    return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", gaps, gaps))))
 
 
 def convex_intersection(subject: FloatArray, clip: FloatArray) -> FloatArray:

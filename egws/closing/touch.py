@@ -13,14 +13,23 @@ import pinocchio as pin
 
 from ..arrays import FloatArray, frozen
 from ..contacts import tangent_basis
+from ..tolerances import TOL
 from .collision import HandCollision
 from .grasp import GraspContact
-from .patches import convex_intersection, extreme_points, hull, slab_region
+from .patches import SINGLE_POINT, convex_intersection, diameter, extreme_points, hull, slab_region
 
 __all__ = ["find_contacts", "near_links"]
 
 #: coal's separation of one geometry: triangle (input facet), nearest point [m], normal toward the link, distance.
 Separation = tuple[int, FloatArray, FloatArray, float]
+
+#: A link's touching region of a smaller diameter [m] in the tangent plane is a point touch whatever the object
+#: clips off it: the clipped polygon is no longer along any axis, so :func:`~egws.closing.patches.extreme_points`
+#: would give one point. The relative margin :attr:`~egws.tolerances.Tolerances.hull` (2e-12 m) lies far above
+#: the rounding of the clipping and of the change of frame (about 1e-16 m per operation for coordinates of a
+#: metre), so the shortcut decides as the full computation, bit for bit (tested); it saves the object's slab,
+#: its hull and the clipping for about half the links.
+POINT_REGION = SINGLE_POINT * (1.0 - TOL.hull)
 
 
 def find_contacts(
@@ -85,8 +94,9 @@ def _link_patch(
     surface within :math:`\tau / 2` below the plane (:meth:`~egws.closing.collision.ObjectCollision.slab_points`),
     so that a link reaching beyond the object's edge touches only over the object; the clipped polygon's
     corners (:func:`~egws.closing.patches.extreme_points`) move to their closest points on the object. Fewer
-    than two corners (a region shorter than :data:`~egws.closing.patches.SINGLE_POINT`) make a point touch.
-    Every corner carries the link's gap :math:`d_{\min}`.
+    than two corners (a region shorter than :data:`~egws.closing.patches.SINGLE_POINT`) make a point touch, as does
+    a link region of a diameter below :data:`POINT_REGION` before any clipping. Every corner carries the link's gap
+    :math:`d_{\min}`.
     """
     k0, (_, p0, n, d_min) = closest
     half = 0.5 * tolerance  # the link's and the object's share of the band
@@ -109,9 +119,12 @@ def _link_patch(
     t1, t2 = tangent_basis(n)
     basis = np.column_stack([t1, t2])
     flat = (region - p0) @ basis
+    subject = hull(flat)
+    if diameter(subject) < POINT_REGION:
+        return None
     radius = float(np.max(np.linalg.norm(region - p0, axis=1)))
     below = collision.target.slab_points(p0, n, radius, half)
-    patch = convex_intersection(hull(flat), hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
+    patch = convex_intersection(subject, hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
     if len(patch) < 2:
         return None
     chosen = extreme_points(p0 + patch @ basis.T, t1, t2)
