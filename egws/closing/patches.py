@@ -123,15 +123,14 @@ def slab_region(vertices: FloatArray, edges: np.ndarray, normal: FloatArray, wid
         Slab width :math:`w \ge 0` [m].
     """
     s = vertices @ normal
-    level = float(np.min(s)) + width
+    level = float(s.min()) + width
     inside = vertices[s <= level]
     if len(edges) == 0:
         return inside
     a, b = s[edges[:, 0]], s[edges[:, 1]]
-    crossing = (a - level) * (b - level) < 0.0
-    i, j = edges[crossing, 0], edges[crossing, 1]
+    i, j = edges[(a - level) * (b - level) < 0.0].T
     t = ((level - s[i]) / (s[j] - s[i]))[:, None]
-    return np.vstack([inside, vertices[i] + t * (vertices[j] - vertices[i])])
+    return np.concatenate([inside, vertices[i] + t * (vertices[j] - vertices[i])])
 
 
 def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatArray:

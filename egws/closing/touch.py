@@ -24,8 +24,8 @@ __all__ = ["find_contacts", "near_links"]
 Separation = tuple[int, FloatArray, FloatArray, float]
 
 #: A link's touching region of a smaller diameter [m] in the tangent plane is a point touch whatever the object
-#: clips off it: the clipped polygon is no longer along any axis, so :func:`~egws.closing.patches.extreme_points`
-#: would give one point. The relative margin :attr:`~egws.tolerances.Tolerances.hull` (2e-12 m) lies far above
+#: clips off it, and so is a clipped polygon: no longer along any axis, :func:`~egws.closing.patches.extreme_points`
+#: would give it one point. The relative margin :attr:`~egws.tolerances.Tolerances.hull` (2e-12 m) lies far above
 #: the rounding of the clipping and of the change of frame (about 1e-16 m per operation for coordinates of a
 #: metre), so the shortcut decides as the full computation, bit for bit (tested); it saves the object's slab,
 #: its hull and the clipping for about half the links.
@@ -95,8 +95,8 @@ def _link_patch(
     so that a link reaching beyond the object's edge touches only over the object; the clipped polygon's
     corners (:func:`~egws.closing.patches.extreme_points`) move to their closest points on the object. Fewer
     than two corners (a region shorter than :data:`~egws.closing.patches.SINGLE_POINT`) make a point touch, as does
-    a link region of a diameter below :data:`POINT_REGION` before any clipping. Every corner carries the link's gap
-    :math:`d_{\min}`.
+    a link region or a clipped polygon of a diameter below :data:`POINT_REGION` (without computing the rest).
+    Every corner carries the link's gap :math:`d_{\min}`.
     """
     k0, (_, p0, n, d_min) = closest
     half = 0.5 * tolerance  # the link's and the object's share of the band
@@ -125,7 +125,7 @@ def _link_patch(
     radius = float(np.max(np.linalg.norm(region - p0, axis=1)))
     below = collision.target.slab_points(p0, n, radius, half)
     patch = convex_intersection(subject, hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
-    if len(patch) < 2:
+    if len(patch) < 2 or diameter(patch) < POINT_REGION:
         return None
     chosen = extreme_points(p0 + patch @ basis.T, t1, t2)
     if len(chosen) < 2:
