@@ -124,12 +124,10 @@ class ObjectCollision:
         closest point (an edge or a vertex), the one whose outward normal is closest to ``outward`` (3,) is given,
         as in :meth:`contact_facet`.
         """
-        from trimesh.triangles import closest_point  # imported on first use (trimesh and scipy: 0.5 s)
-
         gap = np.linalg.norm(points[:, None, :] - self._centroid[None, :, :], axis=-1) - self._reach[None, :]
         p, t = np.nonzero(gap <= np.asarray(bound, dtype=float)[:, None] + 1e-12)
         facets = self.facet_of_triangle[t]
-        near = closest_point(self.triangles[facets], points[p])
+        near, _, _ = closest_on_triangles(self.obj, points[p], facets)
         d = np.linalg.norm(near - points[p], axis=1)
         least = np.full(len(points), np.inf)
         np.minimum.at(least, p, d)

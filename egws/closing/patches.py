@@ -242,7 +242,7 @@ def _hull(points: FloatArray) -> np.ndarray:
     chain otherwise.
     """
     if len(points) > 12:
-        from scipy.spatial import ConvexHull  # imported with trimesh's closest points anyway
+        from scipy.spatial import ConvexHull  # imported on first use: scipy.spatial takes most of a second
 
         return np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
     order = np.lexsort((points[:, 1], points[:, 0]))
