@@ -272,6 +272,7 @@ def test_public_vector_conic(vector: dict, aggregation: str) -> None:
         gws=aggregation,
         method="conic",
         metrics=False,
+        all_facets=True,
     )
     want = expected_forces(expected["facet_forces"])
     assert result.facet_count == vector["expected"]["facet_count"] == len(want)
@@ -378,7 +379,7 @@ def assert_sandwich(mesh, contacts: list[Contact], aggregation: str, **kwargs) -
     linear = "hull" if aggregation == "l1" else "lp"
     common = {"gws": aggregation, "cone_edges": edges, "metrics": False, **kwargs}
     inner = grasp_quality(mesh, contacts, method=linear, **common)
-    exact = grasp_quality(mesh, contacts, method="conic", **common)
+    exact = grasp_quality(mesh, contacts, method="conic", all_facets=True, **common)
     outer = grasp_quality(mesh, with_friction(contacts, 1.0 / math.cos(math.pi / edges)), method=linear, **common)
     tol = 1e-6
     assert inner.q > 0.0

@@ -27,12 +27,14 @@ from ..polytope import DegenerateHull, compute_polytope
 from ..tolerances import TOL
 from .socp import RayTemplate, solve_scales
 
-#: Rays solved in the first round (chosen by the cross-polytope bound), and in each later round.
-FIRST_ROUND = 24
-ROUND = 16
+#: Rays solved in the first round (chosen by the cross-polytope bound), and in each later round. Small rounds pay:
+#: the weakest facet is usually among the first few by bound, and the hull of a few more boundary points prunes
+#: most of the others (the cup's reproduce grasp: 40 exact rays in 29 ms, against 66 in 41 ms with rounds of 24).
+FIRST_ROUND = 8
+ROUND = 8
 
 #: When at most this many facets can still be the weakest, they are solved together and the search ends.
-DIRECT = 48
+DIRECT = 32
 
 #: An axis scale below this fraction of the cap does not certify force closure.
 AXIS_FLOOR = 1e-9
