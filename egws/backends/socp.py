@@ -171,29 +171,41 @@ class RayProgram:
 
 
 def build_rays(template: RayTemplate, directions: FloatArray) -> RayProgram:
-    """Stack one block per ray direction (B, 6) into a :class:`RayProgram`."""
+    """Stack one block per ray direction (B, 6) into a :class:`RayProgram`.
+
+    The CSC arrays are written directly: a block's nonzeros in column order are its ray's six entries (column 0,
+    the equality rows) and the template's entries sorted by column, section and row
+    (:func:`_block_order`); every block repeats that pattern with its rows and columns shifted.
+    """
     D = np.asarray(directions, dtype=float).reshape(-1, 6)
     B, n = len(D), template.block
     sizes = np.array(template.sizes)
     starts = np.concatenate([[0], np.cumsum(sizes * B)[:-1]])
+    order, counts = _block_order(template)
+    section = np.concatenate([np.zeros(6, dtype=int), template.section[order]])
+    local = np.concatenate([np.arange(6), template.rows[order]])
     blk = np.arange(B)[:, None]
-    rows = starts[template.section][None, :] + blk * sizes[template.section][None, :] + template.rows[None, :]
-    cols = blk * n + template.cols[None, :]
-    ray_rows = (blk * 6 + np.arange(6)[None, :]).ravel()
-    ray_cols = np.repeat(np.arange(B) * n, 6)
+    indices = starts[section][None, :] + blk * sizes[section][None, :] + local[None, :]
+    data = np.hstack([-D, np.broadcast_to(template.vals[order], (B, len(order)))])
+    indptr = np.concatenate([[0], np.cumsum(np.tile(counts, B))])
     m = int(sizes.sum()) * B
-    A = sp.csc_matrix(
-        (
-            np.concatenate([np.tile(template.vals, B), -D.ravel()]),
-            (np.concatenate([rows.ravel(), ray_rows]), np.concatenate([cols.ravel(), ray_cols])),
-        ),
-        shape=(m, n * B),
-    )
+    A = sp.csc_matrix((data.ravel(), indices.ravel(), indptr), shape=(m, n * B))
     b = np.zeros(m)
     b[starts[1] : starts[1] + sizes[1] * B] = np.tile(template.b_ineq, B)
     q = np.zeros(n * B)
     q[np.arange(B) * n] = -1.0
     return RayProgram(template, D, A, b, q)
+
+
+def _block_order(template: RayTemplate) -> tuple[np.ndarray, np.ndarray]:
+    """The template's nonzeros in CSC order (by column, section, row), and each column's count with the ray's six.
+
+    Returns the permutation of the template's nonzeros and the counts, shape (1 + 3k,).
+    """
+    order = np.lexsort((template.rows, template.section, template.cols))
+    counts = np.bincount(template.cols, minlength=template.block)
+    counts[0] += 6  # the ray's entries in column 0
+    return order, counts
 
 
 @dataclass(frozen=True, eq=False)
