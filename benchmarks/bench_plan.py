@@ -1,9 +1,10 @@
 """Planning benchmark: batch throughput over worker processes, where the time goes, and sampled vs reproduced grasps.
 
 Part ``throughput``: the cup, spherical preshape, N sampled candidates (``--candidates``, default 1,000), with 1 and
-2 workers (``--workers``), for the paper's force model and (on ``--coupled-candidates`` candidates, since its conic
-problems are much slower) the coupled one; prints candidates per second (wall time of the whole call, worker start-up
-included, and of the evaluation alone), the 1 -> 2 worker speedup, and the per-candidate time of each stage.
+2 workers (``--workers``), for the paper's force model and the coupled one (``--coupled-candidates`` caps its count,
+default the same 1,000); prints candidates per second (wall time of the evaluation; also counting the worker
+start-up), the 1 -> 2 worker speedup, and the per-candidate time of each stage. Targets (issue 10): 250 candidates/s
+with the paper's model and 150 with the coupled one on 2 workers, and 1 -> 2 workers at least 1.7x.
 
 Part ``memory``: the peak memory of a dataset run of 100 and then 1,000 candidates (chunks of 50): flat.
 
@@ -134,7 +135,7 @@ def main() -> None:
     parser.add_argument("--part", choices=("throughput", "best", "memory", "all"), default="all")
     parser.add_argument("--memory-counts", default="100,1000")
     parser.add_argument("--candidates", type=int, default=1000)
-    parser.add_argument("--coupled-candidates", type=int, default=10)
+    parser.add_argument("--coupled-candidates", type=int, default=1000)
     parser.add_argument("--models", default="paper,coupled")
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--best", type=int, default=500)

@@ -25,6 +25,10 @@ __all__ = ["DEFAULT_STANDOFF", "check_pose", "hand_pose", "standoff_pose"]
 DEFAULT_STANDOFF = 0.015
 
 
+#: The last row of a homogeneous transform.
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
 def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose") -> FloatArray:
     r"""Validate a homogeneous transform and return it as a read-only (4, 4) float array.
 
@@ -58,7 +62,7 @@ def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose")
     if not np.all(np.isfinite(T)):
         bad = [tuple(int(i) for i in ij) for ij in np.argwhere(~np.isfinite(T))]
         raise InvalidInput(f"{name} must be finite, got NaN or inf at (row, column) {bad}")
-    if not np.allclose(T[3], (0.0, 0.0, 0.0, 1.0), rtol=0.0, atol=1e-12):
+    if float(np.max(np.abs(T[3] - _LAST_ROW))) > 1e-12:
         raise InvalidInput(f"{name}: the last row must be [0, 0, 0, 1], got {T[3].tolist()}")
     R = T[:3, :3]
     error = float(np.max(np.abs(R.T @ R - np.eye(3))))

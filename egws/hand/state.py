@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray, frozen
+from ..arrays import FloatArray, frozen, skew
 from ..exceptions import InvalidInput
 from ..validation import as_vector
 
@@ -191,7 +191,7 @@ class HandState:
         cols = list(finger.v_indices)
         J_v, J_w = J[:3, cols], J[3:, cols]
         r = p - self._data.oMf[fid].translation
-        out: FloatArray = J_v - np.cross(r, J_w, axis=0)
+        out: FloatArray = J_v - skew(r) @ J_w  # [r]x J_w: np.cross costs more than the rest for a (3, n) block
         return out
 
     # ------------------------------------------------------------------------------------ internals
