@@ -398,8 +398,7 @@ def slide_to_clearance(
     gap = np.inf
     for _ in range(_MAX_APPROACH_ITERATIONS):
         oriented[:3, 3] = c - s * a
-        pose = frozen(oriented.copy())
-        T_OB = np.asarray(pose @ plan.base_in_palm, dtype=float)
+        T_OB = oriented @ plan.base_in_palm
         place = pin.SE3(T_OB).inverse()
         if lazy:
             bound = np.maximum(bound, collision.box_bounds(plan.centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
@@ -409,7 +408,7 @@ def slide_to_clearance(
             least = float(np.min(bound))
         gap = least - eps
         if gap <= max(1e-7, 1e-3 * eps):
-            return pose, bound
+            return frozen(oriented), bound
         s -= gap
         bound -= abs(gap)  # the translation by |gap| shortens no distance by more
         if s < s_end:
@@ -430,5 +429,5 @@ def _least_distance(collision: HandCollision, q: np.ndarray, place: pin.SE3, bou
         k = int(np.argmin(bound))
         if exact[k]:
             return float(bound[k])
-        bound[k] = collision.distances(collision.every[k : k + 1], q, place)[0]
+        bound[k] = collision.distance(k, q, place)
         exact[k] = True
