@@ -42,6 +42,9 @@ def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception]
     error
         Exception class raised on a bad value (a subclass of :class:`~egws.exceptions.InvalidInput`).
     """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        if math.isfinite(float(value @ value)):  # finite entries (the slow path below tells an overflow apart)
+            return value.copy()
     try:
         raw = np.asarray(value)
         if raw.dtype.kind not in "iuf":  # strings, booleans and objects are not coordinates
@@ -59,7 +62,7 @@ def as_vector(value: ArrayLike, name: str, size: int = 3, error: type[Exception]
 def unit_vector(value: ArrayLike, name: str, error: type[Exception] = InvalidContact) -> FloatArray:
     r"""Return ``value`` normalised, :math:`v / \|v\|`, after checking it is a finite non-zero vector of shape (3,)."""
     vector = as_vector(value, name, error=error)
-    norm = float(np.linalg.norm(vector))
+    norm = math.sqrt(float(vector @ vector))  # what np.linalg.norm computes for a vector, without its dispatch
     if norm < TOL.zero_norm:
         raise error(f"{name} must be a non-zero vector, got {vector.tolist()}")
     return vector / norm
