@@ -119,7 +119,7 @@ def test_view_of_force_closure_grasp(pinch: tuple[GraspAnalyzer, GraspQuality]) 
     numbers = dict(view.numbers)
     assert numbers["Q"] == f"{evaluation.q:.4g} N"
     assert numbers["allowable mass"].endswith("kg (gravity -z)")
-    assert numbers["force model"].startswith("coupled")  # the default model
+    assert numbers["force model"].startswith("coupled (torque limits of the joints, conic")  # the default model
 
 
 def test_view_without_force_closure_has_no_weakest_push(pinch: tuple[GraspAnalyzer, GraspQuality]) -> None:

@@ -308,10 +308,12 @@ def _weakest(
 def _numbers(evaluation: GraspQuality, analyzer: GraspAnalyzer) -> tuple[tuple[str, str], ...]:
     """The panel's rows: Q, force closure, force model, gravity margin, contacts."""
     quality = evaluation.quality
+    # the aggregation bounds the contacts only without joint-torque limits (the paper's model)
+    limits = f"torque limits of the {analyzer.torque_model}" if evaluation.limits is not None else analyzer.gws
     rows = [
         ("Q", f"{evaluation.q:.4g} N"),
         ("force closure", "yes" if evaluation.force_closure else f"no: {evaluation.reason or 'not force closure'}"),
-        ("force model", f"{analyzer.force_model} ({analyzer.gws}, {analyzer.method}, friction {analyzer.friction:g})"),
+        ("force model", f"{analyzer.force_model} ({limits}, {analyzer.method}, friction {analyzer.friction:g})"),
         ("hand", f"{analyzer.hand.name}, preshape {evaluation.grasp.preshape}"),
     ]
     if quality.weakest_facet is not None and evaluation.force_closure:
