@@ -59,9 +59,8 @@ def stage_line(table) -> str:  # type: ignore[no-untyped-def]
 
 
 def throughput(count: int, workers: list[int], model: str, seed: int) -> None:
-    method = "conic" if model == "coupled" else "hull"
     candidates = sample_candidates(count, ("spherical",), seed=seed)
-    settings = {"force_model": model, "method": method}
+    settings = {"force_model": model}  # the analyzer picks the model's backend (egws.analyzer.DEFAULT_METHOD)
     rates: dict[int, float] = {}
     first = None
     for k in workers:

@@ -20,6 +20,7 @@ import numpy as np
 from ..exceptions import InvalidInput
 
 if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
     from ..hand import Hand
 
 
@@ -301,8 +302,32 @@ def load_hand(args: argparse.Namespace) -> Hand:
         if path.suffix.lower() == ".urdf" or len(path.parts) > 1:
             raise CliError(f"URDF file not found: {args.hand} ({known})")
         raise CliError(f"unknown hand {args.hand!r}: {known}")
-    tips = None if args.tip_frames is None else [name.strip() for name in args.tip_frames.split(",") if name.strip()]
+    tips = name_list(args.tip_frames)
     return registry_load_hand(args.hand, torque_limits=limits, palm_frame=args.palm_frame, tip_frames=tips)
+
+
+def name_list(text: str | None) -> tuple[str, ...] | None:
+    """The names of a comma-separated option (``--tip-frames f1_tip, f2_tip``), blanks dropped; None for None."""
+    return None if text is None else tuple(name.strip() for name in text.split(",") if name.strip())
+
+
+def build_analyzer(args: argparse.Namespace, hand: Hand | None = None) -> GraspAnalyzer:
+    """The analyzer of the hand, object, contact and quality options (``egws evaluate``, ``refine``).
+
+    ``hand`` is the hand already loaded from the options, if any (:func:`load_hand`).
+    """
+    from ..analyzer import GraspAnalyzer
+
+    return GraspAnalyzer(
+        load_hand(args) if hand is None else hand,
+        object_path(args.object),
+        friction=args.friction,
+        gws=args.gws,
+        cone_edges=args.cone_edges,
+        method=args.method,
+        force_model=args.force_model,
+        torque_model=args.torque_model,
+    )
 
 
 def add_grasp_options(parser: argparse.ArgumentParser) -> None:

@@ -14,6 +14,7 @@ from .common import (
     Command,
     add_gravity_options,
     add_output_options,
+    build_analyzer,
     load_hand,
     numbers,
     object_path,
@@ -58,20 +59,9 @@ def run_grasp(args: argparse.Namespace, *, picture: bool = False) -> GraspRun:
 
     ``picture``: every facet's force is solved, for the heat map (the default solves only the weakest candidates).
     """
-    from ..analyzer import GraspAnalyzer
-
     hand = load_hand(args)
     path = object_path(args.object)
-    analyzer = GraspAnalyzer(
-        hand,
-        path,
-        friction=args.friction,
-        gws=args.gws,
-        cone_edges=args.cone_edges,
-        method=args.method,
-        force_model=args.force_model,
-        torque_model=args.torque_model,
-    )
+    analyzer = build_analyzer(args, hand)
     evaluation = analyzer.grasp(args.grasp, **palm_placement(args), all_facets=picture)
     gravity = None
     if args.mass is not None or args.gravity is not None:

@@ -20,6 +20,7 @@ from .common import (
     add_object_options,
     add_wrench_options,
     load_hand,
+    name_list,
     numbers,
     object_path,
     torque_limits,
@@ -87,7 +88,7 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
         An unknown hand, a preshape the hand does not have, bad ``--workers``/``--standoff``/``--max-offset``.
     """
     hand = load_hand(args)
-    names = hand.preshape_names if args.grasp is None else tuple(p.strip() for p in args.grasp.split(",") if p.strip())
+    names = hand.preshape_names if args.grasp is None else name_list(args.grasp) or ()
     unknown = [p for p in names if p not in hand.preshape_names]
     if unknown or not names:
         raise CliError(f"--grasp: {hand.name} has the preshapes {', '.join(hand.preshape_names)}, got {args.grasp!r}")
@@ -99,21 +100,24 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
     if not np.isfinite(args.max_offset) or args.max_offset < 0:
         raise CliError(f"--max-offset must be finite and >= 0 [m], got {args.max_offset}")
     object_path(args.object)
-    tips = None if args.tip_frames is None else tuple(t.strip() for t in args.tip_frames.split(",") if t.strip())
+    return {"preshapes": names, "standoff": (lo, hi), "spec": spec_settings(args)}
+
+
+def spec_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of :class:`~egws.planning.AnalyzerSettings` of the hand, contact and quality options.
+
+    ``method`` stays None without ``--method``: the analyzer picks the force model's backend.
+    """
     return {
-        "preshapes": names,
-        "standoff": (lo, hi),
-        "spec": {
-            "hand": args.hand,
-            "torque_limit": torque_limits(args.torque_limit),
-            "friction": args.friction,
-            "gws": args.gws,
-            "cone_edges": args.cone_edges,
-            "method": args.method,
-            "force_model": args.force_model,
-            "palm_frame": args.palm_frame,
-            "tip_frames": tips,
-        },
+        "hand": args.hand,
+        "torque_limit": torque_limits(args.torque_limit),
+        "friction": args.friction,
+        "gws": args.gws,
+        "cone_edges": args.cone_edges,
+        "method": args.method,
+        "force_model": args.force_model,
+        "palm_frame": args.palm_frame,
+        "tip_frames": name_list(args.tip_frames),
     }
 
 

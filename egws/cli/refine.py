@@ -15,8 +15,7 @@ from .common import (
     add_object_options,
     add_output_options,
     add_wrench_options,
-    load_hand,
-    object_path,
+    build_analyzer,
     palm_placement,
 )
 
@@ -44,32 +43,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
     """The start palm pose of ``--pose``, or of ``--approach``/``--roll``/``--offset`` (as ``egws evaluate``)."""
-    from ..closing.poses import shifted
-
-    placement = palm_placement(args)
-    if "pose" in placement:
-        return np.asarray(shifted(placement["pose"], placement["offset"]))
-    return np.asarray(
-        analyzer.scene.approach_pose(args.grasp, placement["approach"], placement["roll"], placement["offset"])
-    )
+    return np.asarray(analyzer.palm_pose(args.grasp, **palm_placement(args)))
 
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws refine``: print Q per step, the final pose and what binds there (or one JSON object)."""
-    from ..analyzer import GraspAnalyzer
     from ..explain.binding import weakest_binding
     from ..explain.refine import refine_pose
 
-    analyzer = GraspAnalyzer(
-        load_hand(args),
-        object_path(args.object),
-        friction=args.friction,
-        gws=args.gws,
-        cone_edges=args.cone_edges,
-        method=args.method,
-        force_model=args.force_model,
-        torque_model=args.torque_model,
-    )
+    analyzer = build_analyzer(args)
     pose = start_pose(analyzer, args)
 
     def progress(step: int, q: float, move: str) -> None:

@@ -6,7 +6,8 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import CliError, add_output_options, numbers, torque_limits
+from .common import CliError, add_output_options, numbers
+from .plan import spec_settings
 from .refine import add_start_options
 
 HELP = "robust Q: mean, 5th percentile and force-closure probability under pose and friction errors"
@@ -30,27 +31,13 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     from ..planning.evaluate import AnalyzerSpec, analyzer_for
     from .refine import start_pose
 
-    tips = None if args.tip_frames is None else tuple(t.strip() for t in args.tip_frames.split(",") if t.strip())
     noise = numbers(args.pose_noise, 2, "--pose-noise")
     span = None if args.friction_range is None else numbers(args.friction_range, 2, "--friction-range")
     if args.torque_model != "joints":
         raise CliError(f"egws robust evaluates the joint-torque model only, got --torque-model {args.torque_model}")
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
-    method = args.method or ("conic" if args.force_model == "coupled" else "hull")
-    spec = AnalyzerSpec(
-        hand=args.hand,
-        torque_limit=torque_limits(args.torque_limit),
-        friction=args.friction,
-        gws=args.gws,
-        cone_edges=args.cone_edges,
-        method=method,
-        force_model=args.force_model,
-        gravity=False,
-        palm_frame=args.palm_frame,
-        tip_frames=tips,
-        object=args.object,
-    )
+    spec = AnalyzerSpec(object=args.object, gravity=False, **spec_settings(args))
     pose = start_pose(analyzer_for(spec), args)
     result = robust_quality(
         spec,
