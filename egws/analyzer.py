@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
-from typing import Literal
 
 import numpy as np
 
@@ -41,12 +40,12 @@ __all__ = [
     "grasp_wrench_space",
 ]
 
-ForceModel = Literal["paper", "coupled"]
-FORCE_MODELS: tuple[str, ...] = ("paper", "coupled")
-
 #: The backend each force model is solved with unless ``method`` says otherwise: the coupled joint-torque limits
 #: need the exact cones (the only backend that takes :class:`~egws.limits.ForceLimits`).
-DEFAULT_METHOD: dict[str, str] = {"coupled": "conic", "paper": "hull"}
+DEFAULT_METHOD: dict[str, str] = {"paper": "hull", "coupled": "conic"}
+
+#: The force models (the keys of :data:`DEFAULT_METHOD`).
+FORCE_MODELS: tuple[str, ...] = tuple(DEFAULT_METHOD)
 
 #: A contact whose force bound is below this [N] cannot push along its normal and is left out of the GWS.
 MIN_FORCE = TOL.min_force
