@@ -264,8 +264,12 @@ def grasp_quality(
 def _check_reference(obj: ObjectModel, reference: ArrayLike | None, torque_length: float | None) -> tuple[Any, float]:
     """The reference point [m] and the torque-scaling length [m], checked against the object's size."""
     ref = obj.center_of_mass if reference is None else as_vector(reference, "reference", error=InvalidInput)
-    length = obj.default_torque_length(ref) if torque_length is None else check_length(torque_length)
-    size = float(np.max(np.linalg.norm(obj.vertices - ref, axis=1)))
+    key = ref.tobytes()  # both lengths depend on the object and the point only: computed once per pair
+    if torque_length is None:
+        length = obj.memo(("torque_length", key), lambda: obj.default_torque_length(ref))
+    else:
+        length = check_length(torque_length)
+    size = obj.memo(("reach", key), lambda: float(np.max(np.linalg.norm(obj.vertices - ref, axis=1))))
     if not TORQUE_LENGTH_RANGE[0] * size <= length <= TORQUE_LENGTH_RANGE[1] * size:
         raise InvalidInput(
             f"torque_length {length!r} m is not comparable to the object's size {size:.3g} m (accepted: "
