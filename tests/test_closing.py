@@ -580,3 +580,87 @@ def _queries(
     else:
         run(scene)
     return count[0]
+
+
+def _without_floors(scene: ClosingScene, preshape: str) -> None:
+    """Make the scene sweep every hand pair of ``preshape`` again (floors -inf), as before they were certified."""
+    import dataclasses
+
+    plan = scene._plan(preshape)
+    fingers = tuple(dataclasses.replace(f, pair_floor=np.full(len(f.pairs), -np.inf)) for f in plan.fingers)
+    scene._plans[plan.preshape.key()] = dataclasses.replace(plan, fingers=fingers)
+
+
+@pytest.mark.parametrize(
+    ("hand_name", "preshape"), [("barrett", "spherical"), ("barrett", "pinch"), ("allegro", "power")]
+)
+def test_pair_floors_bound_every_reachable_configuration(
+    scenes: dict[str, ClosingScene], barrett: Hand, allegro: Hand, hand_name: str, preshape: str
+) -> None:
+    """Each hand pair's floor is below its distance at every configuration of the closing box (a seeded sample,
+    corners included), and at least a fifth of the pairs are certified clear of the default tolerance."""
+    hand = barrett if hand_name == "barrett" else allegro
+    scene = scenes["box"] if hand is barrett else ClosingScene(allegro, scenes["box"].obj)
+    plan = scene._plan(preshape)
+    index = np.concatenate([f.q_index for f in plan.fingers])
+    target = np.concatenate([f.target for f in plan.fingers])
+    lo, hi = np.minimum(plan.q0[index], target), np.maximum(plan.q0[index], target)
+    rng = np.random.default_rng(5)
+    samples = np.vstack([rng.uniform(lo, hi, size=(300, len(index))), lo, hi])
+    certified = 0
+    for f in plan.fingers:
+        least = np.full(len(f.pairs), np.inf)
+        for values in samples:
+            q = plan.q0.copy()
+            q[index] = values
+            least = np.minimum(least, scene.collision.pair_distances(f.pairs, q))
+        assert np.all(f.pair_floor <= least)
+        certified += int(np.count_nonzero(f.pair_floor > TOL))
+    assert certified >= 0.2 * sum(len(f.pairs) for f in plan.fingers)
+
+
+def test_pair_floors_leave_the_closings_unchanged(barrett: Hand) -> None:
+    """Pairs whose floor clears the tolerance are not swept: seeded closings that meet no part of the hand equal
+    those that sweep every pair, bit for bit, with fewer evaluations. Fingers that meet each other stop the same
+    way, within the tolerance of the same state (the sweep's advancement visits other states on the way)."""
+    import dataclasses
+
+    rng = np.random.default_rng(3)
+    for name, shape in [("cup", "spherical"), ("box", "pinch"), ("cylinder", "spherical")]:
+        floors = ClosingScene(barrett, object_path(name))
+        every = ClosingScene(barrett, floors.obj)
+        _without_floors(every, shape)
+        poses = [floors.approach_pose(shape, rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)) for _ in range(5)]
+        for pose in poses:
+            once, reference = floors.close(shape, pose), every.close(shape, pose)
+            assert "hand" not in once.finger_stops.values()
+            assert once == dataclasses.replace(reference, evaluations=once.evaluations)
+            assert once.evaluations <= reference.evaluations
+        nothing = hand_pose((0.0, 0.0, 1.0), DOWN)  # far above: every finger stops at another part of the hand
+        once, reference = floors.close(shape, nothing), every.close(shape, nothing)
+        assert set(once.finger_stops.values()) == {"hand"}
+        assert once.finger_stops == reference.finger_stops
+        np.testing.assert_allclose(once.q, reference.q, atol=TOL / 0.05)  # tol over a 5 cm lever [rad]
+
+
+@pytest.mark.parametrize("name", ["box", "cylinder", "cup", "arbitrary"])
+def test_hull_bounds_are_below_the_distances(barrett: Hand, name: str) -> None:
+    """The convex hull's bound of each geometry is below its distance to the object's facets: over seeded
+    approaches and closings (links near, on and inside the cup's rim and handle), every geometry, every step."""
+    scene = ClosingScene(barrett, object_path(name))
+    collision = scene.collision
+    rng = np.random.default_rng(17)
+    checked = 0
+    for _ in range(6):
+        shape = str(rng.choice(["spherical", "pinch", "cylindrical"]))
+        pose = scene.approach_pose(shape, rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi))
+        grasp = scene.close(shape, pose)
+        place = pin.SE3(np.asarray(grasp.base_pose)).inverse()
+        start = scene.start_configuration(shape)
+        for s in np.linspace(0.0, 1.2, 7):  # from the preshape to past the grasp: links pass into the object
+            q = start + s * (np.asarray(grasp.q) - start)
+            bounds = collision.hull_bounds(collision.every, q, place)
+            distances = collision.distances(collision.every, q, place)
+            assert np.all(bounds <= distances)
+            checked += int(np.count_nonzero(bounds > -np.inf))
+    assert checked > 0

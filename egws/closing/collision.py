@@ -18,7 +18,15 @@ from ..mesh import ObjectModel
 from ..proximity import closest_on_triangles
 from .patches import ShapeOutline, shape_outline
 
-__all__ = ["HandCollision", "ObjectCollision", "winding_numbers"]
+__all__ = ["HULL_SLACK", "HandCollision", "ObjectCollision", "winding_numbers"]
+
+#: Margin [m] taken off a distance to the object's convex hull, plus :data:`HULL_SLACK_RELATIVE` of it, so that
+#: it stays a lower bound of coal's distance to the object's triangles despite both queries' GJK accuracy
+#: (their differences stay below 1e-6 m on the Barrett links).
+HULL_SLACK = 1e-5
+
+#: Relative part of the margin of :data:`HULL_SLACK`.
+HULL_SLACK_RELATIVE = 1e-3
 
 
 def winding_numbers(points: FloatArray, triangles: FloatArray) -> FloatArray:
@@ -75,6 +83,7 @@ class ObjectCollision:
         bvh.addTriangles(faces[valid])
         bvh.endModel()
         self.bvh = bvh
+        self.hull = _convex_hull(vertices[np.unique(faces[valid])])
         self.triangles = vertices[faces]  # (F, 3, 3)
         self.lower, self.upper = np.min(vertices, axis=0), np.max(vertices, axis=0)
         # valid facets around each vertex (coincident vertices merged), as CSR arrays
@@ -159,6 +168,23 @@ class ObjectCollision:
         return int(candidates[best]), projected[best]
 
 
+def _convex_hull(points: FloatArray) -> coal.Convex | None:
+    """The convex hull of points [m] (N, 3) as a coal shape, or None when they span no volume."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    corners, triangles = coal.StdVec_Vec3s(), coal.StdVec_Triangle()
+    index = {int(v): i for i, v in enumerate(hull.vertices)}
+    for v in hull.vertices.tolist():
+        corners.append(np.asarray(points[v], dtype=float))
+    for a, b, c in hull.simplices.tolist():
+        triangles.append(coal.Triangle(index[a], index[b], index[c]))
+    return coal.Convex(corners, triangles)
+
+
 class HandCollision:
     r"""The hand's collision geometries against one object: placements, distances and nearest points.
 
@@ -231,6 +257,26 @@ class HandCollision:
         return float(
             coal.distance(self.target.bvh, place, self.shapes[k], self.forward(q)[k], self._request, self._result)
         )
+
+    def hull_bounds(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
+        r"""Lower bounds [m] of the distances of geometries ``geoms`` (G,) to the object, shape (G,).
+
+        The object lies in its convex hull :math:`H`, and a translation that frees a geometry from :math:`H`
+        frees it from every facet, so its distance to the object's facets (negative: the depth of the deepest
+        facet) is at least its signed distance to :math:`H`, less the margin
+        :data:`HULL_SLACK` :math:`+` :data:`HULL_SLACK_RELATIVE` :math:`|d_H|`. Convex against convex, a few
+        microseconds against the tens of :meth:`distances`; ``-inf`` when the object spans no volume.
+        """
+        hull = self.target.hull
+        if hull is None:
+            return np.full(len(geoms), -np.inf)
+        oMg = self.forward(q)
+        out = np.empty(len(geoms))
+        request, result, shapes = self._request, self._result, self.shapes
+        for i, k in enumerate(geoms.tolist()):
+            result.clear()
+            out[i] = coal.distance(hull, place, shapes[k], oMg[k], request, result)
+        return out - HULL_SLACK - HULL_SLACK_RELATIVE * np.abs(out)
 
     def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).

@@ -4,7 +4,9 @@ For each closing finger the plan holds, per collision geometry :math:`g` it move
 the bound :math:`L_{gj}` [m/rad] on the speed of any point of :math:`g` per unit speed of :math:`j`, on which
 the conservative advancement of :mod:`egws.closing.simulation` rests; and the pairs :math:`(g, h)` of a moved
 geometry and another of the hand that may collide (:func:`hand_pairs`), whose distance changes at most at the
-speed :math:`L_{gj} + L_{hj}`.
+speed :math:`L_{gj} + L_{hj}`; and each pair's floor, a certified lower bound of its distance over every
+configuration the preshape's closings can reach (:mod:`egws.closing.clearance`): a pair whose floor clears the
+contact tolerance is not swept.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 
 from ..arrays import frozen
 from ..exceptions import InvalidInput, LinkNotFound
+from .clearance import pair_floor
 from .collision import HandCollision
 from .preshapes import FingerClosing, Preshape
 
@@ -40,6 +43,7 @@ class FingerPlan:
     pair_moves: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (P, n) j moves pair p
     pair_lever: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (P, n) speed bound [m/rad] of p
     pair_start: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P,) distance [m] in the preshape
+    pair_floor: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P,) certified least distance [m]
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
                 f"fingers: {', '.join(fingers)}"
             )
         plans.append(_prepare_finger(collision, shape.name, closing, fingers[closing.finger].joint_names))
-    plans = [_with_pairs(collision, plan, q0) for plan in plans]
+    plans = _with_floors(collision, [_with_pairs(collision, plan, q0) for plan in plans], q0)
     closed = {c.finger for c in shape.closing}
     base_in_palm = np.linalg.inv(hand.frame_pose(hand.palm_frame, q0))
     palm = np.linalg.inv(base_in_palm)[:3, 3]  # palm origin in the root frame
@@ -199,3 +203,32 @@ def _with_pairs(collision: HandCollision, plan: FingerPlan, q0: np.ndarray) -> F
     return replace(
         plan, pairs=pairs, pair_moves=frozen(moves, dtype=bool), pair_lever=frozen(lever), pair_start=frozen(start)
     )
+
+
+def _with_floors(collision: HandCollision, plans: list[FingerPlan], q0: np.ndarray) -> list[FingerPlan]:
+    r"""The plans with each pair's floor: a certified lower bound [m] of its distance in any closing of the preshape.
+
+    Every closing joint stays between its start value and its limit, so the pair's distance is bounded over that
+    box (:func:`~egws.closing.clearance.pair_floor`), with the levers :math:`L_{gj} + L_{hj}` of every closing
+    joint that moves :math:`g` or :math:`h`, whichever finger it belongs to.
+    """
+    model = collision.hand.model
+    joint_of = {int(model.idx_qs[j]): j for j in range(1, model.njoints) if model.joints[j].nq == 1}
+    box: dict[int, tuple[float, float]] = {}
+    for plan in plans:
+        for i, t in zip(plan.q_index.tolist(), plan.target.tolist(), strict=True):
+            lo, hi = box.get(i, (float(q0[i]), float(q0[i])))
+            box[i] = (min(lo, t), max(hi, t))
+    index = np.array(sorted(box), dtype=int)
+    lower = np.array([box[i][0] for i in index.tolist()])
+    upper = np.array([box[i][1] for i in index.tolist()])
+    levers = np.array([[_lever(collision, k, joint_of[i]) for i in index.tolist()] for k in range(collision.count)])
+    out = []
+    for plan in plans:
+        floors = []
+        for g, h in plan.pairs.tolist():
+            lever = levers[g] + levers[h]
+            used = lever > 0.0
+            floors.append(pair_floor(collision, (g, h), q0, index[used], lower[used], upper[used], lever[used]))
+        out.append(replace(plan, pair_floor=frozen(np.array(floors, dtype=float).reshape(-1))))
+    return out

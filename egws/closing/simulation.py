@@ -88,6 +88,17 @@ class ClosingRun:
         """Distances [m] of geometries ``geoms`` (G,) to the object at ``q``, shape (G,)."""
         return self.collision.distances(geoms, q, self.place)
 
+    def screened(self, geoms: np.ndarray, q: np.ndarray, above: float) -> tuple[np.ndarray, np.ndarray]:
+        """Distances [m] (G,) of geometries ``geoms`` (G,) at ``q`` where they may be ``<= above``, and which.
+
+        A geometry whose bound to the object's convex hull (:meth:`HandCollision.hull_bounds`) exceeds ``above``
+        keeps that bound, and is not queried.
+        """
+        d = self.collision.hull_bounds(geoms, q, self.place)
+        exact = d <= above
+        d[exact] = self.collision.distances(geoms[exact], q, self.place)
+        return d, exact
+
 
 def check_start(run: ClosingRun, q: np.ndarray, cleared: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K,) of every collision geometry at the start and which are exact; InvalidInput if one intersects.
@@ -195,22 +206,28 @@ def _close_finger(
         new[at_limit] = f.target[at_limit]
         lower = d[moving] - dt * rate
         probe = moving[lower <= tol] if run.lazy else moving  # the geometries that may touch or intersect
-        d_probe = _finger_distances(run, f, probe, new, q)
+        q[f.q_index] = new
+        if run.lazy:  # those the hull keeps beyond the tolerance hold their bound, as if not probed
+            d_probe, probed = run.screened(f.geoms[probe], q, tol)
+        else:
+            d_probe, probed = run.distances(f.geoms[probe], q), np.ones(len(probe), dtype=bool)
         evaluations += 1
         bisected = probe.size > 0 and float(np.min(d_probe)) <= 0.0
         if bisected:
             new, d_probe, used = _bisect(run, f, probe, theta, new, q)
             evaluations += used
             at_limit[:] = False
+            probed[:] = True
         hit, used = hand.sweep(theta, new, speed * dt, q)
         evaluations += used
         if hit is not None:  # a link meets the hand first: the step ends there, distances exact at that state
             new = theta + hit * (new - theta)
             at_limit[:] = False
             d_probe, probe = _finger_distances(run, f, moving, new, q), moving
+            probed = np.ones(len(probe), dtype=bool)
         theta = new
         d[moving], exact[moving] = lower, False
-        d[probe], exact[probe] = d_probe, True
+        d[probe], exact[probe] = d_probe, probed
         touching = f.moves[d <= tol].any(axis=0) & free
         if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
@@ -236,14 +253,16 @@ class _HandPairs:
     finger closed before moved :math:`h` (then the bounding spheres' :math:`|c_g - c_h| - \rho_g - \rho_h`), then
     the last exact value less the motion since, :math:`d_p - \Delta t\, v_p` with
     :math:`v_p = \sum_{j \in F} |r_j| (L_{gj} + L_{hj})`; exact when within the tolerance. The same in the lazy and
-    the reference closing: pairs are always evaluated lazily.
+    the reference closing: pairs are always evaluated lazily. A pair whose floor
+    (:attr:`~egws.closing.plan.FingerPlan.pair_floor`, certified over every configuration of the preshape's
+    closings) exceeds the tolerance can never cut a step and is not swept.
     """
 
     def __init__(self, run: ClosingRun, f: FingerPlan, q: np.ndarray, moved: np.ndarray) -> None:
         self.run, self.f = run, f
-        count = len(f.pairs) if run.self_collision else 0
-        self.pairs, self.moves, self.lever = f.pairs[:count], f.pair_moves[:count], f.pair_lever[:count]
-        self.d = np.array(f.pair_start[:count], dtype=float)
+        swept = f.pair_floor <= run.tolerance if run.self_collision else np.zeros(len(f.pairs), dtype=bool)
+        self.pairs, self.moves, self.lever = f.pairs[swept], f.pair_moves[swept], f.pair_lever[swept]
+        self.d = f.pair_start[swept]
         self.exact = ~moved[self.pairs[:, 1]]
         stale = np.flatnonzero(~self.exact)
         self.d[stale] = run.collision.pair_bounds(self.pairs[stale], q)
@@ -322,6 +341,7 @@ def _advancement(
     that ratio is returned.
     """
     half = 0.5 * run.tolerance
+    hulled = np.zeros(len(d), dtype=bool)  # bounded by the hull at theta in this call
     while True:
         ratios = (d[moving] - half) / rate
         i = int(np.argmin(ratios))
@@ -334,7 +354,11 @@ def _advancement(
                 return least
         g = int(moving[i])
         q[f.q_index] = theta
-        d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
+        if hulled[g]:
+            d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
+        else:  # the cheaper bound first: the distance only if the geometry stays the minimum
+            hull = float(run.collision.hull_bounds(f.geoms[g : g + 1], q, run.place)[0])
+            d[g], hulled[g] = max(float(d[g]), hull), True
 
 
 def _bisect(
@@ -424,10 +448,13 @@ def _least_distance(collision: HandCollision, q: np.ndarray, place: pin.SE3, bou
 
     ``bound`` is updated in place: a queried geometry's entry becomes its distance.
     """
-    exact = np.zeros(len(bound), dtype=bool)
+    level = np.zeros(len(bound), dtype=np.int8)  # 0: a bound, 1: the hull's bound taken too, 2: the distance
     while True:
         k = int(np.argmin(bound))
-        if exact[k]:
+        if level[k] == 2:
             return float(bound[k])
-        bound[k] = collision.distance(k, q, place)
-        exact[k] = True
+        if level[k] == 1:
+            bound[k] = collision.distance(k, q, place)
+        else:
+            bound[k] = max(float(bound[k]), float(collision.hull_bounds(np.array([k]), q, place)[0]))
+        level[k] += 1
