@@ -278,6 +278,15 @@ class HandCollision:
             out[i] = coal.distance(hull, place, shapes[k], oMg[k], request, result)
         return out - HULL_SLACK - HULL_SLACK_RELATIVE * np.abs(out)
 
+    def hull_bound(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
+        """The bound of :meth:`hull_bounds` for one geometry ``k`` [m]."""
+        hull = self.target.hull
+        if hull is None:
+            return -np.inf
+        self._result.clear()
+        d = coal.distance(hull, place, self.shapes[k], self.forward(q)[k], self._request, self._result)
+        return float(d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d))
+
     def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).
 

@@ -186,6 +186,7 @@ def _close_finger(
     free &= ~f.moves[d <= tol].any(axis=0) & ~touching_hand
     cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
     state = b""  # the free joints the quantities below were computed for: they change only with them
+    hulled = np.zeros(len(d), dtype=bool)  # d[g] is already the hull's bound at theta
     while free.any():
         if evaluations >= run.max_steps:
             cause = "max_steps"
@@ -199,7 +200,7 @@ def _close_finger(
             nominal = h / float(speed.max())
             r_free = np.where(free, r, 1.0)
         to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
-        dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact)
+        dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
         dt = min(float(np.min(to_limit)), max(dt_ca, nominal))
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
@@ -228,6 +229,8 @@ def _close_finger(
         theta = new
         d[moving], exact[moving] = lower, False
         d[probe], exact[probe] = d_probe, probed
+        hulled[:] = False
+        hulled[probe] = ~probed
         touching = f.moves[d <= tol].any(axis=0) & free
         if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
@@ -332,16 +335,18 @@ def _advancement(
     q: np.ndarray,
     d: np.ndarray,
     exact: np.ndarray,
+    hulled: np.ndarray,
 ) -> float:
     r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g (d_g - \tau / 2) / v_g` [rad].
 
     Geometries holding a lower bound are evaluated at ``theta`` (in place in ``d`` and ``exact``) only while one
-    of them is the minimum: a bound's ratio is below its true ratio, so a minimum reached at an exact distance is
+    of them is the minimum, first by the convex hull's bound (unless ``hulled`` (G,) says ``d`` holds it
+    already), then exactly: a bound's ratio is below its true ratio, so a minimum reached at an exact distance is
     the true one. Once an exact ratio is below ``nominal``, the step is ``nominal`` whatever the true minimum, and
     that ratio is returned.
     """
     half = 0.5 * run.tolerance
-    hulled = np.zeros(len(d), dtype=bool)  # bounded by the hull at theta in this call
+    hulled = hulled.copy()
     while True:
         ratios = (d[moving] - half) / rate
         i = int(np.argmin(ratios))
@@ -357,8 +362,7 @@ def _advancement(
         if hulled[g]:
             d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
         else:  # the cheaper bound first: the distance only if the geometry stays the minimum
-            hull = float(run.collision.hull_bounds(f.geoms[g : g + 1], q, run.place)[0])
-            d[g], hulled[g] = max(float(d[g]), hull), True
+            d[g], hulled[g] = max(float(d[g]), run.collision.hull_bound(int(f.geoms[g]), q, run.place)), True
 
 
 def _bisect(
@@ -456,5 +460,5 @@ def _least_distance(collision: HandCollision, q: np.ndarray, place: pin.SE3, bou
         if level[k] == 1:
             bound[k] = collision.distance(k, q, place)
         else:
-            bound[k] = max(float(bound[k]), float(collision.hull_bounds(np.array([k]), q, place)[0]))
+            bound[k] = max(float(bound[k]), collision.hull_bound(k, q, place))
         level[k] += 1
