@@ -92,7 +92,25 @@ def conic_force_closure(gws: GraspWrenchSpace) -> bool:
         return False
     Gn, Gt1, Gt2 = gws.frame_wrenches
     mu = np.array([c.friction for c in gws.contacts])
+    if _resultant_separates(Gn, Gt1, Gt2, mu):
+        return False
     return _interior_margin(Gn, Gt1, Gt2, mu) > CLOSURE_MARGIN
+
+
+def _resultant_separates(Gn: FloatArray, Gt1: FloatArray, Gt2: FloatArray, mu: FloatArray) -> bool:
+    r"""Whether a direction built from the normal wrenches has no cone wrench on its positive side.
+
+    A direction :math:`y` with :math:`y \cdot G^n_i + \mu_i \|(y \cdot G^1_i, y \cdot G^2_i)\| \le 0` for every
+    contact :math:`i` (as in :func:`separating_axes`) keeps the whole set in a half-space, so :math:`t^* = 0`.
+    Tried: minus the resultant :math:`\sum_i G^n_i` of the unit normal wrenches, minus its force part and its
+    torque part alone, and minus each contact's normal wrench: a few microseconds, where the cone program takes
+    a few hundred (on sampled Barrett grasps of the cup, they settle more than half of the grasps that do not
+    close).
+    """
+    total = Gn.sum(axis=0)
+    candidates = np.vstack([total, np.r_[total[:3], 0.0, 0.0, 0.0], np.r_[0.0, 0.0, 0.0, total[3:]], Gn])
+    reach = -(candidates @ Gn.T) + mu * np.hypot(candidates @ Gt1.T, candidates @ Gt2.T)  # (D, k) as above
+    return bool(np.any(np.all(reach <= 0.0, axis=1) & np.any(candidates != 0.0, axis=1)))
 
 
 def _interior_margin(Gn: FloatArray, Gt1: FloatArray, Gt2: FloatArray, mu: FloatArray) -> float:

@@ -707,3 +707,31 @@ def test_standard_form_adapter_solves_and_reports_failures() -> None:
         )
     assert (info.value.backend, info.value.variables, info.value.constraints) == ("b", 1, 2)
     assert "infeasible" in info.value.status.lower()
+
+
+def test_resultant_directions_only_settle_grasps_the_cone_program_rejects() -> None:
+    """The directions built from the normal wrenches (tried before the closure SOCP) separate only grasps whose
+    SOCP margin is not above CLOSURE_MARGIN, and they settle some of the sampled cup grasps."""
+    from egws.analyzer import GraspAnalyzer
+    from egws.closure import CLOSURE_MARGIN, _interior_margin, _resultant_separates
+    from egws.hand.registry import load_hand
+    from egws.planning import sample_candidates
+
+    analyzer = GraspAnalyzer(load_hand("barrett"), object_path("cup"), force_model="paper")
+    settled = programs = 0
+    for candidate in sample_candidates(80, ("spherical", "pinch"), seed=2):
+        try:
+            result = analyzer.grasp(candidate.preshape, candidate.palm_pose(analyzer.scene), metrics=False)
+        except InvalidInput:  # the hand starts inside the object: no grasp to test
+            continue
+        space = result.quality.space
+        if len(space.contacts) < 2:
+            continue
+        Gn, Gt1, Gt2 = space.frame_wrenches
+        mu = np.array([c.friction for c in space.contacts])
+        closes = _interior_margin(Gn, Gt1, Gt2, mu) > CLOSURE_MARGIN
+        programs += 1
+        if _resultant_separates(Gn, Gt1, Gt2, mu):
+            settled += 1
+            assert not closes
+    assert programs > 20 and settled > 0
