@@ -204,6 +204,8 @@ class HandCollision:
         self.hand = hand
         self.target = target
         self._state = hand.state()
+        self._placed: Sequence[pin.SE3] = self._state.geometry_placements
+        self._placed_at = self._state.q.tobytes()
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
         geoms = hand.geometry.geometryObjects
@@ -228,8 +230,16 @@ class HandCollision:
         }
 
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
-        """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K."""
-        return self._state.update(q).geometry_placements
+        """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K.
+
+        The placements of the last ``q`` are kept: the closing asks for them again at the same configuration
+        between steps.
+        """
+        if type(q) is np.ndarray and q.tobytes() == self._placed_at:
+            return self._placed
+        self._placed = self._state.update(q).geometry_placements
+        self._placed_at = self._state.q.tobytes()
+        return self._placed
 
     def distances(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
         """Distances [m] from collision geometries to the object (negative when intersecting), shape (len,).
