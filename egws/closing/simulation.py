@@ -215,10 +215,9 @@ def _close_finger(
         evaluations += 1
         bisected = probe.size > 0 and float(np.min(d_probe)) <= 0.0
         if bisected:
-            new, d_probe, used = _bisect(run, f, probe, theta, new, q)
+            new, d_probe, probed, used = _bisect(run, f, probe, theta, new, q)
             evaluations += used
             at_limit[:] = False
-            probed[:] = True
         hit, used = hand.sweep(theta, new, speed * dt, q)
         evaluations += used
         if hit is not None:  # a link meets the hand first: the step ends there, distances exact at that state
@@ -367,24 +366,32 @@ def _advancement(
 
 def _bisect(
     run: ClosingRun, f: FingerPlan, moving: np.ndarray, lo: np.ndarray, hi: np.ndarray, q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, int]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Halve the step ``lo -> hi`` (clear at ``lo``, intersecting at ``hi``) until the closest link is in (0, tol].
 
-    Returns the joint values, the distances of the moving geometries there and the evaluations used. When
-    the distance jumps over the band (which a continuous distance cannot do), the last clear state ``lo``
-    is returned; the caller then freezes the closest geometry there as if it touched.
+    Returns the joint values, the distances of the moving geometries there, which of them are exact, and the
+    evaluations used. With ``run.lazy`` a geometry the convex hull keeps beyond the tolerance holds that bound
+    (:meth:`ClosingRun.screened`): the closest distance is then either exact or above the tolerance, with the
+    same halvings as querying every geometry. When the distance jumps over the band (which a continuous
+    distance cannot do), the last clear state ``lo`` is returned; the caller then freezes the closest geometry
+    there as if it touched.
     """
+    every = np.ones(len(moving), dtype=bool)
     for used in range(1, _MAX_BISECTIONS + 1):
         mid = 0.5 * (lo + hi)
-        d_mid = _finger_distances(run, f, moving, mid, q)
+        q[f.q_index] = mid
+        if run.lazy:
+            d_mid, exact = run.screened(f.geoms[moving], q, run.tolerance)
+        else:
+            d_mid, exact = run.distances(f.geoms[moving], q), every
         closest = float(np.min(d_mid))
         if 0.0 < closest <= run.tolerance:
-            return mid, d_mid, used
+            return mid, d_mid, exact, used
         if closest > run.tolerance:
             lo = mid
         else:
             hi = mid
-    return lo, _finger_distances(run, f, moving, lo, q), _MAX_BISECTIONS + 1
+    return lo, _finger_distances(run, f, moving, lo, q), every, _MAX_BISECTIONS + 1
 
 
 def _finger_distances(

@@ -145,10 +145,12 @@ def near_links(
     """Links not within ``tolerance`` of the object but within ``near`` [m]: ``{link: gap [m]}``, geometry order.
 
     ``d`` (K,) holds the distances of every geometry at ``q``, exact up to ``tolerance`` and lower bounds above;
-    the geometries whose bound is within ``near`` are evaluated.
+    the geometries whose bound is within ``near``, and stays so against the object's convex hull
+    (:meth:`~egws.closing.collision.HandCollision.hull_bounds`), are evaluated.
     """
     touching = {collision.link[int(k)] for k in collision.every[d <= tolerance]}
     candidates = np.array([k for k in collision.every[d <= near] if collision.link[int(k)] not in touching], dtype=int)
+    candidates = candidates[collision.hull_bounds(candidates, q, place) <= near]
     gaps = collision.distances(candidates, q, place) if len(candidates) else np.zeros(0)
     out: dict[str, float] = {}
     for k, gap in zip(candidates.tolist(), gaps.tolist(), strict=True):
