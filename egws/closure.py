@@ -25,6 +25,9 @@ from .gws import GraspWrenchSpace
 from .polytope import DegenerateHull, Polytope
 from .tolerances import TOL
 
+#: The twelve axis directions :math:`+e_0 \dots +e_5, -e_0 \dots -e_5` of the wrench space, shape (12, 6).
+AXES = np.vstack([np.eye(6), -np.eye(6)])
+
 #: Smallest interior margin :math:`t^*` of the exact-cone test that counts as force closure (unit normal forces).
 CLOSURE_MARGIN = 1e-7
 
@@ -91,26 +94,61 @@ def conic_force_closure(gws: GraspWrenchSpace) -> bool:
     if _cone_span_dimension(gws) < 6:
         return False
     Gn, Gt1, Gt2 = gws.frame_wrenches
+    if np.any(np.all(cone_reach(gws, resultant_directions(Gn)) <= 0.0, axis=1)):
+        return False  # a half-space holds every cone wrench: t* = 0, without the program
     mu = np.array([c.friction for c in gws.contacts])
-    if _resultant_separates(Gn, Gt1, Gt2, mu):
-        return False
     return _interior_margin(Gn, Gt1, Gt2, mu) > CLOSURE_MARGIN
 
 
-def _resultant_separates(Gn: FloatArray, Gt1: FloatArray, Gt2: FloatArray, mu: FloatArray) -> bool:
-    r"""Whether a direction built from the normal wrenches has no cone wrench on its positive side.
+def cone_reach(space: GraspWrenchSpace, directions: FloatArray) -> FloatArray:
+    r"""Largest :math:`y \cdot w` of a unit normal force in each contact's exact cone, per direction :math:`y`.
 
-    A direction :math:`y` with :math:`y \cdot G^n_i + \mu_i \|(y \cdot G^1_i, y \cdot G^2_i)\| \le 0` for every
-    contact :math:`i` (as in :func:`separating_axes`) keeps the whole set in a half-space, so :math:`t^* = 0`.
-    Tried: minus the resultant :math:`\sum_i G^n_i` of the unit normal wrenches, minus its force part and its
-    torque part alone, and minus each contact's normal wrench: a few microseconds, where the cone program takes
-    a few hundred (on sampled Barrett grasps of the cup, they settle more than half of the grasps that do not
-    close).
+    A force :math:`f` of contact :math:`i` with :math:`f_n = 1` in its cone has the wrench :math:`G_i f`, and
+    :math:`\max_{f \in C_i,\, f_n = 1} y \cdot G_i f = a_n + \mu_i \|a_t\|` with :math:`a_n = y \cdot G^n_i` and
+    :math:`a_t = (y \cdot G^1_i, y \cdot G^2_i)`. When it is :math:`\le 0` for every contact, every wrench of the
+    set (exact cones, the pyramids inscribed in them, and any force limits within them) has :math:`y \cdot w \le 0`.
+
+    Parameters
+    ----------
+    space
+        The grasp wrench space.
+    directions
+        Directions :math:`y`, shape (D, 6).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (D, k).
+    """
+    Gn, G1, G2 = space.frame_wrenches  # (k, 6) each
+    mu = np.array([c.friction for c in space.contacts])
+    Y = np.asarray(directions, dtype=float)
+    return Y @ Gn.T + mu * np.hypot(Y @ G1.T, Y @ G2.T)
+
+
+def resultant_directions(Gn: FloatArray) -> FloatArray:
+    r"""Directions that often separate a grasp that does not close, from its unit normal wrenches ``Gn`` (k, 6).
+
+    Minus the resultant :math:`\sum_i G^n_i`, minus its force part and its torque part alone, and minus each
+    contact's normal wrench; the zero ones left out, shape (D, 6). On sampled Barrett grasps of the cup, one of them
+    separates (:func:`cone_reach`) more than half of the grasps that do not close, in a few microseconds where the
+    closure program takes a few hundred.
     """
     total = Gn.sum(axis=0)
-    candidates = np.vstack([total, np.r_[total[:3], 0.0, 0.0, 0.0], np.r_[0.0, 0.0, 0.0, total[3:]], Gn])
-    reach = -(candidates @ Gn.T) + mu * np.hypot(candidates @ Gt1.T, candidates @ Gt2.T)  # (D, k) as above
-    return bool(np.any(np.all(reach <= 0.0, axis=1) & np.any(candidates != 0.0, axis=1)))
+    candidates = -np.vstack([total, np.r_[total[:3], 0.0, 0.0, 0.0], np.r_[0.0, 0.0, 0.0, total[3:]], Gn])
+    return candidates[np.any(candidates != 0.0, axis=1)]
+
+
+def holds_nothing_along(space: GraspWrenchSpace, direction: FloatArray) -> bool:
+    r"""Whether an axis or resultant direction proves that the set holds no positive multiple of ``direction`` (6,).
+
+    A direction :math:`y` (:data:`AXES`, :func:`resultant_directions`) with every :func:`cone_reach` :math:`\le 0`
+    and :math:`y \cdot d > 0` keeps :math:`s\, d` out of the set for every :math:`s > 0`: the ray's scale is 0,
+    whatever the force limits (a cheap certificate; ``False`` proves nothing).
+    """
+    Y = np.vstack([AXES, resultant_directions(space.frame_wrenches[0])])
+    separating = np.all(cone_reach(space, Y) <= 0.0, axis=1)
+    return bool(np.any(separating & (Y @ np.asarray(direction, dtype=float) > 0.0)))
 
 
 def _interior_margin(Gn: FloatArray, Gt1: FloatArray, Gt2: FloatArray, mu: FloatArray) -> float:
@@ -189,25 +227,19 @@ def blocked_verdict(blocked: np.ndarray, why: str = "") -> ClosureVerdict:
 def separating_axes(space: GraspWrenchSpace) -> np.ndarray:
     r"""The axis directions :math:`y = \pm e_k` that no contact force has a positive component along.
 
-    A unit force in contact :math:`i`'s cone has the wrench :math:`G_i f` with
-    :math:`\max_{f \in C_i,\, f_n = 1} y \cdot G_i f = a_n + \mu_i \|a_t\|`,
-    :math:`a_n = y \cdot G^n_i`, :math:`a_t = (y \cdot G^1_i, y \cdot G^2_i)`. When that is :math:`\le 0` for every
-    contact, every wrench of the set (exact cones, and the pyramids inscribed in them) has
-    :math:`y \cdot w \le 0`: the origin is on the boundary and the grasp is not force closure. Microseconds, so it
-    runs before any hull or cone program.
+    When every contact's :func:`cone_reach` along :math:`y` is :math:`\le 0` (to
+    :attr:`~egws.tolerances.Tolerances.rank` of the largest), every wrench of the set has :math:`y \cdot w \le 0`:
+    the origin is on the boundary and the grasp is not force closure. Microseconds, so it runs before any hull or
+    cone program.
 
     Returns
     -------
     numpy.ndarray
         Indices (0 to 11, as in :func:`blocked_verdict`) of the separating axes; empty when none separates.
     """
-    Gn, G1, G2 = space.frame_wrenches  # (k, 6) each
-    mu = np.array([c.friction for c in space.contacts])
-    reach = np.concatenate([Gn, -Gn], axis=1) + mu[:, None] * np.hypot(
-        np.concatenate([G1, -G1], axis=1), np.concatenate([G2, -G2], axis=1)
-    )  # (k, 12): largest y . w of a unit normal force of each contact, per axis direction y
+    reach = cone_reach(space, AXES)  # (12, k)
     scale = float(np.max(np.abs(reach))) if reach.size else 1.0
-    return np.flatnonzero(np.all(reach <= TOL.rank * scale, axis=0))
+    return np.flatnonzero(np.all(reach <= TOL.rank * scale, axis=1))
 
 
 def quick_closure(space: GraspWrenchSpace) -> ClosureVerdict | None:

@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 
 from .arrays import FloatArray, finite_or_none, frozen, unit_vector
 from .backends import BACKENDS
+from .closure import holds_nothing_along
 from .exceptions import InvalidInput
 from .gws import GraspWrenchSpace
 from .limits import ForceLimits
@@ -150,7 +151,8 @@ def gravity_load(
     # the worst direction first: a backend that builds a set for it (the hull) then shoots the ray on that set
     worst_scale, worst_direction = backend.worst_force(gws, limits) if worst else (float("nan"), None)
     W = gws.scale(gravity_wrench(g_hat)[None, :])
-    scale = float(backend.scales(gws, W, limits)[0])
+    # a direction that separates every contact cone and opposes holding the weight settles it without a solve
+    scale = 0.0 if holds_nothing_along(gws, -W[0]) else float(backend.scales(gws, W, limits)[0])
     allowable = scale / gravity
     return GravityResult(
         gravity_direction=frozen(g_hat),

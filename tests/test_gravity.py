@@ -127,3 +127,37 @@ def test_few_rays_without_a_hull_are_the_hull_rays(random_grasps) -> None:
         np.testing.assert_array_equal(HULL.scales(space, W), hull)  # now from the hull
         np.testing.assert_allclose(generator_scales(space, W), hull, atol=1e-6 * reach.max())
     assert zeros > 10  # the one- and two-contact grasps hold nothing along most rays
+
+
+@pytest.mark.parametrize("model", ["paper", "coupled"])
+def test_certified_zero_gravity_rays_agree_with_the_solvers(model: str) -> None:
+    """On sampled cup grasps, a direction that separates every cone and opposes holding the weight
+    (holds_nothing_along) gives allowable mass 0 only where the backend's own ray solve finds the ray blocked
+    (below 1e-9 of the set's scale); and it settles some of them."""
+    from egws.analyzer import GraspAnalyzer
+    from egws.backends import BACKENDS
+    from egws.closure import holds_nothing_along
+    from egws.exceptions import InvalidInput
+    from egws.gravity import gravity_wrench
+    from egws.hand.registry import load_hand
+    from egws.objects import object_path
+    from egws.planning import sample_candidates
+
+    analyzer = GraspAnalyzer(load_hand("barrett"), object_path("cup"), force_model=model)
+    settled = 0
+    for candidate in sample_candidates(60, ("spherical", "pinch"), seed=8):
+        try:
+            result = analyzer.grasp(candidate.preshape, candidate.palm_pose(analyzer.scene), metrics=False)
+        except InvalidInput:
+            continue
+        if len(result.contacts) < 1:
+            continue
+        gravity = analyzer.gravity(result, worst=False)
+        space = result.quality.space
+        W = space.scale(gravity_wrench(np.array([0.0, 0.0, -1.0]))[None, :])
+        if holds_nothing_along(space, -W[0]):
+            settled += 1
+            assert gravity.allowable_mass == 0.0
+            solved = float(BACKENDS[analyzer.method].scales(space, W, result.limits)[0])
+            assert solved <= 1e-9 * max(1.0, float(np.abs(space.edges).max()))
+    assert settled > 0

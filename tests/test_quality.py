@@ -713,7 +713,7 @@ def test_resultant_directions_only_settle_grasps_the_cone_program_rejects() -> N
     """The directions built from the normal wrenches (tried before the closure SOCP) separate only grasps whose
     SOCP margin is not above CLOSURE_MARGIN, and they settle some of the sampled cup grasps."""
     from egws.analyzer import GraspAnalyzer
-    from egws.closure import CLOSURE_MARGIN, _interior_margin, _resultant_separates
+    from egws.closure import CLOSURE_MARGIN, _interior_margin, cone_reach, resultant_directions
     from egws.hand.registry import load_hand
     from egws.planning import sample_candidates
 
@@ -731,7 +731,7 @@ def test_resultant_directions_only_settle_grasps_the_cone_program_rejects() -> N
         mu = np.array([c.friction for c in space.contacts])
         closes = _interior_margin(Gn, Gt1, Gt2, mu) > CLOSURE_MARGIN
         programs += 1
-        if _resultant_separates(Gn, Gt1, Gt2, mu):
+        if np.any(np.all(cone_reach(space, resultant_directions(Gn)) <= 0.0, axis=1)):
             settled += 1
             assert not closes
     assert programs > 20 and settled > 0
