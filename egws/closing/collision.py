@@ -93,6 +93,7 @@ class ObjectCollision:
         order = np.argsort(corners, kind="stable")
         self._vertex_facets = np.repeat(valid, 3)[order]
         self._vertex_start = np.searchsorted(corners[order], np.arange(self._merged_vertex.max() + 2))
+        self._around: dict[int, np.ndarray] = {}  # facet -> the valid facets sharing a corner with it
         # bounding spheres of the BVH's triangles, for the nearest-point search of closest_points
         triangles = self.triangles[valid]
         self._centroid = triangles.mean(axis=1)
@@ -156,10 +157,11 @@ class ObjectCollision:
         there holds it, and the one whose outward normal is closest to the separation direction ``outward``
         (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
         """
-        merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
-        candidates = np.unique(
-            np.concatenate([self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged])
-        )
+        candidates = self._around.get(facet)
+        if candidates is None:  # the facets sharing a corner with this one, found once per facet
+            merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
+            around = [self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged]
+            candidates = self._around[facet] = np.unique(np.concatenate(around))
         projected, _, _ = closest_on_triangles(self.obj, np.tile(point, (len(candidates), 1)), candidates)
         gap = np.linalg.norm(projected - point, axis=1)
         holding = gap <= gap.min() + 1e-9

@@ -89,6 +89,7 @@ class ClosingScene:
         self._key = object_key(self._obj)
         self._collision = HandCollision(hand, ObjectCollision(self._obj))
         self._plans: dict[tuple[object, ...], ClosingPlan] = {}
+        self._keys: dict[str, tuple[object, ...]] = {}  # preshape name -> key of its plan
         # the last approach pose found: (plan, palm pose bytes, lower bounds of the distances there)
         self._cleared: tuple[ClosingPlan, bytes, np.ndarray] | None = None
 
@@ -303,8 +304,13 @@ class ClosingScene:
 
     def _plan(self, preshape: str | Preshape) -> ClosingPlan:
         """Validate a preshape against the hand and prepare its closing (cached by preshape)."""
+        key = self._keys.get(preshape) if isinstance(preshape, str) else None
+        if key is not None and key in self._plans:
+            return self._plans[key]
         shape = resolve_preshape(self._hand, preshape)
         key = shape.key()
+        if isinstance(preshape, str):
+            self._keys[preshape] = key  # a hand's preshape of a name never changes: skip resolving it again
         if key not in self._plans:
             self._plans[key] = prepare(self._collision, shape)
         return self._plans[key]
