@@ -352,16 +352,17 @@ def _advancement(
         known = exact[moving]
         if known[i]:
             return float(ratios[i])
-        if known.any():
-            least = float(np.min(ratios[known]))
-            if least < nominal:
-                return least
+        least = float(np.min(ratios[known])) if known.any() else np.inf
+        if least < nominal:
+            return least
         g = int(moving[i])
         q[f.q_index] = theta
         if hulled[g]:
             d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
-        else:  # the cheaper bound first: the distance only if the geometry stays the minimum
-            d[g], hulled[g] = max(float(d[g]), run.collision.hull_bound(int(f.geoms[g]), q, run.place)), True
+        else:  # the cheaper bounds first, of every bound below the least exact ratio: distances only if still least
+            below = moving[(ratios < least) & ~known & ~hulled[moving]]
+            d[below] = np.maximum(d[below], run.collision.hull_bounds(f.geoms[below], q, run.place))
+            hulled[below] = True
 
 
 def _bisect(
