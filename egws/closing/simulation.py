@@ -234,7 +234,8 @@ def _close_finger(
         if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
             touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
-        by_hand = hand.touching() & free & ~touching
+        # only a hit makes a pair exact within the tolerance (the others were so at the start and froze their joints)
+        by_hand = hand.touching() & free & ~touching if hit is not None else np.zeros_like(free)
         free &= ~touching & ~by_hand & ~at_limit
         if touching.any():
             cause = "contact"
@@ -294,7 +295,7 @@ class _HandPairs:
         start = self.d
         self.d = start - rate  # bounds at the end of the step
         still = rate == 0.0
-        if np.all((self.d > tol) | still):
+        if float(self.d.min()) > tol or np.all((self.d > tol) | still):
             self.exact &= still
             return None, 0
         known = self.exact & ~still
