@@ -96,7 +96,8 @@ class ClosingRun:
         """
         d = self.collision.hull_bounds(geoms, q, self.place)
         exact = d <= above
-        d[exact] = self.collision.distances(geoms[exact], q, self.place)
+        if exact.any():
+            d[exact] = self.collision.distances(geoms[exact], q, self.place)
         return d, exact
 
 
@@ -201,7 +202,7 @@ def _close_finger(
             r_free = np.where(free, r, 1.0)
         to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
         dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
-        dt = min(float(np.min(to_limit)), max(dt_ca, nominal))
+        dt = min(float(to_limit.min()), max(dt_ca, nominal))
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
         new[at_limit] = f.target[at_limit]
@@ -213,7 +214,7 @@ def _close_finger(
         else:
             d_probe, probed = run.distances(f.geoms[probe], q), np.ones(len(probe), dtype=bool)
         evaluations += 1
-        bisected = probe.size > 0 and float(np.min(d_probe)) <= 0.0
+        bisected = probe.size > 0 and float(d_probe.min()) <= 0.0
         if bisected:
             new, d_probe, probed, used = _bisect(run, f, probe, theta, new, q)
             evaluations += used
@@ -230,7 +231,9 @@ def _close_finger(
         d[probe], exact[probe] = d_probe, probed
         hulled[:] = False
         hulled[probe] = ~probed
-        touching = f.moves[d <= tol].any(axis=0) & free
+        # only a probed geometry can have come within the tolerance; the others that are there froze their joints
+        near = probe[d_probe <= tol]
+        touching = f.moves[near].any(axis=0) & free if near.size else np.zeros_like(free)
         if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
             touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
@@ -349,11 +352,11 @@ def _advancement(
     hulled = hulled.copy()
     while True:
         ratios = (d[moving] - half) / rate
-        i = int(np.argmin(ratios))
+        i = int(ratios.argmin())
         known = exact[moving]
         if known[i]:
             return float(ratios[i])
-        least = float(np.min(ratios[known])) if known.any() else np.inf
+        least = float(ratios[known].min()) if known.any() else np.inf
         if least < nominal:
             return least
         g = int(moving[i])
