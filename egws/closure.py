@@ -134,8 +134,10 @@ def resultant_directions(Gn: FloatArray) -> FloatArray:
     separates (:func:`cone_reach`) more than half of the grasps that do not close, in a few microseconds where the
     closure program takes a few hundred.
     """
-    total = Gn.sum(axis=0)
-    candidates = -np.vstack([total, np.r_[total[:3], 0.0, 0.0, 0.0], np.r_[0.0, 0.0, 0.0, total[3:]], Gn])
+    candidates = np.empty((3 + len(Gn), 6))
+    candidates[0] = candidates[1] = candidates[2] = -Gn.sum(axis=0)
+    candidates[1, 3:] = candidates[2, :3] = 0.0
+    candidates[3:] = -Gn
     return candidates[np.any(candidates != 0.0, axis=1)]
 
 

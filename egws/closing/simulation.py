@@ -188,6 +188,7 @@ def _close_finger(
     cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
     state = b""  # the free joints the quantities below were computed for: they change only with them
     hulled = np.zeros(len(d), dtype=bool)  # d[g] is already the hull's bound at theta
+    none = np.zeros(len(free), dtype=bool)  # no joint (never written to)
     while free.any():
         if evaluations >= run.max_steps:
             cause = "max_steps"
@@ -233,12 +234,12 @@ def _close_finger(
         hulled[probe] = ~probed
         # only a probed geometry can have come within the tolerance; the others that are there froze their joints
         near = probe[d_probe <= tol]
-        touching = f.moves[near].any(axis=0) & free if near.size else np.zeros_like(free)
+        touching = f.moves[near].any(axis=0) & free if near.size else none
         if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
             touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
         # only a hit makes a pair exact within the tolerance (the others were so at the start and froze their joints)
-        by_hand = hand.touching() & free & ~touching if hit is not None else np.zeros_like(free)
+        by_hand = hand.touching() & free & ~touching if hit is not None else none
         free &= ~touching & ~by_hand & ~at_limit
         if touching.any():
             cause = "contact"
