@@ -157,17 +157,41 @@ class ObjectCollision:
         there holds it, and the one whose outward normal is closest to the separation direction ``outward``
         (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
         """
+        facets, points = self.contact_facets([facet], np.asarray(point)[None, :], np.asarray(outward)[None, :])
+        return int(facets[0]), points[0]
+
+    def contact_facets(
+        self, facets: Sequence[int], points: FloatArray, outwards: FloatArray
+    ) -> tuple[np.ndarray, FloatArray]:
+        """:meth:`contact_facet` of several contacts at once: coal's facets (C,), points and directions (C, 3).
+
+        One projection onto every candidate facet of every contact; returns the facets (C,) and the projected
+        points [m] (C, 3).
+        """
+        groups = [self._corner_sharing(int(f)) for f in facets]
+        owner = np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+        projected, _, _ = closest_on_triangles(self.obj, points[owner], np.concatenate(groups))
+        gap = np.linalg.norm(projected - points[owner], axis=1)
+        normals = np.asarray(self.obj.normals)
+        out_facets, out_points = np.empty(len(groups), dtype=int), np.empty((len(groups), 3))
+        start = 0
+        for c, candidates in enumerate(groups):
+            rows = slice(start, start + len(candidates))
+            start += len(candidates)
+            holding = gap[rows] <= gap[rows].min() + 1e-9
+            score = np.where(holding, normals[candidates] @ outwards[c], -np.inf)
+            best = int(np.argmax(score))
+            out_facets[c], out_points[c] = candidates[best], projected[rows][best]
+        return out_facets, out_points
+
+    def _corner_sharing(self, facet: int) -> np.ndarray:
+        """The valid facets sharing a corner with ``facet`` (itself included), found once per facet."""
         candidates = self._around.get(facet)
-        if candidates is None:  # the facets sharing a corner with this one, found once per facet
+        if candidates is None:
             merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
             around = [self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged]
             candidates = self._around[facet] = np.unique(np.concatenate(around))
-        projected, _, _ = closest_on_triangles(self.obj, np.tile(point, (len(candidates), 1)), candidates)
-        gap = np.linalg.norm(projected - point, axis=1)
-        holding = gap <= gap.min() + 1e-9
-        score = np.where(holding, np.asarray(self.obj.normals)[candidates] @ outward, -np.inf)
-        best = int(np.argmax(score))
-        return int(candidates[best]), projected[best]
+        return candidates
 
 
 def _convex_hull(points: FloatArray) -> coal.Convex | None:

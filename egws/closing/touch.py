@@ -57,9 +57,13 @@ def find_contacts(
     normals = np.asarray(collision.target.obj.normals)
     points: list[GraspContact] = []
     corners: list[GraspContact] = []
-    for link, k in best.items():
-        separation = collision.separation(k, q, place, T_OB)
-        facet, point = collision.target.contact_facet(separation[0], separation[1], separation[2])
+    separations = [collision.separation(k, q, place, T_OB) for k in best.values()]
+    if not separations:
+        return (), ()
+    facets, on_facets = collision.target.contact_facets(
+        [s[0] for s in separations], np.array([s[1] for s in separations]), np.array([s[2] for s in separations])
+    )
+    for (link, k), separation, facet, point in zip(best.items(), separations, facets.tolist(), on_facets, strict=True):
         finger = collision.finger[k]
         closest = GraspContact(link, frozen(point), frozen(-normals[facet]), facet, finger, float(d[k]))
         points.append(closest)
