@@ -341,7 +341,12 @@ class HandCollision:
 
         ``pairs`` has shape (P, 2); the result (P,).
         """
-        c = self.centres(q)
+        if len(pairs) == 0:
+            return np.zeros(0)
+        oMg = self.forward(q)
+        c = np.zeros((self.count, 3))
+        for k in np.unique(pairs).tolist():  # the centres of the geometries asked about only
+            c[k] = oMg[k].act(self.local_centre[k])
         return (
             np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1)
             - self.radius[pairs[:, 0]]
