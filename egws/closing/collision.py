@@ -314,6 +314,30 @@ class HandCollision:
             out[i] = coal.distance(hull, place, shapes[k], oMg[k], request, result)
         return out - HULL_SLACK - HULL_SLACK_RELATIVE * np.abs(out)
 
+    def screened_distances(
+        self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3, above: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distances [m] (G,) of ``geoms`` (G,) where they may be ``<= above``, and which are exact (G,).
+
+        Each geometry's :meth:`hull_bounds` bound first: one above ``above`` is kept, and the geometry is not
+        queried against the BVH (one pass, as :meth:`hull_bounds` then :meth:`distances` on the rest).
+        """
+        hull = self.target.hull
+        oMg = self.forward(q)
+        out, exact = np.empty(len(geoms)), np.ones(len(geoms), dtype=bool)
+        request, result, bvh, shapes = self._request, self._result, self.target.bvh, self.shapes
+        for i, k in enumerate(geoms.tolist()):
+            if hull is not None:
+                result.clear()
+                d = coal.distance(hull, place, shapes[k], oMg[k], request, result)
+                bound = d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
+                if bound > above:
+                    out[i], exact[i] = bound, False
+                    continue
+            result.clear()
+            out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
+        return out, exact
+
     def hull_bound(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
         """The bound of :meth:`hull_bounds` for one geometry ``k`` [m]."""
         hull = self.target.hull

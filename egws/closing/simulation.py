@@ -94,11 +94,7 @@ class ClosingRun:
         A geometry whose bound to the object's convex hull (:meth:`HandCollision.hull_bounds`) exceeds ``above``
         keeps that bound, and is not queried.
         """
-        d = self.collision.hull_bounds(geoms, q, self.place)
-        exact = d <= above
-        if exact.any():
-            d[exact] = self.collision.distances(geoms[exact], q, self.place)
-        return d, exact
+        return self.collision.screened_distances(geoms, q, self.place, above)
 
 
 def check_start(run: ClosingRun, q: np.ndarray, cleared: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
