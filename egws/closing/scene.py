@@ -14,12 +14,14 @@ from ..exceptions import InvalidInput
 from ..hand import Hand
 from ..mesh import MeshLike, ObjectModel, load_object
 from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
-from .collision import HandCollision, ObjectCollision
+from .approach import slide_to_clearance
+from .collision import HandCollision
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
-from .simulation import ClosingRun, check_start, close_fingers, slide_to_clearance
+from .simulation import ClosingRun, check_start, close_fingers
+from .target import ObjectCollision
 from .touch import find_contacts, near_links
 
 __all__ = [

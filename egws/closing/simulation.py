@@ -10,9 +10,9 @@ One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) adva
 
 a conservative-advancement step that cannot reach the object far from it and the nominal step :math:`h`
 [rad] near it (see :meth:`egws.closing.ClosingScene.close`). Each step is then swept for collisions with the rest
-of the hand (:class:`_HandPairs`): the step is cut where a link first comes within the tolerance of another
-finger or of the palm, and left as it is otherwise, so that a closing that meets no part of the hand is the same
-as without the sweep, bit for bit.
+of the hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes within the
+tolerance of another finger or of the palm, and left as it is otherwise, so that a closing that meets no part of
+the hand is the same as without the sweep, bit for bit. The approach slide is :mod:`egws.closing.approach`.
 """
 
 from __future__ import annotations
@@ -22,16 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray, frozen
+from ..arrays import FloatArray
 from ..exceptions import InvalidInput
 from .collision import HandCollision
 from .plan import ClosingPlan, FingerPlan
-from .poses import hand_pose
+from .sweep import HandPairs
 
-__all__ = ["ClosingRun", "check_start", "close_fingers", "slide_to_clearance"]
+__all__ = ["ClosingRun", "check_start", "close_fingers"]
 
 _MAX_BISECTIONS = 60
-_MAX_APPROACH_ITERATIONS = 200
 
 
 @dataclass(frozen=True)
@@ -167,17 +166,16 @@ def _close_finger(
     distance after the step (and at every state of the step); a geometry with :math:`\ell_g > \tau` can neither
     touch nor intersect there, and keeps the bound until the advancement step needs it (:func:`_advancement`).
     ``dist`` holds exact distances for the geometries within the tolerance and lower bounds above it; ``moved``
-    (K,) marks the geometries that fingers closed before moved. With
-    ``run.self_collision`` every step is swept against the rest of the hand (:class:`_HandPairs`): a link
-    coming within the tolerance of another finger or of the palm cuts the step there and freezes its joints
-    (stop ``"hand"``).
+    (K,) marks the geometries that fingers closed before moved. With ``run.self_collision`` every step is swept
+    against the rest of the hand (:class:`~egws.closing.sweep.HandPairs`): a link coming within the tolerance of
+    another finger or of the palm cuts the step there and freezes its joints (stop ``"hand"``).
     """
     h, tol = run.step, run.tolerance
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
     exact = known[f.geoms]  # d[g] is the distance at theta, else a lower bound above tol
-    hand = _HandPairs(run, f, q, moved)
+    hand = HandPairs(run, f, q, moved)
     evaluations = 0
     touching_hand = hand.touching() & free
     free &= ~f.moves[d <= tol].any(axis=0) & ~touching_hand
@@ -246,83 +244,6 @@ def _close_finger(
     q[f.q_index] = theta
     dist[f.geoms], known[f.geoms] = d, exact
     return cause, evaluations
-
-
-class _HandPairs:
-    r"""The pairs of a closing finger's geometries with the rest of the hand, and their distances [m].
-
-    Each pair :math:`p = (g, h)` holds its distance :math:`d_p` at the finger's current state, exact or a lower
-    bound: at the start its distance in the preshape (:attr:`~egws.closing.plan.FingerPlan.pair_start`) unless a
-    finger closed before moved :math:`h` (then the bounding spheres' :math:`|c_g - c_h| - \rho_g - \rho_h`), then
-    the last exact value less the motion since, :math:`d_p - \Delta t\, v_p` with
-    :math:`v_p = \sum_{j \in F} |r_j| (L_{gj} + L_{hj})`; exact when within the tolerance. The same in the lazy and
-    the reference closing: pairs are always evaluated lazily. A pair whose floor
-    (:attr:`~egws.closing.plan.FingerPlan.pair_floor`, certified over every configuration of the preshape's
-    closings) exceeds the tolerance can never cut a step and is not swept.
-    """
-
-    def __init__(self, run: ClosingRun, f: FingerPlan, q: np.ndarray, moved: np.ndarray) -> None:
-        self.run, self.f = run, f
-        swept = f.pair_floor <= run.tolerance if run.self_collision else np.zeros(len(f.pairs), dtype=bool)
-        self.pairs, self.moves, self.lever = f.pairs[swept], f.pair_moves[swept], f.pair_lever[swept]
-        self.d = f.pair_start[swept]
-        self.exact = ~moved[self.pairs[:, 1]]
-        stale = np.flatnonzero(~self.exact)
-        self.d[stale] = run.collision.pair_bounds(self.pairs[stale], q)
-        near = stale[self.d[stale] <= run.tolerance]
-        self.d[near], self.exact[near] = run.collision.pair_distances(self.pairs[near], q), True
-
-    def touching(self) -> np.ndarray:
-        """Closing joints (n,) that move a pair known to lie within the tolerance."""
-        return np.asarray(self.moves[self.exact & (self.d <= self.run.tolerance)].any(axis=0), dtype=bool)
-
-    def sweep(self, theta: np.ndarray, new: np.ndarray, travel: np.ndarray, q: np.ndarray) -> tuple[float | None, int]:
-        r"""Sweep the step ``theta -> new`` for the first state where a pair comes within the tolerance.
-
-        ``travel`` (n,) bounds each closing joint's motion over the step, :math:`\Delta t |r_j|` [rad] (zero for
-        a frozen joint). Along the step :math:`\theta + s (\theta' - \theta)`, :math:`s \in [0, 1]`, a pair's
-        distance changes by at most :math:`r_p = \sum_j \Delta t |r_j| (L_{gj} + L_{hj})` per unit :math:`s`. A
-        pair known at :math:`s` to be :math:`d_p(s)` away cannot come within :math:`\tau / 2` before
-        :math:`s_p = s + (d_p(s) - \tau / 2) / r_p`: it is done once :math:`s_p \ge 1`; the others are all
-        evaluated at the smallest :math:`s_p` (conservative advancement), until one lies within :math:`\tau`.
-        Returns the :math:`s` where the step is cut (``None`` if no pair comes within :math:`\tau`) and the
-        evaluations used; the closing joints in ``q`` are left at the last state evaluated.
-        """
-        if len(self.pairs) == 0:
-            return None, 0
-        f, tol = self.f, self.run.tolerance
-        rate = self.lever @ travel  # bound on the change of each pair's distance per unit s [m]
-        start = self.d
-        self.d = start - rate  # bounds at the end of the step
-        still = rate == 0.0
-        if float(self.d.min()) > tol or np.all((self.d > tol) | still):
-            self.exact &= still
-            return None, 0
-        known = self.exact & ~still
-        self.exact &= still
-        open_ = np.flatnonzero((self.d <= tol) & ~still)  # pairs that may come within tol
-        s, used, d = 0.0, 0, start[open_]
-        unknown = open_[~known[open_]]
-        if len(unknown):
-            q[f.q_index] = theta
-            d[~known[open_]] = self.run.collision.pair_distances(self.pairs[unknown], q)
-            used += 1
-        while len(open_):
-            if np.any(d <= tol):
-                self.d = start - s * rate
-                self.d[open_], self.exact[open_] = d, True
-                return s, used
-            reach = s + (d - 0.5 * tol) / rate[open_]
-            self.d[open_] = d - (1.0 - s) * rate[open_]
-            keep = reach < 1.0
-            open_, d, reach = open_[keep], d[keep], reach[keep]
-            if not len(open_) or used >= self.run.max_steps:
-                break
-            s = float(np.min(reach))
-            q[f.q_index] = theta + s * (new - theta)
-            d = self.run.collision.pair_distances(self.pairs[open_], q)
-            used += 1
-        return None, used
 
 
 def _advancement(
@@ -402,72 +323,3 @@ def _finger_distances(
     """Set the finger's closing joints to ``values`` in ``q``; distances of its moving geometries."""
     q[f.q_index] = values
     return run.distances(f.geoms[moving], q)
-
-
-def slide_to_clearance(
-    collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float, lazy: bool = True
-) -> tuple[FloatArray, np.ndarray]:
-    r"""Palm pose on the line :math:`p(s) = c - s\,a` where the preshaped hand is :math:`\epsilon` off the object.
-
-    Conservative advancement: a translation by :math:`\delta` along :math:`a` shortens every distance by at most
-    :math:`\delta`, so :math:`s \leftarrow s - (m(s) - \epsilon)`, with :math:`m(s)` the smallest distance of any
-    collision geometry [m], never overshoots (see :meth:`egws.closing.ClosingScene.approach_pose`).
-
-    With ``lazy`` the minimum :math:`m(s)` is found without querying every geometry: each keeps a lower bound
-    :math:`\ell_k`, the larger of its bounding sphere's distance to the object's bounding box
-    (:meth:`~egws.closing.collision.HandCollision.box_bounds`) and its last distance less the travel since; the
-    geometry of the smallest bound is queried until that smallest value is a distance, which is then the
-    minimum itself. The poses are those of querying every geometry, bit for bit. Returns the pose, shape (4, 4),
-    and lower bounds of every geometry's distance there [m], shape (K,) (:func:`check_start` starts from them).
-
-    Raises
-    ------
-    InvalidInput
-        The hand slides along the whole line without meeting the object, or does not settle.
-    """
-    obj = collision.target.obj
-    c = np.asarray(obj.center_of_mass)
-    vertices = np.asarray(obj.vertices)
-    s = float(np.max((vertices - c) @ -a)) + plan.reach + eps + 0.01
-    s_end = -float(np.max((vertices - c) @ a)) - plan.reach
-    oriented = np.array(hand_pose(c, a, roll))  # the orientation; the position is set at each s
-    bound = np.full(collision.count, -np.inf)  # lower bound of each geometry's distance at s
-    gap = np.inf
-    for _ in range(_MAX_APPROACH_ITERATIONS):
-        oriented[:3, 3] = c - s * a
-        T_OB = oriented @ plan.base_in_palm
-        place = pin.SE3(T_OB).inverse()
-        if lazy:
-            bound = np.maximum(bound, collision.box_bounds(plan.centres @ T_OB[:3, :3].T + T_OB[:3, 3]))
-            least = _least_distance(collision, plan.q0, place, bound)
-        else:
-            bound = collision.distances(collision.every, plan.q0, place)
-            least = float(np.min(bound))
-        gap = least - eps
-        if gap <= max(1e-7, 1e-3 * eps):
-            return frozen(oriented), bound
-        s -= gap
-        bound -= abs(gap)  # the translation by |gap| shortens no distance by more
-        if s < s_end:
-            raise InvalidInput(f"the hand slides past the object along approach {a.tolist()} without touching it")
-    raise InvalidInput(
-        f"the approach along {a.tolist()} did not settle within {_MAX_APPROACH_ITERATIONS} distance queries "
-        f"(last gap {gap:.3g} m); pass an explicit pose"
-    )
-
-
-def _least_distance(collision: HandCollision, q: np.ndarray, place: pin.SE3, bound: np.ndarray) -> float:
-    """The smallest distance [m] of any geometry, querying those of smallest lower bound ``bound`` (K,) in turn.
-
-    ``bound`` is updated in place: a queried geometry's entry becomes its distance.
-    """
-    level = np.zeros(len(bound), dtype=np.int8)  # 0: a bound, 1: the hull's bound taken too, 2: the distance
-    while True:
-        k = int(np.argmin(bound))
-        if level[k] == 2:
-            return float(bound[k])
-        if level[k] == 1:
-            bound[k] = collision.distance(k, q, place)
-        else:
-            bound[k] = max(float(bound[k]), collision.hull_bound(k, q, place))
-        level[k] += 1

@@ -95,7 +95,7 @@ def _link_patch(
     :math:`d_g \le d_{\min} + \tau / 2` adds its slab region (:func:`~egws.closing.patches.slab_region`, width
     :math:`\tau / 2 - (d_g - d_{\min})` along its own separation direction). In the tangent plane
     :math:`(t_1, t_2) \perp n` at :math:`p_0`, the hull of those regions is clipped by the hull of the object's
-    surface within :math:`\tau / 2` below the plane (:meth:`~egws.closing.collision.ObjectCollision.slab_points`),
+    surface within :math:`\tau / 2` below the plane (:meth:`~egws.closing.target.ObjectCollision.slab_points`),
     so that a link reaching beyond the object's edge touches only over the object; the clipped polygon's
     corners (:func:`~egws.closing.patches.extreme_points`) move to their closest points on the object. Fewer
     than two corners (a region shorter than :data:`~egws.closing.patches.SINGLE_POINT`) make a point touch, as does

@@ -1,0 +1,200 @@
+r"""The object's side of the collision queries: its coal BVH, its convex hull and its facet lookups.
+
+:class:`ObjectCollision` is built once per object (:class:`~egws.closing.ClosingScene`); the hand's side is
+:class:`~egws.closing.collision.HandCollision`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import coal
+import numpy as np
+
+from ..arrays import FloatArray
+from ..mesh import ObjectModel
+from ..proximity import closest_on_triangles
+
+__all__ = ["ObjectCollision", "winding_numbers"]
+
+
+def winding_numbers(points: FloatArray, triangles: FloatArray) -> FloatArray:
+    r"""Generalised winding numbers of points with respect to a triangle mesh, shape (P,).
+
+    .. math::
+
+        w(x) = \frac{1}{4\pi} \sum_f \Omega_f(x), \qquad
+        \tan\frac{\Omega_f}{2} = \frac{a \cdot (b \times c)}
+        {|a||b||c| + (a \cdot b)|c| + (b \cdot c)|a| + (c \cdot a)|b|},
+
+    with :math:`a, b, c` the vertices of facet :math:`f` minus :math:`x` (van Oosterom and Strackee): about 1
+    inside a closed outward mesh, 0 outside.
+
+    Parameters
+    ----------
+    points
+        Query points [m], shape (P, 3).
+    triangles
+        Vertices of each facet [m], shape (F, 3, 3).
+    """
+    if len(points) == 0:
+        return np.zeros(0)
+    rel = triangles[None, :, :, :] - points[:, None, None, :]  # (P, F, 3, 3)
+    a, b, c = rel[..., 0, :], rel[..., 1, :], rel[..., 2, :]
+    la, lb, lc = (np.linalg.norm(v, axis=-1) for v in (a, b, c))
+    det = _dot(a, np.cross(b, c))
+    denom = la * lb * lc + _dot(a, b) * lc + _dot(b, c) * la + _dot(c, a) * lb
+    return np.sum(2.0 * np.arctan2(det, denom), axis=1) / (4.0 * np.pi)
+
+
+def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
+    """Row-wise dot product of two (P, F, 3) arrays, shape (P, F)."""
+    return np.einsum("pfi,pfi->pf", u, v)
+
+
+class ObjectCollision:
+    """The object's coal BVH (zero-area facets left out) and its facet lookups, built once per object.
+
+    Parameters
+    ----------
+    obj
+        The object model, in its own frame [m].
+    """
+
+    def __init__(self, obj: ObjectModel) -> None:
+        self.obj = obj
+        vertices, faces = np.asarray(obj.vertices, dtype=float), np.asarray(obj.faces)
+        valid = np.flatnonzero(np.asarray(obj.valid))
+        self.facet_of_triangle = valid  # (T,) input facet of each BVH triangle
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(valid), len(vertices))
+        bvh.addVertices(vertices)
+        bvh.addTriangles(faces[valid])
+        bvh.endModel()
+        self.bvh = bvh
+        self.hull = _convex_hull(vertices[np.unique(faces[valid])])
+        self.triangles = vertices[faces]  # (F, 3, 3)
+        self.lower, self.upper = np.min(vertices, axis=0), np.max(vertices, axis=0)
+        # valid facets around each vertex (coincident vertices merged), as CSR arrays
+        _, merged = np.unique(np.round(vertices, 12), axis=0, return_inverse=True)
+        self._merged_vertex = merged.reshape(-1)
+        corners = self._merged_vertex[faces[valid]].reshape(-1)
+        order = np.argsort(corners, kind="stable")
+        self._vertex_facets = np.repeat(valid, 3)[order]
+        self._vertex_start = np.searchsorted(corners[order], np.arange(self._merged_vertex.max() + 2))
+        self._around: dict[int, np.ndarray] = {}  # facet -> the valid facets sharing a corner with it
+        # bounding spheres of the BVH's triangles, for the nearest-point search of closest_points
+        triangles = self.triangles[valid]
+        self._centroid = triangles.mean(axis=1)
+        self._reach = np.linalg.norm(triangles - self._centroid[:, None, :], axis=-1).max(axis=1)
+
+    def inside(self, points: FloatArray) -> np.ndarray:
+        r"""Which points [m] (P, 3) lie inside the object: in its bounding box and of winding number > 1/2."""
+        candidates = np.flatnonzero(np.all((points >= self.lower) & (points <= self.upper), axis=1))
+        out = np.zeros(len(points), dtype=bool)
+        out[candidates] = winding_numbers(points[candidates], self.triangles[self.facet_of_triangle]) > 0.5
+        return out
+
+    def slab_points(self, origin: FloatArray, normal: FloatArray, radius: float, width: float) -> FloatArray:
+        r"""The object's surface within ``width`` [m] below the plane through ``origin`` normal to ``normal`` (3,).
+
+        Of the triangles whose bounding sphere reaches within ``radius`` [m] of ``origin``, the corners of height
+        :math:`h = (v - o) \cdot n \ge -w` and the crossings of their edges with the plane :math:`h = -w`,
+        shape (p, 3): the object's side of a contact patch (:mod:`egws.closing.patches`).
+        """
+        near = np.linalg.norm(self._centroid - origin, axis=1) - self._reach <= radius
+        triangles = self.triangles[self.facet_of_triangle[near]]  # (T, 3, 3)
+        h = (triangles - origin) @ normal + width  # >= 0 inside the slab
+        corners = triangles[h >= 0.0]
+        a, b = triangles, np.roll(triangles, -1, axis=1)
+        ha, hb = h, np.roll(h, -1, axis=1)
+        crossing = ha * hb < 0.0
+        t = (ha / np.where(crossing, ha - hb, 1.0))[..., None]
+        return np.vstack([corners, (a + t * (b - a))[crossing]])
+
+    def closest_points(
+        self, points: FloatArray, bound: FloatArray, outward: FloatArray
+    ) -> tuple[np.ndarray, FloatArray, FloatArray]:
+        r"""Closest points of the object's surface to points [m] (P, 3): facets (P,), points (P, 3), distances (P,).
+
+        Only the triangles whose bounding sphere (centre :math:`c_t`, radius :math:`\rho_t`) can hold a point
+        within ``bound`` (P,) [m], :math:`|x - c_t| - \rho_t \le` bound, are searched: a point farther than its
+        bound from the surface gets facet -1, a NaN point and an infinite distance. Of the facets holding a
+        closest point (an edge or a vertex), the one whose outward normal is closest to ``outward`` (3,) is given,
+        as in :meth:`contact_facet`.
+        """
+        gap = np.linalg.norm(points[:, None, :] - self._centroid[None, :, :], axis=-1) - self._reach[None, :]
+        p, t = np.nonzero(gap <= np.asarray(bound, dtype=float)[:, None] + 1e-12)
+        facets = self.facet_of_triangle[t]
+        near, _, _ = closest_on_triangles(self.obj, points[p], facets)
+        d = np.linalg.norm(near - points[p], axis=1)
+        least = np.full(len(points), np.inf)
+        np.minimum.at(least, p, d)
+        holding = d <= least[p] + 1e-9
+        score = np.where(holding, np.asarray(self.obj.normals)[facets] @ outward, -np.inf)
+        order = np.lexsort((-score, p))
+        found = np.isfinite(least)
+        first = order[np.searchsorted(p[order], np.flatnonzero(found))]
+        facet_out, point_out = np.full(len(points), -1, dtype=int), np.full((len(points), 3), np.nan)
+        facet_out[found], point_out[found], least[found] = facets[first], near[first], d[first]
+        return facet_out, point_out, least
+
+    def contact_facet(self, facet: int, point: FloatArray, outward: FloatArray) -> tuple[int, FloatArray]:
+        """The facet a contact lies on, and the point [m] projected onto it.
+
+        coal reports one triangle; when the closest point lies on an edge or a vertex, every facet meeting
+        there holds it, and the one whose outward normal is closest to the separation direction ``outward``
+        (shape (3,)) is chosen (for a link lying flat over a face near its edge: the face, not the side).
+        """
+        facets, points = self.contact_facets([facet], np.asarray(point)[None, :], np.asarray(outward)[None, :])
+        return int(facets[0]), points[0]
+
+    def contact_facets(
+        self, facets: Sequence[int], points: FloatArray, outwards: FloatArray
+    ) -> tuple[np.ndarray, FloatArray]:
+        """:meth:`contact_facet` of several contacts at once: coal's facets (C,), points and directions (C, 3).
+
+        One projection onto every candidate facet of every contact; returns the facets (C,) and the projected
+        points [m] (C, 3).
+        """
+        groups = [self._corner_sharing(int(f)) for f in facets]
+        owner = np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+        projected, _, _ = closest_on_triangles(self.obj, points[owner], np.concatenate(groups))
+        gap = np.linalg.norm(projected - points[owner], axis=1)
+        normals = np.asarray(self.obj.normals)
+        out_facets, out_points = np.empty(len(groups), dtype=int), np.empty((len(groups), 3))
+        start = 0
+        for c, candidates in enumerate(groups):
+            rows = slice(start, start + len(candidates))
+            start += len(candidates)
+            holding = gap[rows] <= gap[rows].min() + 1e-9
+            score = np.where(holding, normals[candidates] @ outwards[c], -np.inf)
+            best = int(np.argmax(score))
+            out_facets[c], out_points[c] = candidates[best], projected[rows][best]
+        return out_facets, out_points
+
+    def _corner_sharing(self, facet: int) -> np.ndarray:
+        """The valid facets sharing a corner with ``facet`` (itself included), found once per facet."""
+        candidates = self._around.get(facet)
+        if candidates is None:
+            merged = self._merged_vertex[np.asarray(self.obj.faces[facet])]
+            around = [self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged]
+            candidates = self._around[facet] = np.unique(np.concatenate(around))
+        return candidates
+
+
+def _convex_hull(points: FloatArray) -> coal.Convex | None:
+    """The convex hull of points [m] (N, 3) as a coal shape, or None when they span no volume."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    corners, triangles = coal.StdVec_Vec3s(), coal.StdVec_Triangle()
+    index = {int(v): i for i, v in enumerate(hull.vertices)}
+    for v in hull.vertices.tolist():
+        corners.append(np.asarray(points[v], dtype=float))
+    for a, b, c in hull.simplices.tolist():
+        triangles.append(coal.Triangle(index[a], index[b], index[c]))
+    return coal.Convex(corners, triangles)
