@@ -14,8 +14,9 @@ distance of a pair :math:`(g, h)` is Lipschitz: a change :math:`\Delta\theta` mo
 A best-first branch and bound over :math:`B` (:func:`pair_floor`) raises that bound by halving the cell of the
 lowest bound along its widest lever-weighted side. Its result, the *floor* of the pair, is the least bound of the
 open cells: a certified lower bound [m] of the pair's distance anywhere in :math:`B`. A pair whose floor exceeds a
-closing's contact tolerance can never stop it, so the closing does not sweep it (identical closings, fewer
-queries).
+closing's contact tolerance can never stop it, so the closing does not sweep it: fewer queries, and the same
+closing wherever no finger meets the hand (one that does stops within the tolerance of the same state, the sweep's
+advancement visiting other states on the way).
 """
 
 from __future__ import annotations

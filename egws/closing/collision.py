@@ -29,6 +29,11 @@ HULL_SLACK = 1e-5
 HULL_SLACK_RELATIVE = 1e-3
 
 
+def _below_hull(d: float) -> float:
+    """A distance to the convex hull [m] less the margin that keeps it below the distance to the facets."""
+    return d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
+
+
 class HandCollision:
     r"""The hand's collision geometries against one object: placements, distances and nearest points.
 
@@ -121,16 +126,16 @@ class HandCollision:
         :data:`HULL_SLACK` :math:`+` :data:`HULL_SLACK_RELATIVE` :math:`|d_H|`. Convex against convex, a few
         microseconds against the tens of :meth:`distances`; ``-inf`` when the object spans no volume.
         """
-        hull = self.target.hull
-        if hull is None:
+        if self.target.hull is None:
             return np.full(len(geoms), -np.inf)
         oMg = self.forward(q)
-        out = np.empty(len(geoms))
-        request, result, shapes = self._request, self._result, self.shapes
-        for i, k in enumerate(geoms.tolist()):
-            result.clear()
-            out[i] = coal.distance(hull, place, shapes[k], oMg[k], request, result)
-        return out - HULL_SLACK - HULL_SLACK_RELATIVE * np.abs(out)
+        return np.array([_below_hull(self._to_hull(k, oMg, place)) for k in geoms.tolist()], dtype=float)
+
+    def hull_bound(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
+        """The bound of :meth:`hull_bounds` for one geometry ``k`` [m]."""
+        if self.target.hull is None:
+            return -np.inf
+        return _below_hull(self._to_hull(k, self.forward(q), place))
 
     def screened_distances(
         self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3, above: float
@@ -146,9 +151,7 @@ class HandCollision:
         request, result, bvh, shapes = self._request, self._result, self.target.bvh, self.shapes
         for i, k in enumerate(geoms.tolist()):
             if hull is not None:
-                result.clear()
-                d = coal.distance(hull, place, shapes[k], oMg[k], request, result)
-                bound = d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
+                bound = _below_hull(self._to_hull(k, oMg, place))
                 if bound > above:
                     out[i], exact[i] = bound, False
                     continue
@@ -156,14 +159,10 @@ class HandCollision:
             out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
         return out, exact
 
-    def hull_bound(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
-        """The bound of :meth:`hull_bounds` for one geometry ``k`` [m]."""
-        hull = self.target.hull
-        if hull is None:
-            return -np.inf
+    def _to_hull(self, k: int, oMg: Sequence[pin.SE3], place: pin.SE3) -> float:
+        """The signed distance [m] of geometry ``k`` (placed by ``oMg``) to the object's convex hull (coal)."""
         self._result.clear()
-        d = coal.distance(hull, place, self.shapes[k], self.forward(q)[k], self._request, self._result)
-        return float(d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d))
+        return float(coal.distance(self.target.hull, place, self.shapes[k], oMg[k], self._request, self._result))
 
     def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).
