@@ -664,3 +664,21 @@ def test_hull_bounds_are_below_the_distances(barrett: Hand, name: str) -> None:
             assert np.all(bounds <= distances)
             checked += int(np.count_nonzero(bounds > -np.inf))
     assert checked > 0
+
+
+def test_a_flat_object_has_no_hull_and_closes_like_the_reference(barrett: Hand) -> None:
+    """A mesh that spans no volume has no convex hull to screen with: every bound is -inf, and the lazy closing
+    still equals the reference that queries every geometry."""
+    flat = trimesh.Trimesh(
+        vertices=[[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0], [-0.05, 0.05, 0.0]],
+        faces=[[0, 1, 2], [0, 2, 3]],
+    )
+    with pytest.warns(Warning, match="not watertight"):
+        lazy = ClosingScene(barrett, flat)
+    assert lazy.collision.target.hull is None
+    q = lazy.start_configuration("pinch")
+    assert np.all(lazy.collision.hull_bounds(lazy.collision.every, q, pin.SE3.Identity()) == -np.inf)
+    reference = ClosingScene(barrett, lazy.obj, lazy_distances=False)
+    pose = lazy.approach_pose("pinch", DOWN)
+    np.testing.assert_array_equal(pose, reference.approach_pose("pinch", DOWN))
+    assert lazy.close("pinch", pose) == reference.close("pinch", pose)
