@@ -23,6 +23,7 @@ from .common import (
 
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer, GraspQuality
+    from ..explain.binding import Binding
     from ..gravity import GravityResult
     from ..hand import Hand
 
@@ -89,11 +90,10 @@ def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: di
     return out
 
 
-def _render(run: GraspRun, target: str, title: str) -> Path:
-    from ..explain.binding import weakest_binding
+def _render(run: GraspRun, target: str, title: str, binding: Binding | None) -> Path:
+    """The grasp's picture, with the sliding contacts and binding joints of ``binding`` marked."""
     from ..plotting import render_grasp
 
-    binding = weakest_binding(run.analyzer, run.evaluation)  # the sliding contacts and binding joints, marked
     return render_grasp(
         run.hand,
         run.analyzer.object,
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
     binding = weakest_binding(grasp_run.analyzer, evaluation)  # forces, torques and marginal values at Q's facet
     if args.plot is not None:
-        picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name))
+        picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name), binding)
         if not args.json:
             out.write(f"wrote {picture}\n")
     if args.json:
@@ -153,8 +153,11 @@ def _add_render_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run_render(args: argparse.Namespace, out: TextIO) -> int:
     """``egws render``: close a hand on an object and draw the grasp coloured by the facets' forces."""
+    from ..explain.binding import weakest_binding
+
     grasp_run = run_grasp(args, picture=True)
-    path = _render(grasp_run, args.out, _title(grasp_run, args, grasp_run.object_path.name))
+    binding = weakest_binding(grasp_run.analyzer, grasp_run.evaluation)
+    path = _render(grasp_run, args.out, _title(grasp_run, args, grasp_run.object_path.name), binding)
     out.write(f"wrote {path} (Q = {grasp_run.evaluation.q:.4g} N)\n")
     return 0
 
