@@ -34,7 +34,7 @@ import numpy as np
 from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
 from ..exceptions import InvalidInput
-from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, motor_rows, solve_facets, solve_hull_facet
 
 __all__ = ["EVALUATE_KEYS", "Binding", "evaluate_entries", "explain", "hold_torques", "weakest_binding"]
 
@@ -186,11 +186,10 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
         raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
     hand, grasp = analyzer.hand, evaluation.grasp
     coupled = evaluation.limits is not None
-    torque_model = getattr(analyzer, "torque_model", "joints")
-    if coupled and torque_model != "joints":
+    if motor_rows(analyzer, evaluation):
         raise InvalidInput(
-            f"explain reads the coupled limits as joint-torque rows; torque_model={torque_model!r} has motor rows, "
-            "which it does not name yet (use torque_model='joints')"
+            f"explain reads the coupled limits as joint-torque rows; torque_model={analyzer.torque_model!r} has "
+            "motor rows, which it does not name yet (use torque_model='joints')"
         )
     if quality.method in PYRAMID_METHODS and quality.space.aggregation == "l1":
         solution = solve_hull_facet(analyzer.object, quality.space, chosen)
@@ -247,7 +246,7 @@ def weakest_binding(analyzer: Any, evaluation: Any) -> Binding | None:
     """:func:`explain` at the weakest facet; ``None`` when nothing binds (not force closure) or for motor rows."""
     if evaluation.quality.weakest_facet is None or not evaluation.contacts:
         return None
-    if evaluation.limits is not None and getattr(analyzer, "torque_model", "joints") != "joints":
+    if motor_rows(analyzer, evaluation):
         return None
     return explain(analyzer, evaluation)
 

@@ -41,7 +41,7 @@ from ..arrays import FloatArray, frozen
 from ..evaluation import closed_form_bounds
 from ..exceptions import InvalidInput
 from .gradients import force_prices, tangent_derivatives
-from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, motor_rows, solve_facets, solve_hull_facet
 
 __all__ = ["HandGradient", "hand_gradient", "moved_grasp", "raw_contacts", "twist_pose"]
 
@@ -172,7 +172,7 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
         The grasp is not force closure, or the facet's scale is unbounded.
     """
     quality, grasp, hand = evaluation.quality, evaluation.grasp, analyzer.hand
-    if evaluation.limits is not None and getattr(analyzer, "torque_model", "joints") != "joints":
+    if motor_rows(analyzer, evaluation):
         raise InvalidInput("hand_gradient differentiates joint-torque rows; use torque_model='joints'")
     chosen = quality.weakest_facet if facet is None else int(facet)
     if chosen is None or quality.space is None or not evaluation.contacts:

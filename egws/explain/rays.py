@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -43,10 +44,19 @@ __all__ = [
     "FacetSolution",
     "NoWeakestFacet",
     "facet_weights",
+    "motor_rows",
     "solve_facets",
     "solve_hull_facet",
     "task_wrenches",
 ]
+
+
+def motor_rows(analyzer: Any, evaluation: Any) -> bool:
+    """Whether the evaluation's coupled limits are motor rows (``torque_model="motors"``), not joint-torque rows.
+
+    The explanations and the hand gradients read joint-torque rows only.
+    """
+    return evaluation.limits is not None and getattr(analyzer, "torque_model", "joints") != "joints"
 
 
 class NoWeakestFacet(InvalidInput):
