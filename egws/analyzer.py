@@ -189,7 +189,7 @@ class GraspAnalyzer:
         """
         start = time.perf_counter()
         palm = self.palm_pose(preshape, pose, approach=approach, roll=roll, offset=offset)
-        grasp = self._scene.close(preshape, palm, patches=self.patches)
+        grasp = self.close(preshape, palm)
         closing = time.perf_counter() - start
         result = self.evaluate(grasp, all_facets=all_facets, metrics=metrics)
         timings = {"closing": closing, **result.timings, "total": time.perf_counter() - start}

@@ -242,7 +242,7 @@ def run_cases(
         evaluation = paper.evaluate(grasp)  # one closing (with its patches), both models
         total = closing + evaluation.timings["total"]
         evaluation = dataclasses.replace(evaluation, timings={"closing": closing, **evaluation.timings, "total": total})
-        yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"], coupled_evaluation)
+        yield CaseResult(case, grasp, evaluation, closing, coupled_evaluation)
 
 
 def reproduce_table(results: Sequence[CaseResult]) -> str:
