@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--break-deg", type=float, default=None, help="break angle [deg] (default 2)")
     parser.add_argument("--ff-break-mm", type=float, default=None, help="feed-forward break distance [mm] (0.5)")
     parser.add_argument("--ff-break-deg", type=float, default=None, help="feed-forward break angle [deg] (0.5)")
-    parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (5)")
+    parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (10)")
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
     parser.add_argument("--json", default=None, help="write every load's result here")
     parser.add_argument("--plot", default=None, help="PNG of simulated against predicted forces")

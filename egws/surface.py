@@ -138,7 +138,7 @@ def _on_their_facets(obj: ObjectModel, items: Sequence[Contact], facets: Sequenc
     """Whether every contact lies within ``eps`` [m] of its named facet (of positive area) with its inward normal."""
     if len(facets) != len(items) or any(f is None or not 0 <= int(f) < obj.facet_count for f in facets):
         return False
-    index = np.array([int(f) for f in facets if f is not None])
+    index = np.asarray(facets, dtype=int)  # every entry checked to be a facet index above
     if not np.all(np.asarray(obj.valid)[index]):
         return False
     positions = np.array([c.position for c in items])

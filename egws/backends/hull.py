@@ -12,7 +12,6 @@ the same set, without the milliseconds of Qhull.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..arrays import FloatArray
 from ..gws import GraspWrenchSpace
@@ -114,6 +113,6 @@ def generator_scales(space: GraspWrenchSpace, W: FloatArray) -> FloatArray:
     out = np.empty(len(W))
     for f, w in enumerate(W):
         A[:6, n] = w
-        x, _ = solve_standard_form(q, sp.csc_matrix(A), b, cones, name="ray LP on the edges", backend="hull")
+        x, _ = solve_standard_form(q, A, b, cones, name="ray LP on the edges", backend="hull")
         out[f] = float(x[-1]) if x[-1] > TOL.accuracy * reach[f] else 0.0
     return out
