@@ -682,3 +682,56 @@ def test_a_flat_object_has_no_hull_and_closes_like_the_reference(barrett: Hand) 
     pose = lazy.approach_pose("pinch", DOWN)
     np.testing.assert_array_equal(pose, reference.approach_pose("pinch", DOWN))
     assert lazy.close("pinch", pose) == reference.close("pinch", pose)
+
+
+@pytest.mark.parametrize("name", ["cup", "arbitrary"])
+def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
+    barrett: Hand, name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    r"""Every conservative-advancement step of seeded closings is at most the one every exact distance gives,
+    :math:`\min_g (d_g - \tau / 2) / v_g`, and equals the rule of :func:`egws.closing.simulation._advancement`
+    recomputed from scratch (the hull's ratio where it allows more than the nominal step, the exact one
+    elsewhere); the steps the hull decides alone query no BVH distance."""
+    from egws.closing import simulation
+
+    scene = ClosingScene(barrett, object_path(name))
+    collision = scene.collision
+    advancement = simulation._advancement
+    bvh_queries = [0]
+    distance = collision.distance
+
+    def counted(k: int, q: np.ndarray, place: pin.SE3) -> float:
+        bvh_queries[0] += 1
+        return distance(k, q, place)
+
+    steps: list[tuple[float, float, float, float, int]] = []
+
+    def checked(run, f, moving, rate, nominal, theta, q, d, exact, hulled):
+        before = bvh_queries[0]
+        step = advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
+        used = bvh_queries[0] - before
+        at = q.copy()
+        at[f.q_index] = theta
+        geoms = f.geoms[moving]
+        half = 0.5 * run.tolerance
+        exact_ratio = (collision.distances(geoms, at, run.place) - half) / rate
+        hull_ratio = (collision.hull_bounds(geoms, at, run.place) - half) / rate
+        rule = float(np.min(np.where(hull_ratio >= nominal, hull_ratio, exact_ratio)))
+        steps.append((step, float(exact_ratio.min()), rule, nominal, used))
+        return step
+
+    monkeypatch.setattr(collision, "distance", counted)
+    monkeypatch.setattr(simulation, "_advancement", checked)
+    rng = np.random.default_rng(23)
+    for _ in range(4):
+        shape = str(rng.choice(["spherical", "pinch", "cylindrical"]))
+        scene.close(shape, scene.approach_pose(shape, rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)))
+    for step, exact_step, rule, nominal, _ in steps:
+        assert step <= exact_step
+        if step >= nominal:  # the value itself sets the step
+            assert step == rule
+        else:  # the nominal step is taken, as the rule says
+            assert rule < nominal
+    far = [used for step, _, _, nominal, used in steps if step >= nominal]
+    assert len(far) > len(steps) // 3 and far.count(0) > 0.8 * len(far)
+    assert len(far) < len(steps)

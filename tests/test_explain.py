@@ -33,8 +33,9 @@ from egws.planning.evaluate import AnalyzerSpec
 from egws.quality import grasp_quality
 from egws.reproduce import CASES, case_pose
 
-#: Central-difference steps: contact data [m, 1, N] and joint angles / twists [rad, m].
-STEP = 1e-6
+#: Central-difference steps: contact data [m, 1, N] and joint angles / twists [rad, m]. Not smaller: a re-solved
+#: scale is accurate to about 1e-8 N, which a step of 1e-6 turns into a 1 % error of a difference quotient.
+STEP = 1e-5
 
 #: Relative agreement with the finite differences, of each gradient's norm.
 RTOL = 1e-4

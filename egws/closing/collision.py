@@ -18,7 +18,7 @@ from ..hand import Hand
 from .patches import ShapeOutline, shape_outline
 from .target import ObjectCollision
 
-__all__ = ["HULL_SLACK", "HULL_SLACK_RELATIVE", "HandCollision"]
+__all__ = ["HULL_GJK_TOLERANCE", "HULL_SLACK", "HULL_SLACK_RELATIVE", "HandCollision"]
 
 #: Margin [m] taken off a distance to the object's convex hull, plus :data:`HULL_SLACK_RELATIVE` of it, so that
 #: it stays a lower bound of coal's distance to the object's triangles despite both queries' GJK accuracy
@@ -27,6 +27,11 @@ HULL_SLACK = 1e-5
 
 #: Relative part of the margin of :data:`HULL_SLACK`.
 HULL_SLACK_RELATIVE = 1e-3
+
+#: GJK tolerance [m] of the queries against the convex hull. Their values set the closing's advancement steps,
+#: so they are resolved well below coal's default (1e-6 m, at which a hull distance moves by about 1e-6 m with
+#: the frame the object is given in, and the contacts with it); it costs about 5 % more per query.
+HULL_GJK_TOLERANCE = 1e-9
 
 
 def _below_hull(d: float) -> float:
@@ -39,7 +44,7 @@ class HandCollision:
 
     Per geometry :math:`k` it keeps the shape, its parent joint, link and finger, and its bounding sphere
     (centre :math:`c_k` in the geometry and joint frames, radius :math:`\rho_k` [m]). Not thread-safe: it owns
-    one :class:`~egws.hand.HandState` and one coal request.
+    one :class:`~egws.hand.HandState` and two coal requests (the hull's at :data:`HULL_GJK_TOLERANCE`).
 
     Parameters
     ----------
@@ -56,6 +61,8 @@ class HandCollision:
         self._placed: Sequence[pin.SE3] = self._state.geometry_placements
         self._placed_at = self._state.q.tobytes()
         self._request = coal.DistanceRequest()
+        self._hull_request = coal.DistanceRequest()
+        self._hull_request.gjk_tolerance = HULL_GJK_TOLERANCE
         self._result = coal.DistanceResult()
         geoms = hand.geometry.geometryObjects
         self.shapes = [g.geometry for g in geoms]
@@ -162,7 +169,8 @@ class HandCollision:
     def _to_hull(self, k: int, oMg: Sequence[pin.SE3], place: pin.SE3) -> float:
         """The signed distance [m] of geometry ``k`` (placed by ``oMg``) to the object's convex hull (coal)."""
         self._result.clear()
-        return float(coal.distance(self.target.hull, place, self.shapes[k], oMg[k], self._request, self._result))
+        hull, request = self.target.hull, self._hull_request
+        return float(coal.distance(hull, place, self.shapes[k], oMg[k], request, self._result))
 
     def pair_distances(self, pairs: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] between pairs of the hand's own collision geometries at ``q`` (negative: intersecting).

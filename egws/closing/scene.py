@@ -232,11 +232,13 @@ class ClosingScene:
 
             \Delta t = \min\Bigl(\Delta t_{\lim},\ \max\bigl(\Delta t_{\mathrm{CA}},\
             \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr), \qquad
-            \Delta t_{\mathrm{CA}} = \min_g \frac{d_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
+            \Delta t_{\mathrm{CA}} = \min_g \frac{\beta_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
 
-        where :math:`h` = ``step``, :math:`\tau` = ``tolerance``, :math:`d_g` the distance of a moving geometry
-        :math:`g` to the object, :math:`L_{gj}` a configuration-independent bound on the distance from
-        joint :math:`j`'s axis to any point of :math:`g` (so the conservative-advancement step
+        where :math:`h` = ``step``, :math:`\tau` = ``tolerance``, :math:`\beta_g \le d_g` the distance
+        :math:`d_g` of a moving geometry :math:`g` to the object, or its lower bound from the object's convex
+        hull where that bound alone allows a step above the nominal one, :math:`L_{gj}` a
+        configuration-independent bound on the distance from joint :math:`j`'s axis to any point of :math:`g`
+        (so the conservative-advancement step
         :math:`\Delta t_{\mathrm{CA}}` can never reach the object) and :math:`\Delta t_{\lim}` the step that
         brings the first free joint to its limit. A step after which a link lies in :math:`(0, \tau]` is
         accepted; one that brings a link to :math:`\le 0` is bisected until the closest link lies in

@@ -6,10 +6,13 @@ One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) adva
 
     \Delta t = \min\Bigl(\Delta t_{\lim},\
     \max\bigl(\Delta t_{\mathrm{CA}},\ \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr),
-    \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{d_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
+    \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{\beta_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
 
 a conservative-advancement step that cannot reach the object far from it and the nominal step :math:`h`
-[rad] near it (see :meth:`egws.closing.ClosingScene.close`). Each step is then swept for collisions with the rest
+[rad] near it (see :meth:`egws.closing.ClosingScene.close`). :math:`\beta_g` is the bound of geometry
+:math:`g`'s distance :math:`d_g` from the object's convex hull where that bound alone allows more than the
+nominal step, and :math:`d_g` itself otherwise (:func:`_advancement`): far from the object no BVH query is
+needed. Each step is then swept for collisions with the rest
 of the hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes within the
 tolerance of another finger or of the palm, and left as it is otherwise, so that a closing that meets no part of
 the hand is the same as without the sweep, bit for bit. The approach slide is :mod:`egws.closing.approach`.
@@ -258,33 +261,56 @@ def _advancement(
     exact: np.ndarray,
     hulled: np.ndarray,
 ) -> float:
-    r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g (d_g - \tau / 2) / v_g` [rad].
+    r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g \rho_g` [rad] at ``theta``.
 
-    Geometries holding a lower bound are evaluated at ``theta`` (in place in ``d`` and ``exact``) only while one
-    of them is the minimum, first by the convex hull's bound (unless ``hulled`` (G,) says ``d`` holds it
-    already), then exactly: a bound's ratio is below its true ratio, so a minimum reached at an exact distance is
-    the true one. Once an exact ratio is below ``nominal``, the step is ``nominal`` whatever the true minimum, and
-    that ratio is returned.
+    With the convex hull's bound :math:`b_g \le d_g` (:meth:`~egws.closing.collision.HandCollision.hull_bounds`)
+    and :math:`a_g = (b_g - \tau / 2) / v_g`,
+
+    .. math::
+
+        \rho_g = a_g \ \text{if}\ a_g \ge \Delta t_{\mathrm{nom}}, \qquad
+        \rho_g = \frac{d_g - \tau / 2}{v_g} \ \text{otherwise},
+
+    never above the exact ratio, so the step cannot reach the object; far from the object the bound decides and
+    no BVH query is needed. ``d`` holds, for the geometries ``moving``, exact distances where ``exact`` says so,
+    the hull's bound where ``hulled`` says so, and lower bounds elsewhere; the hull's bounds and the exact
+    distances this needs are written into ``d`` and ``exact`` (a bound only where it is the better one). Exact
+    distances are queried in the order of their lower bounds, only while one can still be the minimum: the
+    value returned is the same as with every distance known. Once a ratio is below ``nominal``
+    (:math:`\Delta t_{\mathrm{nom}}`), the step is ``nominal`` whatever the true minimum, and that ratio is
+    returned.
     """
     half = 0.5 * run.tolerance
-    hulled = hulled.copy()
+    ratios = (d[moving] - half) / rate
+    known = exact[moving]
+    if known.any():
+        least = float(ratios[known].min())
+        if least < nominal:  # its hull ratio is lower still: rho_g is this exact ratio
+            return least
+    q[f.q_index] = theta
+    hull = ratios.copy()  # the hull's ratio a_g
+    unhulled = ~hulled[moving]
+    if unhulled.any():
+        rows = moving[unhulled]
+        b = run.collision.hull_bounds(f.geoms[rows], q, run.place)
+        hull[unhulled] = (b - half) / rate[unhulled]
+        better = ~exact[rows] & (b > d[rows])
+        d[rows[better]] = b[better]
+    far = hull >= nominal
+    least = float(hull[far].min()) if far.any() else np.inf
+    bound = np.where(far, np.inf, np.maximum(hull, (d[moving] - half) / rate))  # lower bounds of the other rho_g
     while True:
-        ratios = (d[moving] - half) / rate
-        i = int(ratios.argmin())
-        known = exact[moving]
-        if known[i]:
-            return float(ratios[i])
-        least = float(ratios[known].min()) if known.any() else np.inf
-        if least < nominal:
+        i = int(bound.argmin())
+        if bound[i] >= least:
             return least
         g = int(moving[i])
-        q[f.q_index] = theta
-        if hulled[g]:
+        if not exact[g]:
             d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
-        else:  # the cheaper bounds first, of every bound below the least exact ratio: distances only if still least
-            below = moving[(ratios < least) & ~known & ~hulled[moving]]
-            d[below] = np.maximum(d[below], run.collision.hull_bounds(f.geoms[below], q, run.place))
-            hulled[below] = True
+        ratio = (float(d[g]) - half) / float(rate[i])
+        if ratio < nominal:
+            return ratio
+        least = min(least, ratio)
+        bound[i] = np.inf
 
 
 def _bisect(
