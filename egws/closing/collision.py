@@ -44,7 +44,7 @@ class HandCollision:
 
     Per geometry :math:`k` it keeps the shape, its parent joint, link and finger, and its bounding sphere
     (centre :math:`c_k` in the geometry and joint frames, radius :math:`\rho_k` [m]). Not thread-safe: it owns
-    one :class:`~egws.hand.HandState` and two coal requests (the hull's at :data:`HULL_GJK_TOLERANCE`).
+    two :class:`~egws.hand.HandState` and two coal requests (the hull's at :data:`HULL_GJK_TOLERANCE`).
 
     Parameters
     ----------
@@ -57,9 +57,10 @@ class HandCollision:
     def __init__(self, hand: Hand, target: ObjectCollision) -> None:
         self.hand = hand
         self.target = target
-        self._state = hand.state()
-        self._placed: Sequence[pin.SE3] = self._state.geometry_placements
-        self._placed_at = self._state.q.tobytes()
+        # two states, the placements of the last two configurations: a closing step alternates between two
+        self._states = [hand.state(), hand.state()]
+        self._placed: list[Sequence[pin.SE3]] = [s.geometry_placements for s in self._states]
+        self._placed_at = [s.q.tobytes() for s in self._states]
         self._request = coal.DistanceRequest()
         self._hull_request = coal.DistanceRequest()
         self._hull_request.gjk_tolerance = HULL_GJK_TOLERANCE
@@ -88,14 +89,26 @@ class HandCollision:
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
         """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K.
 
-        The placements of the last ``q`` are kept: the closing asks for them again at the same configuration
-        between steps.
+        The placements of the last two configurations are kept: a closing step asks for those at the start of
+        the step and at its end in turn (the advancement, the probe and the hand sweep).
         """
-        if type(q) is np.ndarray and q.tobytes() == self._placed_at:
-            return self._placed
-        self._placed = self._state.update(q).geometry_placements
-        self._placed_at = self._state.q.tobytes()
-        return self._placed
+        if type(q) is np.ndarray:
+            key = q.tobytes()
+            at = self._placed_at
+            if key == at[0]:
+                return self._placed[0]
+            if key == at[1]:  # the older one becomes the newer
+                self._states.reverse()
+                self._placed.reverse()
+                at.reverse()
+                return self._placed[0]
+        state = self._states.pop()  # the older state takes the new configuration
+        self._states.insert(0, state)
+        self._placed.pop()
+        self._placed.insert(0, state.update(q).geometry_placements)
+        self._placed_at.pop()
+        self._placed_at.insert(0, state.q.tobytes())
+        return self._placed[0]
 
     def distances(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
         """Distances [m] from collision geometries to the object (negative when intersecting), shape (len,).
