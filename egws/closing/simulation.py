@@ -281,32 +281,32 @@ def _advancement(
     returned.
     """
     half = 0.5 * run.tolerance
-    ratios = (d[moving] - half) / rate
-    known = exact[moving]
-    if known.any():
-        least = float(ratios[known].min())
-        if least < nominal:  # its hull ratio is lower still: rho_g is this exact ratio
-            return least
+    rows, rates = moving.tolist(), rate.tolist()  # a few geometries: plain floats cost less than array calls
+    ds, known, hull_known = d[moving].tolist(), exact[moving].tolist(), hulled[moving].tolist()
+    count = len(rows)
+    least = min([(ds[i] - half) / rates[i] for i in range(count) if known[i]], default=np.inf)
+    if least < nominal:  # its hull ratio is lower still: rho_g is this exact ratio
+        return least
     q[f.q_index] = theta
-    hull = ratios.copy()  # the hull's ratio a_g
-    unhulled = ~hulled[moving]
-    if unhulled.any():
-        rows = moving[unhulled]
-        b = run.collision.hull_bounds(f.geoms[rows], q, run.place)
-        hull[unhulled] = (b - half) / rate[unhulled]
-        better = ~exact[rows] & (b > d[rows])
-        d[rows[better]] = b[better]
-    far = hull >= nominal
-    least = float(hull[far].min()) if far.any() else np.inf
-    bound = np.where(far, np.inf, np.maximum(hull, (d[moving] - half) / rate))  # lower bounds of the other rho_g
+    collision, geoms = run.collision, f.geoms
+    hull = [(ds[i] - half) / rates[i] for i in range(count)]  # the hull's ratio a_g, where d holds the bound
+    for i in range(count):
+        if not hull_known[i]:
+            b = collision.hull_bound(int(geoms[rows[i]]), q, run.place)
+            hull[i] = (b - half) / rates[i]
+            if not known[i] and b > ds[i]:
+                d[rows[i]] = ds[i] = b
+    least = min([a for a in hull if a >= nominal], default=np.inf)
+    # lower bounds of the other rho_g
+    bound = [np.inf if hull[i] >= nominal else max(hull[i], (ds[i] - half) / rates[i]) for i in range(count)]
     while True:
-        i = int(bound.argmin())
+        i = min(range(count), key=bound.__getitem__)
         if bound[i] >= least:
             return least
-        g = int(moving[i])
+        g = rows[i]
         if not exact[g]:
-            d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
-        ratio = (float(d[g]) - half) / float(rate[i])
+            d[g], exact[g] = collision.distance(int(geoms[g]), q, run.place), True
+        ratio = (float(d[g]) - half) / rates[i]
         if ratio < nominal:
             return ratio
         least = min(least, ratio)
