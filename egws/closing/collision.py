@@ -69,6 +69,10 @@ class HandCollision:
         self.shapes = [g.geometry for g in geoms]
         self.count = len(self.shapes)
         self.every = np.arange(self.count)
+        # each geometry's last query against the BVH: its result and (configuration, placement, distance), so that
+        # the same query asked again (a contact's witness, the first-order step) is answered without coal
+        self._bvh_results = [coal.DistanceResult() for _ in range(self.count)]
+        self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
         self.link = tuple(hand.model.frames[g.parentFrame].name for g in geoms)
         self.finger = tuple(None if (f := hand.finger_of(link)) is None else f.name for link in self.link)
@@ -123,19 +127,53 @@ class HandCollision:
             Placement :math:`T_{BO}` of the object in the hand's root frame.
         """
         oMg = self.forward(q)
-        out = np.empty(len(geoms))
-        request, result, bvh, shapes = self._request, self._result, self.target.bvh, self.shapes
-        for i, k in enumerate(geoms.tolist()):
-            result.clear()
-            out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
-        return out
+        return np.array([self._to_bvh(k, oMg, place) for k in geoms.tolist()], dtype=float).reshape(-1)
 
     def distance(self, k: int, q: np.ndarray, place: pin.SE3) -> float:
         """Distance [m] of collision geometry ``k`` to the object (negative: intersecting), as :meth:`distances`."""
-        self._result.clear()
-        return float(
-            coal.distance(self.target.bvh, place, self.shapes[k], self.forward(q)[k], self._request, self._result)
-        )
+        return self._to_bvh(k, self.forward(q), place)
+
+    def _to_bvh(self, k: int, oMg: Sequence[pin.SE3], place: pin.SE3) -> float:
+        """Distance [m] of geometry ``k`` (placed by ``oMg``, the last :meth:`forward`) to the object's BVH (coal).
+
+        The result of each geometry's last query is kept: asked again at the same configuration and placement,
+        the distance (and :meth:`witness`) come from it.
+        """
+        key, last = self._placed_at[0], self._bvh_at[k]
+        if last is not None and last[1] is place and last[0] == key:
+            return last[2]
+        result = self._bvh_results[k]
+        result.clear()
+        d = float(coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, result))
+        self._bvh_at[k] = (key, place, d)
+        return d
+
+    def witness(self, k: int, q: np.ndarray, place: pin.SE3) -> tuple[float, FloatArray, FloatArray]:
+        """Distance [m] of geometry ``k`` at ``q``, its nearest point and the unit normal toward it from the object.
+
+        The point and the normal are in the hand's root frame, shape (3,) each: coal's witness of the query, not
+        asked again if it was just asked.
+        """
+        d = self._to_bvh(k, self.forward(q), place)
+        result = self._bvh_results[k]
+        return d, np.asarray(result.getNearestPoint2(), dtype=float), np.asarray(result.normal, dtype=float)
+
+    def point_velocity(
+        self, k: int, q: np.ndarray, point: FloatArray, v_index: np.ndarray, rates: np.ndarray
+    ) -> FloatArray:
+        r"""Velocity [m per unit of the motion] of a point rigidly attached to geometry ``k``'s link at ``q``.
+
+        ``point`` (3,) in the hand's root frame; ``rates`` (n,) the speeds of the joints at indices ``v_index``
+        (n,) of the velocity vector, all of the link's finger (:meth:`~egws.hand.HandState.contact_jacobian`):
+        :math:`\dot p = J_p \dot q`.
+        """
+        self.forward(q)
+        link = self.link[k]
+        finger = self.hand.moving_finger(link)
+        if finger is None:
+            return np.zeros(3)
+        columns = [finger.v_indices.index(int(v)) for v in v_index.tolist()]
+        return np.asarray(self._states[0].contact_jacobian(link, point)[:, columns] @ rates, dtype=float)
 
     def hull_bounds(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
         r"""Lower bounds [m] of the distances of geometries ``geoms`` (G,) to the object, shape (G,).
@@ -168,15 +206,13 @@ class HandCollision:
         hull = self.target.hull
         oMg = self.forward(q)
         out, exact = np.empty(len(geoms)), np.ones(len(geoms), dtype=bool)
-        request, result, bvh, shapes = self._request, self._result, self.target.bvh, self.shapes
         for i, k in enumerate(geoms.tolist()):
             if hull is not None:
                 bound = _below_hull(self._to_hull(k, oMg, place))
                 if bound > above:
                     out[i], exact[i] = bound, False
                     continue
-            result.clear()
-            out[i] = coal.distance(bvh, place, shapes[k], oMg[k], request, result)
+            out[i] = self._to_bvh(k, oMg, place)
         return out, exact
 
     def _to_hull(self, k: int, oMg: Sequence[pin.SE3], place: pin.SE3) -> float:
@@ -248,13 +284,12 @@ class HandCollision:
 
         Object frame; the point is coal's, not yet moved onto the facet of :meth:`ObjectCollision.contact_facet`.
         """
-        oMg = self.forward(q)
-        self._result.clear()
-        d = coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, self._result)
+        d = self._to_bvh(k, self.forward(q), place)
+        result = self._bvh_results[k]
         R, p = np.asarray(T_OB)[:3, :3], np.asarray(T_OB)[:3, 3]
-        point = R @ np.asarray(self._result.getNearestPoint1()) + p
-        outward = R @ np.asarray(self._result.normal)  # from the object toward the link
-        return int(self.target.facet_of_triangle[self._result.b1]), point, outward, float(d)
+        point = R @ np.asarray(result.getNearestPoint1()) + p
+        outward = R @ np.asarray(result.normal)  # from the object toward the link
+        return int(self.target.facet_of_triangle[result.b1]), point, outward, d
 
     def outline_in(self, k: int, q: np.ndarray, T_OB: FloatArray) -> FloatArray | None:
         """Corners [m] (m, 3) of geometry ``k``'s polytope (:attr:`outline`) in the object frame, or None."""
