@@ -691,7 +691,8 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
     r"""Every conservative-advancement step of seeded closings is at most the one every exact distance gives,
     :math:`\min_g (d_g - \tau / 2) / v_g`, and equals the rule of :func:`egws.closing.simulation._advancement`
     recomputed from scratch (the hull's ratio where it allows more than the nominal step, the exact one
-    elsewhere); the steps the hull decides alone query no BVH distance."""
+    elsewhere); below the nominal step it is that exact minimum, with the position of its geometry (the first of
+    equal ones); the steps the hull decides alone query no BVH distance."""
     from egws.closing import simulation
 
     scene = ClosingScene(barrett, object_path(name))
@@ -705,10 +706,11 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
         return distance(k, q, place)
 
     steps: list[tuple[float, float, float, float, int]] = []
+    nearest: list[tuple[int, int]] = []
 
     def checked(run, f, moving, rate, nominal, theta, q, d, exact, hulled):
         before = bvh_queries[0]
-        step = advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
+        step, position = advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
         used = bvh_queries[0] - before
         at = q.copy()
         at[f.q_index] = theta
@@ -718,7 +720,8 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
         hull_ratio = (collision.hull_bounds(geoms, at, run.place) - half) / rate
         rule = float(np.min(np.where(hull_ratio >= nominal, hull_ratio, exact_ratio)))
         steps.append((step, float(exact_ratio.min()), rule, nominal, used))
-        return step
+        nearest.append((position, int(np.argmin(exact_ratio)) if step < nominal else -1))
+        return step, position
 
     monkeypatch.setattr(collision, "distance", counted)
     monkeypatch.setattr(simulation, "_advancement", checked)
@@ -730,8 +733,63 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
         assert step <= exact_step
         if step >= nominal:  # the value itself sets the step
             assert step == rule
-        else:  # the nominal step is taken, as the rule says
-            assert rule < nominal
+        else:  # near the object: the least exact ratio
+            assert rule < nominal and step == exact_step
     far = [used for step, _, _, nominal, used in steps if step >= nominal]
     assert len(far) > len(steps) // 3 and far.count(0) > 0.8 * len(far)
     assert len(far) < len(steps)
+    assert all(position == first for position, first in nearest)
+
+
+def test_point_velocity_is_the_contact_jacobian_times_the_rates(scenes: dict[str, ClosingScene]) -> None:
+    """The closing's point velocity (joint axes written out) equals Pinocchio's contact Jacobian times the rates,
+    for points on every moved geometry of every finger at seeded configurations of the closing box."""
+    scene = scenes["cup"]
+    collision = scene.collision
+    rng = np.random.default_rng(29)
+    for shape in ("spherical", "pinch"):
+        plan = scene._plan(shape)
+        for f in plan.fingers:
+            for row, k in enumerate(f.geoms.tolist()):
+                q = plan.q0.copy()
+                q[f.q_index] = rng.uniform(
+                    np.minimum(plan.q0[f.q_index], f.target), np.maximum(plan.q0[f.q_index], f.target)
+                )
+                point = rng.normal(size=3) * 0.05
+                rates = np.where(f.moves[row], f.rates, 0.0)
+                velocity = collision.point_velocity(q, point, f.joints, rates)
+                finger = collision.hand.moving_finger(collision.link[k])
+                assert finger is not None
+                J = collision.hand.state(q).contact_jacobian(collision.link[k], point)
+                dq = np.zeros(len(finger.v_indices))
+                for joint, rate in zip(f.joints.tolist(), rates.tolist(), strict=True):
+                    dq[finger.v_indices.index(int(collision.hand.model.idx_vs[joint]))] = rate
+                np.testing.assert_allclose(velocity, J @ dq, rtol=0.0, atol=1e-15)
+
+
+def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Near the object a step aims the nearest geometry at half the tolerance to first order: over seeded cup
+    closings, fewer than one step in twenty overshoots into the object and is bisected, where nominal steps
+    overshot in most contacts (the reference nominal step is checked to bisect, so that the test can fail)."""
+    from egws.closing import simulation
+
+    bisections = [0]
+    bisect = simulation._bisect
+
+    def counted(*args):
+        bisections[0] += 1
+        return bisect(*args)
+
+    monkeypatch.setattr(simulation, "_bisect", counted)
+    scene = ClosingScene(barrett, object_path("cup"))
+    rng = np.random.default_rng(31)
+    poses = [scene.approach_pose("spherical", rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)) for _ in range(8)]
+    touches = 0
+    for pose in poses:
+        touches += sum(stop == "contact" for stop in scene.close("spherical", pose).finger_stops.values())
+    assert touches >= 8 and bisections[0] <= touches / 20
+    bisections[0] = 0
+    monkeypatch.setattr(simulation, "_first_order_step", lambda run, f, g, r, nominal, q: nominal)
+    for pose in poses:
+        scene.close("spherical", pose)
+    assert bisections[0] >= touches / 2

@@ -39,7 +39,7 @@ class FingerPlan:
     geoms: np.ndarray  # (G,) geometry indices moved by at least one closing joint
     moves: np.ndarray  # (G, n) closing joint j moves geometry g
     lever: np.ndarray  # (G, n) bound on the speed [m/rad] of geometry g per unit speed of joint j
-    v_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n,) indices in v of the joints
+    joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n,) Pinocchio ids of the joints
     pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))  # (P, 2) hand geometry pairs
     pair_moves: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (P, n) j moves pair p
     pair_lever: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (P, n) speed bound [m/rad] of p
@@ -113,7 +113,7 @@ def _prepare_finger(
 ) -> FingerPlan:
     """Indices, limits, moved geometries and speed bounds of one closing finger."""
     model = collision.hand.model
-    joint_ids, q_index, v_index = [], [], []
+    joint_ids, q_index = [], []
     for joint in closing.joints:
         if joint not in finger_joints:
             raise InvalidInput(
@@ -129,7 +129,6 @@ def _prepare_finger(
             )
         joint_ids.append(j)
         q_index.append(int(model.idx_qs[j]))
-        v_index.append(int(model.idx_vs[j]))
     q_idx = np.array(q_index)
     rates = np.array(closing.rates)
     target = np.where(rates > 0.0, collision.hand.q_upper[q_idx], collision.hand.q_lower[q_idx])
@@ -139,7 +138,7 @@ def _prepare_finger(
     geoms = np.array([k for k, sup in enumerate(supports) if sup & set(joint_ids)], dtype=int)
     moves = np.array([[j in supports[k] for j in joint_ids] for k in geoms], dtype=bool).reshape(-1, len(joint_ids))
     lever = np.array([[_lever(collision, int(k), j) for j in joint_ids] for k in geoms]).reshape(-1, len(joint_ids))
-    return FingerPlan(closing.finger, q_idx, rates, target, geoms, moves, lever, np.array(v_index))
+    return FingerPlan(closing.finger, q_idx, rates, target, geoms, moves, lever, np.array(joint_ids, dtype=int))
 
 
 def _lever(collision: HandCollision, k: int, joint: int) -> float:

@@ -230,9 +230,8 @@ class ClosingScene:
 
         .. math::
 
-            \Delta t = \min\Bigl(\Delta t_{\lim},\ \max\bigl(\Delta t_{\mathrm{CA}},\
-            \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr), \qquad
-            \Delta t_{\mathrm{CA}} = \min_g \frac{\beta_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
+            \Delta t = \min\bigl(\Delta t_{\lim},\ \max(\Delta t_{\mathrm{CA}},\ \Delta t_{\mathrm{near}})\bigr),
+            \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{\beta_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
 
         where :math:`h` = ``step``, :math:`\tau` = ``tolerance``, :math:`\beta_g \le d_g` the distance
         :math:`d_g` of a moving geometry :math:`g` to the object, or its lower bound from the object's convex
@@ -240,7 +239,11 @@ class ClosingScene:
         configuration-independent bound on the distance from joint :math:`j`'s axis to any point of :math:`g`
         (so the conservative-advancement step
         :math:`\Delta t_{\mathrm{CA}}` can never reach the object) and :math:`\Delta t_{\lim}` the step that
-        brings the first free joint to its limit. A step after which a link lies in :math:`(0, \tau]` is
+        brings the first free joint to its limit. Far from the object :math:`\Delta t_{\mathrm{near}}` is the
+        nominal step :math:`h / \max_{j \in F} |r_j|`; once :math:`\Delta t_{\mathrm{CA}}` falls below it, it is
+        the step after which the nearest geometry lies at :math:`\tau / 2` to first order (its distance's rate
+        from coal's witness point and normal and the point's velocity), at most the nominal step. A step after
+        which a link lies in :math:`(0, \tau]` is
         accepted; one that brings a link to :math:`\le 0` is bisected until the closest link lies in
         :math:`(0, \tau]`. A touching link freezes every closing joint that moves it; the others carry on
         (Barrett: a blocked proximal link stops the proximal joint and the distal joint keeps closing alone,

@@ -4,18 +4,20 @@ One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) adva
 
 .. math::
 
-    \Delta t = \min\Bigl(\Delta t_{\lim},\
-    \max\bigl(\Delta t_{\mathrm{CA}},\ \frac{h}{\max_{j \in F} |r_j|}\bigr)\Bigr),
+    \Delta t = \min\bigl(\Delta t_{\lim},\ \max(\Delta t_{\mathrm{CA}},\ \Delta t_{\mathrm{near}})\bigr),
     \qquad \Delta t_{\mathrm{CA}} = \min_g \frac{\beta_g - \tau / 2}{\sum_{j \in F} |r_j| L_{gj}},
 
-a conservative-advancement step that cannot reach the object far from it and the nominal step :math:`h`
-[rad] near it (see :meth:`egws.closing.ClosingScene.close`). :math:`\beta_g` is the bound of geometry
-:math:`g`'s distance :math:`d_g` from the object's convex hull where that bound alone allows more than the
-nominal step, and :math:`d_g` itself otherwise (:func:`_advancement`): far from the object no BVH query is
-needed. Each step is then swept for collisions with the rest
-of the hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes within the
-tolerance of another finger or of the palm, and left as it is otherwise, so that a closing that meets no part of
-the hand is the same as without the sweep, bit for bit. The approach slide is :mod:`egws.closing.approach`.
+a conservative-advancement step that cannot reach the object, and near it (where
+:math:`\Delta t_{\mathrm{CA}}` is below the nominal step :math:`h / \max_{j \in F} |r_j|`) the step
+:math:`\Delta t_{\mathrm{near}}` that brings the nearest geometry to :math:`\tau / 2` to first order, at most
+the nominal step (:func:`_first_order_step`; see :meth:`egws.closing.ClosingScene.close`). :math:`\beta_g` is
+the bound of geometry :math:`g`'s distance :math:`d_g` from the object's convex hull where that bound alone
+allows more than the nominal step, and :math:`d_g` itself otherwise (:func:`_advancement`): far from the object
+no BVH query is needed. A step that lands inside the object is bisected. Each step is then swept for collisions
+with the rest of the hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes
+within the tolerance of another finger or of the palm, and left as it is otherwise, so that a closing that meets
+no part of the hand is the same as without the sweep, bit for bit. The approach slide is
+:mod:`egws.closing.approach`.
 """
 
 from __future__ import annotations
@@ -199,8 +201,9 @@ def _close_finger(
             nominal = h / float(speed.max())
             r_free = np.where(free, r, 1.0)
         to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
-        dt_ca = _advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
-        dt = min(float(to_limit.min()), max(dt_ca, nominal))
+        dt_ca, nearest = _advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
+        reach = nominal if nearest < 0 else _first_order_step(run, f, int(moving[nearest]), r, nominal, q)
+        dt = min(float(to_limit.min()), max(dt_ca, reach))
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
         new[at_limit] = f.target[at_limit]
@@ -260,7 +263,7 @@ def _advancement(
     d: np.ndarray,
     exact: np.ndarray,
     hulled: np.ndarray,
-) -> float:
+) -> tuple[float, int]:
     r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g \rho_g` [rad] at ``theta``.
 
     With the convex hull's bound :math:`b_g \le d_g` (:meth:`~egws.closing.collision.HandCollision.hull_bounds`)
@@ -277,17 +280,18 @@ def _advancement(
     distances this needs are written into ``d`` and ``exact`` (a bound only where it is the better one). Exact
     distances are queried in the order of their lower bounds, only while one can still be the minimum: the
     value returned is the same as with every distance known. Once a ratio is below ``nominal``
-    (:math:`\Delta t_{\mathrm{nom}}`), the step is ``nominal`` whatever the true minimum, and that ratio is
-    returned.
+    (:math:`\Delta t_{\mathrm{nom}}`), near the object, the least exact ratio is returned with the position in
+    ``moving`` of its geometry (:func:`_nearest`), the one :func:`_first_order_step` aims; the position is -1
+    otherwise.
     """
     half = 0.5 * run.tolerance
     rows, rates = moving.tolist(), rate.tolist()  # a few geometries: plain floats cost less than array calls
     ds, known, hull_known = d[moving].tolist(), exact[moving].tolist(), hulled[moving].tolist()
     count = len(rows)
     least = min([(ds[i] - half) / rates[i] for i in range(count) if known[i]], default=np.inf)
-    if least < nominal:  # its hull ratio is lower still: rho_g is this exact ratio
-        return least
     q[f.q_index] = theta
+    if least < nominal:  # near the object: its hull ratio is lower still, rho_g is the exact ratio
+        return _nearest(run, f, moving, rate, q, d, exact)
     collision, geoms = run.collision, f.geoms
     hull = [(ds[i] - half) / rates[i] for i in range(count)]  # the hull's ratio a_g, where d holds the bound
     for i in range(count):
@@ -302,15 +306,60 @@ def _advancement(
     while True:
         i = min(range(count), key=bound.__getitem__)
         if bound[i] >= least:
-            return least
+            return least, -1
         g = rows[i]
         if not exact[g]:
             d[g], exact[g] = collision.distance(int(geoms[g]), q, run.place), True
         ratio = (float(d[g]) - half) / rates[i]
         if ratio < nominal:
-            return ratio
+            return _nearest(run, f, moving, rate, q, d, exact)
         least = min(least, ratio)
         bound[i] = np.inf
+
+
+def _nearest(
+    run: ClosingRun,
+    f: FingerPlan,
+    moving: np.ndarray,
+    rate: np.ndarray,
+    q: np.ndarray,
+    d: np.ndarray,
+    exact: np.ndarray,
+) -> tuple[float, int]:
+    r"""The least exact ratio :math:`(d_g - \tau / 2) / v_g` of the geometries ``moving`` at ``q``, and its position.
+
+    Of equal ratios the first in ``moving`` is taken. Distances are queried in the order of their lower bounds
+    (``d`` where not ``exact``), only while one can still be the least, and written into ``d`` and ``exact``: the
+    same ratio and position as with every distance known.
+    """
+    half = 0.5 * run.tolerance
+    rows, rates = moving.tolist(), rate.tolist()
+    ratios = [(float(d[g]) - half) / rates[i] for i, g in enumerate(rows)]
+    while True:
+        i = min(range(len(rows)), key=ratios.__getitem__)
+        g = rows[i]
+        if exact[g]:
+            return ratios[i], i
+        d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
+        ratios[i] = (float(d[g]) - half) / rates[i]
+
+
+def _first_order_step(run: ClosingRun, f: FingerPlan, g: int, r: np.ndarray, nominal: float, q: np.ndarray) -> float:
+    r"""The step [rad] that brings the nearest geometry ``g`` to :math:`\tau / 2` to first order, at most ``nominal``.
+
+    With coal's witness at ``q`` (distance :math:`d_g`, the geometry's nearest point :math:`p` and the unit normal
+    :math:`n` toward it from the object) and the point's velocity :math:`J_p r` for the closing rates ``r`` (n,),
+    the distance changes at :math:`\dot d = n \cdot J_p r` per unit of the motion, and the step is
+    :math:`(d_g - \tau / 2) / (-\dot d)`; ``nominal`` when the geometry does not approach. A step that lands
+    beyond the object is bisected like a nominal one.
+    """
+    k = int(f.geoms[g])
+    dist, point, normal = run.collision.witness(k, q, run.place)
+    rates = np.where(f.moves[g], r, 0.0)  # the closing joints that move the geometry
+    approach = float(normal @ run.collision.point_velocity(q, point, f.joints, rates))
+    if approach >= 0.0:
+        return nominal
+    return min(nominal, (dist - 0.5 * run.tolerance) / -approach)
 
 
 def _bisect(
