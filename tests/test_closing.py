@@ -741,30 +741,33 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
     assert all(position == first for position, first in nearest)
 
 
-def test_point_velocity_is_the_contact_jacobian_times_the_rates(scenes: dict[str, ClosingScene]) -> None:
+def test_point_velocity_is_the_contact_jacobian_times_the_rates(barrett: Hand, allegro: Hand) -> None:
     """The closing's point velocity (joint axes written out) equals Pinocchio's contact Jacobian times the rates,
-    for points on every moved geometry of every finger at seeded configurations of the closing box."""
-    scene = scenes["cup"]
-    collision = scene.collision
+    for points on every moved geometry of every finger, every preshape, at seeded configurations of the closing
+    box: the Barrett's axis-aligned joints, the Allegro's unaligned ones and the Panda's prismatic jaws."""
+    from egws.hand.panda import panda_hand
+
     rng = np.random.default_rng(29)
-    for shape in ("spherical", "pinch"):
-        plan = scene._plan(shape)
-        for f in plan.fingers:
-            for row, k in enumerate(f.geoms.tolist()):
-                q = plan.q0.copy()
-                q[f.q_index] = rng.uniform(
-                    np.minimum(plan.q0[f.q_index], f.target), np.maximum(plan.q0[f.q_index], f.target)
-                )
-                point = rng.normal(size=3) * 0.05
-                rates = np.where(f.moves[row], f.rates, 0.0)
-                velocity = collision.point_velocity(q, point, f.joints, rates)
-                finger = collision.hand.moving_finger(collision.link[k])
-                assert finger is not None
-                J = collision.hand.state(q).contact_jacobian(collision.link[k], point)
-                dq = np.zeros(len(finger.v_indices))
-                for joint, rate in zip(f.joints.tolist(), rates.tolist(), strict=True):
-                    dq[finger.v_indices.index(int(collision.hand.model.idx_vs[joint]))] = rate
-                np.testing.assert_allclose(velocity, J @ dq, rtol=0.0, atol=1e-15)
+    for hand in (barrett, allegro, panda_hand()):
+        scene = ClosingScene(hand, object_path("box"))
+        collision = scene.collision
+        for shape in hand.preshape_names:
+            plan = scene._plan(shape)
+            for f in plan.fingers:
+                lo, hi = np.minimum(plan.q0[f.q_index], f.target), np.maximum(plan.q0[f.q_index], f.target)
+                for row, k in enumerate(f.geoms.tolist()):
+                    q = plan.q0.copy()
+                    q[f.q_index] = rng.uniform(lo, hi)
+                    point = rng.normal(size=3) * 0.05
+                    rates = np.where(f.moves[row], f.rates, 0.0)
+                    velocity = collision.point_velocity(q, point, f.joints, rates)
+                    finger = hand.moving_finger(collision.link[k])
+                    assert finger is not None
+                    J = hand.state(q).contact_jacobian(collision.link[k], point)
+                    dq = np.zeros(len(finger.v_indices))
+                    for joint, rate in zip(f.joints.tolist(), rates.tolist(), strict=True):
+                        dq[finger.v_indices.index(int(hand.model.idx_vs[joint]))] = rate
+                    np.testing.assert_allclose(velocity, J @ dq, rtol=0.0, atol=1e-15)
 
 
 def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -192,11 +192,11 @@ class HandCollision:
         if joint not in self._axes:
             model = self.hand.model.joints[joint]
             kind = model.shortname()
-            if kind[-1] in "XYZ":
-                local = np.eye(3)[" XYZ".index(kind[-1]) - 1]
-            else:  # RevoluteUnaligned, PrismaticUnaligned
+            if kind[-1] in "XYZ":  # JointModelRX ... JointModelPZ
+                local = np.eye(3)["XYZ".index(kind[-1])]
+            else:  # JointModelRevoluteUnaligned, JointModelPrismaticUnaligned
                 local = np.asarray(model.extract().axis, dtype=float)
-            self._axes[joint] = ("Prismatic" in kind or kind.startswith("JointModelP"), local)
+            self._axes[joint] = (kind.startswith("JointModelP"), local)
         return self._axes[joint]
 
     def hull_bounds(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
