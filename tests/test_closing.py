@@ -689,15 +689,15 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
     barrett: Hand, name: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     r"""Every conservative-advancement step of seeded closings is at most the one every exact distance gives,
-    :math:`\min_g (d_g - \tau / 2) / v_g`, and equals the rule of :func:`egws.closing.simulation._advancement`
+    :math:`\min_g (d_g - \tau / 2) / v_g`, and equals the rule of :func:`egws.closing.steps.advancement`
     recomputed from scratch (the hull's ratio where it allows more than the nominal step, the exact one
     elsewhere); below the nominal step it is that exact minimum, with the position of its geometry (the first of
     equal ones); the steps the hull decides alone query no BVH distance."""
-    from egws.closing import simulation
+    from egws.closing import steps
 
     scene = ClosingScene(barrett, object_path(name))
     collision = scene.collision
-    advancement = simulation._advancement
+    advancement = steps.advancement
     bvh_queries = [0]
     distance = collision.distance
 
@@ -705,7 +705,7 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
         bvh_queries[0] += 1
         return distance(k, q, place)
 
-    steps: list[tuple[float, float, float, float, int]] = []
+    records: list[tuple[float, float, float, float, int]] = []
     nearest: list[tuple[int, int]] = []
 
     def checked(run, f, moving, rate, nominal, theta, q, d, exact, hulled):
@@ -719,25 +719,25 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
         exact_ratio = (collision.distances(geoms, at, run.place) - half) / rate
         hull_ratio = (collision.hull_bounds(geoms, at, run.place) - half) / rate
         rule = float(np.min(np.where(hull_ratio >= nominal, hull_ratio, exact_ratio)))
-        steps.append((step, float(exact_ratio.min()), rule, nominal, used))
+        records.append((step, float(exact_ratio.min()), rule, nominal, used))
         nearest.append((position, int(np.argmin(exact_ratio)) if step < nominal else -1))
         return step, position
 
     monkeypatch.setattr(collision, "distance", counted)
-    monkeypatch.setattr(simulation, "_advancement", checked)
+    monkeypatch.setattr(steps, "advancement", checked)
     rng = np.random.default_rng(23)
     for _ in range(4):
         shape = str(rng.choice(["spherical", "pinch", "cylindrical"]))
         scene.close(shape, scene.approach_pose(shape, rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)))
-    for step, exact_step, rule, nominal, _ in steps:
+    for step, exact_step, rule, nominal, _ in records:
         assert step <= exact_step
         if step >= nominal:  # the value itself sets the step
             assert step == rule
         else:  # near the object: the least exact ratio
             assert rule < nominal and step == exact_step
-    far = [used for step, _, _, nominal, used in steps if step >= nominal]
-    assert len(far) > len(steps) // 3 and far.count(0) > 0.8 * len(far)
-    assert len(far) < len(steps)
+    far = [used for step, _, _, nominal, used in records if step >= nominal]
+    assert len(far) > len(records) // 3 and far.count(0) > 0.8 * len(far)
+    assert len(far) < len(records)
     assert all(position == first for position, first in nearest)
 
 
@@ -774,7 +774,7 @@ def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch
     """Near the object a step aims the nearest geometry at half the tolerance to first order: over seeded cup
     closings, fewer than one step in twenty overshoots into the object and is bisected, where nominal steps
     overshot in most contacts (the reference nominal step is checked to bisect, so that the test can fail)."""
-    from egws.closing import simulation
+    from egws.closing import simulation, steps
 
     bisections = [0]
     bisect = simulation._bisect
@@ -792,7 +792,7 @@ def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch
         touches += sum(stop == "contact" for stop in scene.close("spherical", pose).finger_stops.values())
     assert touches >= 8 and bisections[0] <= touches / 20
     bisections[0] = 0
-    monkeypatch.setattr(simulation, "_first_order_step", lambda run, f, g, r, nominal, q: nominal)
+    monkeypatch.setattr(steps, "first_order_step", lambda run, f, g, r, nominal, q: nominal)
     for pose in poses:
         scene.close("spherical", pose)
     assert bisections[0] >= touches / 2

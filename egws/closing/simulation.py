@@ -10,14 +10,13 @@ One step of a finger with free closing joints :math:`F` (rates :math:`r_j`) adva
 a conservative-advancement step that cannot reach the object, and near it (where
 :math:`\Delta t_{\mathrm{CA}}` is below the nominal step :math:`h / \max_{j \in F} |r_j|`) the step
 :math:`\Delta t_{\mathrm{near}}` that brings the nearest geometry to :math:`\tau / 2` to first order, at most
-the nominal step (:func:`_first_order_step`; see :meth:`egws.closing.ClosingScene.close`). :math:`\beta_g` is
+the nominal step (:mod:`egws.closing.steps`; see :meth:`egws.closing.ClosingScene.close`). :math:`\beta_g` is
 the bound of geometry :math:`g`'s distance :math:`d_g` from the object's convex hull where that bound alone
-allows more than the nominal step, and :math:`d_g` itself otherwise (:func:`_advancement`): far from the object
-no BVH query is needed. A step that lands inside the object is bisected. Each step is then swept for collisions
-with the rest of the hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes
-within the tolerance of another finger or of the palm, and left as it is otherwise, so that a closing that meets
-no part of the hand is the same as without the sweep, bit for bit. The approach slide is
-:mod:`egws.closing.approach`.
+allows more than the nominal step, and :math:`d_g` itself otherwise: far from the object no BVH query is needed.
+A step that lands inside the object is bisected. Each step is then swept for collisions with the rest of the
+hand (:class:`~egws.closing.sweep.HandPairs`): the step is cut where a link first comes within the tolerance of
+another finger or of the palm, and left as it is otherwise, so that a closing that meets no part of the hand is
+the same as without the sweep, bit for bit. The approach slide is :mod:`egws.closing.approach`.
 """
 
 from __future__ import annotations
@@ -29,6 +28,7 @@ import pinocchio as pin
 
 from ..arrays import FloatArray
 from ..exceptions import InvalidInput
+from . import steps
 from .collision import HandCollision
 from .plan import ClosingPlan, FingerPlan
 from .sweep import HandPairs
@@ -169,7 +169,8 @@ def _close_finger(
     A step of :math:`\Delta t` moves geometry :math:`g` by at most :math:`\Delta t\, v_g`,
     :math:`v_g = \sum_{j \in F} |r_j| L_{gj}`, so :math:`\ell_g = d_g - \Delta t\, v_g` is a lower bound of its
     distance after the step (and at every state of the step); a geometry with :math:`\ell_g > \tau` can neither
-    touch nor intersect there, and keeps the bound until the advancement step needs it (:func:`_advancement`).
+    touch nor intersect there, and keeps the bound until the advancement step needs it
+    (:func:`~egws.closing.steps.advancement`).
     ``dist`` holds exact distances for the geometries within the tolerance and lower bounds above it; ``moved``
     (K,) marks the geometries that fingers closed before moved. With ``run.self_collision`` every step is swept
     against the rest of the hand (:class:`~egws.closing.sweep.HandPairs`): a link coming within the tolerance of
@@ -201,8 +202,8 @@ def _close_finger(
             nominal = h / float(speed.max())
             r_free = np.where(free, r, 1.0)
         to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
-        dt_ca, nearest = _advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
-        reach = nominal if nearest < 0 else _first_order_step(run, f, int(moving[nearest]), r, nominal, q)
+        dt_ca, nearest = steps.advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
+        reach = nominal if nearest < 0 else steps.first_order_step(run, f, int(moving[nearest]), r, nominal, q)
         dt = min(float(to_limit.min()), max(dt_ca, reach))
         at_limit = free & (to_limit <= dt)
         new = theta + r * dt
@@ -250,116 +251,6 @@ def _close_finger(
     q[f.q_index] = theta
     dist[f.geoms], known[f.geoms] = d, exact
     return cause, evaluations
-
-
-def _advancement(
-    run: ClosingRun,
-    f: FingerPlan,
-    moving: np.ndarray,
-    rate: np.ndarray,
-    nominal: float,
-    theta: np.ndarray,
-    q: np.ndarray,
-    d: np.ndarray,
-    exact: np.ndarray,
-    hulled: np.ndarray,
-) -> tuple[float, int]:
-    r"""The conservative-advancement step :math:`\Delta t_{\mathrm{CA}} = \min_g \rho_g` [rad] at ``theta``.
-
-    With the convex hull's bound :math:`b_g \le d_g` (:meth:`~egws.closing.collision.HandCollision.hull_bounds`)
-    and :math:`a_g = (b_g - \tau / 2) / v_g`,
-
-    .. math::
-
-        \rho_g = a_g \ \text{if}\ a_g \ge \Delta t_{\mathrm{nom}}, \qquad
-        \rho_g = \frac{d_g - \tau / 2}{v_g} \ \text{otherwise},
-
-    never above the exact ratio, so the step cannot reach the object; far from the object the bound decides and
-    no BVH query is needed. ``d`` holds, for the geometries ``moving``, exact distances where ``exact`` says so,
-    the hull's bound where ``hulled`` says so, and lower bounds elsewhere; the hull's bounds and the exact
-    distances this needs are written into ``d`` and ``exact`` (a bound only where it is the better one). Exact
-    distances are queried in the order of their lower bounds, only while one can still be the minimum: the
-    value returned is the same as with every distance known. Once a ratio is below ``nominal``
-    (:math:`\Delta t_{\mathrm{nom}}`), near the object, the least exact ratio is returned with the position in
-    ``moving`` of its geometry (:func:`_nearest`), the one :func:`_first_order_step` aims; the position is -1
-    otherwise.
-    """
-    half = 0.5 * run.tolerance
-    rows, rates = moving.tolist(), rate.tolist()  # a few geometries: plain floats cost less than array calls
-    ds, known, hull_known = d[moving].tolist(), exact[moving].tolist(), hulled[moving].tolist()
-    count = len(rows)
-    least = min([(ds[i] - half) / rates[i] for i in range(count) if known[i]], default=np.inf)
-    q[f.q_index] = theta
-    if least < nominal:  # near the object: its hull ratio is lower still, rho_g is the exact ratio
-        return _nearest(run, f, moving, rate, q, d, exact)
-    collision, geoms = run.collision, f.geoms
-    hull = [(ds[i] - half) / rates[i] for i in range(count)]  # the hull's ratio a_g, where d holds the bound
-    for i in range(count):
-        if not hull_known[i]:
-            b = collision.hull_bound(int(geoms[rows[i]]), q, run.place)
-            hull[i] = (b - half) / rates[i]
-            if not known[i] and b > ds[i]:
-                d[rows[i]] = ds[i] = b
-    least = min([a for a in hull if a >= nominal], default=np.inf)
-    # lower bounds of the other rho_g
-    bound = [np.inf if hull[i] >= nominal else max(hull[i], (ds[i] - half) / rates[i]) for i in range(count)]
-    while True:
-        i = min(range(count), key=bound.__getitem__)
-        if bound[i] >= least:
-            return least, -1
-        g = rows[i]
-        if not exact[g]:
-            d[g], exact[g] = collision.distance(int(geoms[g]), q, run.place), True
-        ratio = (float(d[g]) - half) / rates[i]
-        if ratio < nominal:
-            return _nearest(run, f, moving, rate, q, d, exact)
-        least = min(least, ratio)
-        bound[i] = np.inf
-
-
-def _nearest(
-    run: ClosingRun,
-    f: FingerPlan,
-    moving: np.ndarray,
-    rate: np.ndarray,
-    q: np.ndarray,
-    d: np.ndarray,
-    exact: np.ndarray,
-) -> tuple[float, int]:
-    r"""The least exact ratio :math:`(d_g - \tau / 2) / v_g` of the geometries ``moving`` at ``q``, and its position.
-
-    Of equal ratios the first in ``moving`` is taken. Distances are queried in the order of their lower bounds
-    (``d`` where not ``exact``), only while one can still be the least, and written into ``d`` and ``exact``: the
-    same ratio and position as with every distance known.
-    """
-    half = 0.5 * run.tolerance
-    rows, rates = moving.tolist(), rate.tolist()
-    ratios = [(float(d[g]) - half) / rates[i] for i, g in enumerate(rows)]
-    while True:
-        i = min(range(len(rows)), key=ratios.__getitem__)
-        g = rows[i]
-        if exact[g]:
-            return ratios[i], i
-        d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
-        ratios[i] = (float(d[g]) - half) / rates[i]
-
-
-def _first_order_step(run: ClosingRun, f: FingerPlan, g: int, r: np.ndarray, nominal: float, q: np.ndarray) -> float:
-    r"""The step [rad] that brings the nearest geometry ``g`` to :math:`\tau / 2` to first order, at most ``nominal``.
-
-    With coal's witness at ``q`` (distance :math:`d_g`, the geometry's nearest point :math:`p` and the unit normal
-    :math:`n` toward it from the object) and the point's velocity :math:`J_p r` for the closing rates ``r`` (n,),
-    the distance changes at :math:`\dot d = n \cdot J_p r` per unit of the motion, and the step is
-    :math:`(d_g - \tau / 2) / (-\dot d)`; ``nominal`` when the geometry does not approach. A step that lands
-    beyond the object is bisected like a nominal one.
-    """
-    k = int(f.geoms[g])
-    dist, point, normal = run.collision.witness(k, q, run.place)
-    rates = np.where(f.moves[g], r, 0.0)  # the closing joints that move the geometry
-    approach = float(normal @ run.collision.point_velocity(q, point, f.joints, rates))
-    if approach >= 0.0:
-        return nominal
-    return min(nominal, (dist - 0.5 * run.tolerance) / -approach)
 
 
 def _bisect(
