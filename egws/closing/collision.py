@@ -69,12 +69,26 @@ class HandCollision:
         self.shapes = [g.geometry for g in geoms]
         self.count = len(self.shapes)
         self.every = np.arange(self.count)
-        # each geometry's last query against the BVH: its result and (configuration, placement, distance), so that
-        # the same query asked again (a contact's witness, the first-order step) is answered without coal
+        # each geometry's last query against the BVH: its result and (its chain's joint values, placement, distance),
+        # so that the same query asked again (a contact's witness, the first-order step) is answered without coal
         self._bvh_results = [coal.DistanceResult() for _ in range(self.count)]
         self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
         self._axes: dict[int, tuple[bool, FloatArray]] = {}  # joint id -> (prismatic, axis in the joint frame)
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
+        model = hand.model
+        # the configuration entries that place each geometry (its chain's joints): the key of its cached query
+        self._chain_q = [
+            np.array(
+                [
+                    i
+                    for j in model.supports[int(p)]
+                    if j > 0
+                    for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
+                ],
+                dtype=int,
+            )
+            for p in self.joint
+        ]
         self.link = tuple(hand.model.frames[g.parentFrame].name for g in geoms)
         self.finger = tuple(None if (f := hand.finger_of(link)) is None else f.name for link in self.link)
         local, radii = [], []
@@ -137,10 +151,10 @@ class HandCollision:
     def _to_bvh(self, k: int, oMg: Sequence[pin.SE3], place: pin.SE3) -> float:
         """Distance [m] of geometry ``k`` (placed by ``oMg``, the last :meth:`forward`) to the object's BVH (coal).
 
-        The result of each geometry's last query is kept: asked again at the same configuration and placement,
-        the distance (and :meth:`witness`) come from it.
+        The result of each geometry's last query is kept: asked again with the same values of the joints that place
+        the geometry and the same object placement, the distance (and :meth:`witness`) come from it.
         """
-        key, last = self._placed_at[0], self._bvh_at[k]
+        key, last = self._states[0].q[self._chain_q[k]].tobytes(), self._bvh_at[k]
         if last is not None and last[1] is place and last[0] == key:
             return last[2]
         result = self._bvh_results[k]
