@@ -119,20 +119,6 @@ def test_one_and_two_workers_give_the_same_rows(box_table: GraspTable) -> None:
     assert np.all(np.isfinite(box_table.q))
 
 
-@pytest.mark.parametrize(("count", "workers"), [(1, 1), (3, 2), (10, 2), (1000, 1), (1000, 2), (100_000, 8)])
-def test_chunks_are_guided_and_cover_every_candidate(count: int, workers: int) -> None:
-    """Chunk sizes sum to the count, never grow, stay within 4 and 64 (but for a smaller remainder), and end
-    small when the batch is large, so that no worker is left with a big last chunk while the others wait."""
-    from egws.planning.engines import chunk_sizes
-
-    sizes = chunk_sizes(count, workers)
-    assert sum(sizes) == count and all(1 <= s <= 64 for s in sizes)
-    assert all(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
-    assert all(s >= 4 for s in sizes[:-1])
-    if count >= 64 * workers:
-        assert sizes[0] == 64 and sizes[-2] == 4
-
-
 def test_batch_rows_match_the_analyzer(box_table: GraspTable) -> None:
     """Each row holds what closing and evaluating its candidate one at a time gives."""
     from egws.planning import evaluate_candidate

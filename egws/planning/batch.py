@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..exceptions import InvalidInput
 from .candidates import Candidate
-from .engines import DEFAULT_TIMEOUT, Engine, chunk_sizes, make_engine
+from .engines import DEFAULT_TIMEOUT, Engine, chunk_size, make_engine
 from .evaluate import AnalyzerSpec, analyzer_for
 from .table import GraspTable, concat
 
@@ -122,10 +122,10 @@ def run_batch(
         nullcontext(engine) if isinstance(engine, Engine) else make_engine(engine, workers, address, timeout)
     )
     with runner as running:
-        sizes = chunk_sizes(len(items), running.workers)
+        size = chunk_size(len(items), running.workers)
         tables = []
         done = 0
-        for table in running.map((spec, chunk) for chunk in _chunks(items, sizes)):
+        for table in running.map((spec, chunk) for chunk in _chunks(items, size)):
             tables.append(table)
             done += len(table)
             if progress is not None:
@@ -146,8 +146,6 @@ def check_preshapes(spec: AnalyzerSpec, preshapes: Iterable[str]) -> None:
         scene.start_configuration(name)
 
 
-def _chunks(items: Sequence[Candidate], sizes: Sequence[int]) -> Iterator[Sequence[Candidate]]:
-    start = 0
-    for size in sizes:
+def _chunks(items: Sequence[Candidate], size: int) -> Iterator[Sequence[Candidate]]:
+    for start in range(0, len(items), size):
         yield items[start : start + size]
-        start += size

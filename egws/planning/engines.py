@@ -260,17 +260,6 @@ def make_engine(
     return ENGINES[name](workers=workers, address=address, timeout=timeout)
 
 
-def chunk_sizes(count: int, workers: int, largest: int = 64, smallest: int = 4) -> list[int]:
-    r"""Candidates per chunk, in order, summing to ``count``: guided, so that the workers finish together.
-
-    Each chunk takes a quarter of the remaining candidates' share per worker,
-    :math:`\lceil r / (4 w) \rceil`, between ``smallest`` and ``largest`` (the last one whatever remains):
-    large chunks while many are left, small ones at the end, where a large last chunk would keep one worker busy
-    while the others wait. The sizes depend only on the counts, so the rows come out the same in any case.
-    """
-    sizes, remaining = [], count
-    while remaining > 0:
-        size = min(remaining, max(smallest, min(largest, math.ceil(remaining / (4 * workers)))))
-        sizes.append(size)
-        remaining -= size
-    return sizes
+def chunk_size(count: int, workers: int, largest: int = 64) -> int:
+    """Candidates per chunk: about four chunks per worker, between 1 and ``largest``."""
+    return max(1, min(largest, math.ceil(count / (4 * workers))))
