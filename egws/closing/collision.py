@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import FloatArray, frozen
-from ..hand import Hand
+from ..hand import Hand, HandState
 from .patches import ShapeOutline, shape_outline
 from .target import ObjectCollision
 
@@ -57,10 +57,12 @@ class HandCollision:
     def __init__(self, hand: Hand, target: ObjectCollision) -> None:
         self.hand = hand
         self.target = target
-        # two states, the placements of the last two configurations: a closing step alternates between two
-        self._states = [hand.state(), hand.state()]
-        self._placed: list[Sequence[pin.SE3]] = [s.geometry_placements for s in self._states]
-        self._placed_at = [s.q.tobytes() for s in self._states]
+        # the last two configurations, newest first, as (q's bytes, hand state, placements): a closing step
+        # alternates between two
+        states = (hand.state(), hand.state())
+        self._slots: list[tuple[bytes, HandState, Sequence[pin.SE3]]] = [
+            (s.q.tobytes(), s, s.geometry_placements) for s in states
+        ]
         self._request = coal.DistanceRequest()
         self._hull_request = coal.DistanceRequest()
         self._hull_request.gjk_tolerance = HULL_GJK_TOLERANCE
@@ -111,23 +113,18 @@ class HandCollision:
         The placements of the last two configurations are kept: a closing step asks for those at the start of
         the step and at its end in turn (the advancement, the probe and the hand sweep).
         """
+        slots = self._slots
         if type(q) is np.ndarray:
             key = q.tobytes()
-            at = self._placed_at
-            if key == at[0]:
-                return self._placed[0]
-            if key == at[1]:  # the older one becomes the newer
-                self._states.reverse()
-                self._placed.reverse()
-                at.reverse()
-                return self._placed[0]
-        state = self._states.pop()  # the older state takes the new configuration
-        self._states.insert(0, state)
-        self._placed.pop()
-        self._placed.insert(0, state.update(q).geometry_placements)
-        self._placed_at.pop()
-        self._placed_at.insert(0, state.q.tobytes())
-        return self._placed[0]
+            if key == slots[0][0]:
+                return slots[0][2]
+            if key == slots[1][0]:  # the older one becomes the newer
+                slots.reverse()
+                return slots[0][2]
+        _, state, _ = slots.pop()  # the older state takes the new configuration
+        placements = state.update(q).geometry_placements
+        slots.insert(0, (state.q.tobytes(), state, placements))
+        return placements
 
     def distances(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
         """Distances [m] from collision geometries to the object (negative when intersecting), shape (len,).
@@ -154,7 +151,7 @@ class HandCollision:
         The result of each geometry's last query is kept: asked again with the same values of the joints that place
         the geometry and the same object placement, the distance (and :meth:`witness`) come from it.
         """
-        key, last = self._states[0].q[self._chain_q[k]].tobytes(), self._bvh_at[k]
+        key, last = self._slots[0][1].q[self._chain_q[k]].tobytes(), self._bvh_at[k]
         if last is not None and last[1] is place and last[0] == key:
             return last[2]
         result = self._bvh_results[k]
@@ -181,7 +178,7 @@ class HandCollision:
         for a revolute joint of axis :math:`a_j` through :math:`o_j`, :math:`r_j a_j` for a prismatic one.
         """
         self.forward(q)
-        placements = self._states[0].data.oMi
+        placements = self._slots[0][1].data.oMi
         velocity = [0.0, 0.0, 0.0]
         px, py, pz = (float(c) for c in point)
         for joint, rate in zip(joints.tolist(), rates.tolist(), strict=True):
