@@ -742,9 +742,10 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
 
 
 def test_point_velocity_is_the_contact_jacobian_times_the_rates(barrett: Hand, allegro: Hand) -> None:
-    """The closing's point velocity (joint axes written out) equals Pinocchio's contact Jacobian times the rates,
-    for points on every moved geometry of every finger, every preshape, at seeded configurations of the closing
-    box: the Barrett's axis-aligned joints, the Allegro's unaligned ones and the Panda's prismatic jaws."""
+    """The closing's point velocity (the plan's Jacobian columns of the closing joints) equals Pinocchio's contact
+    Jacobian times the rates placed by joint, for points on every moved geometry of every finger, every preshape,
+    at seeded configurations of the closing box: the Barrett's axis-aligned joints, the Allegro's unaligned ones
+    and the Panda's prismatic jaws."""
     from egws.hand.panda import panda_hand
 
     rng = np.random.default_rng(29)
@@ -760,12 +761,13 @@ def test_point_velocity_is_the_contact_jacobian_times_the_rates(barrett: Hand, a
                     q[f.q_index] = rng.uniform(lo, hi)
                     point = rng.normal(size=3) * 0.05
                     rates = np.where(f.moves[row], f.rates, 0.0)
-                    velocity = collision.point_velocity(q, point, f.joints, rates)
+                    velocity = collision.point_velocity(k, q, point, f.columns, rates)
                     finger = hand.moving_finger(collision.link[k])
                     assert finger is not None
                     J = hand.state(q).contact_jacobian(collision.link[k], point)
                     dq = np.zeros(len(finger.v_indices))
-                    for joint, rate in zip(f.joints.tolist(), rates.tolist(), strict=True):
+                    for index, rate in zip(f.q_index.tolist(), rates.tolist(), strict=True):
+                        joint = next(j for j in range(1, hand.model.njoints) if hand.model.idx_qs[j] == index)
                         dq[finger.v_indices.index(int(hand.model.idx_vs[joint]))] = rate
                     np.testing.assert_allclose(velocity, J @ dq, rtol=0.0, atol=1e-15)
 

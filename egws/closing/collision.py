@@ -75,7 +75,6 @@ class HandCollision:
         # so that the same query asked again (a contact's witness, the first-order step) is answered without coal
         self._bvh_results = [coal.DistanceResult() for _ in range(self.count)]
         self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
-        self._axes: dict[int, tuple[bool, FloatArray]] = {}  # joint id -> (prismatic, axis in the joint frame)
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
         model = hand.model
         # the configuration entries that place each geometry (its chain's joints): the key of its cached query
@@ -170,45 +169,17 @@ class HandCollision:
         result = self._bvh_results[k]
         return d, np.asarray(result.getNearestPoint2(), dtype=float), np.asarray(result.normal, dtype=float)
 
-    def point_velocity(self, q: np.ndarray, point: FloatArray, joints: np.ndarray, rates: np.ndarray) -> FloatArray:
-        r"""Velocity (3,) [m per unit of the motion] of a point moved rigidly by ``joints`` at ``q``, root frame.
+    def point_velocity(
+        self, k: int, q: np.ndarray, point: FloatArray, columns: np.ndarray, rates: np.ndarray
+    ) -> FloatArray:
+        r"""Velocity (3,) [m per unit of the motion] at ``q`` of a point rigidly attached to geometry ``k``'s link.
 
-        ``point`` (3,) [m] in the hand's root frame; ``joints`` (n,) Pinocchio ids of revolute or prismatic
-        joints on the point's chain, at speeds ``rates`` (n,): :math:`\dot p = \sum_j r_j\, a_j \times (p - o_j)`
-        for a revolute joint of axis :math:`a_j` through :math:`o_j`, :math:`r_j a_j` for a prismatic one.
+        ``point`` (3,) [m] in the hand's root frame; ``rates`` (n,) the speeds of the link's finger's joints at
+        positions ``columns`` (n,) of :meth:`~egws.hand.HandState.contact_jacobian`'s columns: :math:`J_p \dot q`.
         """
         self.forward(q)
-        placements = self._slots[0][1].data.oMi
-        velocity = [0.0, 0.0, 0.0]
-        px, py, pz = (float(c) for c in point)
-        for joint, rate in zip(joints.tolist(), rates.tolist(), strict=True):
-            if rate == 0.0:
-                continue
-            prismatic, local = self._axis(joint)
-            M = placements[joint]
-            ax, ay, az = (M.rotation @ local).tolist()
-            if prismatic:
-                dx, dy, dz = ax, ay, az
-            else:  # a x (p - o), written out: np.cross costs tens of microseconds on 3-vectors
-                ox, oy, oz = M.translation.tolist()
-                rx, ry, rz = px - ox, py - oy, pz - oz
-                dx, dy, dz = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
-            velocity[0] += rate * dx
-            velocity[1] += rate * dy
-            velocity[2] += rate * dz
-        return np.array(velocity)
-
-    def _axis(self, joint: int) -> tuple[bool, FloatArray]:
-        """Whether a revolute or prismatic joint is prismatic, and its axis in its own frame, shape (3,)."""
-        if joint not in self._axes:
-            model = self.hand.model.joints[joint]
-            kind = model.shortname()
-            if kind[-1] in "XYZ":  # JointModelRX ... JointModelPZ
-                local = np.eye(3)["XYZ".index(kind[-1])]
-            else:  # JointModelRevoluteUnaligned, JointModelPrismaticUnaligned
-                local = np.asarray(model.extract().axis, dtype=float)
-            self._axes[joint] = (kind.startswith("JointModelP"), local)
-        return self._axes[joint]
+        J = self._slots[0][1].contact_jacobian(self.link[k], point)
+        return np.asarray(J[:, columns] @ rates, dtype=float)
 
     def hull_bounds(self, geoms: np.ndarray, q: np.ndarray, place: pin.SE3) -> np.ndarray:
         r"""Lower bounds [m] of the distances of geometries ``geoms`` (G,) to the object, shape (G,).

@@ -39,7 +39,7 @@ class FingerPlan:
     geoms: np.ndarray  # (G,) geometry indices moved by at least one closing joint
     moves: np.ndarray  # (G, n) closing joint j moves geometry g
     lever: np.ndarray  # (G, n) bound on the speed [m/rad] of geometry g per unit speed of joint j
-    joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n,) Pinocchio ids of the joints
+    columns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n,) joints' Jacobian columns
     pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))  # (P, 2) hand geometry pairs
     pair_moves: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (P, n) j moves pair p
     pair_lever: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (P, n) speed bound [m/rad] of p
@@ -138,7 +138,9 @@ def _prepare_finger(
     geoms = np.array([k for k, sup in enumerate(supports) if sup & set(joint_ids)], dtype=int)
     moves = np.array([[j in supports[k] for j in joint_ids] for k in geoms], dtype=bool).reshape(-1, len(joint_ids))
     lever = np.array([[_lever(collision, int(k), j) for j in joint_ids] for k in geoms]).reshape(-1, len(joint_ids))
-    return FingerPlan(closing.finger, q_idx, rates, target, geoms, moves, lever, np.array(joint_ids, dtype=int))
+    v_indices = next(f.v_indices for f in collision.hand.fingers if f.name == closing.finger)
+    columns = np.array([v_indices.index(int(model.idx_vs[j])) for j in joint_ids], dtype=int)  # contact_jacobian's
+    return FingerPlan(closing.finger, q_idx, rates, target, geoms, moves, lever, columns)
 
 
 def _lever(collision: HandCollision, k: int, joint: int) -> float:

@@ -127,7 +127,7 @@ def first_order_step(run: ClosingRun, f: FingerPlan, g: int, r: np.ndarray, nomi
     k = int(f.geoms[g])
     dist, point, normal = run.collision.witness(k, q, run.place)
     rates = np.where(f.moves[g], r, 0.0)  # the closing joints that move the geometry
-    approach = float(normal @ run.collision.point_velocity(q, point, f.joints, rates))
+    approach = float(normal @ run.collision.point_velocity(k, q, point, f.columns, rates))
     if approach >= 0.0:
         return nominal
     return min(nominal, (dist - 0.5 * run.tolerance) / -approach)
