@@ -47,6 +47,7 @@ _EXPORTS: dict[str, str] = {
     "load_object": "egws.mesh",
     "DegenerateHull": "egws.polytope",
     "QualityResult": "egws.quality",
+    "Settings": "egws.settings",
     "grasp_quality": "egws.quality",
     "TaskWrenchSpace": "egws.tws",
     "task_wrench_space": "egws.tws",
@@ -73,6 +74,7 @@ __all__ = [
     "ObjectModel",
     "ProblemTooLarge",
     "QualityResult",
+    "Settings",
     "SolverFailed",
     "TaskWrenchSpace",
     "__version__",
@@ -126,4 +128,5 @@ if TYPE_CHECKING:  # the names as a type checker and an IDE see them
     from .mesh import ObjectModel, load_object
     from .polytope import DegenerateHull
     from .quality import QualityResult, grasp_quality
+    from .settings import Settings
     from .tws import TaskWrenchSpace, task_wrench_space

@@ -11,41 +11,30 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from .arrays import FloatArray
-from .bounds import PALM_MAX_FORCE
 from .closing import ClosingScene, Grasp, Preshape
 from .closing.poses import check_pose, shifted
-from .contacts import check_friction
 from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
 from .exceptions import InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
-from .gws import GraspWrenchSpace, check_aggregation
+from .gws import GraspWrenchSpace
 from .hand import Hand, TorqueLimits
-from .hand.transmission import TORQUE_MODELS
 from .mesh import MeshLike, ObjectModel, load_object
-from .quality import check_cone_edges, check_method, grasp_quality
+from .quality import grasp_quality
+from .settings import Settings
 from .tolerances import TOL
-from .validation import check_choice, positive_scalar
 
 __all__ = [
-    "DEFAULT_METHOD",
-    "FORCE_MODELS",
     "MIN_FORCE",
     "EvaluatedContact",
     "GraspAnalyzer",
     "GraspQuality",
     "grasp_wrench_space",
 ]
-
-#: The backend each force model is solved with unless ``method`` says otherwise: the coupled joint-torque limits
-#: need the exact cones (the only backend that takes :class:`~egws.limits.ForceLimits`).
-DEFAULT_METHOD: dict[str, str] = {"paper": "hull", "coupled": "conic"}
-
-#: The force models (the keys of :data:`DEFAULT_METHOD`).
-FORCE_MODELS: tuple[str, ...] = tuple(DEFAULT_METHOD)
 
 #: A contact whose force bound is below this [N] cannot push along its normal and is left out of the GWS.
 MIN_FORCE = TOL.min_force
@@ -67,71 +56,78 @@ class GraspAnalyzer:
         :meth:`egws.hand.Hand.from_urdf`).
     mesh
         The object (path, trimesh or :class:`~egws.mesh.ObjectModel`), in its own frame [m].
-    friction
-        Coulomb coefficient of every contact.
+    settings
+        The contact model and how Q is solved (:class:`~egws.settings.Settings`: friction, force and torque
+        model, backend, pyramid, patches...); default ``Settings()``, the physical (coupled) model. A numeric
+        ``settings.torque_limit`` sets every joint of ``hand`` to :math:`[-x, x]` [N*m]; the other hand fields
+        only say how :meth:`~egws.settings.Settings.load_hand` loads a hand by name.
     torque_limits
         Override of the hand's joint torque limits [N*m]: a scalar (every joint in :math:`[-x, x]`; the paper
         uses 1), a mapping per joint, or an array; ``None`` keeps the hand's.
-    gws, cone_edges
-        As in :func:`~egws.quality.grasp_quality` (the pyramid of the paper's model and of epsilon and volume).
-    method
-        The backend (:func:`~egws.quality.grasp_quality`); default :data:`DEFAULT_METHOD` of the force model.
-    force_model
-        ``"coupled"`` (default): the contacts of a finger share its joint torques
-        (:func:`~egws.limits.coupled_limits`), with exact friction cones: the force a real hand resists (a MuJoCo
-        check agrees within +-25 % on about 90 % of loads, docs/physics.md). ``"paper"``: one bound
-        :math:`f_{c,\max}` per contact from eq. (4) (the paper's model; ``method`` ``"hull"`` by default).
-    palm_max_force
-        Structural normal-force bound of palm contacts [N].
-    bounds
-        How eq. (4) is solved (a key of :data:`egws.evaluation.FORCE_BOUNDS`): ``"closed_form"``
-        :math:`\sum_j \max(c_j \tau_{\min,j}, c_j \tau_{\max,j})` (default) or ``"lp"``, the cvxpy reference.
-    patches
-        Evaluate the grasp's patch contacts (:attr:`~egws.closing.Grasp.patches`: the corners or ends of each
-        link's touching region) instead of one closest point per link. Default: ``True`` for ``"coupled"``,
-        where a link's patch contacts share its finger's joint torques, and ``False`` for ``"paper"``, whose
-        per-contact bounds of eq. (4) would let every corner of a patch use the full torques at once.
-    torque_model
-        Where the coupled model's torque limits sit (a key of :data:`egws.hand.transmission.TORQUE_MODELS`):
-        ``"joints"`` (default, the paper's +-1 N*m per joint) or ``"motors"`` (the hand's motors through its
-        transmission, e.g. the BH8's four motors; docs/motors.md).
+    **options
+        Fields of :class:`~egws.settings.Settings` that replace those of ``settings`` (``friction=0.3``,
+        ``force_model="paper"``...): ``GraspAnalyzer(hand, mesh, force_model="paper")`` is
+        ``GraspAnalyzer(hand, mesh, Settings(force_model="paper"))``.
     """
 
     def __init__(
         self,
         hand: Hand,
         mesh: MeshLike,
-        friction: float = 0.5,
+        settings: Settings | None = None,
+        *,
         torque_limits: TorqueLimits = None,
-        gws: str = "l1",
-        cone_edges: int = 8,
-        method: str | None = None,
-        force_model: str = "coupled",
-        palm_max_force: float = PALM_MAX_FORCE,
-        bounds: str = "closed_form",
-        patches: bool | None = None,
-        torque_model: str = "joints",
+        **options: Any,
     ) -> None:
-        check_choice(force_model, "force_model", FORCE_MODELS)
-        method = DEFAULT_METHOD[force_model] if method is None else method
-        if force_model == "coupled" and method != "conic":
-            raise InvalidInput(f"force_model='coupled' needs method='conic', got method={method!r}")
-        self.torque_model = check_choice(torque_model, "torque_model", TORQUE_MODELS)
-        if torque_model != "joints" and force_model != "coupled":
-            raise InvalidInput(f"torque_model={torque_model!r} needs force_model='coupled', got {force_model!r}")
-        self.palm_max_force = positive_scalar(palm_max_force, "palm_max_force", unit="N")
+        base = Settings(hand=hand.name) if settings is None else settings
+        self.settings: Settings = base.replace(**options) if options else base
+        if torque_limits is None and isinstance(self.settings.torque_limit, float):
+            torque_limits = self.settings.torque_limit
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = load_object(mesh)
-        self.friction = check_friction(friction)
-        self.gws = check_aggregation(gws)
-        self.cone_edges = check_cone_edges(cone_edges)
-        self.method = check_method(method)
-        self.force_model = force_model
-        self.patches = force_model == "coupled" if patches is None else bool(patches)
-        self.bounds = check_choice(bounds, "bounds", FORCE_BOUNDS)
         self._scene = ClosingScene(self.hand, self.object)
-        self._bound = FORCE_BOUNDS[self.bounds]()
+        self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()
+
+    @property
+    def friction(self) -> float:
+        """Coulomb coefficient of every contact (:attr:`settings`)."""
+        return self.settings.friction
+
+    @property
+    def force_model(self) -> str:
+        """The force model's name (:attr:`settings`)."""
+        return self.settings.force_model
+
+    @property
+    def torque_model(self) -> str:
+        """Where the coupled model's torque limits sit (:attr:`settings`)."""
+        return self.settings.torque_model
+
+    @property
+    def method(self) -> str:
+        """The ray-shooting backend (:attr:`settings`, resolved)."""
+        return str(self.settings.method)
+
+    @property
+    def gws(self) -> str:
+        """The aggregation of the linearised pyramids (:attr:`settings`)."""
+        return self.settings.gws
+
+    @property
+    def cone_edges(self) -> int:
+        """Edges of the linearised friction pyramids (:attr:`settings`)."""
+        return self.settings.cone_edges
+
+    @property
+    def patches(self) -> bool:
+        """Whether closed links enter as their patch contacts (:attr:`settings`, resolved)."""
+        return bool(self.settings.patches)
+
+    @property
+    def palm_max_force(self) -> float:
+        """Structural normal-force bound of palm contacts [N] (:attr:`settings`)."""
+        return self.settings.palm_max_force
 
     @property
     def scene(self) -> ClosingScene:
@@ -271,8 +267,7 @@ class GraspAnalyzer:
         tick = time.perf_counter()
         limits = None
         if bounded.contacts:
-            if self.force_model == "coupled":
-                limits = TORQUE_MODELS[self.torque_model](self.hand, bounded.kinematics, self.palm_max_force)
+            limits = self.settings.model.limits(self.hand, bounded.kinematics, self.palm_max_force, self.torque_model)
             quality = grasp_quality(
                 self.object,
                 [c.to_contact() for c in bounded.contacts],

@@ -152,7 +152,7 @@ def test_cli_evaluate_json(capsys):
         (["--object", "box", "--grasp", "pinch", "--approach", "0,0"], "--approach must be 3"),
         (["--object", "box", "--grasp", "pinch", "--pose", "1,2,3"], "--pose must be 16"),
         (["--object", "box", "--grasp", "pinch", "--torque-limit", "-1"], "--torque-limit must be finite and > 0"),
-        (["--object", "box", "--grasp", "pinch", "--hand", "nohand.urdf"], "--hand must be barrett, allegro"),
+        (["--object", "box", "--grasp", "pinch", "--hand", "nohand.urdf"], "--hand: file not found: nohand.urdf"),
     ],
 )
 def test_cli_evaluate_bad_input(capsys, argv, message):
@@ -329,7 +329,7 @@ def test_lp_bounds_agree_with_the_closed_form(hand, cup, cup_grasp):
     """bounds='lp' (the cvxpy reference of eq. 4) and the closed form give the same f_c,max and Q."""
     lp = GraspAnalyzer(hand, cup.object, friction=0.5, bounds="lp", force_model="paper").evaluate(cup_grasp)
     fast = cup.evaluate(cup_grasp)
-    assert cup.bounds == "closed_form" and len(lp.contacts) == len(fast.contacts) == 3
+    assert cup.settings.bounds == "closed_form" and len(lp.contacts) == len(fast.contacts) == 3
     for a, b in zip(lp.contacts, fast.contacts, strict=True):
         assert a.link == b.link and a.max_force == pytest.approx(b.max_force, rel=1e-7)
     assert lp.q == pytest.approx(fast.q, rel=1e-6)

@@ -340,9 +340,9 @@ def test_missing_urdf_is_named_in_the_users_words(tmp_path: Path, capsys) -> Non
     missing = tmp_path / "hands" / "my_hand.urdf"
     code, _ = run(["evaluate", "--object", "box", "--grasp", "flexion", "--hand", str(missing)])
     assert code == 2
-    assert one_error_line(capsys).startswith(f"egws: error: URDF file not found: {missing}")
+    assert one_error_line(capsys).startswith(f"egws: error: --hand: file not found: {missing}")
     code, _ = run(["evaluate", "--object", "box", "--grasp", "flexion", "--hand", "shadow"])
-    assert code == 2 and "unknown hand 'shadow'" in one_error_line(capsys)
+    assert code == 2 and "--hand: unknown hand 'shadow'" in one_error_line(capsys)
 
 
 def _hand(argv: list[str]):
@@ -376,7 +376,7 @@ def test_torque_limit_defaults_to_each_hands_own() -> None:
 
 @pytest.mark.parametrize(
     ("value", "message"),
-    [("-1", "--torque-limit must be finite and > 0 [N*m], got -1.0"), ("lots", "must be 'urdf' or a torque")],
+    [("-1", "--torque-limit must be finite and > 0 [N*m] (or 'default', 'urdf'), got -1.0"), ("lots", "'urdf' or a torque")],
 )
 def test_bad_torque_limit(capsys, value: str, message: str) -> None:
     code, _ = run(["evaluate", "--object", "box", "--grasp", "pinch", "--torque-limit", value])
@@ -465,14 +465,15 @@ def test_coupled_force_model_needs_no_method(capsys) -> None:
     assert "needs method='conic'" in one_error_line(capsys)
 
 
-def test_model_choices_of_the_command_line_are_the_registries() -> None:
-    """The parser writes the choices out (no robot import to build it); they must stay the registries' keys."""
-    from egws.analyzer import FORCE_MODELS
-    from egws.cli.common import FORCE_MODEL_CHOICES, TORQUE_MODEL_CHOICES
+def test_names_written_out_for_a_light_import_are_the_registries() -> None:
+    """The settings check names without importing the robot libraries; they must stay the registries' keys."""
+    from egws.evaluation import FORCE_BOUNDS
+    from egws.force_models import TORQUE_MODEL_NAMES
     from egws.hand.transmission import TORQUE_MODELS
+    from egws.settings import BOUND_NAMES
 
-    assert set(FORCE_MODEL_CHOICES) == set(FORCE_MODELS)
-    assert set(TORQUE_MODEL_CHOICES) == set(TORQUE_MODELS)
+    assert TORQUE_MODEL_NAMES == tuple(TORQUE_MODELS)
+    assert BOUND_NAMES == tuple(FORCE_BOUNDS)
 
 
 def test_quality_surface_options_as_a_user_types_them(tmp_path, capsys) -> None:

@@ -22,6 +22,7 @@ from ..exceptions import InvalidInput
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
     from ..hand import Hand
+    from ..settings import Settings
 
 
 class CliError(InvalidInput):
@@ -268,66 +269,84 @@ def hands_help() -> str:
     return "\n".join(lines)
 
 
-def torque_limits(text: str | None) -> str | float:
-    """``--torque-limit``: ``"default"`` when not given, ``"urdf"``, or a finite torque > 0 [N*m]."""
-    if text is None:
-        return "default"
-    if text.strip().lower() == "urdf":
-        return "urdf"
-    try:
-        value = float(text)
-    except ValueError as exn:
-        raise CliError(f"--torque-limit must be 'urdf' or a torque [N*m], got {text!r}") from exn
-    if not np.isfinite(value) or value <= 0:
-        raise CliError(f"--torque-limit must be finite and > 0 [N*m], got {value}")
-    return value
+#: The options whose destination is a field of :class:`~egws.settings.Settings` of the same name.
+SETTINGS_OPTIONS: tuple[str, ...] = (
+    "hand",
+    "torque_limit",
+    "palm_frame",
+    "tip_frames",
+    "friction",
+    "force_model",
+    "torque_model",
+    "bounds",
+    "patches",
+    "palm_max_force",
+    "method",
+    "gws",
+    "cone_edges",
+)
 
 
-def load_hand(args: argparse.Namespace) -> Hand:
-    """The hand of ``--hand`` with the limits of ``--torque-limit`` and the frames of ``--palm-frame``/``--tip-frames``.
+def settings_from_args(args: argparse.Namespace, **changes: Any) -> Settings:
+    """The :class:`~egws.settings.Settings` of the command's options: every option named like a field of it.
+
+    The hand, contact and quality options (:func:`add_hand_options`, :func:`add_contact_model_options`,
+    :func:`add_wrench_options`) store their values under the field names, so that a command declares an option
+    once and it reaches the analyzer, the planner's workers and the dataset's metadata the same way. ``changes``
+    replace fields (``gravity=False``).
 
     Raises
     ------
     CliError
-        ``--hand`` names no shipped hand and no existing file (``URDF file not found: PATH``), or a bad
-        ``--torque-limit``.
+        A setting the analyzer does not accept, named by its option (``--torque-limit must be ...``).
     """
-    from ..hand.registry import HANDS
-    from ..hand.registry import load_hand as registry_load_hand
+    from ..settings import Settings
 
-    limits = torque_limits(args.torque_limit)
-    known = f"--hand must be {', '.join(HANDS)} or a URDF file"
-    if args.hand not in HANDS and not Path(args.hand).is_file():
-        path = Path(args.hand)
-        if path.suffix.lower() == ".urdf" or len(path.parts) > 1:
-            raise CliError(f"URDF file not found: {args.hand} ({known})")
-        raise CliError(f"unknown hand {args.hand!r}: {known}")
-    tips = name_list(args.tip_frames)
-    return registry_load_hand(args.hand, torque_limits=limits, palm_frame=args.palm_frame, tip_frames=tips)
+    given = vars(args)
+    values = {name: given[name] for name in SETTINGS_OPTIONS if given.get(name) is not None}
+    try:
+        return Settings(**{**values, **changes})
+    except InvalidInput as exn:
+        raise CliError(_option_words(str(exn))) from exn
+
+
+def _option_words(message: str) -> str:
+    """A settings message with its leading field name written as the option (``torque_limit`` -> ``--torque-limit``)."""
+    head, _, rest = message.partition(" ")
+    name = head.rstrip(":")
+    if rest and name in SETTINGS_OPTIONS:
+        return f"--{name.replace('_', '-')}{head[len(name):]} {rest}"
+    return message
+
+
+def load_hand(args: argparse.Namespace) -> Hand:
+    """The hand of the command's hand options (:meth:`egws.settings.Settings.load_hand`).
+
+    Raises
+    ------
+    CliError
+        ``--hand`` names no shipped hand and no existing file, or a bad ``--torque-limit``.
+    """
+    settings = settings_from_args(args)
+    try:
+        return settings.load_hand()
+    except CliError:
+        raise
+    except InvalidInput as exn:
+        raise CliError(_option_words(str(exn))) from exn
 
 
 def name_list(text: str | None) -> tuple[str, ...] | None:
-    """The names of a comma-separated option (``--tip-frames f1_tip, f2_tip``), blanks dropped; None for None."""
+    """The names of a comma-separated option (``--grasp a, b``), blanks dropped; None for None."""
     return None if text is None else tuple(name.strip() for name in text.split(",") if name.strip())
 
 
 def build_analyzer(args: argparse.Namespace, hand: Hand | None = None) -> GraspAnalyzer:
-    """The analyzer of the hand, object, contact and quality options (``egws evaluate``, ``refine``).
+    """The analyzer of the command's hand, object, contact and quality options (``egws evaluate``, ``refine``...).
 
     ``hand`` is the hand already loaded from the options, if any (:func:`load_hand`).
     """
-    from ..analyzer import GraspAnalyzer
-
-    return GraspAnalyzer(
-        load_hand(args) if hand is None else hand,
-        object_path(args.object),
-        friction=args.friction,
-        gws=args.gws,
-        cone_edges=args.cone_edges,
-        method=args.method,
-        force_model=args.force_model,
-        torque_model=args.torque_model,
-    )
+    return settings_from_args(args).analyzer(object_path(args.object), load_hand(args) if hand is None else hand)
 
 
 def add_grasp_options(parser: argparse.ArgumentParser) -> None:
@@ -350,34 +369,57 @@ def add_grasp_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-#: ``--force-model`` choices: :data:`egws.analyzer.FORCE_MODELS`.
-FORCE_MODEL_CHOICES: tuple[str, ...] = ("paper", "coupled")
-
-#: ``--torque-model`` choices: the keys of :data:`egws.hand.transmission.TORQUE_MODELS`.
-TORQUE_MODEL_CHOICES: tuple[str, ...] = ("joints", "motors")
+def on_off(text: str) -> bool:
+    """An ``on|off`` option's value as a bool (argparse's type function: a bad word is a usage error)."""
+    word = text.strip().lower()
+    if word not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"must be on or off, got {text!r}")
+    return word == "on"
 
 
 def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
     """``--friction``, ``--force-model`` and ``--torque-model``: the contacts a closed hand makes.
 
-    The choices are :data:`FORCE_MODEL_CHOICES` and :data:`TORQUE_MODEL_CHOICES`, the keys of the analyzer's
-    registries (a test keeps them equal) written out so that building the parser imports no robot library.
+    The choices are the keys of :data:`egws.force_models.FORCE_MODELS` and
+    :data:`~egws.force_models.TORQUE_MODEL_NAMES` (the registry imports no robot library).
     """
+    from ..force_models import FORCE_MODELS, TORQUE_MODEL_NAMES
+
     group = parser.add_argument_group("contact options")
     group.add_argument("--friction", type=float, default=0.5, help="friction coefficient (default 0.5)")
     group.add_argument(
         "--force-model",
-        choices=FORCE_MODEL_CHOICES,
+        choices=tuple(FORCE_MODELS),
         default="coupled",
         help="coupled (default: the contacts of a finger share its joint torques, exact cones; the force a real "
         "hand resists) or paper (the paper's per-contact bounds of eq. (4), l1 hull)",
     )
     group.add_argument(
         "--torque-model",
-        choices=TORQUE_MODEL_CHOICES,
+        choices=TORQUE_MODEL_NAMES,
         default="joints",
         help="where the coupled model's torque limits sit: joints (default, each joint its own) or motors (the "
         "hand's motors through its transmission: the BH8's four)",
+    )
+    group.add_argument(
+        "--bounds",
+        choices=("closed_form", "lp"),
+        default=None,
+        help="how the paper model's bounds of eq. (4) are solved: closed_form (default) or lp (the cvxpy reference)",
+    )
+    group.add_argument(
+        "--patches",
+        default=None,
+        type=on_off,
+        metavar="on|off",
+        help="evaluate each touching link's patch contacts (default: on for coupled, off for paper)",
+    )
+    group.add_argument(
+        "--palm-max-force",
+        type=float,
+        default=None,
+        metavar="N",
+        help="structural normal-force bound of palm contacts [N] (default 10)",
     )
 
 

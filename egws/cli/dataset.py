@@ -39,9 +39,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         object_path(name)
     args.object = args.objects[0]
     settings = analyzer_settings(args)
-    spec = settings["spec"]
-    dataset = DatasetSettings(
-        **spec,
+    dataset = DatasetSettings.from_settings(
+        settings["settings"],
         preshapes=settings["preshapes"],
         samples_per_object=args.samples_per_object,
         seed=args.seed,

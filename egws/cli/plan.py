@@ -23,7 +23,7 @@ from .common import (
     name_list,
     numbers,
     object_path,
-    torque_limits,
+    settings_from_args,
 )
 
 if TYPE_CHECKING:
@@ -79,8 +79,8 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``preshapes`` (names), ``standoff`` (low, high) [m] and ``spec``: the keyword arguments of
-        :class:`~egws.planning.AnalyzerSettings` (hand, torque limit, contact and quality options).
+        ``preshapes`` (names), ``standoff`` (low, high) [m] and ``settings``: the
+        :class:`~egws.settings.Settings` of the hand, contact and quality options.
 
     Raises
     ------
@@ -100,25 +100,7 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
     if not np.isfinite(args.max_offset) or args.max_offset < 0:
         raise CliError(f"--max-offset must be finite and >= 0 [m], got {args.max_offset}")
     object_path(args.object)
-    return {"preshapes": names, "standoff": (lo, hi), "spec": spec_settings(args)}
-
-
-def spec_settings(args: argparse.Namespace) -> dict[str, Any]:
-    """The keyword arguments of :class:`~egws.planning.AnalyzerSettings` of the hand, contact and quality options.
-
-    ``method`` stays None without ``--method``: the analyzer picks the force model's backend.
-    """
-    return {
-        "hand": args.hand,
-        "torque_limit": torque_limits(args.torque_limit),
-        "friction": args.friction,
-        "gws": args.gws,
-        "cone_edges": args.cone_edges,
-        "method": args.method,
-        "force_model": args.force_model,
-        "palm_frame": args.palm_frame,
-        "tip_frames": name_list(args.tip_frames),
-    }
+    return {"preshapes": names, "standoff": (lo, hi), "settings": settings_from_args(args)}
 
 
 @contextmanager
@@ -155,7 +137,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         standoff=settings["standoff"],
         max_offset=args.max_offset,
     )
-    spec = AnalyzerSpec(object=args.object, **settings["spec"])
+    spec = AnalyzerSpec.of(settings["settings"], args.object)
     start = time.perf_counter()
     with progress_bar(len(candidates)) as tick:
         table = run_batch(

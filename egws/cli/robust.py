@@ -6,8 +6,7 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import CliError, add_output_options, numbers
-from .plan import spec_settings
+from .common import CliError, add_output_options, numbers, settings_from_args
 from .refine import add_start_options
 
 HELP = "robust Q: mean, 5th percentile and force-closure probability under pose and friction errors"
@@ -37,7 +36,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         raise CliError(f"egws robust evaluates the joint-torque model only, got --torque-model {args.torque_model}")
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
-    spec = AnalyzerSpec(object=args.object, gravity=False, **spec_settings(args))
+    spec = AnalyzerSpec.of(settings_from_args(args, gravity=False), args.object)
     pose = start_pose(analyzer_for(spec), args)
     result = robust_quality(
         spec,

@@ -20,6 +20,7 @@ from .common import (
     numbers,
     object_path,
     palm_placement,
+    settings_from_args,
 )
 
 HELP = "check a grasp's predicted forces in the MuJoCo physics engine (needs egws[sim])"
@@ -55,7 +56,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws simulate``: the table (or ``--json``) of predicted against simulated force per load."""
-    from ..analyzer import GraspAnalyzer
     from ..simulate import SimSettings, plot_reports, require_mujoco, simulate
     from ..simulate.loads import check_selection
 
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     gravity = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
     hand = load_hand(args)
     path = object_path(args.object)
-    analyzer = GraspAnalyzer(hand, path, friction=args.friction)
+    analyzer = settings_from_args(args).analyzer(path, hand)
     grasp = analyzer.close(args.grasp, analyzer.palm_pose(args.grasp, **palm_placement(args)))
     if not grasp.contacts:
         raise CliError(f"the hand closed on nothing: {grasp.reason}")

@@ -11,13 +11,12 @@ from .batch import evaluate_batch
 from .candidates import Candidate
 from .dataset import DatasetSettings, DatasetSummary, read_dataset, write_dataset
 from .engines import ENGINES, Engine, EngineUnavailable, LocalEngine, RayEngine, make_engine
-from .evaluate import AnalyzerSettings, AnalyzerSpec, evaluate_candidate, evaluate_candidates
+from .evaluate import AnalyzerSpec, evaluate_candidate, evaluate_candidates
 from .sampling import fibonacci_sphere, sample_candidates
 from .table import GraspTable, PyarrowMissing, concat
 
 __all__ = [
     "ENGINES",
-    "AnalyzerSettings",
     "AnalyzerSpec",
     "Candidate",
     "DatasetSettings",

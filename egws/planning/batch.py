@@ -11,8 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
+from typing import Any
 
 from ..exceptions import InvalidInput
+from ..settings import Settings
 from .candidates import Candidate
 from .engines import DEFAULT_TIMEOUT, Engine, chunk_size, make_engine
 from .evaluate import AnalyzerSpec, analyzer_for
@@ -26,41 +28,29 @@ def evaluate_batch(
     hand: str | Path,
     object: str | Path,
     candidates: Sequence[Candidate],
+    settings: Settings | None = None,
     *,
-    torque_limit: float | str = "default",
-    friction: float = 0.5,
-    gws: str = "l1",
-    cone_edges: int = 8,
-    method: str | None = None,
-    force_model: str | None = None,
-    gravity: bool = True,
-    palm_frame: str | None = None,
-    tip_frames: Sequence[str] | None = None,
     engine: str | Engine = "local",
     workers: int | None = None,
     address: str | None = None,
     timeout: float = DEFAULT_TIMEOUT,
     progress: Progress | None = None,
+    **options: Any,
 ) -> GraspTable:
     r"""Close and evaluate every candidate on the object; one row per candidate, failures included.
 
     Parameters
     ----------
     hand
-        Hand name (``"barrett"``, ``"allegro"``, any :data:`egws.hand.registry.HANDS` key) or a URDF path: the
+        Hand name (``"barrett"``, ``"allegro"``, any :data:`egws.hand.registry.HANDS` key) or a hand file: the
         workers rebuild the hand from it.
     object
         Shipped object name (``"box"``, ``"cylinder"``, ``"cup"``, ``"arbitrary"``) or a mesh path.
     candidates
         The candidates (:func:`~egws.planning.sample_candidates`, or :class:`~egws.planning.Candidate` values).
-    torque_limit
-        Every joint's torque limit [N*m], ``"default"`` (the hand's own default) or ``"urdf"``.
-    friction, gws, cone_edges, method, force_model
-        As in :class:`~egws.analyzer.GraspAnalyzer` (``None``: the analyzer's defaults).
-    gravity
-        Also compute each grasp's allowable mass against gravity along -z [kg].
-    palm_frame, tip_frames
-        Frames of a URDF hand (:func:`egws.hand.registry.load_hand`).
+    settings
+        The analyzer's :class:`~egws.settings.Settings` (default ``Settings()``); its ``hand`` is replaced by
+        ``hand``. ``gravity`` also computes each grasp's allowable mass against gravity along -z [kg].
     engine
         ``"local"`` (worker processes on this machine) or ``"ray"`` (:data:`~egws.planning.engines.ENGINES`), or
         a running :class:`~egws.planning.Engine` to reuse across calls (its workers and their analyzers stay up;
@@ -71,6 +61,8 @@ def evaluate_batch(
         Ray cluster address and how long it has to answer [s] (ray engine only).
     progress
         Called after each chunk with (candidates done, total).
+    **options
+        Fields of :class:`~egws.settings.Settings` replacing those of ``settings`` (``force_model="paper"``...).
 
     Returns
     -------
@@ -85,19 +77,8 @@ def evaluate_batch(
     EngineUnavailable
         The ray engine without Ray, or a cluster that does not answer.
     """
-    spec = AnalyzerSpec(
-        hand=str(hand),
-        object=str(object),
-        torque_limit=torque_limit,
-        friction=friction,
-        gws=gws,
-        cone_edges=cone_edges,
-        method=method,
-        force_model=force_model,
-        gravity=gravity,
-        palm_frame=palm_frame,
-        tip_frames=None if tip_frames is None else tuple(tip_frames),
-    )
+    chosen = (settings or Settings()).replace(hand=str(hand), **options)
+    spec = AnalyzerSpec.of(chosen, object)
     return run_batch(
         spec, candidates, engine=engine, workers=workers, address=address, timeout=timeout, progress=progress
     )

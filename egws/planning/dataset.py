@@ -17,16 +17,17 @@ import os
 import re
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidInput
+from ..settings import Settings
 from ..validation import check_count
 from .batch import Progress, check_preshapes
 from .candidates import DEFAULT_STANDOFF, Candidate
 from .engines import DEFAULT_TIMEOUT, make_engine
-from .evaluate import AnalyzerSettings, AnalyzerSpec, analyzer_for
+from .evaluate import AnalyzerSpec
 from .sampling import sample_candidates
 from .table import GraspTable, egws_version, import_pyarrow
 
@@ -34,7 +35,7 @@ from .table import GraspTable, egws_version, import_pyarrow
 METADATA = "_egws_dataset.json"
 
 #: Layout version of the dataset directory.
-FORMAT = 1
+FORMAT = 2
 
 
 class DatasetMismatch(InvalidInput):
@@ -42,10 +43,10 @@ class DatasetMismatch(InvalidInput):
 
 
 @dataclass(frozen=True)
-class DatasetSettings(AnalyzerSettings):
+class DatasetSettings(Settings):
     """Everything the rows of a dataset depend on (the objects and the worker count excepted).
 
-    The analyzer settings of :class:`~egws.planning.evaluate.AnalyzerSettings`, and the sampling:
+    The analyzer's :class:`~egws.settings.Settings`, and the sampling:
 
     Attributes
     ----------
@@ -94,9 +95,9 @@ class DatasetSettings(AnalyzerSettings):
         """Candidates per object (all preshapes)."""
         return self.samples_per_object * len(self.preshapes)
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready settings (lists for tuples)."""
-        return json.loads(json.dumps(asdict(self)))
+    def for_object(self, obj: str | Path) -> AnalyzerSpec:
+        """The analyzer recipe of these settings on one object."""
+        return AnalyzerSpec.of(self, obj)
 
 
 @dataclass(frozen=True)
@@ -179,8 +180,6 @@ def write_dataset(
         raise InvalidInput("a dataset needs at least one object")
     for name in names:  # every object, hand and preshape checked before the first chunk runs
         check_preshapes(settings.for_object(name), settings.preshapes)
-    analyzer = analyzer_for(settings.for_object(names[0]))
-    resolved = {"method": analyzer.method, "force_model": analyzer.force_model}  # what None chose
     start = time.perf_counter()
     total = len(names) * settings.per_object
     counts = {"done": 0, "skipped": 0, "written": 0}
@@ -199,7 +198,7 @@ def write_dataset(
                     yield settings.for_object(name), todo
 
     with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
-        root = _open(Path(out), {**settings.to_dict(), **resolved})
+        root = _open(Path(out), settings.to_dict())
         for table in runner.map(tasks()):
             path = _part_path(root, table)
             tmp = path.with_name(f".{path.name}.tmp")

@@ -10,73 +10,31 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..arrays import single_threaded_blas
 from ..exceptions import EgwsError, InvalidInput
+from ..settings import Settings
 from .candidates import ID_LENGTH, Candidate
 from .table import COLUMNS, WIDTHS, GraspTable, egws_version
+
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
+    from ..evaluation import GraspQuality
 
 #: Analyzers kept per process (one per object of a dataset, the oldest dropped first).
 CACHE_SIZE = 4
 
-_CACHE: dict[AnalyzerSpec, Any] = {}
+_CACHE: dict[AnalyzerSpec, GraspAnalyzer] = {}
 
 
 @dataclass(frozen=True)
-class AnalyzerSettings:
-    """The analyzer's settings for every object of a batch or a dataset: the hand by name or path, contacts and Q.
-
-    Attributes
-    ----------
-    hand
-        A hand name of :data:`egws.hand.registry.HANDS` (``"barrett"``, ``"allegro"``...) or a URDF path.
-    torque_limit
-        Every joint's torque limit [N*m], ``"default"`` (the hand's: 1 N*m on every Barrett joint, as in the
-        paper) or ``"urdf"`` (the URDF's limits); see :func:`egws.hand.registry.load_hand`.
-    friction, gws, cone_edges, method, force_model
-        As in :class:`~egws.analyzer.GraspAnalyzer`; ``None`` for ``method`` or ``force_model`` leaves the choice
-        to the analyzer (its default force model, and the backend of that model).
-    gravity
-        Whether to compute the allowable mass against gravity along -z (a fraction of a millisecond per grasp).
-    palm_frame, tip_frames
-        Frames of a URDF hand (``None``: the hand's own); see :func:`egws.hand.registry.load_hand`.
-    """
-
-    hand: str = "barrett"
-    torque_limit: float | str = "default"
-    friction: float = 0.5
-    gws: str = "l1"
-    cone_edges: int = 8
-    method: str | None = None
-    force_model: str | None = None
-    gravity: bool = True
-    palm_frame: str | None = None
-    tip_frames: tuple[str, ...] | None = None
-
-    def __post_init__(self) -> None:
-        if self.tip_frames is not None:
-            object.__setattr__(self, "tip_frames", tuple(self.tip_frames))
-        object.__setattr__(self, "hand", str(self.hand))
-        if not isinstance(self.torque_limit, str):
-            object.__setattr__(self, "torque_limit", float(self.torque_limit))
-
-    def for_object(self, obj: str | Path) -> AnalyzerSpec:
-        """The analyzer recipe of these settings on one object."""
-        return AnalyzerSpec(object=str(obj), **{f.name: getattr(self, f.name) for f in fields(AnalyzerSettings)})
-
-    def settings(self) -> dict[str, Any]:
-        """The analyzer settings as a JSON-ready dict, with the egws version."""
-        return {**{f.name: getattr(self, f.name) for f in fields(AnalyzerSettings)}, "egws_version": egws_version()}
-
-
-@dataclass(frozen=True)
-class AnalyzerSpec(AnalyzerSettings):
-    """Everything a worker needs to rebuild the analyzer: the settings and the object by name or path.
+class AnalyzerSpec(Settings):
+    """Everything a worker needs to rebuild the analyzer: the :class:`~egws.settings.Settings` and the object.
 
     Attributes
     ----------
@@ -89,6 +47,11 @@ class AnalyzerSpec(AnalyzerSettings):
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "object", str(self.object))
+
+    @classmethod
+    def of(cls, settings: Settings, obj: str | Path) -> AnalyzerSpec:
+        """The recipe of ``settings`` (their :class:`~egws.settings.Settings` fields) on the object ``obj``."""
+        return cls.from_settings(settings, object=str(obj))
 
     def object_path(self) -> Path:
         """Path of the mesh: the shipped file of a paper object, or the path given.
@@ -107,23 +70,12 @@ class AnalyzerSpec(AnalyzerSettings):
             raise InvalidInput(f"object must be one of {', '.join(PAPER_OBJECTS)} or a mesh file, got {self.object!r}")
         return path
 
-    def build(self) -> Any:
+    def build(self) -> GraspAnalyzer:
         """A new :class:`~egws.analyzer.GraspAnalyzer` for this spec."""
-        from ..analyzer import GraspAnalyzer
-        from ..hand.registry import load_hand
-
-        chosen: dict[str, Any] = {"method": self.method, "force_model": self.force_model}
-        return GraspAnalyzer(
-            load_hand(self.hand, self.torque_limit, self.palm_frame, self.tip_frames),
-            self.object_path(),
-            friction=self.friction,
-            gws=self.gws,
-            cone_edges=self.cone_edges,
-            **{k: v for k, v in chosen.items() if v is not None},
-        )
+        return self.analyzer(self.object_path())
 
 
-def analyzer_for(spec: AnalyzerSpec) -> Any:
+def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
     """The analyzer for ``spec`` in this process, built on first use and kept (at most :data:`CACHE_SIZE`)."""
     analyzer = _CACHE.get(spec)
     if analyzer is None:
@@ -145,7 +97,7 @@ def evaluate_chunk(spec: AnalyzerSpec, candidates: Sequence[Candidate]) -> Grasp
     return evaluate_candidates(analyzer_for(spec), candidates, spec)
 
 
-def evaluate_candidate(analyzer: Any, candidate: Candidate) -> Any:
+def evaluate_candidate(analyzer: GraspAnalyzer, candidate: Candidate) -> GraspQuality:
     """Close and evaluate one candidate with ``analyzer``: its :class:`~egws.analyzer.GraspQuality` (errors raised).
 
     The value behind a table row, for pictures or a closer look at a few ranked candidates.
@@ -153,25 +105,19 @@ def evaluate_candidate(analyzer: Any, candidate: Candidate) -> Any:
     return analyzer.grasp(candidate.preshape, candidate.palm_pose(analyzer.scene))
 
 
-def spec_of(analyzer: Any) -> AnalyzerSpec:
+def spec_of(analyzer: GraspAnalyzer) -> AnalyzerSpec:
     """The spec that describes an analyzer built by hand: its hand's name, its mesh's path and its settings.
 
     The names fill the ``hand`` and ``object`` columns; they rebuild the analyzer in another process only when
     they are a registry name (:data:`egws.hand.registry.HANDS`) and a readable mesh path.
     """
     source = analyzer.object.source
-    return AnalyzerSpec(
-        hand=analyzer.hand.name,
-        object=str(source) if source is not None else "mesh",
-        friction=analyzer.friction,
-        gws=analyzer.gws,
-        cone_edges=analyzer.cone_edges,
-        method=analyzer.method,
-        force_model=analyzer.force_model,
-    )
+    return AnalyzerSpec.of(analyzer.settings.replace(hand=analyzer.hand.name), source if source is not None else "mesh")
 
 
-def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: AnalyzerSpec | None = None) -> GraspTable:
+def evaluate_candidates(
+    analyzer: GraspAnalyzer, candidates: Sequence[Candidate], spec: AnalyzerSpec | None = None
+) -> GraspTable:
     """Approach, close, evaluate and (optionally) load with gravity each candidate, in this process.
 
     Parameters
@@ -198,11 +144,12 @@ def evaluate_candidates(analyzer: Any, candidates: Sequence[Candidate], spec: An
     with single_threaded_blas():
         for row, candidate in enumerate(candidates):
             _evaluate_row(analyzer, candidate, row, cols, spec.gravity)
-    resolved = {"method": analyzer.method, "force_model": analyzer.force_model}  # the defaults the analyzer chose
-    return GraspTable(cols, joints, {**spec.settings(), **resolved})
+    return GraspTable(cols, joints, {**spec.to_dict(), "egws_version": egws_version()})
 
 
-def _evaluate_row(analyzer: Any, candidate: Candidate, row: int, cols: dict[str, np.ndarray], gravity: bool) -> None:
+def _evaluate_row(
+    analyzer: GraspAnalyzer, candidate: Candidate, row: int, cols: dict[str, np.ndarray], gravity: bool
+) -> None:
     """Fill row ``row`` of ``cols`` with the evaluation of ``candidate``."""
     cols["candidate_id"][row] = candidate.id
     cols["preshape"][row] = candidate.preshape
