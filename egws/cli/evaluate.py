@@ -31,16 +31,16 @@ HELP = "close a hand on an object and evaluate the grasp"
 
 
 def add_closing_options(parser: argparse.ArgumentParser) -> None:
-    """What both commands need: a start grasp (:func:`~egws.cli.refine.add_start_options`) and gravity."""
+    """A start grasp: the hand, object, contact, quality and placement options (``egws evaluate``, ``render``, ``view``)."""
     from .refine import add_start_options
 
     add_start_options(parser)
-    add_gravity_options(parser)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The closing options, ``--plot`` and ``--json``."""
+    """The closing options, the gravity check, ``--plot`` and ``--json``."""
     add_closing_options(parser)
+    add_gravity_options(parser)
     add_output_options(parser)
 
 
@@ -55,20 +55,22 @@ class GraspRun:
     gravity: GravityResult | None
 
 
-def run_grasp(args: argparse.Namespace, *, picture: bool = False) -> GraspRun:
+def run_grasp(args: argparse.Namespace, *, picture: bool = False, gravity: bool = False) -> GraspRun:
     """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked).
 
     ``picture``: every facet's force is solved, for the heat map (the default solves only the weakest candidates).
+    ``gravity``: the command has the gravity options (:func:`~egws.cli.common.add_gravity_options`); the gravity
+    check runs when ``--mass`` or ``--gravity`` is given.
     """
     hand = load_hand(args)
     path = object_path(args.object)
     analyzer = build_analyzer(args, hand)
     evaluation = analyzer.grasp(args.grasp, **palm_placement(args), all_facets=picture)
-    gravity = None
-    if args.mass is not None or args.gravity is not None:
+    load = None
+    if gravity and (args.mass is not None or args.gravity is not None):
         direction = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
-        gravity = analyzer.gravity(evaluation, args.mass, direction)
-    return GraspRun(hand, analyzer, path, evaluation, gravity)
+        load = analyzer.gravity(evaluation, args.mass, direction)
+    return GraspRun(hand, analyzer, path, evaluation, load)
 
 
 def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: dict[str, float]) -> dict[str, Any]:
@@ -114,7 +116,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     from ..explain.binding import evaluate_entries, weakest_binding
     from .tables import format_gravity, format_table, vector
 
-    grasp_run = run_grasp(args, picture=args.plot is not None)
+    grasp_run = run_grasp(args, picture=args.plot is not None, gravity=True)
     path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
     binding = weakest_binding(grasp_run.analyzer, evaluation)  # forces, torques and marginal values at Q's facet
     if args.plot is not None:

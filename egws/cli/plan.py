@@ -157,6 +157,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "object": args.object,
         "hand": args.hand,
         "preshapes": list(settings["preshapes"]),
+        "settings": spec.base().to_dict(),
         "candidates": len(table),
         "force_closure": int(np.count_nonzero(table["force_closure"])),
         "failed": int(np.count_nonzero(np.isin(table["status"], ("failed", "error")))),
