@@ -376,7 +376,10 @@ def test_torque_limit_defaults_to_each_hands_own() -> None:
 
 @pytest.mark.parametrize(
     ("value", "message"),
-    [("-1", "--torque-limit must be finite and > 0 [N*m] (or 'default', 'urdf'), got -1.0"), ("lots", "'urdf' or a torque")],
+    [
+        ("-1", "--torque-limit must be finite and > 0 [N*m] (or 'default', 'urdf'), got -1.0"),
+        ("lots", "'urdf' or a torque"),
+    ],
 )
 def test_bad_torque_limit(capsys, value: str, message: str) -> None:
     code, _ = run(["evaluate", "--object", "box", "--grasp", "pinch", "--torque-limit", value])

@@ -273,21 +273,21 @@ DIFFERS: list[tuple[str, str, str, str]] = [
     ("robust", "--friction-range", "0.2,0.3", "sample_q"),
     ("robust", "--samples", "3", "sample_q"),
     ("robust", "--seed", "4", "sample_q"),
-    ("dataset", "objects", "cup", "files"),
+    ("dataset", "objects", "cup", "file_names"),
     ("dataset", "--out", "{tmp}/other", "path"),
-    ("dataset", "--grasp", "spherical", "files"),
+    ("dataset", "--grasp", "spherical", "file_names"),
     ("dataset", "--samples-per-object", "3", "written"),
-    ("dataset", "--chunk-size", "1", "files"),
-    ("dataset", "--seed", "3", "files"),
-    ("dataset", "--standoff", "0.004,0.006", "files"),
-    ("dataset", "--max-offset", "0.01", "files"),
+    ("dataset", "--chunk-size", "1", "file_names"),
+    ("dataset", "--seed", "3", "file_names"),
+    ("dataset", "--standoff", "0.004,0.006", "file_names"),
+    ("dataset", "--max-offset", "0.01", "file_names"),
     *[
         (command, option, value, key)
         for command in ("demo", "quality")
         for option, value, key in [
             ("--gws", "linf", "q"),
             ("--cone-edges", "4", "q"),
-            ("--method", "lp", "method"),  # the same Q by design (tests/test_cli.py::test_quality_method_lp)
+            ("--method", "conic", "q"),  # exact cones hold a little more than the pyramids
             ("--torque-length", "0.05", "torque_length"),
             ("--facets", "", "facet_forces"),
         ]
@@ -408,7 +408,21 @@ def _shifted_pose_json(tmp_path: Path, obj: str, preshape: str, roll_deg: float 
 def _run_json(argv: list[str]) -> dict:
     out = io.StringIO()
     assert main(argv, out=out) == 0, argv
-    return json.loads(out.getvalue())
+    data = json.loads(out.getvalue())
+    if "files" in data and argv[0] == "dataset":  # the parts' names (object tag, first candidate id), not folders
+        data["file_names"] = sorted(Path(f).name for f in data["files"])
+    return data
+
+
+_BASE_RUNS: dict[tuple[str, ...], dict] = {}
+
+
+def _base_json(argv: list[str]) -> dict:
+    """The base run of a command, run once per session (its output does not depend on the case)."""
+    key = tuple(argv)
+    if key not in _BASE_RUNS:
+        _BASE_RUNS[key] = _run_json(argv)
+    return _BASE_RUNS[key]
 
 
 def _with_option(base: list[str], option: str, value: str) -> list[str]:
@@ -422,18 +436,23 @@ def _with_option(base: list[str], option: str, value: str) -> list[str]:
     return [*argv, option, value]
 
 
+@pytest.fixture(scope="module")
+def base_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("bases")
+
+
 @pytest.mark.parametrize(("command", "option", "value", "key"), DIFFERS)
-def test_options_change_the_json(command, option, value, key, tmp_path) -> None:
+def test_options_change_the_json(command, option, value, key, tmp_path, base_dir) -> None:
     from egws.io import DEMO_CONTACTS
 
     names = {"{box}": str(object_path("box")), "{demo}": str(DEMO_CONTACTS)}
-    base = [names.get(part, part.replace("{tmp}", str(tmp_path / "base"))) for part in JSON_BASES[command]]
+    base = [names.get(part, part.replace("{tmp}", str(base_dir / command))) for part in JSON_BASES[command]]
     value = names.get(value, value)
     if value == "{pose}":  # the base's own pose moved 1 mm, given instead of its approach and roll
         obj, preshape = base[base.index("--object") + 1], base[base.index("--grasp") + 1]
         roll = float(base[base.index("--roll") + 1]) if "--roll" in base else 0.0
         value = _shifted_pose_json(tmp_path, obj, preshape, roll)
-    before = _run_json(base)
+    before = _base_json(base)
     if "--roll" in base and option == "--pose":
         base = base[: base.index("--roll")] + base[base.index("--roll") + 2 :]
     if "--out" in base and option != "--out":  # a dataset of other settings goes to its own directory
@@ -469,17 +488,21 @@ def stopped_work(monkeypatch):
         seen.append({**grasp_of(evaluations[0].grasp, analyzer), "port": port, "host": host})
         raise Reached
 
+    original_grasp = egws.GraspAnalyzer.grasp
+
+    def grasp(self, preshape, pose=None, *, all_facets=False, **placement):
+        """The grasp of ``egws render`` and ``view`` without the picture's every-facet solve (the pose is all
+        that is compared)."""
+        return original_grasp(self, preshape, pose, all_facets=False, **placement)
+
     def render(grasp_run, *_):
         seen.append(grasp_of(grasp_run.evaluation.grasp, grasp_run.analyzer))
         raise Reached
 
-    import egws.cli.evaluate
-    import egws.simulate
-    import egws.viewer
-
-    monkeypatch.setattr(egws.cli.evaluate, "_render", render)
-    monkeypatch.setattr(egws.simulate, "simulate", simulate)
-    monkeypatch.setattr(egws.viewer, "show", show)
+    monkeypatch.setattr(egws.GraspAnalyzer, "grasp", grasp)
+    monkeypatch.setattr(importlib.import_module("egws.cli.evaluate"), "_render", render)
+    monkeypatch.setattr(importlib.import_module("egws.simulate"), "simulate", simulate)
+    monkeypatch.setattr(importlib.import_module("egws.viewer"), "show", show)
     return seen
 
 

@@ -315,7 +315,7 @@ def _option_words(message: str) -> str:
     head, _, rest = message.partition(" ")
     name = head.rstrip(":")
     if rest and name in SETTINGS_OPTIONS:
-        return f"--{name.replace('_', '-')}{head[len(name):]} {rest}"
+        return f"--{name.replace('_', '-')}{head[len(name) :]} {rest}"
     return message
 
 

@@ -31,7 +31,7 @@ HELP = "close a hand on an object and evaluate the grasp"
 
 
 def add_closing_options(parser: argparse.ArgumentParser) -> None:
-    """A start grasp: the hand, object, contact, quality and placement options (``egws evaluate``, ``render``, ``view``)."""
+    """A start grasp: the hand, object, contact, quality and placement options (``evaluate``, ``render``, ``view``)."""
     from .refine import add_start_options
 
     add_start_options(parser)
