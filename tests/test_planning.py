@@ -373,3 +373,15 @@ def test_cli_plan_view_serves_the_top_grasps_and_stops(monkeypatch) -> None:
     time.sleep(0.2)
     with socket.socket() as probe:  # the server released its port
         probe.bind(("127.0.0.1", port))
+
+
+def test_every_column_is_an_attribute(box_table: GraspTable) -> None:
+    """What a planner reads is named: ``table.force_closure``, ``table.status``... are the columns themselves."""
+    from egws.planning.table import COLUMNS
+
+    for name in COLUMNS:
+        if name != "pose":  # GraspTable.pose(row) is the 4x4 pose of one row
+            assert getattr(box_table, name) is box_table[name]
+    with pytest.raises(AttributeError, match="no attribute or column 'qq'"):
+        _ = box_table.qq
+    assert {"force_closure", "allowable_mass", "q"} <= set(dir(box_table))

@@ -135,6 +135,19 @@ class GraspTable:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
 
+    def __getattr__(self, name: str) -> np.ndarray:
+        """Every column is an attribute too (``table.force_closure``, ``table.allowable_mass``...; ``pose(row)``
+        is a method, the column is ``table["pose"]``).
+        """
+        columns = self.__dict__.get("columns")
+        if columns is not None and name in columns:
+            return columns[name]  # type: ignore[no-any-return]
+        known = ", ".join(COLUMNS)
+        raise AttributeError(f"{type(self).__name__} has no attribute or column {name!r}; columns: {known}")
+
+    def __dir__(self) -> list[str]:
+        return sorted({*super().__dir__(), *COLUMNS})
+
     @property
     def q(self) -> np.ndarray:
         """Q of every row [N], shape (N,)."""
