@@ -136,8 +136,9 @@ class GraspTable:
         return self.columns[name]
 
     def __getattr__(self, name: str) -> np.ndarray:
-        """Every column is an attribute too (``table.force_closure``, ``table.allowable_mass``...; ``pose(row)``
-        is a method, the column is ``table["pose"]``).
+        """Every column is an attribute too: ``table.force_closure``, ``table.allowable_mass``...
+
+        ``pose(row)`` is a method; that column is ``table["pose"]``.
         """
         columns = self.__dict__.get("columns")
         if columns is not None and name in columns:
