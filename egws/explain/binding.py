@@ -27,14 +27,21 @@ bound is per contact); "binding joints" are then the joints with a non-zero marg
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
 from ..exceptions import InvalidInput
 from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, motor_rows, solve_facets, solve_hull_facet
+
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
+    from ..evaluation import GraspQuality
+    from ..gws import GraspWrenchSpace
+    from ..hand import Hand
 
 __all__ = ["EVALUATE_KEYS", "Binding", "evaluate_entries", "explain", "hold_torques", "weakest_binding"]
 
@@ -158,8 +165,12 @@ class Binding:
         return "\n".join(lines)
 
 
-def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding:
+def explain(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None = None) -> Binding:
     r"""The binding limits of a facet (default the weakest) of an evaluated grasp.
+
+    Stages: the facet's force solution (the hull facet, or the facet's conic problem), the joint torques
+    :math:`\tau = \sum_i J_i^T f_i` it needs, which limits bind (:func:`_coupled_binding` or
+    :func:`_paper_binding`), and which contacts slide or carry nothing (:func:`_contact_states`).
 
     Parameters
     ----------
@@ -180,50 +191,23 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
     """
     from ..simulate.statics import grasp_statics
 
-    quality = evaluation.quality
-    chosen = quality.weakest_facet if facet is None else int(facet)
-    if chosen is None or quality.space is None or not evaluation.contacts:
-        raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
-    hand, grasp = analyzer.hand, evaluation.grasp
-    coupled = evaluation.limits is not None
-    if motor_rows(analyzer, evaluation):
-        raise InvalidInput(
-            f"explain reads the coupled limits as joint-torque rows; torque_model={analyzer.torque_model!r} has "
-            "motor rows, which it does not name yet (use torque_model='joints')"
-        )
-    if quality.method in PYRAMID_METHODS and quality.space.aggregation == "l1":
-        solution = solve_hull_facet(analyzer.object, quality.space, chosen)
+    chosen, space = _explainable(analyzer, evaluation, facet)
+    if evaluation.quality.method in PYRAMID_METHODS and space.aggregation == "l1":
+        solution = solve_hull_facet(analyzer.object, space, chosen)
     else:
-        (solution,) = solve_facets(analyzer.object, quality.space, [chosen], evaluation.limits)
+        (solution,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    hand = analyzer.hand
     statics = grasp_statics(
-        hand, grasp, evaluation.contacts, analyzer.friction, quality.space.reference, analyzer.palm_max_force
+        hand, evaluation.grasp, evaluation.contacts, analyzer.friction, space.reference, analyzer.palm_max_force
     )
     comp = np.asarray(solution.components)
     tau = statics.torques(comp)
-    nv = len(tau)
-    d_max, d_min = np.zeros(nv), np.zeros(nv)
-    joints = sorted({j for finger in hand.fingers for j in finger.v_indices if _touches(evaluation, finger.name)})
-    tau_max, tau_min = np.asarray(hand.tau_max), np.asarray(hand.tau_min)
-    binding: list[tuple[str, str]] = []
+    coupled = evaluation.limits is not None
     if coupled:
-        d_max[joints] = np.asarray(solution.upper)[: len(joints)]
-        d_min[joints] = np.asarray(solution.lower)[: len(joints)]
-        for j in joints:
-            for side, bound in (("max", tau_max[j]), ("min", tau_min[j])):
-                if abs(tau[j] - bound) <= ACTIVE * max(abs(bound), 1e-12):
-                    binding.append((hand.joint_names[j], side))
+        d_max, d_min, binding = _coupled_binding(hand, evaluation, solution, tau)
     else:
-        d_max, d_min = _paper_torque_sensitivity(hand, grasp, evaluation, solution)
-        scale = max(float(np.abs(d_max).max(initial=0.0)), float(np.abs(d_min).max(initial=0.0)))
-        for j in range(nv):
-            for side, value in (("max", d_max[j]), ("min", d_min[j])):
-                if scale > 0.0 and abs(value) > ACTIVE * scale:
-                    binding.append((hand.joint_names[j], side))
-    mu = np.array([c.friction for c in quality.space.contacts])
-    tangential = np.linalg.norm(comp[:, 1:], axis=1)
-    size = float(np.linalg.norm(solution.forces, axis=1).max(initial=0.0))
-    loaded = np.linalg.norm(solution.forces, axis=1) > UNLOADED * max(size, 1e-300)
-    sliding = loaded & (comp[:, 0] > 0.0) & (tangential >= mu * comp[:, 0] * (1.0 - ACTIVE))
+        d_max, d_min, binding = _paper_binding(hand, evaluation, solution)
+    sliding, loaded = _contact_states(np.array([c.friction for c in space.contacts]), comp, solution)
     return Binding(
         facet=chosen,
         scale=float(solution.scale),
@@ -242,7 +226,77 @@ def explain(analyzer: Any, evaluation: Any, facet: int | None = None) -> Binding
     )
 
 
-def weakest_binding(analyzer: Any, evaluation: Any) -> Binding | None:
+Limits = tuple[FloatArray, FloatArray, list[tuple[str, str]]]
+
+
+def _explainable(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None) -> tuple[int, GraspWrenchSpace]:
+    """The facet to explain and the grasp's wrench space, or the error that says why there is nothing to explain."""
+    quality = evaluation.quality
+    chosen = quality.weakest_facet if facet is None else int(facet)
+    if chosen is None or quality.space is None or not evaluation.contacts:
+        raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
+    if motor_rows(analyzer, evaluation):
+        raise InvalidInput(
+            f"explain reads the coupled limits as joint-torque rows; torque_model={analyzer.torque_model!r} has "
+            "motor rows, which it does not name yet (use torque_model='joints')"
+        )
+    return chosen, quality.space
+
+
+def _coupled_binding(hand: Hand, evaluation: GraspQuality, solution: FacetSolution, tau: FloatArray) -> Limits:
+    r"""The coupled model's sensitivities of s to the joint limits, and the joints at a limit.
+
+    :math:`\partial s / \partial \tau_{\max}` and :math:`\partial s / \partial \tau_{\min}` are the duals of the
+    touching fingers' joint rows; a joint binds where :math:`|\tau_j - \tau_{j,\lim}|` is within :data:`ACTIVE`
+    of the limit.
+    """
+    nv = len(tau)
+    d_max, d_min = np.zeros(nv), np.zeros(nv)
+    joints = sorted({j for finger in hand.fingers for j in finger.v_indices if _touches(evaluation, finger.name)})
+    d_max[joints] = np.asarray(solution.upper)[: len(joints)]
+    d_min[joints] = np.asarray(solution.lower)[: len(joints)]
+    tau_max, tau_min = np.asarray(hand.tau_max), np.asarray(hand.tau_min)
+    binding = [
+        (hand.joint_names[j], side)
+        for j in joints
+        for side, bound in (("max", tau_max[j]), ("min", tau_min[j]))
+        if abs(tau[j] - bound) <= ACTIVE * max(abs(bound), 1e-12)
+    ]
+    return d_max, d_min, binding
+
+
+def _paper_binding(hand: Hand, evaluation: GraspQuality, solution: FacetSolution) -> Limits:
+    """The paper model's torque sensitivities, and the joints whose sensitivity is near the largest.
+
+    Near means within :data:`ACTIVE` of it: the limits its per-contact bounds of eq. (4) come from.
+    """
+    d_max, d_min = _paper_torque_sensitivity(hand, evaluation.grasp, evaluation, solution)
+    scale = max(float(np.abs(d_max).max(initial=0.0)), float(np.abs(d_min).max(initial=0.0)))
+    binding = [
+        (hand.joint_names[j], side)
+        for j in range(len(d_max))
+        for side, value in (("max", d_max[j]), ("min", d_min[j]))
+        if scale > 0.0 and abs(value) > ACTIVE * scale
+    ]
+    return d_max, d_min, binding
+
+
+def _contact_states(
+    mu: FloatArray, comp: FloatArray, solution: FacetSolution
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    r"""Which contacts slide, and which carry a load, from the components ``(n, t1, t2)`` [N], shape (k, 3).
+
+    A contact slides on its cone where :math:`\|f_t\| \ge \mu f_n (1 - \text{ACTIVE})`; it is loaded where its
+    force is above :data:`UNLOADED` of the largest.
+    """
+    tangential = np.linalg.norm(comp[:, 1:], axis=1)
+    norms = np.linalg.norm(solution.forces, axis=1)
+    loaded = norms > UNLOADED * max(float(norms.max(initial=0.0)), 1e-300)
+    sliding = loaded & (comp[:, 0] > 0.0) & (tangential >= mu * comp[:, 0] * (1.0 - ACTIVE))
+    return sliding, loaded
+
+
+def weakest_binding(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> Binding | None:
     """:func:`explain` at the weakest facet; ``None`` when nothing binds (not force closure) or for motor rows."""
     if evaluation.quality.weakest_facet is None or not evaluation.contacts:
         return None

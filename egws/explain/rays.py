@@ -56,7 +56,7 @@ def motor_rows(analyzer: Any, evaluation: Any) -> bool:
 
     The explanations and the hand gradients read joint-torque rows only.
     """
-    return evaluation.limits is not None and getattr(analyzer, "torque_model", "joints") != "joints"
+    return evaluation.limits is not None and analyzer.torque_model != "joints"
 
 
 class NoWeakestFacet(InvalidInput):
