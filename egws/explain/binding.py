@@ -34,13 +34,11 @@ from numpy.typing import NDArray
 
 from ..arrays import FloatArray, frozen
 from ..bounds import normal_force_gain
-from ..exceptions import InvalidInput
-from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, motor_rows, solve_facets, solve_hull_facet
+from .rays import FacetSolution, explained_facet, motor_rows
 
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
     from ..evaluation import GraspQuality
-    from ..gws import GraspWrenchSpace
     from ..hand import Hand
 
 __all__ = ["EVALUATE_KEYS", "Binding", "evaluate_entries", "explain", "hold_torques", "weakest_binding"]
@@ -191,11 +189,9 @@ def explain(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None
     """
     from ..simulate.statics import grasp_statics
 
-    chosen, space = _explainable(analyzer, evaluation, facet)
-    if evaluation.quality.method in PYRAMID_METHODS and space.aggregation == "l1":
-        solution = solve_hull_facet(analyzer.object, space, chosen)
-    else:
-        (solution,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    chosen, solution = explained_facet(analyzer, evaluation, facet, "explain")
+    space = evaluation.quality.space
+    assert space is not None  # explained_facet refuses a result without its wrench space
     hand = analyzer.hand
     statics = grasp_statics(
         hand, evaluation.grasp, evaluation.contacts, analyzer.friction, space.reference, analyzer.palm_max_force
@@ -227,20 +223,6 @@ def explain(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None
 
 
 Limits = tuple[FloatArray, FloatArray, list[tuple[str, str]]]
-
-
-def _explainable(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None) -> tuple[int, GraspWrenchSpace]:
-    """The facet to explain and the grasp's wrench space, or the error that says why there is nothing to explain."""
-    quality = evaluation.quality
-    chosen = quality.weakest_facet if facet is None else int(facet)
-    if chosen is None or quality.space is None or not evaluation.contacts:
-        raise NoWeakestFacet(f"nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
-    if motor_rows(analyzer, evaluation):
-        raise InvalidInput(
-            f"explain reads the coupled limits as joint-torque rows; torque_model={analyzer.torque_model!r} has "
-            "motor rows, which it does not name yet (use torque_model='joints')"
-        )
-    return chosen, quality.space
 
 
 def _coupled_binding(hand: Hand, evaluation: GraspQuality, solution: FacetSolution, tau: FloatArray) -> Limits:

@@ -32,16 +32,21 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..arrays import FloatArray, frozen
 from ..evaluation import closed_form_bounds
-from ..exceptions import InvalidInput
+from ..gws import GraspWrenchSpace
 from .gradients import force_prices, tangent_derivatives
-from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, motor_rows, solve_facets, solve_hull_facet
+from .rays import PYRAMID_METHODS, FacetSolution, NoWeakestFacet, explained_facet
+
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
+    from ..evaluation import GraspQuality
+    from ..hand import Hand
 
 __all__ = ["HandGradient", "hand_gradient", "moved_grasp", "raw_contacts", "twist_pose"]
 
@@ -154,8 +159,12 @@ def _limit_rows(hand: Any, grasp: Any, contacts: Any, forces: FloatArray, couple
     return fmax
 
 
-def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> HandGradient:
-    """The gradient of Q (or of facet ``facet``'s scale) of an evaluated grasp w.r.t. q and the palm twist.
+def hand_gradient(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None = None) -> HandGradient:
+    r"""The gradient of Q (or of facet ``facet``'s scale) of an evaluated grasp w.r.t. q and the palm twist.
+
+    Stages: the facet's solution (:func:`~egws.explain.rays.explained_facet`), the gradient of its scale w.r.t.
+    each contact's point and frame and so the palm twist (:func:`_contact_terms`), then w.r.t. the joints
+    (:func:`_joint_gradient`: the contacts carried by their links, plus the limit rows' change).
 
     Parameters
     ----------
@@ -170,21 +179,28 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     ------
     NoWeakestFacet
         The grasp is not force closure, or the facet's scale is unbounded.
+    InvalidInput
+        The limits are motor rows (``torque_model="motors"``).
     """
-    quality, grasp, hand = evaluation.quality, evaluation.grasp, analyzer.hand
-    if motor_rows(analyzer, evaluation):
-        raise InvalidInput("hand_gradient differentiates joint-torque rows; use torque_model='joints'")
-    chosen = quality.weakest_facet if facet is None else int(facet)
-    if chosen is None or quality.space is None or not evaluation.contacts:
-        raise NoWeakestFacet(f"Q = 0 has no gradient: {evaluation.reason or 'no weakest facet'}")
-    space = quality.space
-    hull = quality.method in PYRAMID_METHODS and space.aggregation == "l1"
-    if hull:
-        sol = solve_hull_facet(analyzer.object, space, chosen)
-    else:
-        (sol,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    chosen, sol = explained_facet(analyzer, evaluation, facet, "hand_gradient")
     if not np.isfinite(sol.scale):
         raise NoWeakestFacet(f"facet {chosen} resists any push (scale at the cap): no gradient")
+    space = evaluation.quality.space
+    assert space is not None  # explained_facet refuses a result without its wrench space
+    hull = evaluation.quality.method in PYRAMID_METHODS and space.aggregation == "l1"
+    g, turn, twist = _contact_terms(space, sol, hull)
+    dq = _joint_gradient(analyzer.hand, evaluation, sol, g, turn)
+    return HandGradient(float(sol.scale), chosen, frozen(dq), frozen(twist))
+
+
+def _contact_terms(
+    space: GraspWrenchSpace, sol: FacetSolution, hull: bool
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""Per contact the gradients w.r.t. the point and the frame turn, and the palm twist's gradient.
+
+    :math:`\partial s / \partial p_i`, shape (k, 3), the frame turn (k, 3) and the twist's (6,): the sum of
+    the forces' moments of the wrench dual :math:`y`.
+    """
     y = np.asarray(sol.wrench_dual)
     a_t = y[3:] / space.torque_length
     h = force_prices(space, y)
@@ -193,6 +209,18 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     g = np.cross(F, a_t[None, :])
     turn = _frame_turn(space, sol, h) if hull else np.cross(F, h)
     twist = np.concatenate([g.sum(axis=0), (np.cross(p, g) + turn).sum(axis=0)])
+    return g, turn, twist
+
+
+def _joint_gradient(
+    hand: Hand, evaluation: GraspQuality, sol: FacetSolution, g: FloatArray, turn: FloatArray
+) -> FloatArray:
+    r"""The gradient :math:`\partial s / \partial q`, shape (nq,).
+
+    Each contact moves with its link's Jacobian; the limit rows change as central differences of step
+    :data:`JACOBIAN_STEP` give (weighted by the coupled rows' duals, or by the paper's bounds).
+    """
+    grasp = evaluation.grasp
     rotation = np.asarray(grasp.base_pose)[:3, :3]
     state = hand.state(grasp.q)
     dq = np.zeros(hand.nq)
@@ -202,6 +230,7 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
     coupled = evaluation.limits is not None
     touching = {c.finger for c in evaluation.contacts}
     joints = sorted({v for f in hand.fingers if f.name in touching for v in f.v_indices})
+    F = np.asarray(sol.forces)
     for j in range(hand.nq):
         step = np.zeros(hand.nq)
         step[j] = JACOBIAN_STEP
@@ -211,7 +240,7 @@ def hand_gradient(analyzer: Any, evaluation: Any, facet: int | None = None) -> H
             dq[j] -= float(np.asarray(sol.limit_dual)[: len(joints)] @ d_rows[joints])
         elif sol.max_force is not None:
             dq[j] += float(np.asarray(sol.max_force) @ d_rows)
-    return HandGradient(float(sol.scale), chosen, frozen(dq), frozen(twist))
+    return dq
 
 
 def _frame_turn(space: Any, sol: FacetSolution, h: FloatArray) -> FloatArray:

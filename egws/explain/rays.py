@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.optimize
@@ -39,7 +39,12 @@ from ..limits import ForceLimits
 from ..mesh import ObjectModel
 from ..tws import task_wrench_space
 
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
+    from ..evaluation import GraspQuality
+
 __all__ = [
+    "explained_facet",
     "PYRAMID_METHODS",
     "FacetSolution",
     "NoWeakestFacet",
@@ -51,7 +56,38 @@ __all__ = [
 ]
 
 
-def motor_rows(analyzer: Any, evaluation: Any) -> bool:
+def explained_facet(
+    analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None, what: str
+) -> tuple[int, FacetSolution]:
+    """The facet to explain (default the weakest) and its force solution, or why there is nothing to explain.
+
+    The solution is the hull facet's for the paper's l1 pyramids (:func:`solve_hull_facet`), else the facet's
+    conic problem with the evaluation's limits (:func:`solve_facets`). ``what`` names the caller in the errors.
+
+    Raises
+    ------
+    NoWeakestFacet
+        The grasp is not force closure (and no facet was given), or has no contact.
+    InvalidInput
+        The limits are motor rows (``torque_model="motors"``), which are not joint-torque rows.
+    """
+    quality = evaluation.quality
+    chosen = quality.weakest_facet if facet is None else int(facet)
+    if chosen is None or quality.space is None or not evaluation.contacts:
+        raise NoWeakestFacet(f"{what}: nothing binds: {evaluation.reason or quality.reason or 'no weakest facet'}")
+    if motor_rows(analyzer, evaluation):
+        raise InvalidInput(
+            f"{what} reads the coupled limits as joint-torque rows; torque_model={analyzer.torque_model!r} has "
+            "motor rows, which it does not name yet (use torque_model='joints')"
+        )
+    space = quality.space
+    if quality.method in PYRAMID_METHODS and space.aggregation == "l1":
+        return chosen, solve_hull_facet(analyzer.object, space, chosen)
+    (solution,) = solve_facets(analyzer.object, space, [chosen], evaluation.limits)
+    return chosen, solution
+
+
+def motor_rows(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> bool:
     """Whether the evaluation's coupled limits are motor rows (``torque_model="motors"``), not joint-torque rows.
 
     The explanations and the hand gradients read joint-torque rows only.
