@@ -37,10 +37,7 @@ def same_value(a: Any, b: Any) -> bool:
     if a is b:
         return True
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        a, b = np.asarray(a), np.asarray(b)
-        if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
-            return False
-        return bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+        return _same_array(np.asarray(a), np.asarray(b))
     if type(a) is not type(b):
         return False
     if dataclasses.is_dataclass(a):
@@ -49,6 +46,18 @@ def same_value(a: Any, b: Any) -> bool:
             for f in dataclasses.fields(a)
             if f.compare and f.name not in _MEASUREMENTS
         )
+    return _same_plain(a, b)
+
+
+def _same_array(a: np.ndarray, b: np.ndarray) -> bool:
+    """Arrays of one shape and kind with equal entries, NaN equal to NaN."""
+    if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+        return False
+    return bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+
+
+def _same_plain(a: Any, b: Any) -> bool:
+    """Two values of one type that are not arrays or dataclasses (see :func:`same_value`)."""
     if isinstance(a, Mapping):
         return a.keys() == b.keys() and all(same_value(a[k], b[k]) for k in a)
     if isinstance(a, tuple | list):
