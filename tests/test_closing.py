@@ -198,7 +198,7 @@ def test_unknown_preshape_lists_valid_names(scenes: dict[str, ClosingScene]) -> 
     pose = standoff_pose(scenes["box"].obj, DOWN)
     with pytest.raises(InvalidInput, match="valid names: pinch, spherical, cylindrical, flexion"):
         scenes["box"].close("power", pose)
-    assert preshape_names() == ("pinch", "spherical", "cylindrical", "flexion")
+    assert preshape_names() == ("pinch", "spherical", "cylindrical", "flexion", "close")
     with pytest.raises(InvalidInput, match="unknown Barrett preshape"):
         barrett_preshape("flexion")
 

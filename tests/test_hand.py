@@ -523,12 +523,12 @@ def test_hand_pickles(barrett: Hand) -> None:
 def test_hands_know_their_preshapes(barrett: Hand, allegro: Hand, tmp_path: Path) -> None:
     from egws.hand import ALLEGRO_PRESHAPES, barrett_preshape, flexion_preshape
 
-    assert barrett.preshape_names == ("pinch", "spherical", "cylindrical", "flexion")
+    assert barrett.preshape_names == ("pinch", "spherical", "cylindrical", "flexion", "close")
     assert barrett.preshape("spherical") == barrett_preshape("spherical")
     assert barrett.preshape("flexion") == flexion_preshape(barrett)
-    assert allegro.preshape_names == (*ALLEGRO_PRESHAPES, "flexion")
+    assert allegro.preshape_names == (*ALLEGRO_PRESHAPES, "flexion", "close")
     assert {"power", "tripod"} <= set(allegro.preshape_names)
-    assert Hand.from_urdf(tiny(tmp_path)).preshape_names == ("flexion",)
+    assert Hand.from_urdf(tiny(tmp_path)).preshape_names == ("flexion", "close")
     assert barrett.with_torque_limits(2.0).preshape_names == barrett.preshape_names
     with pytest.raises(InvalidInput, match="unknown preshape 'power' for hand 'barrett_bh8'; valid names: pinch, "):
         barrett.preshape("power")
@@ -572,7 +572,7 @@ def test_registry_and_torque_defaults(tmp_path: Path) -> None:
     with pytest.raises(InvalidHand, match=f"^URDF file not found: {re.escape(str(missing))}$"):
         load_hand(missing)
     np.testing.assert_array_equal(load_hand(tiny(tmp_path)).tau_max, 2.0)  # a URDF keeps its own limits
-    assert load_hand(tiny(tmp_path)).preshape_names == ("flexion",)
+    assert load_hand(tiny(tmp_path)).preshape_names == ("flexion", "close")
     by_path = load_hand(str(barrett_urdf_path()))  # the shipped hand's file: its preshapes too
     assert by_path.preshape_names == barrett.preshape_names and by_path.palm_frame == "palm"
 
@@ -619,10 +619,8 @@ def test_parser_errors_are_one_line(tmp_path: Path, capfd: pytest.CaptureFixture
     )
     with pytest.raises(InvalidHand) as info:
         Hand.from_urdf(meshed, package_dirs=[])
-    assert str(info.value) == (
-        f"cannot load the collision geometry of {meshed} (package_dirs=[]): "
-        "Mesh package://nowhere/x.stl could not be found."
-    )
+    assert str(info.value).startswith(f"mesh 'package://nowhere/x.stl' of link 'l1' in {meshed} not found; looked in ")
+    assert str(info.value).endswith("pass the folder that holds that package as package_dirs (--package-dir DIR)")
     assert capfd.readouterr().err == ""
     with pytest.raises(InvalidHand, match="^URDF file not found: .* is a directory$"):
         Hand.from_urdf(tmp_path)

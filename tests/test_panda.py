@@ -54,7 +54,7 @@ def test_panda_hand_is_the_urdf_hand(panda: Hand) -> None:
     np.testing.assert_array_equal(panda.tau_max, [efforts[j] for j in PANDA_FINGER_JOINTS])
     np.testing.assert_array_equal(panda.tau_min, -panda.tau_max)
     assert [f.tip_frame for f in panda.fingers] == list(PANDA_TIP_FRAMES)
-    assert panda.palm_frame == "panda_hand" and panda.preshape_names == ("parallel", "flexion")
+    assert panda.palm_frame == "panda_hand" and panda.preshape_names == ("parallel", "flexion", "close")
     assert egws.panda_hand is panda_hand and load_hand("panda").joint_names == PANDA_FINGER_JOINTS
     assert panda.urdf_path is not None and panda.urdf_path.is_file()  # the cut URDF, cached
 

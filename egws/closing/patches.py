@@ -193,7 +193,9 @@ def _unit_clip(x: float) -> float:
 
 
 def diameter(points: FloatArray) -> float:
-    r"""The largest distance [m] between two of points (P, 2), :math:`\max_{i, j} |x_i - x_j|` (0 for one point)."""
+    r"""The largest distance [m] between two of points (P, 2), :math:`\max_{i, j} |x_i - x_j|` (0 for one or none)."""
+    if len(points) < 2:
+        return 0.0
     gaps = points[:, None, :] - points[None, :, :]
     return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", gaps, gaps))))
 

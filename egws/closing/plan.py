@@ -88,7 +88,7 @@ def prepare(collision: HandCollision, shape: Preshape) -> ClosingPlan:
         plans.append(_prepare_finger(collision, shape.name, closing, fingers[closing.finger].joint_names))
     plans = _with_floors(collision, [_with_pairs(collision, plan, q0) for plan in plans], q0)
     closed = {c.finger for c in shape.closing}
-    base_in_palm = np.linalg.inv(hand.frame_pose(hand.palm_frame, q0))
+    base_in_palm = np.linalg.inv(hand.approach_frame_pose(q0))  # the palm frame turned to its palm axis
     palm = np.linalg.inv(base_in_palm)[:3, 3]  # palm origin in the root frame
     oMg = collision.forward(q0)
     reach = max(

@@ -10,6 +10,7 @@ from __future__ import annotations
 from ..exceptions import InvalidInput
 from ..hand import (
     BARRETT_GRASP_PRESHAPES,
+    CLOSE,
     FLEXION,
     FingerClosing,
     Hand,
@@ -20,6 +21,7 @@ from ..hand import (
 
 __all__ = [
     "BARRETT_GRASP_PRESHAPES",
+    "CLOSE",
     "FLEXION",
     "FingerClosing",
     "Preshape",
@@ -33,9 +35,9 @@ __all__ = [
 def preshape_names(hand: Hand | None = None) -> tuple[str, ...]:
     """Preshape names :func:`resolve_preshape` accepts for ``hand`` (:attr:`egws.hand.Hand.preshape_names`).
 
-    Without a hand: those of the default hand, the Barrett BH8 (its grasps and ``"flexion"``).
+    Without a hand: those of the default hand, the Barrett BH8 (its grasps, ``"flexion"`` and ``"close"``).
     """
-    return (*BARRETT_GRASP_PRESHAPES, FLEXION) if hand is None else hand.preshape_names
+    return (*BARRETT_GRASP_PRESHAPES, FLEXION, CLOSE) if hand is None else hand.preshape_names
 
 
 def resolve_preshape(hand: Hand, preshape: str | Preshape) -> Preshape:

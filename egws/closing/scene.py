@@ -137,7 +137,7 @@ class ClosingScene:
         """
         T = check_pose(pose)
         q = self._hand.neutral() if q is None else q
-        return frozen(T @ np.linalg.inv(self._hand.frame_pose(self._hand.palm_frame, q)))
+        return frozen(T @ np.linalg.inv(self._hand.approach_frame_pose(q)))
 
     def link_distances(self, q: FloatArray | Sequence[float], pose: Pose) -> dict[str, float]:
         """Smallest distance [m] from each link with collision geometry to the object (negative: intersecting).

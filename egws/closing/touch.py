@@ -18,7 +18,7 @@ from .collision import HandCollision
 from .grasp import GraspContact
 from .patches import SINGLE_POINT, convex_intersection, diameter, extreme_points, hull, slab_region
 
-__all__ = ["find_contacts", "near_links"]
+__all__ = ["find_contacts", "near_links", "separation_direction"]
 
 #: coal's separation of one geometry: triangle (input facet), nearest point [m], normal toward the link, distance.
 Separation = tuple[int, FloatArray, FloatArray, float]
@@ -70,7 +70,10 @@ def find_contacts(
         if not patches:
             continue
         # a link no finger moves (the palm) keeps one point: its structural bound is per contact
-        patch = None if finger is None else _link_patch(collision, (k, separation), d, q, place, T_OB, tolerance)
+        patch = None
+        if finger is not None:
+            closest_geometry = (k, separation, normals[facet])
+            patch = _link_patch(collision, closest_geometry, d, q, place, T_OB, tolerance)
         if patch is None:
             corners.append(closest)
             continue
@@ -79,9 +82,23 @@ def find_contacts(
     return tuple(points), tuple(corners)
 
 
+def separation_direction(outward: FloatArray, fallback: FloatArray) -> FloatArray:
+    """The unit separation direction (3,) from the object toward a link: coal's ``outward`` normalised.
+
+    coal reports a zero (or non-finite) normal where a geometry touches or grazes the object at a point it cannot
+    orient (mesh fingers on a mesh object); the direction is then ``fallback`` (a unit vector: the object's facet
+    normal at the contact, or the link's closest geometry's direction), so that a slab has a height to be measured
+    along and the link keeps its contact.
+    """
+    norm = float(np.linalg.norm(outward))
+    if not np.isfinite(norm) or norm <= 1e-12:
+        return np.asarray(fallback, dtype=float)
+    return np.asarray(outward, dtype=float) / norm
+
+
 def _link_patch(
     collision: HandCollision,
-    closest: tuple[int, Separation],
+    closest: tuple[int, Separation, FloatArray],
     d: np.ndarray,
     q: np.ndarray,
     place: pin.SE3,
@@ -90,8 +107,10 @@ def _link_patch(
 ) -> list[tuple[int, FloatArray, float]] | None:
     r"""Facet, point on the object [m] and gap [m] of each corner of a link's patch; None for a point touch.
 
-    ``closest`` is the link's closest geometry and its separation: point :math:`p_0` on the object, unit normal
-    :math:`n` toward the link, gap :math:`d_{\min}`. Each geometry :math:`g` of the link with gap
+    ``closest`` is the link's closest geometry, its separation (point :math:`p_0` on the object, gap
+    :math:`d_{\min}`) and the outward normal of the object's facet there; :math:`n` is the unit separation direction
+    toward the link (:func:`separation_direction`, the facet normal where coal's is zero), along which another
+    geometry of the link with a zero separation direction is measured too. Each geometry :math:`g` of the link with gap
     :math:`d_g \le d_{\min} + \tau / 2` adds its slab region (:func:`~egws.closing.patches.slab_region`, width
     :math:`\tau / 2 - (d_g - d_{\min})` along its own separation direction). In the tangent plane
     :math:`(t_1, t_2) \perp n` at :math:`p_0`, the hull of those regions is clipped by the hull of the object's
@@ -102,23 +121,11 @@ def _link_patch(
     a link region or a clipped polygon of a diameter below :data:`POINT_REGION` (without computing the rest).
     Every corner carries the link's gap :math:`d_{\min}`.
     """
-    k0, (_, p0, n, d_min) = closest
-    half = 0.5 * tolerance  # the link's and the object's share of the band
-    link = collision.link[k0]
-    regions = []
-    for k in collision.geoms_of[link].tolist():
-        if collision.outline[k] is None or d[k] > d_min + half:  # d[k] is exact or a lower bound
-            continue
-        _, _, outward, gap = closest[1] if k == k0 else collision.separation(k, q, place, T_OB)
-        width = half - (gap - d_min)
-        corners = collision.outline_in(k, q, T_OB)
-        if corners is None or width < 0.0:
-            continue
-        edges = collision.outline[k].edges
-        regions.append(slab_region(corners, edges, outward / np.linalg.norm(outward), width))
+    k0, (_, p0, outward0, d_min), facet_normal = closest
+    n = separation_direction(outward0, facet_normal)
+    regions = _slab_regions(collision, (k0, closest[1], n), d, q, place, T_OB, tolerance)
     if not regions:
         return None
-    n = n / np.linalg.norm(n)
     region = np.vstack(regions)
     t1, t2 = tangent_basis(n)
     basis = np.column_stack([t1, t2])
@@ -127,7 +134,7 @@ def _link_patch(
     if diameter(subject) < POINT_REGION:
         return None
     radius = float(np.max(np.linalg.norm(region - p0, axis=1)))
-    below = collision.target.slab_points(p0, n, radius, half)
+    below = collision.target.slab_points(p0, n, radius, 0.5 * tolerance)  # the object's half of the band
     patch = convex_intersection(subject, hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
     if len(patch) < 2 or diameter(patch) < POINT_REGION:
         return None
@@ -141,6 +148,38 @@ def _link_patch(
     if len(on_surface) < 2:
         return None
     return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
+
+
+def _slab_regions(
+    collision: HandCollision,
+    closest: tuple[int, Separation, FloatArray],
+    d: np.ndarray,
+    q: np.ndarray,
+    place: pin.SE3,
+    T_OB: FloatArray,
+    tolerance: float,
+) -> list[FloatArray]:
+    """The non-empty slab regions (p, 3) [m] of a link's geometries (see :func:`_link_patch`).
+
+    ``closest`` is the link's closest geometry, its separation and its unit separation direction :math:`n`.
+    """
+    k0, separation, n = closest
+    d_min = separation[3]
+    half = 0.5 * tolerance  # the link's and the object's share of the band
+    regions = []
+    for k in collision.geoms_of[collision.link[k0]].tolist():
+        if collision.outline[k] is None or d[k] > d_min + half:  # d[k] is exact or a lower bound
+            continue
+        _, _, outward, gap = separation if k == k0 else collision.separation(k, q, place, T_OB)
+        width = half - (gap - d_min)
+        corners = collision.outline_in(k, q, T_OB)
+        if corners is None or width < 0.0:
+            continue
+        direction = n if k == k0 else separation_direction(outward, n)
+        region = slab_region(corners, collision.outline[k].edges, direction, width)
+        if len(region):
+            regions.append(region)
+    return regions
 
 
 def near_links(

@@ -1,9 +1,11 @@
-"""Hand kinematics on Pinocchio: URDF loading, finger chains, torque limits, per-configuration states, preshapes.
+"""Hand kinematics on Pinocchio: URDF and MJCF loading, finger chains, torque limits, palm axes, states, preshapes.
 
 The package re-exports everything the former module ``egws.hand`` exported, so ``from egws.hand import ...``
 keeps working.  Modules: :mod:`~egws.hand.model` (:class:`Hand`), :mod:`~egws.hand.state` (:class:`HandState`),
 :mod:`~egws.hand.fingers`, :mod:`~egws.hand.joints`, :mod:`~egws.hand.torque`, :mod:`~egws.hand.urdf`,
-:mod:`~egws.hand.preshape`, :mod:`~egws.hand.registry` (``HANDS``, :func:`load_hand`), and one module per shipped
+:mod:`~egws.hand.preshape`, :mod:`~egws.hand.close` (the generic ``close``), :mod:`~egws.hand.axis` (palm axes),
+:mod:`~egws.hand.files` (URDF meshes and subtrees), :mod:`~egws.hand.mjcf` (MJCF hands),
+:mod:`~egws.hand.registry` (``HANDS``, :func:`load_hand`), and one module per shipped
 hand: :mod:`~egws.hand.barrett`, :mod:`~egws.hand.allegro`.
 """
 
@@ -19,6 +21,7 @@ from .allegro import (
     allegro_right_hand,
     allegro_urdf_path,
 )
+from .axis import PALM_AXES
 from .barrett import (
     BARRETT_DISTAL_RATIO,
     BARRETT_GRASP_PRESHAPES,
@@ -31,6 +34,7 @@ from .barrett import (
     barrett_preshape,
     barrett_urdf_path,
 )
+from .close import CLOSE, close_preshape
 from .fingers import Finger
 from .joints import JointSpace
 from .model import Hand
@@ -52,6 +56,7 @@ __all__ = [
     "BARRETT_PRESHAPES",
     "BARRETT_SPREAD_PRESHAPES",
     "BARRETT_TORQUE_LIMIT",
+    "CLOSE",
     "FLEXION",
     "HANDS",
     "Finger",
@@ -59,6 +64,7 @@ __all__ = [
     "Hand",
     "HandSpec",
     "HandState",
+    "PALM_AXES",
     "JointSpace",
     "Preshape",
     "PreshapeFactory",
@@ -70,6 +76,7 @@ __all__ = [
     "barrett_hand",
     "barrett_preshape",
     "barrett_urdf_path",
+    "close_preshape",
     "example_robot_data_dir",
     "flexion_preshape",
     "load_hand",

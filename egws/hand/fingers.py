@@ -168,7 +168,8 @@ def build_fingers(model: pin.Model, palm_frame: str, tip_frames: Iterable[str] |
             if j in owner:
                 raise InvalidHand(
                     f"tip frames {owner[j]!r} and {tip!r} share joint {model.names[j]!r}; "
-                    "egws needs fingers with disjoint joint chains"
+                    "egws needs fingers with disjoint joint chains (a hand on an arm or a body: pass "
+                    "hand_root=LINK, --hand-root LINK, the link the hand hangs from)"
                 )
             owner[j] = tip
         q_idx: list[int] = []

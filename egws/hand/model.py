@@ -11,9 +11,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import FloatArray
-from ..exceptions import InvalidInput
+from ..exceptions import InvalidHand, InvalidInput
+from .axis import approach_rotation, check_palm_axis
+from .close import CLOSE, close_preshape
 from .fingers import Finger, FingerChains, frame_id
 from .joints import JointSpace
+from .palm import PalmApproach
 from .preshape import FLEXION, Preshape, PreshapeFactory, flexion_preshape
 from .state import CachedKinematics
 from .torque import TorqueLimits, resolve_torque_limits
@@ -22,7 +25,7 @@ from .urdf import load_urdf
 __all__ = ["Hand"]
 
 
-class Hand(CachedKinematics):
+class Hand(CachedKinematics, PalmApproach):
     r"""A robot hand: a Pinocchio model, its collision geometry, its fingers, torque limits and preshapes.
 
     Works for any URDF whose actuated joints have one degree of freedom (revolute, continuous, prismatic).
@@ -49,19 +52,28 @@ class Hand(CachedKinematics):
         is none, every frame whose name does), in model order.
     palm_frame
         The frame the fingers start from (the joints between its parent joint and each tip frame make the
-        fingers); its z axis is the approach direction of a closing.  Default: ``"palm"`` when the model has
-        that frame, else the URDF's root link.
+        fingers).  Default: ``"palm"`` when the model has that frame, else the URDF's root link.
+    palm_axis
+        The direction out of the palm in the palm frame, ``"+x"``, ``"-x"``, ..., ``"-z"``: the approach direction
+        of a closing (:mod:`egws.hand.axis`); default ``"+z"`` (the palm frame's z, as egws always took it); None infers
+        it from the fingers (:func:`~egws.hand.axis.infer_palm_axis`, what :func:`~egws.hand.load_hand` does for a
+        hand file); :attr:`palm_axis_inferred` says which.
     urdf_path
         Where the model came from, if from a file.
     name
         Hand name; defaults to the model's name.
     preshapes
-        Named preshapes ``{name: factory(hand) -> Preshape}`` this hand knows besides ``"flexion"``.
+        Named preshapes ``{name: factory(hand) -> Preshape}`` this hand knows besides ``"flexion"`` and
+        ``"close"`` (:func:`~egws.hand.close.close_preshape`), which every hand knows.
+    default_preshapes
+        The preshapes a planner samples when told none (:attr:`default_preshapes`); default: the named
+        ``preshapes`` and ``"flexion"`` when there are named ones (the shipped hands), else ``"close"``.
 
     Raises
     ------
     InvalidHand
-        A joint with several degrees of freedom, no tip frame, a bad finger chain or torque limit.
+        A joint with several degrees of freedom, no tip frame, a bad finger chain, torque limit or palm axis, or
+        a palm axis that cannot be inferred.
     LinkNotFound
         The palm or a tip frame is not in the model (the message lists the frames), or a torque-limit dict
         names an unknown joint.
@@ -78,6 +90,8 @@ class Hand(CachedKinematics):
         urdf_path: str | Path | None = None,
         name: str | None = None,
         preshapes: Mapping[str, PreshapeFactory] | None = None,
+        palm_axis: str | None = "+z",
+        default_preshapes: Sequence[str] | None = None,
     ) -> None:
         self._model = model
         self._geometry = geometry
@@ -87,8 +101,26 @@ class Hand(CachedKinematics):
         self._chains = FingerChains(model, palm_frame, tip_frames)
         self._tau_min, self._tau_max = resolve_torque_limits(model, self._joints.ids, self._joints.index, torque_limits)
         self._preshapes = dict(preshapes or {})
+        named = tuple(self._preshapes)
         self._preshapes.setdefault(FLEXION, flexion_preshape)
+        self._preshapes.setdefault(CLOSE, close_preshape)
+        self._defaults = self._default_names(named, default_preshapes)
+        self._axis_inferred = palm_axis is None
+        self._palm_axis = self._inferred_axis() if palm_axis is None else check_palm_axis(palm_axis)
+        self._approach = approach_rotation(self._palm_axis)
         self._local = threading.local()
+
+    def _default_names(self, named: tuple[str, ...], given: Sequence[str] | None) -> tuple[str, ...]:
+        """The default preshapes: ``given``, checked, or the named ones and flexion, or ``"close"``."""
+        if given is None:
+            return (*named, *(() if FLEXION in named else (FLEXION,))) if named else (CLOSE,)
+        names = tuple(given)
+        unknown = [n for n in names if n not in self._preshapes]
+        if unknown or not names:
+            raise InvalidHand(
+                f"default_preshapes {list(names)} must be preshapes of the hand: {', '.join(self._preshapes)}"
+            )
+        return names
 
     @classmethod
     def from_urdf(
@@ -101,20 +133,26 @@ class Hand(CachedKinematics):
         package_dirs: str | Path | Iterable[str | Path] | None = None,
         name: str | None = None,
         preshapes: Mapping[str, PreshapeFactory] | None = None,
+        hand_root: str | None = None,
+        palm_axis: str | None = "+z",
+        default_preshapes: Sequence[str] | None = None,
     ) -> Hand:
         """Load a hand from a URDF file (kinematics and collision geometry, :func:`~egws.hand.urdf.load_urdf`).
 
-        ``package_dirs`` are where ``package://`` URIs resolve (default: example-robot-data's when installed);
-        the other arguments are those of :class:`Hand`.
+        ``package_dirs`` are searched first for ``package://`` URIs (default: example-robot-data's when
+        installed), then the URDF's folder and its parents; other mesh names are relative to the URDF.
+        ``hand_root`` is the link the hand hangs from: only its subtree is loaded (an arm or a body above it is
+        dropped).  The other arguments are those of :class:`Hand`.
 
         Raises
         ------
         InvalidHand
-            ``URDF file not found: PATH``, an unreadable file or geometry (one line), or as :class:`Hand`.
+            ``URDF file not found: PATH``, an unreadable file, a mesh not found (the message says where it
+            looked and what to pass), or as :class:`Hand`.
         LinkNotFound
-            As :class:`Hand`.
+            ``hand_root`` is not a link, or as :class:`Hand`.
         """
-        model, geometry = load_urdf(path, package_dirs)
+        model, geometry = load_urdf(path, package_dirs, hand_root)
         return cls(
             model,
             geometry,
@@ -124,10 +162,52 @@ class Hand(CachedKinematics):
             urdf_path=path,
             name=name,
             preshapes=preshapes,
+            palm_axis=palm_axis,
+            default_preshapes=default_preshapes,
         )
 
-    def _rebuilt(self, torque_limits: TorqueLimits, palm_frame: str, tip_frames: Iterable[str]) -> Hand:
-        """A new hand on the same model, geometry, name and preshapes."""
+    @classmethod
+    def from_mjcf(
+        cls,
+        path: str | Path,
+        torque_limits: TorqueLimits = None,
+        *,
+        tip_frames: Iterable[str] | None = None,
+        palm_frame: str | None = None,
+        hand_root: str | None = None,
+        palm_axis: str | None = None,
+        name: str | None = None,
+    ) -> Hand:
+        """Load a hand from an MJCF (MuJoCo XML) file: :func:`~egws.hand.mjcf.load_mjcf`.
+
+        Torque limits come from the file's actuators (:func:`~egws.hand.mjcf.actuator_limits`); ``torque_limits``
+        overrides them (a value for every joint, or a dict for some).  ``hand_root`` is the body the hand hangs
+        from.  Tip frames default to the sites and bodies whose names end in ``_tip``.
+
+        Raises
+        ------
+        InvalidHand
+            An unreadable file, a coupling egws does not model (tendon, equality constraint) without explicit
+            limits for its joints, a joint no actuator bounds, or as :class:`Hand`.
+        """
+        from .mjcf import load_mjcf
+
+        model, geometry, limits = load_mjcf(path, torque_limits, hand_root)
+        return cls(
+            model,
+            geometry,
+            limits,
+            tip_frames=tip_frames,
+            palm_frame=palm_frame,
+            urdf_path=path,
+            name=name,
+            palm_axis=palm_axis,
+        )
+
+    def _rebuilt(
+        self, torque_limits: TorqueLimits, palm_frame: str, tip_frames: Iterable[str], axis: str | None
+    ) -> Hand:
+        """A new hand on the same model, geometry, name and preshapes; palm axis ``axis`` (None: inferred)."""
         return Hand(
             self._model,
             self._geometry,
@@ -137,20 +217,39 @@ class Hand(CachedKinematics):
             urdf_path=self._urdf_path,
             name=self._name,
             preshapes=self._preshapes,
+            palm_axis=axis,
+            default_preshapes=self._defaults,
         )
 
-    def with_torque_limits(self, torque_limits: TorqueLimits) -> Hand:
-        """Return a new hand with other torque limits (None: the URDF effort); the rest is shared."""
-        return self._rebuilt(torque_limits, self.palm_frame, [f.tip_frame for f in self.fingers])
-
-    def with_frames(self, *, palm_frame: str | None = None, tip_frames: Iterable[str] | None = None) -> Hand:
-        """Return a new hand with another palm frame and/or tip frames, keeping torque limits and preshapes."""
-        limits = {
+    def _limits_dict(self) -> dict[str, tuple[float, float]]:
+        """``{joint: (tau_min, tau_max)}`` of every actuated joint [N*m]."""
+        return {
             joint: (float(self._tau_min[k]), float(self._tau_max[k]))
             for joint, k in zip(self.joint_names, (self._model.idx_vs[j] for j in self._joints.ids), strict=True)
         }
+
+    def _given_axis(self) -> str | None:
+        """The palm axis to keep in a rebuilt hand: the given one, None (infer again) for an inferred one."""
+        return None if self._axis_inferred else self._palm_axis
+
+    def with_torque_limits(self, torque_limits: TorqueLimits) -> Hand:
+        """Return a new hand with other torque limits (None: the URDF effort); the rest is shared."""
+        return self._rebuilt(torque_limits, self.palm_frame, [f.tip_frame for f in self.fingers], self._given_axis())
+
+    def with_frames(
+        self,
+        *,
+        palm_frame: str | None = None,
+        tip_frames: Iterable[str] | None = None,
+        palm_axis: str | None = None,
+    ) -> Hand:
+        """Return a new hand with another palm frame, tip frames and/or palm axis, keeping limits and preshapes.
+
+        A new palm frame without a ``palm_axis`` infers the axis again (:func:`~egws.hand.axis.infer_palm_axis`).
+        """
         tips = [f.tip_frame for f in self.fingers] if tip_frames is None else tip_frames
-        return self._rebuilt(limits, self.palm_frame if palm_frame is None else palm_frame, tips)
+        axis = palm_axis if palm_axis is not None else (None if palm_frame is not None else self._given_axis())
+        return self._rebuilt(self._limits_dict(), self.palm_frame if palm_frame is None else palm_frame, tips, axis)
 
     # ------------------------------------------------------------------------------------ properties
 
@@ -178,6 +277,11 @@ class Hand(CachedKinematics):
     def palm_frame(self) -> str:
         """Name of the palm frame the fingers start from."""
         return self._chains.palm_frame
+
+    @property
+    def default_preshapes(self) -> tuple[str, ...]:
+        """The preshapes a planner samples when told none: ones that close the hand."""
+        return self._defaults
 
     @property
     def fingers(self) -> tuple[Finger, ...]:

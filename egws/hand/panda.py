@@ -22,7 +22,8 @@ one); the coupled model (``force_model="coupled"``) makes the contacts of a pad 
 both fingers pushing at once.
 
 Frames.  The palm frame is ``panda_hand``: its z axis points along the fingers, out of the hand (the approach
-direction), y across the jaws. The only preshape besides ``flexion`` (which opens the jaws) is ``parallel``.
+direction), y across the jaws. Its preshapes are ``parallel``, the generic ``close`` (the same jaws closing from
+0.04 m) and ``flexion``, which opens the jaws and is not among its default preshapes.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from .torque import TorqueLimits
 from .urdf import example_robot_data_dir, example_robot_data_file
 
 __all__ = [
+    "PANDA_DEFAULT_PRESHAPES",
     "PANDA_FINGER_JOINTS",
     "PANDA_PALM_FRAME",
     "PANDA_PRESHAPES",
@@ -153,8 +155,12 @@ def panda_parallel(hand: Hand) -> Preshape:
     )
 
 
-#: The preshapes a Panda hand knows besides ``"flexion"``.
+#: The preshapes a Panda hand knows besides ``"flexion"`` and ``"close"``.
 PANDA_PRESHAPES: dict[str, PreshapeFactory] = {"parallel": panda_parallel}
+
+#: The Panda's default preshapes (:attr:`Hand.default_preshapes`): those that close the jaws (``flexion`` opens
+#: them: it drives every joint to its upper limit, 0.04 m, the jaws' open end).
+PANDA_DEFAULT_PRESHAPES: tuple[str, ...] = ("parallel", "close")
 
 
 def panda_hand(torque_limits: TorqueLimits = None) -> Hand:
@@ -188,6 +194,7 @@ def panda_hand(torque_limits: TorqueLimits = None) -> Hand:
         palm_frame=PANDA_PALM_FRAME,
         name="panda_hand",
         preshapes=PANDA_PRESHAPES,
+        default_preshapes=PANDA_DEFAULT_PRESHAPES,
     )
 
 

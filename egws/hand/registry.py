@@ -1,4 +1,4 @@
-"""The hands egws ships, by name (``HANDS``), and :func:`load_hand` for a name or any URDF file."""
+"""The hands egws ships, by name (``HANDS``), and :func:`load_hand` for a name or any URDF or MJCF file."""
 
 from __future__ import annotations
 
@@ -11,14 +11,16 @@ from typing import Literal
 from ..exceptions import EgwsWarning, InvalidInput
 from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand, allegro_urdf_path
 from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand, barrett_urdf_path
+from .close import CLOSE
 from .fingers import DEFAULT_PALM
 from .model import Hand
 from .panda import PANDA_PRESHAPES, panda_hand
 from .preshape import FLEXION, PreshapeFactory
 from .torque import TorqueLimits
+from .urdf import package_dirs as package_dir_list
 from .urdf import urdf_file
 
-__all__ = ["DEFAULT", "HANDS", "URDF", "HandSpec", "load_hand"]
+__all__ = ["DEFAULT", "HANDS", "MJCF_SUFFIXES", "URDF", "HandSpec", "load_hand"]
 
 #: ``torque_limits=DEFAULT`` in :func:`load_hand`: the hand's :attr:`HandSpec.default_torque_limit`.
 DEFAULT: Literal["default"] = "default"
@@ -58,7 +60,7 @@ class HandSpec:
     @property
     def preshape_names(self) -> tuple[str, ...]:
         """The loaded hand's :attr:`Hand.preshape_names`, known without loading it (for ``--help``)."""
-        return (*self.preshapes, *(() if FLEXION in self.preshapes else (FLEXION,)))
+        return (*self.preshapes, *(name for name in (FLEXION, CLOSE) if name not in self.preshapes))
 
 
 #: Shipped hands by name.  A new hand adds its module (``egws/hand/<name>.py``) and one entry here.
@@ -108,18 +110,27 @@ def _limits(torque_limits: TorqueLimits | str, default: float | None) -> TorqueL
     return torque_limits
 
 
+#: File suffixes :func:`load_hand` reads as MJCF (every other path is read as URDF).
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
 def load_hand(
     name_or_urdf_path: str | Path,
     torque_limits: TorqueLimits | str = DEFAULT,
     palm_frame: str | None = None,
     tip_frames: Iterable[str] | None = None,
+    *,
+    package_dirs: Iterable[str | Path] = (),
+    hand_root: str | None = None,
+    palm_axis: str | None = None,
 ) -> Hand:
-    """Load a shipped hand by name (a key of :data:`HANDS`) or a hand from a URDF file.
+    """Load a shipped hand by name (a key of :data:`HANDS`) or a hand from a URDF or MJCF (``.xml``) file.
 
     Parameters
     ----------
     name_or_urdf_path
-        ``"barrett"``, ``"allegro"`` (the keys of :data:`HANDS`) or the path of a URDF file.
+        ``"barrett"``, ``"allegro"``, ``"panda"`` (the keys of :data:`HANDS`) or the path of a URDF file or of an
+        MJCF file (suffix ``.xml`` or ``.mjcf``, :meth:`Hand.from_mjcf`).
     torque_limits
         ``"default"``: the hand's :attr:`HandSpec.default_torque_limit` (1 N*m for the Barrett, the URDF's
         own limits for the others and for a URDF file); ``"urdf"`` or None: the URDF's limits; else as in
@@ -129,6 +140,16 @@ def load_hand(
         that frame, else its root link (an :class:`~egws.exceptions.EgwsWarning` names the choice).
     tip_frames
         Fingertip frames; default: the hand's own, or the frames whose names end in ``_tip``.
+    package_dirs
+        Folders where ``package://NAME/...`` mesh URIs of a file are looked up first (``--package-dir``); then
+        example-robot-data's, the file's folder and each of its parents.
+    hand_root
+        For a file: the link (URDF) or body (MJCF) the hand hangs from (``--hand-root``); only its subtree is
+        loaded, an arm or body above it is dropped.
+    palm_axis
+        The direction out of the palm in the palm frame, ``"+x"`` ... ``"-z"`` (``--palm-axis``); default: the
+        shipped hand's own (``"+z"``), for a file inferred from the fingers (:func:`~egws.hand.axis.infer_palm_axis`;
+        :attr:`Hand.palm_axis` and :attr:`Hand.palm_axis_inferred` say which).
 
     Returns
     -------
@@ -140,26 +161,41 @@ def load_hand(
     InvalidInput
         An unknown name that is not a path (the message lists the names).
     InvalidHand
-        ``URDF file not found: PATH``, an unreadable URDF, a bad torque limit.
+        ``URDF file not found: PATH``, an unreadable file, a mesh not found, a bad or missing torque limit.
     LinkNotFound
-        ``palm_frame`` or a tip frame is not in the model (the message lists the frames).
+        ``palm_frame``, a tip frame or ``hand_root`` is not in the model (the message lists the frames).
     """
     key = str(name_or_urdf_path)
     spec = HANDS.get(key)
     if spec is not None:
         hand = spec.load(_limits(torque_limits, spec.default_torque_limit))
-        if palm_frame is None and tip_frames is None:
+        if palm_frame is None and tip_frames is None and palm_axis is None:
             return hand
-        return hand.with_frames(palm_frame=palm_frame, tip_frames=tip_frames)
+        return hand.with_frames(palm_frame=palm_frame, tip_frames=tip_frames, palm_axis=palm_axis or hand.palm_axis)
     path = Path(name_or_urdf_path)
-    if path.suffix.lower() != ".urdf" and not path.exists() and len(path.parts) == 1:
-        raise InvalidInput(f"unknown hand {key!r}; valid names: {', '.join(HANDS)}, or the path of a URDF file")
+    suffix = path.suffix.lower()
+    if suffix not in (".urdf", *MJCF_SUFFIXES) and not path.exists() and len(path.parts) == 1:
+        raise InvalidInput(f"unknown hand {key!r}; valid names: {', '.join(HANDS)}, or the path of a URDF or MJCF file")
+    limits = _limits(torque_limits, None)
+    if suffix in MJCF_SUFFIXES:
+        return Hand.from_mjcf(
+            urdf_file(path),
+            limits,
+            palm_frame=palm_frame,
+            tip_frames=tip_frames,
+            hand_root=hand_root,
+            palm_axis=palm_axis,
+        )
+    shipped = _shipped_preshapes(path)
     hand = Hand.from_urdf(
         urdf_file(path),
-        _limits(torque_limits, None),
+        limits,
         palm_frame=palm_frame,
         tip_frames=tip_frames,
-        preshapes=_shipped_preshapes(path),
+        preshapes=shipped,
+        package_dirs=[*package_dirs, *package_dir_list(None)],
+        hand_root=hand_root,
+        palm_axis=palm_axis,
     )
     if palm_frame is None and hand.palm_frame != DEFAULT_PALM:
         warnings.warn(

@@ -96,7 +96,7 @@ def resolve_torque_limits(
     for j in joint_ids:
         k = int(model.idx_vs[j])
         if not (np.isfinite(lo[k]) and np.isfinite(hi[k]) and lo[k] <= 0.0 <= hi[k] and lo[k] < hi[k]):
-            hint = "; pass torque_limits to override it" if source[k] == "URDF effort" else ""
+            hint = "; pass torque_limits to override it (--torque-limit TAU)" if source[k] == "URDF effort" else ""
             raise InvalidHand(
                 f"joint {model.names[j]!r}: {source[k]} gives torque interval [{lo[k]}, {hi[k]}]; "
                 f"it must be finite with tau_min <= 0 <= tau_max and tau_min < tau_max "

@@ -14,6 +14,7 @@ from typing import TypeVar
 import pinocchio as pin
 
 from ..exceptions import InvalidHand
+from .files import NotXml, prepared_urdf
 
 __all__ = [
     "example_robot_data_dir",
@@ -175,7 +176,7 @@ def _quietly(what: str, build: Callable[[], T]) -> T:
     with _captured_stderr() as lines:
         try:
             return build()
-        except (RuntimeError, ValueError, OSError) as exn:
+        except (RuntimeError, ValueError, OSError, IndexError) as exn:
             failure = exn
     detail = _parser_error(lines) or str(failure)
     raise InvalidHand(f"cannot {what}: {detail}") from failure
@@ -186,35 +187,43 @@ def load_geometry(
     path: str | Path,
     kind: pin.GeometryType = pin.GeometryType.COLLISION,
     dirs: str | Path | Iterable[str | Path] | None = None,
+    hand_root: str | None = None,
 ) -> pin.GeometryModel:
     """Load the collision (or visual) geometry of a URDF for its model, keeping urdfdom's output off stderr.
+
+    Mesh paths are resolved by :func:`~egws.hand.files.prepared_urdf`: ``package://`` URIs in ``dirs``, then in the
+    URDF's folder and its parents; other names relative to the URDF.
 
     Parameters
     ----------
     model
-        The model built from the same file.
+        The model built from the same file (and the same ``hand_root``).
     path
         The URDF file.
     kind
         ``pin.GeometryType.COLLISION`` or ``pin.GeometryType.VISUAL``.
     dirs
         Package directories for ``package://`` URIs (see :func:`package_dirs`).
+    hand_root
+        The link the hand hangs from, as for the model (:func:`load_urdf`).
 
     Raises
     ------
     InvalidHand
-        The file is missing or a mesh cannot be loaded (one line).
+        The file is missing or a mesh cannot be found or loaded (one line).
     """
     path = urdf_file(path)
     resolved = package_dirs(dirs)
+    name = str(kind).rsplit(".", 1)[-1].lower()
+    text = prepared_urdf(path, resolved, hand_root, visual=kind == pin.GeometryType.VISUAL)
     return _quietly(
-        f"load the {str(kind).rsplit('.', 1)[-1].lower()} geometry of {path} (package_dirs={resolved})",
-        lambda: pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=resolved),
+        f"load the {name} geometry of {path} (package_dirs={resolved})",
+        lambda: pin.buildGeomFromUrdfString(model, text, kind, package_dirs=resolved),
     )
 
 
 def load_urdf(
-    path: str | Path, dirs: str | Path | Iterable[str | Path] | None = None
+    path: str | Path, dirs: str | Path | Iterable[str | Path] | None = None, hand_root: str | None = None
 ) -> tuple[pin.Model, pin.GeometryModel]:
     """Load the kinematic model and collision geometry of a URDF, keeping urdfdom's output off stderr.
 
@@ -223,7 +232,11 @@ def load_urdf(
     path
         The URDF file.
     dirs
-        Package directories for ``package://`` URIs (see :func:`package_dirs`).
+        Package directories for ``package://`` URIs (see :func:`package_dirs`); the URDF's folder and its
+        parents are searched after them.
+    hand_root
+        The link the hand hangs from: only that link and the links below it are loaded
+        (:func:`~egws.hand.files.cut_subtree`), the arm or body above it is dropped; None loads the whole file.
 
     Returns
     -------
@@ -234,8 +247,20 @@ def load_urdf(
     ------
     InvalidHand
         The file is missing, cannot be parsed (the message quotes the parser's first error on one line),
-        or its collision geometry cannot be loaded.
+        or its collision geometry cannot be found or loaded.
+    LinkNotFound
+        ``hand_root`` is not a link of the file.
     """
     path = urdf_file(path)
-    model = _quietly(f"parse URDF {path}", lambda: pin.buildModelFromUrdf(str(path)))
-    return model, load_geometry(model, path, pin.GeometryType.COLLISION, dirs)
+    resolved = package_dirs(dirs)
+    try:
+        text = prepared_urdf(path, resolved, hand_root)
+    except NotXml:
+        _quietly(f"parse URDF {path}", lambda: pin.buildModelFromUrdf(str(path)))  # urdfdom's own words
+        raise
+    model = _quietly(f"parse URDF {path}", lambda: pin.buildModelFromXML(text))
+    geometry = _quietly(
+        f"load the collision geometry of {path} (package_dirs={resolved})",
+        lambda: pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=resolved),
+    )
+    return model, geometry
