@@ -265,7 +265,7 @@ def hands_help() -> str:
         hand = spec.load(spec.default_torque_limit)
         lines.append(f"  {name:12s} {spec.description}")
         lines.append(f"  {'':12s} preshapes: {', '.join(hand.preshape_names)}")
-    lines.append(f"  {'URDF file':12s} preshapes: flexion")
+    lines.append(f"  {'URDF or MJCF file':12s} preshapes: flexion, close")
     return "\n".join(lines)
 
 

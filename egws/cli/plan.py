@@ -35,7 +35,7 @@ HELP = "sample grasps over the sphere, close and evaluate them, rank them by Q"
 def add_planning_options(parser: argparse.ArgumentParser) -> None:
     """Preshapes, sampling, workers and engine: what ``egws plan`` and ``egws dataset`` share."""
     group = parser.add_argument_group("planning options")
-    group.add_argument("--grasp", default=None, metavar="P1,P2,...", help="preshapes (default: all of the hand's)")
+    group.add_argument("--grasp", default=None, metavar="P1,P2,...", help="preshapes (default: the hand's closing)")
     group.add_argument("--seed", type=int, default=0, help="seed of the sampling (default 0)")
     group.add_argument("--standoff", default="0.001,0.001", metavar="LO,HI", help="start gap range [m]")
     group.add_argument("--max-offset", type=float, default=0.0, metavar="M", help="lateral offsets up to M [m]")
@@ -88,7 +88,7 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
         An unknown hand, a preshape the hand does not have, bad ``--workers``/``--standoff``/``--max-offset``.
     """
     hand = load_hand(args)
-    names = hand.preshape_names if args.grasp is None else name_list(args.grasp) or ()
+    names = hand.default_preshapes if args.grasp is None else name_list(args.grasp) or ()
     unknown = [p for p in names if p not in hand.preshape_names]
     if unknown or not names:
         raise CliError(f"--grasp: {hand.name} has the preshapes {', '.join(hand.preshape_names)}, got {args.grasp!r}")
