@@ -4,8 +4,8 @@ What ``egws plan --hand NAME --object OBJ`` samples without ``--grasp`` (the han
 :attr:`egws.hand.Hand.default_preshapes`: ones that close): ``--candidates`` candidates per hand and object (default
 300, split evenly over the preshapes; approaches over the sphere, random rolls, seed 0, the CLI's 1 mm standoff),
 evaluated in this process with the default analyzer (coupled force model, friction 0.5). Prints, per hand and
-object, the force-closure fraction and the median time per candidate; per hand, the fraction over every object and
-per preshape. Target (issue 22): at least 10 % per hand.
+object, the force-closure fraction and the median time per candidate (its ``t_total``); per hand, the fraction over
+every object and per preshape. Target (issue 22): at least 10 % per hand.
 
     python benchmarks/bench_hands.py
     python benchmarks/bench_hands.py --hands panda --objects box,cup --candidates 120
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 import numpy as np
 
@@ -39,9 +38,8 @@ def run_hand(name: str, objects: list[str], candidates: int) -> tuple[int, int]:
     for obj in objects:
         analyzer = GraspAnalyzer(hand, object_path(obj))
         batch = sample_candidates(per, preshapes, seed=0, standoff=STANDOFF)
-        start = time.perf_counter()
         columns = evaluate_candidates(analyzer, batch).columns
-        seconds = time.perf_counter() - start
+        median = float(np.median(np.asarray(columns["t_total"], dtype=float)))
         fc = np.asarray(columns["force_closure"], dtype=bool)
         shapes = np.asarray(columns["preshape"])
         for p in preshapes:
@@ -50,7 +48,7 @@ def run_hand(name: str, objects: list[str], candidates: int) -> tuple[int, int]:
         closures, total = closures + int(fc.sum()), total + len(fc)
         print(
             f"  {obj:10s} force closure {int(fc.sum()):4d} / {len(fc):4d} = {fc.mean():6.1%}"
-            f"   ({1e3 * seconds / len(fc):.1f} ms per candidate, mean of the run)"
+            f"   (median {1e3 * median:.1f} ms per candidate)"
         )
     shares = ", ".join(f"{p} {k} / {n} = {k / n:.1%}" for p, (k, n) in by_preshape.items())
     print(f"  {'all':10s} force closure {closures:4d} / {total:4d} = {closures / total:6.1%}   by preshape: {shares}")

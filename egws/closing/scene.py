@@ -62,8 +62,9 @@ class ClosingScene:
     paper's meshes), the object's :class:`~egws.closing.ObjectKey` and each prepared preshape are built once.
     The object frame is the world frame; for a palm pose :math:`T_{OP}` the hand's root frame is placed at
     :math:`T_{OB} = T_{OP} T_{BP}^{-1}`, with :math:`T_{BP}` the palm frame in the root frame at the start
-    configuration. A closing finger also stops at the other fingers and the palm (:attr:`self_collision`). Not
-    thread-safe (it owns one :class:`~egws.hand.HandState` and one coal request).
+    configuration, turned to the hand's palm axis (:meth:`~egws.hand.Hand.approach_frame_pose`). A closing
+    finger also stops at the other fingers and the palm (:attr:`self_collision`). Not thread-safe (it owns one
+    :class:`~egws.hand.HandState` and one coal request).
 
     Parameters
     ----------
