@@ -37,6 +37,9 @@ DEFAULT_TORQUE_LIMIT = "default"
 #: ``torque_limit`` that keeps the hand file's own effort limits.
 URDF_TORQUE_LIMIT = "urdf"
 
+#: The palm axes: the keys of :data:`egws.hand.axis.PALM_AXES` (a test keeps them equal).
+PALM_AXIS_NAMES: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+
 #: How eq. (4) is solved: the keys of :data:`egws.evaluation.FORCE_BOUNDS` (a test keeps them equal).
 BOUND_NAMES: tuple[str, ...] = ("closed_form", "lp")
 
@@ -58,6 +61,13 @@ class Settings:
         every Barrett joint, as in the paper) or ``"urdf"`` (the hand file's effort limits).
     palm_frame, tip_frames
         Frames of a hand file (``None``: the hand's own); see :func:`egws.hand.registry.load_hand`.
+    package_dirs
+        Folders where a hand file's ``package://NAME/...`` meshes are looked up first (absolute paths).
+    hand_root
+        The link (URDF) or body (MJCF) a hand file's hand hangs from: only its subtree is loaded.
+    palm_axis
+        The direction out of the palm in the palm frame, ``"+x"`` ... ``"-z"``; ``None``: the shipped hand's own
+        (``"+z"``), for a file inferred from the fingers.
     friction
         Coulomb coefficient :math:`\mu` of every contact.
     force_model
@@ -89,6 +99,9 @@ class Settings:
     torque_limit: float | str = DEFAULT_TORQUE_LIMIT
     palm_frame: str | None = None
     tip_frames: tuple[str, ...] | None = None
+    package_dirs: tuple[str, ...] = ()
+    hand_root: str | None = None
+    palm_axis: str | None = None
     friction: float = 0.5
     force_model: str = DEFAULT_FORCE_MODEL
     torque_model: str = "joints"
@@ -106,6 +119,10 @@ class Settings:
         self._set("torque_limit", _torque_limit(self.torque_limit))
         self._set("palm_frame", _optional_name(self.palm_frame, "palm_frame"))
         self._set("tip_frames", _names(self.tip_frames))
+        self._set("package_dirs", _folders(self.package_dirs))
+        self._set("hand_root", _optional_name(self.hand_root, "hand_root"))
+        if self.palm_axis is not None:
+            check_choice(self.palm_axis, "palm_axis", PALM_AXIS_NAMES)
         self._set("friction", _friction(self.friction))
         self._set("torque_model", model.check_torque_model(self.torque_model))
         self._set("method", model.check_method(_method(model.default_method if self.method is None else self.method)))
@@ -168,8 +185,15 @@ class Settings:
         from .hand.registry import load_hand
 
         _check_hand(self.hand)
-        limits = self.torque_limit
-        return load_hand(self.hand, torque_limits=limits, palm_frame=self.palm_frame, tip_frames=self.tip_frames)
+        return load_hand(
+            self.hand,
+            torque_limits=self.torque_limit,
+            palm_frame=self.palm_frame,
+            tip_frames=self.tip_frames,
+            package_dirs=self.package_dirs,
+            hand_root=self.hand_root,
+            palm_axis=self.palm_axis,
+        )
 
     def analyzer(self, mesh: MeshLike, hand: Hand | None = None) -> GraspAnalyzer:
         """A :class:`~egws.analyzer.GraspAnalyzer` of these settings on ``mesh`` (the hand loaded unless given)."""
@@ -202,7 +226,7 @@ def _check_hand(value: str) -> None:
 
     if value in HANDS or Path(value).is_file():
         return
-    known = f"a hand name ({', '.join(HANDS)}) or a URDF file"
+    known = f"a hand name ({', '.join(HANDS)}) or a URDF or MJCF file"
     path = Path(value)
     if path.suffix or len(path.parts) > 1:
         raise InvalidInput(f"hand: file not found: {value} (give {known})")
@@ -241,6 +265,18 @@ def _names(value: Any) -> tuple[str, ...] | None:
     if not names:
         raise InvalidInput(f"tip_frames must name at least one frame, got {value!r}")
     return names
+
+
+def _folders(value: Any) -> tuple[str, ...]:
+    """Existing folders as absolute paths (a single path is one folder)."""
+    items = [value] if isinstance(value, str | Path) else list(value)
+    folders = []
+    for item in items:
+        path = Path(item).expanduser()
+        if not path.is_dir():
+            raise InvalidInput(f"package_dirs: not a folder: {item}")
+        folders.append(str(path.resolve()))
+    return tuple(folders)
 
 
 def _friction(value: Any) -> float:

@@ -472,9 +472,11 @@ def test_names_written_out_for_a_light_import_are_the_registries() -> None:
     """The settings check names without importing the robot libraries; they must stay the registries' keys."""
     from egws.evaluation import FORCE_BOUNDS
     from egws.force_models import TORQUE_MODEL_NAMES
+    from egws.hand.axis import PALM_AXES
     from egws.hand.transmission import TORQUE_MODELS
-    from egws.settings import BOUND_NAMES
+    from egws.settings import BOUND_NAMES, PALM_AXIS_NAMES
 
+    assert set(PALM_AXIS_NAMES) == set(PALM_AXES)
     assert TORQUE_MODEL_NAMES == tuple(TORQUE_MODELS)
     assert BOUND_NAMES == tuple(FORCE_BOUNDS)
 

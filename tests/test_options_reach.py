@@ -23,9 +23,13 @@ import pytest
 
 import egws
 from egws.cli import build_parser, main
-from egws.cli.common import SETTINGS_OPTIONS
+from egws.cli.common import SETTINGS_OPTIONS, option_of
+from egws.hand.barrett import barrett_urdf_path
 from egws.objects import object_path
 from egws.settings import Settings
+
+#: The Barrett's URDF by path: a hand file, which takes --package-dir and --hand-root.
+BARRETT = str(barrett_urdf_path())
 
 
 class Reached(BaseException):
@@ -39,6 +43,9 @@ SETTING_VALUES: dict[str, tuple[str, object] | tuple[str, object, tuple[str, ...
     "--torque-limit": ("0.7", 0.7),
     "--palm-frame": ("palm", "palm"),
     "--tip-frames": ("f1_tip,f2_tip", ("f1_tip", "f2_tip")),
+    "--package-dir": (str(Path(__file__).parent), (str(Path(__file__).parent.resolve()),), ("--hand", BARRETT)),
+    "--hand-root": ("bh_base_link", "bh_base_link", ("--hand", BARRETT)),
+    "--palm-axis": ("-z", "-z"),
     "--friction": ("0.3", 0.3),
     "--force-model": ("paper", "paper"),
     "--torque-model": ("motors", "motors"),
@@ -104,14 +111,14 @@ SETTING_CASES = [
     (command, option)
     for command in BASES
     for option in command_options(command)
-    if option.startswith("--") and option[2:].replace("-", "_") in SETTINGS_OPTIONS
+    if option in {option_of(name) for name in SETTINGS_OPTIONS}
 ]
 
 
 @pytest.mark.parametrize(("command", "option"), SETTING_CASES)
 def test_settings_options_reach_the_analyzer(command, option, captured, tmp_path, capsys) -> None:
     value, expected, *needs = SETTING_VALUES[option]
-    field = option[2:].replace("-", "_")
+    field = next(name for name in SETTINGS_OPTIONS if option_of(name) == option)
     extra = [option, value, *(needs[0] if needs else ())]
     if (command, option) in REFUSED:
         assert main(_argv(command, tmp_path, *extra), out=io.StringIO()) == 2
@@ -126,7 +133,15 @@ def test_settings_options_reach_the_analyzer(command, option, captured, tmp_path
 
 
 def test_every_settings_option_has_a_value() -> None:
-    assert {f"--{name.replace('_', '-')}" for name in SETTINGS_OPTIONS} == set(SETTING_VALUES)
+    from egws.cli.common import option_of
+
+    assert {option_of(name) for name in SETTINGS_OPTIONS} == set(SETTING_VALUES)
+
+
+def test_options_of_hand_files_are_refused_for_a_shipped_hand(capsys) -> None:
+    for option, value in (("--hand-root", "bh_base_link"), ("--package-dir", ".")):
+        assert main(["evaluate", "--object", "box", "--grasp", "pinch", option, value], out=io.StringIO()) == 2
+        assert "apply to a hand file, not to the shipped hand 'barrett'" in capsys.readouterr().err
 
 
 # --- 2. every settings field changes the evaluation ------------------------------------------------------------
@@ -375,7 +390,7 @@ ALL_COMMANDS = (
 
 
 def _covered(command: str, option: str) -> bool:
-    settings = option[2:].replace("-", "_") in SETTINGS_OPTIONS and command in BASES
+    settings = option in {option_of(name) for name in SETTINGS_OPTIONS} and command in BASES
     differs = any((c, o) == (command, option) for c, o, _, _ in DIFFERS)
     return settings or differs or any((command, option) in table for table in (ELSEWHERE, PASSED_ON, WRITTEN))
 

@@ -73,8 +73,9 @@ class Parser(argparse.ArgumentParser):
 
 # --- numbers typed on the command line ------------------------------------------------------------------------
 
-#: A value that starts like a negative number (``-1,0,0``, ``-.5``, ``-1e-3``), which argparse would take for an option.
-_NEGATIVE = re.compile(r"^-\.?\d")
+#: A value that starts like a negative number (``-1,0,0``, ``-.5``, ``-1e-3``) or is a negative axis (``-z``,
+#: ``--palm-axis``), which argparse would take for an option.
+_NEGATIVE = re.compile(r"^-(\.?\d|[xyz]$)")
 
 
 def value_options(parser: argparse.ArgumentParser) -> set[str]:
@@ -228,11 +229,14 @@ def object_path(name: str) -> Path:
 
 
 def add_hand_options(parser: argparse.ArgumentParser) -> None:
-    """``--hand``, ``--torque-limit``, ``--palm-frame`` and ``--tip-frames``; ``--help`` lists the hands' preshapes."""
+    """``--hand``, its torque limit, frames, package folders, root link and palm axis; ``--help`` lists preshapes."""
     from ..hand.registry import HANDS
+    from ..settings import PALM_AXIS_NAMES
 
     group = parser.add_argument_group("hand options")
-    group.add_argument("--hand", default="barrett", help=f"{', '.join(HANDS)} or a URDF file (default barrett)")
+    group.add_argument(
+        "--hand", default="barrett", help=f"{', '.join(HANDS)} or a URDF or MJCF (.xml) file (default barrett)"
+    )
     group.add_argument(
         "--torque-limit",
         default=None,
@@ -251,6 +255,26 @@ def add_hand_options(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="F1,F2,...",
         help="fingertip frames (default: the hand's; for a URDF file the frames whose names end in _tip)",
+    )
+    group.add_argument(
+        "--package-dir",
+        dest="package_dirs",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="folder of a hand file's package:// meshes (repeatable; then the file's folder and its parents)",
+    )
+    group.add_argument(
+        "--hand-root",
+        default=None,
+        metavar="LINK",
+        help="the link (URDF) or body (MJCF) a hand file's hand hangs from: an arm or body above it is dropped",
+    )
+    group.add_argument(
+        "--palm-axis",
+        default=None,
+        choices=PALM_AXIS_NAMES,
+        help="direction out of the palm in the palm frame (default: the hand's; for a file inferred from the fingers)",
     )
     if isinstance(parser, Parser):
         parser.help_sections.append(hands_help)
@@ -275,6 +299,9 @@ SETTINGS_OPTIONS: tuple[str, ...] = (
     "torque_limit",
     "palm_frame",
     "tip_frames",
+    "package_dirs",
+    "hand_root",
+    "palm_axis",
     "friction",
     "force_model",
     "torque_model",
@@ -315,8 +342,13 @@ def _option_words(message: str) -> str:
     head, _, rest = message.partition(" ")
     name = head.rstrip(":")
     if rest and name in SETTINGS_OPTIONS:
-        return f"--{name.replace('_', '-')}{head[len(name) :]} {rest}"
+        return f"{option_of(name)}{head[len(name) :]} {rest}"
     return message
+
+
+def option_of(field: str) -> str:
+    """The command-line option of a :class:`~egws.settings.Settings` field (``package_dirs`` -> ``--package-dir``)."""
+    return "--package-dir" if field == "package_dirs" else f"--{field.replace('_', '-')}"
 
 
 def load_hand(args: argparse.Namespace) -> Hand:

@@ -125,6 +125,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             out.write(f"wrote {picture}\n")
     if args.json:
         data = evaluation_dict(evaluation, path, dict(evaluation.grasp.joint_positions))
+        hand = grasp_run.hand
+        data.update(palm_axis=hand.palm_axis, palm_axis_inferred=hand.palm_axis_inferred)
         if gravity is not None:
             data.update(gravity.to_dict())
         data.update(evaluate_entries(binding))
@@ -134,6 +136,11 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     out.write(format_table(evaluation.quality, _title(grasp_run, args, path)) + "\n")
     if evaluation.reason and not evaluation.force_closure:
         out.write(f"  reason          {evaluation.reason}\n")
+    hand = grasp_run.hand
+    if not evaluation.contacts:
+        out.write(f"  palm axis       {hand.palm_axis_note}\n")
+    elif hand.palm_axis_inferred:
+        out.write(f"  palm axis       {hand.palm_axis} of frame {hand.palm_frame!r} (inferred from the fingers)\n")
     out.write("  contacts        link                      position [m]                 max_force [N]\n")
     for c in evaluation.contacts:
         out.write(f"                  {c.link:24s}  {vector(c.position)}  {c.max_force:8.3f}\n")

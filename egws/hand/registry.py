@@ -168,6 +168,9 @@ def load_hand(
     key = str(name_or_urdf_path)
     spec = HANDS.get(key)
     if spec is not None:
+        given = [name for name, value in (("hand_root", hand_root), ("package_dirs", tuple(package_dirs))) if value]
+        if given:
+            raise InvalidInput(f"{' and '.join(given)} apply to a hand file, not to the shipped hand {key!r}")
         hand = spec.load(_limits(torque_limits, spec.default_torque_limit))
         if palm_frame is None and tip_frames is None and palm_axis is None:
             return hand
