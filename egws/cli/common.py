@@ -139,19 +139,33 @@ def add_vector_option(
 
 
 def read_pose(text: str) -> np.ndarray:
-    """A (4, 4) pose from 16 comma-separated numbers (row-major) or a JSON file holding a 4x4 list."""
+    """A (4, 4) pose from 16 comma-separated numbers (row-major) or a JSON file holding a 4x4 list.
+
+    Text with a comma and no ``.json`` suffix is read as numbers (a pose printed in full runs to about 300
+    characters, past what a file name may hold); other text must name a file.
+    """
     path = Path(text)
-    if path.suffix == ".json" or path.is_file():
-        try:
-            matrix = np.asarray(json.loads(path.read_text()), dtype=float)
-        except FileNotFoundError as exn:
-            raise CliError(f"pose file not found: {path}") from exn
-        except (OSError, ValueError, TypeError) as exn:
-            raise CliError(f"pose file {path} must hold a 4x4 JSON list of numbers: {exn}") from exn
-        if matrix.shape != (4, 4):
-            raise CliError(f"pose file {path} must hold a 4x4 matrix, got shape {matrix.shape}")
-        return matrix
-    return np.array(numbers(text, 16, "--pose")).reshape(4, 4)
+    if path.suffix.lower() != ".json" and ("," in text or not _is_file(path)):
+        if "," not in text:
+            raise CliError(f"--pose must be 16 comma-separated numbers (row-major 4x4) or a JSON file, got {text!r}")
+        return np.array(numbers(text, 16, "--pose")).reshape(4, 4)
+    try:
+        matrix = np.asarray(json.loads(path.read_text()), dtype=float)
+    except FileNotFoundError as exn:
+        raise CliError(f"pose file not found: {path}") from exn
+    except (OSError, ValueError, TypeError) as exn:
+        raise CliError(f"pose file {path} must hold a 4x4 JSON list of numbers: {exn}") from exn
+    if matrix.shape != (4, 4):
+        raise CliError(f"pose file {path} must hold a 4x4 matrix, got shape {matrix.shape}")
+    return matrix
+
+
+def _is_file(path: Path) -> bool:
+    """Whether ``path`` names an existing file; False for a name the system refuses (too long, bad bytes)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def palm_placement(args: argparse.Namespace) -> dict[str, Any]:

@@ -227,6 +227,8 @@ def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, 
 
 def format_plan(summary: dict[str, Any]) -> str:
     """The text report: a summary line, the ranked top rows, and each one's pose for ``egws evaluate --pose``."""
+    from ..closing.poses import format_pose
+
     lines = [
         f"{summary['hand']} on {summary['object']}: {summary['candidates']} candidates "
         f"({', '.join(summary['preshapes'])}), {summary['force_closure']} force closure, {summary['failed']} failed, "
@@ -243,7 +245,7 @@ def format_plan(summary: dict[str, Any]) -> str:
         )
     for row in summary["top"]:
         if row["pose"] is not None:
-            flat = ",".join(f"{x:.6g}" for x in np.ravel(row["pose"]))
+            flat = format_pose(row["pose"])
             lines.append(f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {flat}")
     for row in summary.get("verified", []):
         predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items())

@@ -48,6 +48,7 @@ def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws refine``: print Q per step, the final pose and what binds there (or one JSON object)."""
+    from ..closing.poses import format_pose
     from ..explain.binding import weakest_binding
     from ..explain.refine import refine_pose
 
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         json.dump(data, out)
         out.write("\n")
         return 0
-    final = ",".join(f"{v:.6g}" for v in np.asarray(result.poses[-1]).ravel())
+    final = format_pose(result.poses[-1])
     out.write(f"  Q {result.qualities[0]:.4f} N -> {result.qualities[-1]:.4f} N in {len(result.moves)} steps, ")
     out.write(f"{result.closings} closings\n  final pose      {final}\n")
     if binding is not None:

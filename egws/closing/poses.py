@@ -15,15 +15,22 @@ from ..arrays import FloatArray, frozen
 from ..contacts import tangent_basis
 from ..exceptions import InvalidInput
 from ..mesh import MeshLike, load_object
-from ..tolerances import TOL
 from ..validation import as_vector, finite_scalar, unit_vector
 
-__all__ = ["DEFAULT_STANDOFF", "check_pose", "hand_pose", "standoff_pose"]
+__all__ = ["DEFAULT_STANDOFF", "POSE_ORTHONORMAL", "check_pose", "format_pose", "hand_pose", "standoff_pose"]
 
 #: Default gap [m] between the palm surface and the object's supporting plane in :func:`standoff_pose`; it
 #: clears the Barrett knuckles, whose housings rise about 0.012 m in front of the palm surface.
 DEFAULT_STANDOFF = 0.015
 
+
+#: Largest :math:`\max |R^T R - I|` of a pose's rotation block that :func:`check_pose` accepts (and projects onto
+#: the nearest rotation). A rotation rounded to 6 significant digits is off by at most about
+#: :math:`2\sqrt{3} \cdot 5 \cdot 10^{-7} \approx 1.7 \cdot 10^{-6}`; 4 digits are off by up to 1.7e-4 and refused.
+POSE_ORTHONORMAL = 1e-5
+
+#: Below this :math:`\max |R^T R - I|` a rotation is orthonormal to rounding and kept exactly as given.
+_ROUNDING = 1e-12
 
 #: The last row of a homogeneous transform.
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
@@ -32,8 +39,11 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose") -> FloatArray:
     r"""Validate a homogeneous transform and return it as a read-only (4, 4) float array.
 
-    The matrix must be :math:`T = \begin{bmatrix} R & p \\ 0 & 1 \end{bmatrix}` with :math:`R^T R = I` (to
-    :attr:`~egws.tolerances.Tolerances.orthonormal` per entry) and :math:`\det R = +1`; :math:`p` is in [m].
+    The matrix must be :math:`T = \begin{bmatrix} R & p \\ 0 & 1 \end{bmatrix}` with :math:`\det R > 0` and
+    :math:`\epsilon = \max |R^T R - I| \le` :data:`POSE_ORTHONORMAL`; :math:`p` is in [m]. A rotation orthonormal to
+    rounding (:math:`\epsilon \le 10^{-12}`: every pose egws makes or prints, :func:`format_pose`) is kept
+    exactly; a rounded one (printed to 6 digits) is replaced by the nearest rotation, :math:`U V^T` of the
+    singular value decomposition :math:`R = U \Sigma V^T`, which moves each entry by about :math:`\epsilon`.
 
     Parameters
     ----------
@@ -54,7 +64,7 @@ def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose")
         orthonormal, or one with determinant -1 (a reflection).
     """
     try:
-        T = np.asarray(pose, dtype=float)
+        T = np.array(pose, dtype=float)
     except (TypeError, ValueError) as exn:
         raise InvalidInput(f"{name} must be a (4, 4) homogeneous matrix, got {pose!r}") from exn
     if T.shape != (4, 4):
@@ -66,14 +76,27 @@ def check_pose(pose: FloatArray | Sequence[Sequence[float]], name: str = "pose")
         raise InvalidInput(f"{name}: the last row must be [0, 0, 0, 1], got {T[3].tolist()}")
     R = T[:3, :3]
     error = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if error > TOL.orthonormal:
+    if error > POSE_ORTHONORMAL:
         raise InvalidInput(
-            f"{name}: the rotation block is not orthonormal (max |R^T R - I| = {error:.3g} > {TOL.orthonormal:g})"
+            f"{name}: the rotation block is not orthonormal (max |R^T R - I| = {error:.3g} > {POSE_ORTHONORMAL:g}); "
+            "give it to at least 6 significant digits (egws prints poses in full)"
         )
     det = float(np.linalg.det(R))
     if det < 0.0:
         raise InvalidInput(f"{name}: the rotation block has determinant {det:.6g}; a rotation needs +1 (reflection)")
+    if error > _ROUNDING:
+        U, _, Vt = np.linalg.svd(R)
+        T[:3, :3] = U @ Vt
     return frozen(T)
+
+
+def format_pose(pose: FloatArray) -> str:
+    """A pose (4, 4) as the 16 comma-separated numbers, row by row, that ``--pose`` reads back exactly.
+
+    Each number is Python's shortest repr that round-trips its float (``repr(float)``): parsing the text gives
+    the same matrix bit for bit, so the same closing and the same Q.
+    """
+    return ",".join(repr(float(x)) for x in np.ravel(pose))
 
 
 def hand_pose(
