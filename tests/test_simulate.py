@@ -214,6 +214,7 @@ def test_cli_json_gravity_only(capsys: pytest.CaptureFixture[str]) -> None:
     assert set(row["predicted"]) == {"coupled", "paper_l1", "paper_linf"}
     assert row["simulated"]["force"] > 0.0
     assert abs(sum(data["squeeze"]["net_wrench"])) < 1e-5
+    assert (data["status"], data["reason"], data["squeeze"]["kind"]) == ("settled", "", "balanced")
 
 
 def test_cup_pieces_follow_the_surface() -> None:

@@ -248,10 +248,14 @@ def format_plan(summary: dict[str, Any]) -> str:
             flat = format_pose(row["pose"])
             lines.append(f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {flat}")
     for row in summary.get("verified", []):
-        predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items())
-        lines.append(
-            f"simulated #{row['rank']}: {row['load']} breaks at {row['simulated']:.3g} N (predicted {predicted} N)"
-        )
+        predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items() if v is not None)
+        if row["status"] != "settled":
+            outcome = f"{row['status']}, not simulated ({row['reason']})"
+        elif row["simulated"] is None:
+            outcome = "holds every force tried"
+        else:
+            outcome = f"breaks at {row['simulated']:.3g} N"
+        lines.append(f"simulated #{row['rank']}: {row['load']} {outcome} (predicted {predicted} N)")
     lines += [f"wrote {f}" for f in summary["files"]]
     return "\n".join(lines) + "\n"
 
@@ -280,15 +284,18 @@ def _verify(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ..
             break
         if not result.force_closure:
             continue
-        load = simulate(analyzer, result.grasp, loads="weakest").to_dict()["loads"][0]
+        report = simulate(analyzer, result.grasp, loads="weakest").to_dict()
+        load = report["loads"][0]
         out.append(
             {
                 "rank": rank,
                 "id": str(top.candidate_id[rank - 1]),
                 "q": result.q,
+                "status": report["status"],
+                "reason": report["reason"],
                 "load": load["label"],
                 "predicted": load["predicted"],
-                "simulated": load["simulated"]["force"],
+                "simulated": None if load["simulated"] is None else load["simulated"]["force"],
             }
         )
     return out

@@ -55,9 +55,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
-    """``egws simulate``: the table (or ``--json``) of predicted against simulated force per load."""
+    """``egws simulate``: the table (or ``--json``) of predicted against simulated force per load.
+
+    Exits with :data:`~egws.simulate.report.EXIT_CODES` of the report's status: 0 when the loads were measured,
+    3 when the grasp did not settle or has no squeeze (the table's first line and the JSON's ``status`` and
+    ``reason`` say which).
+    """
     from ..simulate import SimSettings, plot_reports, require_mujoco, simulate
     from ..simulate.loads import check_selection
+    from ..simulate.report import EXIT_CODES
 
     require_mujoco()
     loads = check_selection(args.loads)
@@ -102,6 +108,6 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.json:
         json.dump(report.to_dict(), out)
         out.write("\n")
-        return 0
-    out.write(report.table() + "\n")
-    return 0
+    else:
+        out.write(report.table() + "\n")
+    return EXIT_CODES[report.status]

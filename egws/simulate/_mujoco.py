@@ -3,8 +3,15 @@
 from __future__ import annotations
 
 from types import ModuleType
+from typing import Any, TypeAlias
 
 from ..exceptions import EgwsError
+
+#: MuJoCo's types as egws's code names them: ``mujoco`` ships no type information, so each is ``Any`` to mypy.
+MjModel: TypeAlias = Any
+MjData: TypeAlias = Any
+MjSpec: TypeAlias = Any
+MjsGeom: TypeAlias = Any
 
 #: The one-line message shown when the optional extra is missing.
 MISSING_EXTRA = "egws simulate needs the optional extra: pip install 'egws[sim]'"
@@ -26,4 +33,5 @@ def require_mujoco() -> ModuleType:
         import mujoco
     except ImportError as exn:
         raise SimulationError(MISSING_EXTRA) from exn
-    return mujoco
+    module: ModuleType = mujoco  # mujoco ships no type information
+    return module

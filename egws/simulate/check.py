@@ -9,10 +9,9 @@ Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads
 
 from __future__ import annotations
 
-import inspect
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,9 +22,15 @@ from ._mujoco import SimulationError, require_mujoco
 from .loads import PRIMARY, Load, check_selection, facet_load, gravity_load, select_facets
 from .model import build_model
 from .report import LoadResult, SimulationReport
-from .servo import Bisection, Simulator, bisect
+from .servo import Bisection, Settled, Simulator, bisect
 from .settings import SimSettings
-from .statics import GraspStatics, Hold, Squeeze, balancing_squeeze, coupled_hold, grasp_statics
+from .statics import GraspStatics, Hold, Squeeze, best_squeeze, coupled_hold, grasp_statics
+
+if TYPE_CHECKING:
+    from ..analyzer import GraspAnalyzer
+    from ..closing import Grasp
+    from ..evaluation import EvaluatedContact
+    from ..quality import QualityResult
 
 Progress = Callable[[int, int, str], None]
 
@@ -36,12 +41,12 @@ class Predictions:
     Parameters
     ----------
     analyzer
-        Any :class:`egws.GraspAnalyzer` of the hand and object; its hand, object, friction and palm bound are used.
+        A :class:`egws.GraspAnalyzer` of the hand and object; its hand, object, friction and palm bound are used.
     grasp
         The closed :class:`egws.Grasp`.
     """
 
-    def __init__(self, analyzer: Any, grasp: Any) -> None:
+    def __init__(self, analyzer: GraspAnalyzer, grasp: Grasp) -> None:
         from ..analyzer import GraspAnalyzer
         from ..quality import grasp_quality
 
@@ -49,7 +54,7 @@ class Predictions:
         self.hand = analyzer.hand
         self.object: ObjectModel = analyzer.object
         self.friction = float(analyzer.friction)
-        self.palm_max_force = float(getattr(analyzer, "palm_max_force", 10.0))
+        self.palm_max_force = float(analyzer.palm_max_force)
         friction, palm = self.friction, self.palm_max_force
         self.coupled = GraspAnalyzer(
             self.hand,
@@ -66,15 +71,14 @@ class Predictions:
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
         # every facet's exact force (the conic backend screens facets by default): the loads may be any facet
-        every: dict[str, Any] = (
-            {"all_facets": True} if "all_facets" in inspect.signature(grasp_quality).parameters else {}
-        )
         paper_contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
         coupled_contacts = [c.to_contact() for c in self.coupled_evaluation.contacts]
-        self.linf = None
+        self.linf: QualityResult | None = None
         if paper_contacts:
-            self.linf = grasp_quality(self.object, paper_contacts, gws="linf", method="conic", metrics=False, **every)
-        self.coupled_all = None
+            self.linf = grasp_quality(
+                self.object, paper_contacts, gws="linf", method="conic", metrics=False, all_facets=True
+            )
+        self.coupled_all: QualityResult | None = None
         if coupled_contacts and self.coupled_evaluation.limits is not None:
             self.coupled_all = grasp_quality(
                 self.object,
@@ -82,11 +86,11 @@ class Predictions:
                 method="conic",
                 limits=self.coupled_evaluation.limits,
                 metrics=False,
-                **every,
+                all_facets=True,
             )
 
     @property
-    def contacts(self) -> tuple[Any, ...]:
+    def contacts(self) -> tuple[EvaluatedContact, ...]:
         """The contacts that entered the GWS (link, position, normal, finger)."""
         return tuple(self.coupled_evaluation.contacts)
 
@@ -115,17 +119,18 @@ class Predictions:
         return out
 
 
-def squeeze(analyzer: Any, grasp: Any, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
-    r"""The balancing squeeze of a closed grasp: joint torques [N*m] that hold it when nothing pushes.
+def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
+    r"""The squeeze of a closed grasp: joint torques [N*m] that hold it when nothing pushes.
 
-    Needs no physics engine: the SOCP of :func:`~egws.simulate.statics.balancing_squeeze` on the analyzer's
-    contacts of ``grasp`` (its friction and palm bound), within ``cone_fraction`` of the friction cones and
-    ``torque_fraction`` of the torque limits. ``squeeze(...).joint_torques`` is a command for the hand.
+    Needs no physics engine: :func:`~egws.simulate.statics.best_squeeze` on the analyzer's contacts of ``grasp``
+    (its friction and palm bound), within ``cone_fraction`` of the friction cones and ``torque_fraction`` of the
+    torque limits: the balancing SOCP, or the least-violation squeeze when no internal force presses every contact
+    (``Squeeze.kind`` says which). ``squeeze(...).joint_torques`` is a command for the hand.
 
     Raises
     ------
     SimulationError
-        The grasp has no contact that can push, or its contacts cannot press one another.
+        The grasp has no contact that can push, or no force presses every contact.
     """
     evaluation = analyzer.evaluate(grasp)
     if not evaluation.contacts:
@@ -136,12 +141,13 @@ def squeeze(analyzer: Any, grasp: Any, cone_fraction: float = 0.7, torque_fracti
         evaluation.contacts,
         float(analyzer.friction),
         analyzer.object.center_of_mass,
-        float(getattr(analyzer, "palm_max_force", 10.0)),
+        float(analyzer.palm_max_force),
     )
-    return balancing_squeeze(statics, cone_fraction, torque_fraction)
+    return best_squeeze(statics, cone_fraction, torque_fraction)
 
 
 def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | None) -> list[Load]:
+    """The chosen facet pushes, then gravity along ``gravity`` (unit, object frame) when given."""
     forces = predictions.facet_forces
     chosen = [
         facet_load(predictions.object, f, why, forces) for f, why in select_facets(predictions.object, forces, loads)
@@ -154,7 +160,7 @@ def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | Non
 
 
 def _unexpected(
-    simulator: Simulator, contacts: tuple[Any, ...], settings: SimSettings
+    simulator: Simulator, contacts: tuple[EvaluatedContact, ...], settings: SimSettings
 ) -> tuple[tuple[str, float], ...]:
     """Links touching the object at rest (MuJoCo's contacts) or within ``break_distance`` of it, not egws's."""
     known = {c.link for c in contacts}
@@ -165,9 +171,29 @@ def _unexpected(
     return tuple(sorted(best.items()))
 
 
+def _direction(gravity: FloatArray | None) -> FloatArray | None:
+    """The unit gravity direction, shape (3,), or None."""
+    if gravity is None:
+        return None
+    g = np.asarray(gravity, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0.0:
+        raise InvalidInput(f"gravity must be a finite nonzero direction of shape (3,), got {gravity!r}")
+    return np.asarray(g / np.linalg.norm(g), dtype=float)
+
+
+def settling_status(rest: Settled, settings: SimSettings) -> tuple[str, str]:
+    """``("settled", "")``, or ``("did not settle", why)`` when settling moved the object past the break criterion."""
+    if rest.drift <= settings.break_distance and rest.turn <= settings.break_angle:
+        return "settled", ""
+    return "did not settle", (
+        f"the object drifted {1e3 * rest.drift:.3g} mm and turned {np.degrees(rest.turn):.3g} deg while settling "
+        f"(break at {1e3 * settings.break_distance:.3g} mm or {np.degrees(settings.break_angle):.3g} deg)"
+    )
+
+
 def simulate(
-    analyzer: Any,
-    grasp: Any,
+    analyzer: GraspAnalyzer,
+    grasp: Grasp,
     *,
     loads: str | int = "weakest",
     gravity: FloatArray | None = None,
@@ -177,6 +203,11 @@ def simulate(
     progress: Progress | None = None,
 ) -> SimulationReport:
     """Check egws's predictions for a closed grasp against MuJoCo (see the module docstring).
+
+    The report's ``status`` (:data:`~egws.simulate.report.STATUSES`) says what happened: ``"settled"`` (every load
+    bisected), ``"did not settle"`` (the object moved past the break criterion under the squeeze: no load is
+    simulated) or ``"no squeeze"`` (no force presses every contact: nothing is simulated). A grasp without a
+    balancing squeeze is simulated with the least-violation squeeze (``report.squeeze.kind``).
 
     Parameters
     ----------
@@ -200,23 +231,19 @@ def simulate(
     Raises
     ------
     SimulationError
-        ``mujoco`` is missing, the grasp has no contact or no balancing squeeze, or the model does not compile.
+        ``mujoco`` is missing, the grasp has no contact, or the model does not compile.
     InvalidInput
         A bad ``loads`` or ``gravity``.
     """
     require_mujoco()
     settings = SimSettings() if settings is None else settings
     check_selection(loads)
-    if gravity is not None:
-        g = np.asarray(gravity, dtype=float)
-        if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0.0:
-            raise InvalidInput(f"gravity must be a finite nonzero direction of shape (3,), got {gravity!r}")
-        gravity = g / np.linalg.norm(g)
-    start = time.perf_counter()
+    direction = _direction(gravity)
+    clock = [time.perf_counter()]
     predictions = Predictions(analyzer, grasp)
     if not predictions.contacts:
         raise SimulationError(f"the grasp has no contact that can push ({grasp.reason or 'no contact'})")
-    chosen = _loads(predictions, loads, gravity)
+    chosen = _loads(predictions, loads, direction)
     statics = grasp_statics(
         predictions.hand,
         grasp,
@@ -225,23 +252,29 @@ def simulate(
         predictions.object.center_of_mass,
         predictions.palm_max_force,
     )
-    squeeze = balancing_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
-    predicted = time.perf_counter()
+    source = predictions.object.source
+    name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
+    contacts = tuple((c.link, _triple(c.position)) for c in predictions.contacts)
+    try:
+        squeeze = best_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
+    except SimulationError as exn:
+        rows = tuple(LoadResult(load, None, None, coupled_hold(statics, load.wrench).scale) for load in chosen)
+        return SimulationReport.unmeasured(name, settings, contacts, rows, str(exn))
+    clock.append(time.perf_counter())
     sim = build_model(predictions.hand, grasp, predictions.object, predictions.contacts, predictions.friction, settings)
     simulator = Simulator(sim, squeeze.torques, settings)
-    built = time.perf_counter()
+    clock.append(time.perf_counter())
     rest = simulator.settled
-    settled = time.perf_counter()
+    clock.append(time.perf_counter())
+    status, reason = settling_status(rest, settings)
     results = []
     if progress is not None:
-        progress(0, len(chosen), "settled")
+        progress(0, len(chosen), "settled" if status == "settled" else status)
     for k, load in enumerate(chosen):
         results.append(_run_load(simulator, statics, squeeze, load, feed_forward, settings))
         if progress is not None:
             progress(k + 1, len(chosen), load.label)
-    end = time.perf_counter()
-    source = predictions.object.source
-    name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
+    clock.append(time.perf_counter())
     return SimulationReport(
         label=name,
         settings=settings,
@@ -249,16 +282,13 @@ def simulate(
         drift=rest.drift,
         turn=rest.turn,
         servo_torques=frozen(rest.torques),
-        contacts=tuple((c.link, _triple(c.position)) for c in predictions.contacts),
+        contacts=contacts,
         unexpected=_unexpected(simulator, predictions.contacts, settings),
         loads=tuple(results),
-        timings={
-            "predict": predicted - start,
-            "model": built - predicted,
-            "settle": settled - built,
-            "loads": end - settled,
-            "total": end - start,
-        },
+        timings=dict(zip(("predict", "model", "settle", "loads"), np.diff(clock).tolist(), strict=True))
+        | {"total": clock[-1] - clock[0]},
+        status=status,
+        reason=reason,
     )
 
 
@@ -275,7 +305,10 @@ def _run_load(
     feed_forward: bool,
     settings: SimSettings,
 ) -> LoadResult:
+    """One load: its coupled statics, and (once the grasp has settled) its breaking force, bisected."""
     hold = coupled_hold(statics, load.wrench)
+    if settling_status(simulator.settled, settings)[0] != "settled":
+        return LoadResult(load, None, None, hold.scale)
     guess = load.predicted.get(PRIMARY, float("nan"))
     if not (np.isfinite(guess) and guess > 0.0):
         guess = hold.scale if np.isfinite(hold.scale) and hold.scale > 0.0 else 1.0

@@ -158,7 +158,7 @@ def _unit_wrench(obj: ObjectModel, facet: int, length: float) -> FloatArray:
     push = -np.asarray(obj.normals[facet])
     torque = np.cross(np.asarray(obj.centroids[facet]) - obj.center_of_mass, push) / length
     w = np.r_[push, torque]
-    return w / np.linalg.norm(w)
+    return np.asarray(w / np.linalg.norm(w), dtype=float)
 
 
 def ratios(predicted: Mapping[str, float], simulated: float) -> dict[str, float]:

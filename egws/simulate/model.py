@@ -13,17 +13,24 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..arrays import FloatArray
+from ..hand.urdf import package_dirs
 from ..mesh import ObjectModel
-from ._mujoco import SimulationError, require_mujoco
+from ._mujoco import MjData, MjModel, MjsGeom, MjSpec, SimulationError, require_mujoco
 from .settings import SimSettings
 from .shapes import collision_pieces, hull_volume, inertia
+
+if TYPE_CHECKING:
+    from ..closing import Grasp
+    from ..evaluation import EvaluatedContact
+    from ..hand import Hand
 
 #: Name of the object's body in the MuJoCo model.
 OBJECT_BODY = "egws_object"
@@ -65,7 +72,7 @@ class SimModel:
         Geom id of each egws contact's probe (probe mode), in the contacts' order; empty otherwise.
     """
 
-    model: Any
+    model: MjModel
     object_body: int
     qpos: np.ndarray
     dofs: np.ndarray
@@ -79,12 +86,7 @@ class SimModel:
 
 def _package_roots(urdf: Path) -> list[Path]:
     """Where ``package://`` URIs may resolve: the URDF's parent directories, then egws's default package dirs."""
-    roots = list(urdf.parents)
-    try:
-        from ..hand.urdf import package_dirs
-    except ImportError:  # pragma: no cover - the hand package is being restructured
-        return roots
-    return roots + [Path(d) for d in package_dirs(None)]
+    return [*urdf.parents, *(Path(d) for d in package_dirs(None))]
 
 
 def _resolve_mesh(filename: str, urdf: Path) -> str:
@@ -132,7 +134,7 @@ def _quat(rotation: FloatArray) -> FloatArray:
     return quat
 
 
-def _contact_geom(geom: Any, friction: float, settings: SimSettings, bits: tuple[int, int]) -> None:
+def _contact_geom(geom: MjsGeom, friction: float, settings: SimSettings, bits: tuple[int, int]) -> None:
     geom.contype, geom.conaffinity = bits
     geom.condim = settings.condim
     geom.friction = [friction, 0.0, 0.0]
@@ -140,7 +142,7 @@ def _contact_geom(geom: Any, friction: float, settings: SimSettings, bits: tuple
     geom.solimp = [*settings.solimp, 0.5, 2.0]
 
 
-def _spec(hand: Any, grasp: Any, settings: SimSettings, friction: float) -> Any:
+def _spec(hand: Hand, grasp: Grasp, settings: SimSettings, friction: float) -> MjSpec:
     mujoco = require_mujoco()
     if hand.urdf_path is None:
         raise SimulationError("egws simulate needs a hand loaded from a URDF file (hand.urdf_path is None)")
@@ -176,7 +178,7 @@ def _spec(hand: Any, grasp: Any, settings: SimSettings, friction: float) -> Any:
     return spec
 
 
-def _add_object(spec: Any, obj: ObjectModel, settings: SimSettings, friction: float, near: FloatArray) -> None:
+def _add_object(spec: MjSpec, obj: ObjectModel, settings: SimSettings, friction: float, near: FloatArray) -> None:
     body = spec.worldbody.add_body(name=OBJECT_BODY)
     body.add_freejoint()
     body.explicitinertial = True
@@ -197,14 +199,19 @@ def _add_object(spec: Any, obj: ObjectModel, settings: SimSettings, friction: fl
         _contact_geom(geom, friction, settings, OBJECT_BITS)
 
 
-def _set_q(model: Any, data: Any, hand: Any, q: FloatArray) -> np.ndarray:
+def _set_q(model: MjModel, data: MjData, hand: Hand, q: FloatArray) -> np.ndarray:
     qpos = np.array([model.joint(name).qposadr[0] for name in hand.joint_names], dtype=int)
     data.qpos[qpos] = q
     return qpos
 
 
 def build_model(
-    hand: Any, grasp: Any, obj: ObjectModel, contacts: Any, friction: float, settings: SimSettings
+    hand: Hand,
+    grasp: Grasp,
+    obj: ObjectModel,
+    contacts: Sequence[EvaluatedContact],
+    friction: float,
+    settings: SimSettings,
 ) -> SimModel:
     """Compile the MuJoCo model of a closed grasp (see the module docstring).
 
@@ -274,7 +281,7 @@ def build_model(
     )
 
 
-def _compile(spec: Any) -> Any:
+def _compile(spec: MjSpec) -> MjModel:
     try:
         return spec.compile()
     except ValueError as exn:

@@ -16,8 +16,21 @@ from .servo import Bisection
 from .settings import SimSettings
 from .statics import Squeeze
 
+#: What ``SimulationReport.status`` can be: status -> what happened. ``egws simulate`` exits with
+#: :data:`EXIT_CODES` of it.
+STATUSES: dict[str, str] = {
+    "settled": "the object settled under the squeeze within the break distance and angle; every load was bisected",
+    "did not settle": "the object moved more than the break distance or turned more than the break angle while "
+    "settling under the squeeze; no load was simulated",
+    "no squeeze": "no contact forces press every contact within the cones and the torques' signs; nothing was "
+    "simulated",
+}
 
-def _number(value: float) -> float | None:
+#: Exit code of ``egws simulate`` per status: 0 when the loads were measured, 3 when nothing was measured.
+EXIT_CODES: dict[str, int] = {"settled": 0, "did not settle": 3, "no squeeze": 3}
+
+
+def _number(value: float | None) -> float | None:
     return float(value) if value is not None and math.isfinite(value) else None
 
 
@@ -30,7 +43,8 @@ class LoadResult:
     load
         The load (label, kind, facet, point, direction, predictions [N]).
     simulated
-        The breaking force under the squeeze (servos hold their targets) [N], bracketed.
+        The breaking force under the squeeze (servos hold their targets) [N], bracketed; ``None`` when the grasp
+        was not simulated (its report's status is not ``"settled"``).
     feed_forward
         The breaking force with the coupled joint torques fed forward as the load ramps [N], or ``None``.
     statics
@@ -38,14 +52,25 @@ class LoadResult:
     """
 
     load: Load
-    simulated: Bisection
+    simulated: Bisection | None
     feed_forward: Bisection | None = None
     statics: float = float("nan")
 
     @property
+    def force(self) -> float:
+        """The simulated breaking force [N] (``inf`` when every force tried held, ``nan`` when not simulated)."""
+        return float("nan") if self.simulated is None else self.simulated.force
+
+    @property
     def ratio(self) -> dict[str, float]:
-        """Simulated / predicted force per force model."""
-        return ratios(self.load.predicted, self.simulated.force)
+        """Simulated / predicted force per force model (``nan`` when not simulated)."""
+        return ratios(self.load.predicted, self.force)
+
+    def cells(self, models: Sequence[str], feed_forward: bool) -> list[str]:
+        """The row of :meth:`SimulationReport.table`: label, predictions, simulated force, ratios, feed-forward."""
+        cells = [self.load.label, *[_fmt(self.load.predicted[m]) for m in models], _fmt(self.force)]
+        cells += [_fmt(self.ratio[m], 2) for m in models]
+        return cells + ([_fmt(self.feed_forward_ratio, 3)] if feed_forward else [])
 
     @property
     def feed_forward_ratio(self) -> float:
@@ -58,7 +83,7 @@ class LoadResult:
         """JSON-ready values."""
         return {
             **load_dict(self.load),
-            "simulated": self.simulated.to_dict(),
+            "simulated": None if self.simulated is None else self.simulated.to_dict(),
             "ratio": {k: _number(v) for k, v in self.ratio.items()},
             "feed_forward": None if self.feed_forward is None else self.feed_forward.to_dict(),
             "feed_forward_ratio": _number(self.feed_forward_ratio),
@@ -77,9 +102,9 @@ class SimulationReport:
     settings
         The simulation settings.
     squeeze
-        The balancing squeeze the servos held.
+        The squeeze the servos held (balanced, or the least violation), or ``None`` when there is none.
     drift, turn
-        How far the object moved [m] and turned [rad] while settling under the squeeze.
+        How far the object moved [m] and turned [rad] while settling under the squeeze (NaN without one).
     servo_torques
         The servos' torques at rest [N*m], in the hand's joint order.
     contacts
@@ -91,11 +116,15 @@ class SimulationReport:
         One result per load.
     timings
         Seconds: ``model``, ``predict``, ``settle``, ``loads``, ``total``.
+    status
+        A key of :data:`STATUSES`: whether the loads were measured.
+    reason
+        Why they were not (empty when settled).
     """
 
     label: str
     settings: SimSettings
-    squeeze: Squeeze
+    squeeze: Squeeze | None
     drift: float
     turn: float
     servo_torques: FloatArray
@@ -103,15 +132,48 @@ class SimulationReport:
     unexpected: tuple[tuple[str, float], ...]
     loads: tuple[LoadResult, ...]
     timings: Mapping[str, float] = field(default_factory=dict)
+    status: str = "settled"
+    reason: str = ""
+
+    @classmethod
+    def unmeasured(
+        cls,
+        label: str,
+        settings: SimSettings,
+        contacts: tuple[tuple[str, tuple[float, float, float]], ...],
+        loads: tuple[LoadResult, ...],
+        reason: str,
+    ) -> SimulationReport:
+        """The report of a grasp with no squeeze: the loads' predictions, nothing simulated."""
+        return cls(
+            label=label,
+            settings=settings,
+            squeeze=None,
+            drift=float("nan"),
+            turn=float("nan"),
+            servo_torques=np.zeros(0),
+            contacts=contacts,
+            unexpected=(),
+            loads=loads,
+            status="no squeeze",
+            reason=reason,
+        )
+
+    @property
+    def measured(self) -> bool:
+        """Whether the loads were simulated (status ``"settled"``)."""
+        return self.status == "settled"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values (``inf`` and ``nan`` as ``None``)."""
         return {
             "label": self.label,
+            "status": self.status,
+            "reason": self.reason,
             "settings": self.settings.to_dict(),
-            "squeeze": self.squeeze.to_dict(),
-            "drift_m": self.drift,
-            "turn_rad": self.turn,
+            "squeeze": None if self.squeeze is None else self.squeeze.to_dict(),
+            "drift_m": _number(self.drift),
+            "turn_rad": _number(self.turn),
             "servo_torques": self.servo_torques.tolist(),
             "contacts": [{"link": link, "position": list(p)} for link, p in self.contacts],
             "unexpected_contacts": [{"link": link, "distance": d} for link, d in self.unexpected],
@@ -126,18 +188,9 @@ class SimulationReport:
         ff = any(row.feed_forward is not None for row in self.loads)
         head = ["load", *[f"{m} [N]" for m in models], "simulated [N]", *[f"/{m}" for m in models]]
         head += ["feed-forward /coupled"] if ff else []
-        rows = []
-        for row in self.loads:
-            cells = [row.load.label, *[_fmt(row.load.predicted[m]) for m in models], _fmt(row.simulated.force)]
-            cells += [_fmt(row.ratio[m], 2) for m in models]
-            cells += [_fmt(row.feed_forward_ratio, 3)] if ff else []
-            rows.append(cells)
+        rows = [row.cells(models, ff) for row in self.loads]
         widths = [max(len(str(c)) for c in col) for col in zip(head, *rows, strict=True)]
-        lines = [
-            f"{self.label}: settled with drift {1e3 * self.drift:.3f} mm, turn {math.degrees(self.turn):.3f} deg; "
-            f"squeeze min normal force {self.squeeze.min_normal_force:.3g} N",
-            "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)),
-        ]
+        lines = [self._headline(), "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
         lines += ["  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) for cells in rows]
         if self.unexpected:
             lines.append(
@@ -145,6 +198,23 @@ class SimulationReport:
                 + ", ".join(f"{link} ({1e3 * d:.2f} mm)" for link, d in self.unexpected)
             )
         return "\n".join(lines)
+
+    def _headline(self) -> str:
+        """The first line of :meth:`table`: what happened while settling, and the squeeze."""
+        if self.squeeze is None:
+            return f"{self.label}: no squeeze, nothing simulated ({self.reason})"
+        squeeze = f"squeeze ({self.squeeze.kind}) min normal force {self.squeeze.min_normal_force:.3g} N"
+        if self.squeeze.kind != "balanced":
+            residual = np.asarray(self.squeeze.net_wrench)
+            squeeze += (
+                f", net force {np.linalg.norm(residual[:3]):.3g} N, net moment {np.linalg.norm(residual[3:]):.3g} N*m"
+            )
+        if not self.measured:
+            return f"{self.label}: did not settle, no load simulated: {self.reason}; {squeeze}"
+        return (
+            f"{self.label}: settled with drift {1e3 * self.drift:.3f} mm, turn {math.degrees(self.turn):.3f} deg; "
+            + squeeze
+        )
 
 
 def _fmt(value: float, digits: int = 4) -> str:
@@ -164,7 +234,7 @@ def plot_reports(reports: Sequence[SimulationReport], path: str | Path) -> Path:
     top = 0.0
     for marker, model in zip("os^", FORCE_MODELS, strict=False):
         x = np.array([row.load.predicted[model] for rep in reports for row in rep.loads])
-        y = np.array([row.simulated.force for rep in reports for row in rep.loads])
+        y = np.array([row.force for rep in reports for row in rep.loads])
         ok = np.isfinite(x) & np.isfinite(y)
         if ok.any():
             axes.scatter(x[ok], y[ok], marker=marker, label=model, alpha=0.8)

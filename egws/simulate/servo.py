@@ -246,8 +246,12 @@ class Bisection:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values (``inf`` as ``None``)."""
-        finite = lambda x: x if np.isfinite(x) else None  # noqa: E731
-        return {"force": finite(self.force), "low": self.low, "high": finite(self.high), "trials": self.trials}
+        return {"force": _finite(self.force), "low": self.low, "high": _finite(self.high), "trials": self.trials}
+
+
+def _finite(value: float) -> float | None:
+    """The value, or None when it is infinite."""
+    return value if np.isfinite(value) else None
 
 
 def bisect(trial: Trial, guess: float, tolerance: float, max_steps: int, factor: float = 1.25) -> Bisection:

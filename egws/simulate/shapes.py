@@ -144,9 +144,11 @@ def inertia(obj: ObjectModel, mass: float) -> FloatArray:
     if obj.watertight:
         mesh = obj.to_trimesh()
         tensor = np.asarray(mesh.moment_inertia, dtype=float) * (mass / float(mesh.mass))
-        return 0.5 * (tensor + tensor.T)
+        return np.asarray(0.5 * (tensor + tensor.T), dtype=float)
     d = np.ptp(obj.vertices, axis=0)
-    return np.diag(mass / 12.0 * np.array([d[1] ** 2 + d[2] ** 2, d[0] ** 2 + d[2] ** 2, d[0] ** 2 + d[1] ** 2]))
+    return np.diag(
+        mass / 12.0 * np.array([d[1] ** 2 + d[2] ** 2, d[0] ** 2 + d[2] ** 2, d[0] ** 2 + d[1] ** 2])
+    ).astype(float)
 
 
 def hull_volume(points: FloatArray) -> float:

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import cvxpy as cp
 import numpy as np
@@ -41,18 +41,21 @@ import numpy as np
 from ..arrays import FloatArray, frozen
 from ..contacts import Contact, contact_wrench_maps
 from ..exceptions import SolverFailed
+from ..limits import PALM_MAX_FORCE, contact_kinematics, coupled_limits
 from ..solvers import solve
 from ._mujoco import SimulationError
 
-try:  # the force-limit helpers are moving from egws.bounds to egws.limits
-    from ..limits import contact_kinematics, coupled_limits  # type: ignore[attr-defined,unused-ignore]
-except ImportError:  # pragma: no cover - depends on the restructuring's progress
-    from ..bounds import contact_kinematics, coupled_limits
+if TYPE_CHECKING:
+    from ..closing import Grasp
+    from ..evaluation import EvaluatedContact
+    from ..hand import Hand
 
-try:
-    from ..bounds import PALM_MAX_FORCE
-except ImportError:  # pragma: no cover
-    PALM_MAX_FORCE = 10.0
+#: Kinds of :class:`Squeeze`: name -> what it is.
+SQUEEZE_KINDS: dict[str, str] = {
+    "balanced": "an internal force: zero net wrench, every contact pressed (the SOCP of the module docstring)",
+    "least violation": "no internal force presses every contact: the forces of unit normal force or more with the "
+    "smallest net wrench, scaled to the torque limits (:func:`least_violation_squeeze`)",
+}
 
 
 @dataclass(frozen=True)
@@ -96,22 +99,22 @@ class GraspStatics:
 
     def torques(self, forces: FloatArray) -> FloatArray:
         r"""Joint torques :math:`\tau = \sum_i J_i^T f_i` [N*m], shape (nv,), of contact-frame forces (k, 3) [N]."""
-        return np.einsum("kc,kcj->j", np.asarray(forces), self.torque_maps)
+        return np.asarray(np.einsum("kc,kcj->j", np.asarray(forces), self.torque_maps), dtype=float)
 
     def wrench(self, forces: FloatArray) -> FloatArray:
         r"""Net wrench :math:`\sum_i G_i f_i` [N; N*m] about the centre of mass, shape (6,)."""
-        return np.einsum("kc,kwc->w", np.asarray(forces), self.maps)
+        return np.asarray(np.einsum("kc,kwc->w", np.asarray(forces), self.maps), dtype=float)
 
     def world_forces(self, forces: FloatArray) -> FloatArray:
         """Contact forces as vectors in the object frame [N], shape (k, 3)."""
         frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in self.contacts])
-        return np.einsum("kxc,kc->kx", frames, np.asarray(forces))
+        return np.asarray(np.einsum("kxc,kc->kx", frames, np.asarray(forces)), dtype=float)
 
 
 def grasp_statics(
-    hand: Any,
-    grasp: Any,
-    contacts: Sequence[Any],
+    hand: Hand,
+    grasp: Grasp,
+    contacts: Sequence[EvaluatedContact],
     friction: float,
     reference: FloatArray,
     palm_max_force: float = PALM_MAX_FORCE,
@@ -135,13 +138,15 @@ def grasp_statics(
     """
     if not contacts:
         raise SimulationError("the grasp has no contact that can push: there is nothing to simulate")
-    rotation = np.asarray(grasp.base_pose)[:3, :3]
+    base = np.asarray(grasp.base_pose, dtype=float)
+    rotation = base[:3, :3]
+    in_hand = (np.array([c.position for c in contacts], dtype=float) - base[:3, 3]) @ rotation  # R^T (x_O - p)
     fingers = {f.name: f for f in hand.fingers}
     kinematics, egws_contacts, palm = [], [], []
     for i, raw in enumerate(contacts):
         contact = Contact(raw.position, raw.normal, friction, 1.0, link=raw.link)
         finger = fingers.get(raw.finger) if raw.finger is not None else None
-        J = hand.contact_jacobian(grasp.q, raw.link, grasp.hand_point(raw))
+        J = hand.contact_jacobian(grasp.q, raw.link, in_hand[i])
         columns = () if finger is None else tuple(finger.v_indices)
         kinematics.append(contact_kinematics(J, contact, rotation, columns))
         egws_contacts.append(contact)
@@ -186,7 +191,10 @@ class Squeeze:
     min_normal_force
         The smallest normal force [N] (the objective).
     net_wrench
-        Residual :math:`\sum_i G_i f_i` [N; N*m], shape (6,) (zero up to the solver's tolerance).
+        Residual :math:`\sum_i G_i f_i` [N; N*m], shape (6,): zero up to the solver's tolerance for a
+        ``"balanced"`` squeeze, the least there is for a ``"least violation"`` one.
+    kind
+        A key of :data:`SQUEEZE_KINDS`.
     """
 
     joint_names: tuple[str, ...]
@@ -195,6 +203,7 @@ class Squeeze:
     contact_forces: FloatArray
     min_normal_force: float
     net_wrench: FloatArray
+    kind: str = "balanced"
 
     @property
     def joint_torques(self) -> dict[str, float]:
@@ -204,6 +213,7 @@ class Squeeze:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values."""
         return {
+            "kind": self.kind,
             "joint_torques": self.joint_torques,
             "contact_forces": self.contact_forces.tolist(),
             "min_normal_force": self.min_normal_force,
@@ -211,24 +221,53 @@ class Squeeze:
         }
 
 
-def _torque_constraints(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[Any]:
+def _joint_torques(statics: GraspStatics, forces: cp.Variable) -> cp.Expression:
+    r"""The cvxpy expression of :math:`\tau = \sum_i J_i^T f_i` [N*m], shape (nv,)."""
+    maps = statics.torque_maps
+    tau = forces[:, 0] @ maps[:, 0, :] + forces[:, 1] @ maps[:, 1, :] + forces[:, 2] @ maps[:, 2, :]
+    return cast(cp.Expression, tau)  # cvxpy types its operators' results as Any
+
+
+def _used_joints(statics: GraspStatics) -> np.ndarray:
+    """The joints some contact force loads, shape (u,)."""
+    return np.flatnonzero(np.any(statics.torque_maps != 0.0, axis=(0, 1)))
+
+
+def _torque_constraints(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[cp.Constraint]:
     r"""Joint limits on :math:`\sum_i J_i^T f_i` and the palm's normal-force cap."""
-    tau = sum(statics.torque_maps[:, c, :].T @ forces[:, c] for c in range(3))
-    used = np.flatnonzero(np.any(statics.torque_maps != 0.0, axis=(0, 1)))
-    constraints: list[Any] = []
+    tau, used = _joint_torques(statics, forces), _used_joints(statics)
+    constraints: list[cp.Constraint] = []
     if used.size:
         constraints += [tau[used] >= fraction * statics.tau_min[used], tau[used] <= fraction * statics.tau_max[used]]
     constraints += [forces[i, 0] <= statics.palm_max_force for i in statics.palm]
     return constraints
 
 
-def _cones(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[Any]:
+def _cones(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[cp.Constraint]:
+    r"""Friction cones :math:`\|(f_{1,i}, f_{2,i})\| \le \kappa \mu_i f_{n,i}`."""
     mu = statics.friction
-    return [cp.norm(forces[i, 1:]) <= fraction * mu[i] * forces[i, 0] for i in range(len(statics.contacts))]
+    return [cp.SOC(fraction * mu[i] * forces[i, 0], forces[i, 1:]) for i in range(len(statics.contacts))]
 
 
-def _net_wrench(statics: GraspStatics, forces: cp.Variable) -> Any:
-    return sum(statics.maps[i] @ forces[i] for i in range(len(statics.contacts)))
+def _net_wrench(statics: GraspStatics, forces: cp.Variable) -> cp.Expression:
+    r"""The cvxpy expression of :math:`\sum_i G_i f_i` [N; N*m], shape (6,)."""
+    total = forces[0] @ statics.maps[0].T
+    for i in range(1, len(statics.contacts)):
+        total = total + forces[i] @ statics.maps[i].T
+    return cast(cp.Expression, total)
+
+
+def _squeeze(statics: GraspStatics, forces: FloatArray, kind: str) -> Squeeze:
+    """The :class:`Squeeze` of contact-frame forces (k, 3) [N]."""
+    return Squeeze(
+        joint_names=statics.joint_names,
+        torques=frozen(statics.torques(forces)),
+        forces=frozen(forces),
+        contact_forces=frozen(statics.world_forces(forces)),
+        min_normal_force=float(np.min(forces[:, 0])),
+        net_wrench=frozen(statics.wrench(forces)),
+        kind=kind,
+    )
 
 
 def balancing_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
@@ -248,20 +287,77 @@ def balancing_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, torque_
         solve(problem, name="balancing squeeze SOCP")
     except SolverFailed as exn:
         raise SimulationError(f"no balancing squeeze: {exn}") from exn
-    value = np.asarray(forces.value)
     best = float(np.asarray(t.value))
     if not best > 1e-6:
         raise SimulationError(
             f"no balancing squeeze: the contacts cannot press one another (best smallest normal force {best:.3g} N)"
         )
-    return Squeeze(
-        joint_names=statics.joint_names,
-        torques=frozen(statics.torques(value)),
-        forces=frozen(value),
-        contact_forces=frozen(statics.world_forces(value)),
-        min_normal_force=best,
-        net_wrench=frozen(statics.wrench(value)),
-    )
+    return _squeeze(statics, np.asarray(forces.value, dtype=float), "balanced")
+
+
+def least_violation_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
+    r"""The squeeze that comes closest to balancing when no internal force presses every contact.
+
+    With :math:`D = \mathrm{diag}(1, 1, 1, 1/L, 1/L, 1/L)` (:math:`L` the largest distance of a contact from the
+    centre of mass [m]) the forces of one unit of normal force or more that leave the smallest net wrench,
+
+    .. math::
+
+        f^\circ = \arg\min_f\ \Big\| D \sum_i G_i f_i \Big\| \quad \text{s.t.}\quad f_{n,i} \ge 1,\quad
+        \|(f_{1,i}, f_{2,i})\| \le \kappa \mu f_{n,i},\quad
+        \tau_j \ge 0 \text{ where } \tau_{\min,j} = 0,\quad \tau_j \le 0 \text{ where } \tau_{\max,j} = 0,
+
+    are scaled by the largest :math:`\lambda` that keeps :math:`\lambda \sum_i J_i^T f^\circ_i` within
+    :math:`\rho` of the torque limits and the palm's normal forces below their cap. Every constraint but the
+    last two is homogeneous, so :math:`\lambda f^\circ` has the least relative net wrench at its squeeze; the
+    object then moves under the residual :attr:`Squeeze.net_wrench` until the contacts balance it (or it does not
+    settle: :func:`egws.simulate.simulate` says which).
+
+    Raises
+    ------
+    SimulationError
+        No force presses every contact within the cones and the torques' signs, or nothing bounds the scale.
+    """
+    k = len(statics.contacts)
+    positions = np.array([c.position for c in statics.contacts], dtype=float)
+    lever = max(float(np.max(np.linalg.norm(positions - statics.reference, axis=1))), 1e-9)
+    scale = np.r_[np.ones(3), np.full(3, 1.0 / lever)]
+    forces, residual = cp.Variable((k, 3)), cp.Variable()
+    tau, used = _joint_torques(statics, forces), _used_joints(statics)
+    constraints = [cp.SOC(residual, _net_wrench(statics, forces) @ np.diag(scale)), forces[:, 0] >= 1.0]
+    constraints += _cones(statics, forces, cone_fraction)
+    constraints += [tau[j] >= 0.0 for j in used.tolist() if statics.tau_min[j] == 0.0]
+    constraints += [tau[j] <= 0.0 for j in used.tolist() if statics.tau_max[j] == 0.0]
+    problem = cp.Problem(cp.Minimize(residual), constraints)
+    try:
+        solve(problem, name="least-violation squeeze SOCP")
+    except SolverFailed as exn:
+        raise SimulationError(f"no squeeze: no force presses every contact ({exn})") from exn
+    unit = np.asarray(forces.value, dtype=float)
+    torques = statics.torques(unit)
+    room = [
+        torque_fraction * (statics.tau_max[j] if torques[j] > 0.0 else statics.tau_min[j]) / torques[j]
+        for j in used.tolist()
+        if abs(torques[j]) > 1e-12
+    ]
+    room += [statics.palm_max_force / unit[i, 0] for i in statics.palm]
+    if not room:
+        raise SimulationError("no squeeze: no joint torque and no palm cap bounds the contact forces")
+    return _squeeze(statics, min(room) * unit, "least violation")
+
+
+def best_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
+    """:func:`balancing_squeeze`, or :func:`least_violation_squeeze` when no internal force presses every contact.
+
+    Raises
+    ------
+    SimulationError
+        Neither exists (see :func:`least_violation_squeeze`).
+    """
+    try:
+        return balancing_squeeze(statics, cone_fraction, torque_fraction)
+    except SimulationError:
+        return least_violation_squeeze(statics, cone_fraction, torque_fraction)
 
 
 @dataclass(frozen=True)
