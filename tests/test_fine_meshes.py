@@ -87,3 +87,47 @@ def test_a_fine_cone_apex_leaves_the_object_without_a_hull() -> None:
     assert _convex_hull(np.asarray(cone.vertices)) is None
     collision = ObjectCollision(load_object(cone))
     assert collision.hull is None
+
+
+def test_flat_interior_drops_only_points_inside_flat_closed_stars() -> None:
+    """A box subdivided three times: the corners inside its six faces are flat (a closed star in one plane) and
+    those on its edges are not, so the box's 8 corners stay and so does the hull; an open flat sheet keeps its rim
+    (open stars) and drops only its inner corners; a sphere (curved everywhere) has no flat corner."""
+    from scipy.spatial import ConvexHull
+
+    from egws.closing.target import flat_interior
+
+    box = trimesh.creation.box(extents=(0.04, 0.06, 0.1))
+    for _ in range(3):
+        box = box.subdivide()
+    flat = flat_interior(np.asarray(box.faces), np.asarray(box.face_normals))
+    on_edge = np.sum(np.isclose(np.abs(box.vertices), [0.02, 0.03, 0.05], rtol=0, atol=1e-12), axis=1) >= 2
+    np.testing.assert_array_equal(flat, ~on_edge)
+    kept = np.asarray(box.vertices)[~flat]
+    corners = {tuple(np.round(p, 12)) for p in kept[ConvexHull(kept).vertices]}
+    assert corners == {tuple(np.round(p, 12)) for p in np.asarray(box.vertices)[ConvexHull(box.vertices).vertices]}
+    assert len(corners) == 8
+    sheet = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    sheet = sheet.subdivide().subdivide()
+    inside = np.all((sheet.vertices[:, :2] > 1e-12) & (sheet.vertices[:, :2] < 1.0 - 1e-12), axis=1)
+    assert inside.sum() == 9
+    np.testing.assert_array_equal(flat_interior(np.asarray(sheet.faces), np.asarray(sheet.face_normals)), inside)
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    assert not flat_interior(np.asarray(sphere.faces), np.asarray(sphere.face_normals)).any()
+
+
+def test_a_large_mesh_builds_its_hull_from_the_thinned_corners(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Past :data:`HULL_THINNING` corners, the object's hull is built without the flat-star corners: for a
+    subdivided box (thinning forced on) the same 8 corners as without it."""
+    import egws.closing.target as target
+
+    box = trimesh.creation.box(extents=(0.04, 0.06, 0.1))
+    for _ in range(3):
+        box = box.subdivide()
+    obj = load_object(box)
+    full = ObjectCollision(obj).hull
+    monkeypatch.setattr(target, "HULL_THINNING", 0)
+    thinned = ObjectCollision(obj).hull
+    assert full is not None and thinned is not None
+    points = [{tuple(np.round(h.point(i), 12)) for i in range(h.num_points)} for h in (full, thinned)]
+    assert points[0] == points[1] and len(points[1]) == 8

@@ -15,7 +15,17 @@ from ..arrays import FloatArray
 from ..mesh import ObjectModel
 from ..proximity import closest_on_triangles
 
-__all__ = ["COAL_MAX_NEIGHBORS", "ObjectCollision", "winding_numbers"]
+__all__ = ["COAL_MAX_NEIGHBORS", "HULL_THINNING", "ObjectCollision", "flat_interior", "winding_numbers"]
+
+
+#: Meshes with more distinct corners than this leave out the corners inside flat closed stars
+#: (:func:`flat_interior`) before Qhull builds their hull: the same hull, without Qhull's slow merging of the many
+#: coplanar points of a finely subdivided flat face (a 2M-facet cylinder: about 1M points, 16 s of Qhull).
+HULL_THINNING = 50_000
+
+#: Most neighbours coal keeps for a vertex of a :class:`coal.Convex` (it counts them in an unsigned char and
+#: refuses 255 or more with "Too many neighbors").
+COAL_MAX_NEIGHBORS = 254
 
 
 def winding_numbers(points: FloatArray, triangles: FloatArray) -> FloatArray:
@@ -47,6 +57,40 @@ def winding_numbers(points: FloatArray, triangles: FloatArray) -> FloatArray:
     return np.sum(2.0 * np.arctan2(det, denom), axis=1) / (4.0 * np.pi)
 
 
+def flat_interior(triangles: np.ndarray, normals: FloatArray, tolerance: float = 1e-9) -> np.ndarray:
+    r"""Which vertices lie inside a flat closed star, so that they cannot be corners of the convex hull, shape (V,).
+
+    Vertex :math:`v` qualifies when every edge at it is shared by exactly two of the triangles (its star is a
+    closed disc) and the normals :math:`n_f` of its triangles agree, :math:`1 - n_f \cdot n_{f_0} \le` ``tolerance``:
+    :math:`v` then lies inside the polygon of its neighbours, a convex combination of other points, and the hull
+    of the remaining vertices is the whole hull (to about ``tolerance`` times the star's size, far below
+    :data:`~egws.closing.collision.HULL_SLACK`). Open, non-manifold or curved stars are kept.
+
+    Parameters
+    ----------
+    triangles
+        Vertex indices of each triangle (coincident vertices merged), shape (T, 3).
+    normals
+        Unit normal of each triangle, shape (T, 3).
+    tolerance
+        Largest :math:`1 - \cos` of the angle between two normals of one flat star.
+    """
+    count = int(triangles.max()) + 1
+    edges = np.sort(np.stack([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]], 1), axis=2)
+    edges = edges.reshape(-1, 2)
+    _, inverse, uses = np.unique(edges[:, 0] * count + edges[:, 1], return_inverse=True, return_counts=True)
+    kept = np.zeros(count, dtype=bool)
+    kept[edges[uses[inverse.reshape(-1)] != 2].reshape(-1)] = True
+    corner, corner_normal = triangles.reshape(-1), np.repeat(normals, 3, axis=0)
+    reference = np.zeros((count, 3))
+    reference[corner] = corner_normal  # any one triangle's normal at each vertex
+    bend = np.zeros(count)
+    np.maximum.at(bend, corner, 1.0 - np.einsum("ij,ij->i", corner_normal, reference[corner]))
+    used = np.zeros(count, dtype=bool)
+    used[corner] = True
+    return used & ~kept & (bend <= tolerance)
+
+
 def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
     """Row-wise dot product of two (P, F, 3) arrays, shape (P, F)."""
     return np.einsum("pfi,pfi->pf", u, v)
@@ -72,12 +116,16 @@ class ObjectCollision:
         bvh.addTriangles(faces[valid])
         bvh.endModel()
         self.bvh = bvh
-        self.hull = _convex_hull(vertices[np.unique(faces[valid])])
         self.triangles = vertices[faces]  # (F, 3, 3)
         self.lower, self.upper = np.min(vertices, axis=0), np.max(vertices, axis=0)
         # valid facets around each vertex (coincident vertices merged), as CSR arrays
         _, merged = np.unique(np.round(vertices, 12), axis=0, return_inverse=True)
         self._merged_vertex = merged.reshape(-1)
+        corners = np.unique(faces[valid])
+        if len(corners) > HULL_THINNING:
+            flat = flat_interior(self._merged_vertex[faces[valid]], np.asarray(obj.normals)[valid])
+            corners = corners[~flat[self._merged_vertex[corners]]]
+        self.hull = _convex_hull(vertices[corners])
         corners = self._merged_vertex[faces[valid]].reshape(-1)
         order = np.argsort(corners, kind="stable")
         self._vertex_facets = np.repeat(valid, 3)[order]
@@ -181,11 +229,6 @@ class ObjectCollision:
             around = [self._vertex_facets[self._vertex_start[v] : self._vertex_start[v + 1]] for v in merged]
             candidates = self._around[facet] = np.unique(np.concatenate(around))
         return candidates
-
-
-#: Most neighbours coal keeps for a vertex of a :class:`coal.Convex` (it counts them in an unsigned char and
-#: refuses 255 or more with "Too many neighbors").
-COAL_MAX_NEIGHBORS = 254
 
 
 def _convex_hull(points: FloatArray) -> coal.Convex | None:
