@@ -41,7 +41,9 @@ class Predictions:
     Parameters
     ----------
     analyzer
-        A :class:`egws.GraspAnalyzer` of the hand and object; its hand, object, friction and palm bound are used.
+        A :class:`egws.GraspAnalyzer` of the hand and object. Its settings (:class:`~egws.settings.Settings`)
+        give the coupled prediction (as the coupled model) and the paper's (its l1 hull and linf cones, one
+        bound of eq. (4) per contact, on the joints).
     grasp
         The closed :class:`egws.Grasp`.
     """
@@ -55,19 +57,11 @@ class Predictions:
         self.object: ObjectModel = analyzer.object
         self.friction = float(analyzer.friction)
         self.palm_max_force = float(analyzer.palm_max_force)
-        friction, palm = self.friction, self.palm_max_force
-        self.coupled = GraspAnalyzer(
-            self.hand,
-            self.object,
-            friction=friction,
-            gws="l1",
-            method="conic",
-            force_model="coupled",
-            palm_max_force=palm,
-        )
-        self.paper = GraspAnalyzer(
-            self.hand, self.object, friction=friction, gws="l1", method="hull", force_model="paper", palm_max_force=palm
-        )
+        settings = analyzer.settings
+        coupled = settings if settings.force_model == "coupled" else settings.replace(force_model="coupled")
+        paper = settings.replace(force_model="paper", gws="l1", torque_model="joints")
+        self.coupled = GraspAnalyzer(self.hand, self.object, coupled)
+        self.paper = GraspAnalyzer(self.hand, self.object, paper)
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
         # every facet's exact force (the conic backend screens facets by default): the loads may be any facet
