@@ -20,7 +20,7 @@ import numpy as np
 
 from .arrays import FloatArray, frozen
 from .exceptions import EgwsWarning, InvalidInput, InvalidMesh
-from .mesh_solid import HOLE_FRACTION, closure, fill_holes
+from .mesh_solid import HOLE_FRACTION, Closure, closure, fill_holes
 from .mesh_union import unite
 from .object_report import UNITS, LoadReport, scale_vector
 from .tolerances import TOL
@@ -299,7 +299,7 @@ def _build(
 ) -> ObjectModel:
     cross = _cross(vertices, faces)
     double_area = np.linalg.norm(cross, axis=1)
-    valid = _positive_area(vertices, faces)
+    valid = double_area > AREA_TOLERANCE * max(float(np.ptp(vertices, axis=0).max()), 1e-300) ** 2
     if not np.any(valid):
         raise InvalidMesh(f"{name}: no facet has positive area (degenerate mesh)")
     normals = np.zeros_like(cross)
@@ -320,7 +320,7 @@ def _build(
         com, origin = check.center, "volume"
     else:
         volume = float("nan")
-        com, origin = _open_center(vertices, faces, check.kept, areas, centroids, name)
+        com, origin = _open_center(vertices, faces, check, areas, centroids, name)
     if inertial is not None:
         com, origin = np.asarray(inertial.center, dtype=float), "file"
     merged = check.null + check.duplicated + check.cancelled
@@ -345,18 +345,29 @@ def _build(
 
 
 def _open_center(
-    vertices: FloatArray, faces: np.ndarray, kept: np.ndarray, areas: FloatArray, centroids: FloatArray, name: str
+    vertices: FloatArray, faces: np.ndarray, check: Closure, areas: FloatArray, centroids: FloatArray, name: str
 ) -> tuple[FloatArray, str]:
-    """Centre of mass [m] of an open mesh and where it comes from, with the one warning that says so."""
-    holes = fill_holes(vertices, faces, kept)
+    """Centre of mass [m] of a mesh that is not closed and where it comes from, with the one warning that says so.
+
+    A surface without a rim whose edges are shared by more than two facets (bodies touching along edges) still
+    bounds its bodies: the volume integrals hold. Otherwise the holes decide (:func:`~egws.mesh_solid.fill_holes`).
+    """
+    normals = "taking facet normals from the winding as given"
+    if check.open_edges == 0 and check.volume > 0.0:
+        _warn(
+            f"{name}: mesh is not watertight (edges shared by more than two facets); using the centre of mass of "
+            f"the volume its facets bound and {normals}"
+        )
+        return check.center, "volume (non-manifold)"
+    holes = fill_holes(vertices, faces, check.kept)
     if holes.fraction < HOLE_FRACTION and np.all(np.isfinite(holes.center)):
         _warn(
             f"{name}: mesh is not watertight ({holes.count} holes, {holes.fraction:.1%} of the surface); using the "
-            "centre of mass of the volume with its holes filled and taking facet normals from the winding as given"
+            f"centre of mass of the volume with its holes filled and {normals}"
         )
         return holes.center, "filled holes"
     _warn(
         f"{name}: mesh is not watertight; using the area-weighted surface centroid as centre of mass (a thin shell: "
-        f"{holes.count} holes, {holes.fraction:.0%} of the surface) and taking facet normals from the winding as given"
+        f"{holes.count} holes, {holes.fraction:.0%} of the surface) and {normals}"
     )
     return (areas[:, None] * centroids).sum(axis=0) / areas.sum(), "surface"

@@ -72,12 +72,40 @@ class Closure:
     center: FloatArray
 
 
+def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Equal rows of an integer array (n, k) grouped: (first index of each group, group of each row, group sizes).
+
+    Groups are numbered in the lexicographic order of their rows, like :func:`numpy.unique` with ``axis=0`` (a
+    lexicographic sort of the columns is several times faster than its sort of row bytes).
+    """
+    if len(rows) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    starts = np.concatenate([[True], np.any(ordered[1:] != ordered[:-1], axis=1)])
+    group = np.cumsum(starts) - 1
+    inverse = np.empty(len(rows), dtype=np.int64)
+    inverse[order] = group
+    first = order[starts]
+    counts = np.diff(np.append(np.flatnonzero(starts), len(rows)))
+    return first, inverse, counts
+
+
 def merge_vertices(vertices: FloatArray, faces: np.ndarray) -> tuple[FloatArray, np.ndarray]:
     """Vertices that agree to :data:`MERGE_FRACTION` of the size merged: (unique vertices (U, 3), faces (F, 3))."""
     size = max(float(np.ptp(vertices, axis=0).max()), 1e-300)
     keys = np.round((vertices - vertices.min(axis=0)) / (MERGE_FRACTION * size)).astype(np.int64)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    return vertices[first], inverse.reshape(-1)[faces]
+    first, inverse, _ = unique_rows(keys)
+    return vertices[first], inverse[faces]
+
+
+def _contains(values: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Whether each of ``queries`` is among the sorted, unique ``values``, shape of ``queries``."""
+    if len(values) == 0:
+        return np.zeros(queries.shape, dtype=bool)
+    position = np.minimum(np.searchsorted(values, queries), len(values) - 1)
+    return values[position] == queries
 
 
 def _edge_codes(faces: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -94,13 +122,13 @@ def _kept_facets(faces: np.ndarray) -> tuple[np.ndarray, int, int, int]:
     rows = faces[index]
     start = np.argmin(rows, axis=1)
     cyclic = np.take_along_axis(rows, (start[:, None] + np.arange(3)) % 3, axis=1)  # lowest corner first
-    _, first, counts = np.unique(cyclic, axis=0, return_index=True, return_counts=True)
-    duplicated = int(counts.sum() - len(first))
-    index, cyclic = index[np.sort(first)], cyclic[np.sort(first)]
+    first, _, _ = unique_rows(cyclic)
+    first = np.sort(first)
+    duplicated = len(cyclic) - len(first)
+    index, cyclic = index[first], cyclic[first]
     flipped = cyclic[:, [0, 2, 1]]
-    both = np.vstack([cyclic, flipped])
-    _, inverse, pair_counts = np.unique(both, axis=0, return_inverse=True, return_counts=True)
-    paired = pair_counts[inverse.reshape(-1)[: len(cyclic)]] > 1  # its reverse is a facet too
+    _, inverse, pair_counts = unique_rows(np.vstack([cyclic, flipped]))
+    paired = pair_counts[inverse[: len(cyclic)]] > 1  # its reverse is a facet too
     return index[~paired], int(np.count_nonzero(null)), duplicated, int(np.count_nonzero(paired))
 
 
@@ -123,7 +151,7 @@ def closure(vertices: FloatArray, faces: np.ndarray) -> Closure:
     kept, null, duplicated, cancelled = _kept_facets(merged)
     codes, reverse = _edge_codes(merged[kept], len(merged_vertices))
     unique_codes, counts = np.unique(codes, return_counts=True)
-    open_edges = int(np.count_nonzero(~np.isin(reverse, unique_codes)))
+    open_edges = int(np.count_nonzero(~_contains(unique_codes, reverse)))
     closed = bool(len(kept) > 0 and np.all(counts == 1) and open_edges == 0)
     volume, center = _volume_integrals(merged_vertices, merged[kept])
     return Closure(closed, kept, null, duplicated, cancelled, open_edges, volume, center)
@@ -148,7 +176,7 @@ def fill_holes(vertices: FloatArray, faces: np.ndarray, kept: np.ndarray) -> Hol
     points, merged = merge_vertices(vertices, faces)
     rows = merged[kept]
     codes, reverse = _edge_codes(rows, len(points))
-    rim = ~np.isin(reverse, codes)
+    rim = ~_contains(np.unique(codes), reverse)
     count = len(points)
     tails, heads = reverse[rim] // count, reverse[rim] % count  # the missing edges, wound as the fans need them
     graph = coo_matrix((np.ones(len(tails)), (tails, heads)), shape=(count, count))

@@ -26,6 +26,10 @@ from .mesh_solid import closure, merge_vertices
 INSTALL_HINT = "install the extra egws[meshes] (manifold3d) to unite them, or pass union=False to keep them as they are"
 
 
+#: A mesh's own vertex groups are taken as its bodies when there are at most this many (else merged vertices).
+MAX_BODIES = 1000
+
+
 @dataclass(frozen=True)
 class Union:
     """The result of :func:`unite`: the mesh to use and what was done.
@@ -97,27 +101,26 @@ def unite(vertices: FloatArray, faces: np.ndarray, valid: np.ndarray, *, union: 
         manifold3d refuses the bodies or their union is empty.
     """
     points, merged = merge_vertices(vertices, faces)
-    label = bodies(len(points), merged)
-    count = int(label.max()) + 1 if label.size else 0
-    unchanged = Union(vertices, faces, count, count, False, 0, "")
+    candidates = [bodies(len(points), merged)]
+    raw = bodies(len(vertices), faces)  # a decomposition's hulls keep their own vertices even where they touch
+    if int(raw.max()) + 1 <= MAX_BODIES and raw.max() > candidates[0].max():
+        candidates.insert(0, raw)
+    count = int(candidates[0].max()) + 1
     if count <= 1:
-        return unchanged
+        return Union(vertices, faces, count, count, False, 0, "")
     if not union:
         return Union(vertices, faces, count, count, False, 0, "kept as they are (union=False)")
     manifold3d = _manifold_module()
     if manifold3d is None:
         return Union(vertices, faces, count, count, False, 0, INSTALL_HINT)
     origin = points.mean(axis=0)
-    pieces = []
-    for k in range(count):
-        index = np.flatnonzero(label == k)
-        used, local = np.unique(merged[index], return_inverse=True)
-        rows = local.reshape(-1, 3)
-        check = closure(points[used], rows)
-        if not check.closed:
-            return Union(vertices, faces, count, count, False, 0, f"not united: body {k} is not a closed surface")
-        rows = rows[check.kept][:, ::-1] if check.volume < 0.0 else rows[check.kept]
-        pieces.append(_piece(manifold3d, points[used] - origin, rows, index[check.kept]))
+    for label in candidates:
+        pieces = _solids(manifold3d, points - origin, merged, label)
+        if not isinstance(pieces, str):
+            count = int(label.max()) + 1
+            break
+    else:
+        return Union(vertices, faces, count, count, False, 0, f"not united: {pieces}")
     result = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add)
     if result.status() != manifold3d.Error.NoError or result.is_empty():
         raise InvalidMesh(f"the union of the mesh's {count} bodies failed ({result.status()})")
@@ -129,6 +132,21 @@ def unite(vertices: FloatArray, faces: np.ndarray, valid: np.ndarray, *, union: 
     new_faces = np.asarray(out.tri_verts, dtype=np.int64)
     remaining = len(result.decompose())
     return Union(new_vertices, new_faces, count, remaining, True, int(np.count_nonzero(inside & valid)), "")
+
+
+def _solids(manifold3d: Any, points: FloatArray, merged: np.ndarray, label: np.ndarray) -> list[Any] | str:
+    """The bodies ``label`` as manifold3d solids, or why not (a body that is not a closed surface)."""
+    pieces = []
+    for k in range(int(label.max()) + 1):
+        index = np.flatnonzero(label == k)
+        used, local = np.unique(merged[index], return_inverse=True)
+        rows = local.reshape(-1, 3)
+        check = closure(points[used], rows)
+        if not check.closed:
+            return f"body {k} of {int(label.max()) + 1} is not a closed surface"
+        rows = rows[check.kept][:, ::-1] if check.volume < 0.0 else rows[check.kept]
+        pieces.append(_piece(manifold3d, points[used], rows, index[check.kept]))
+    return pieces
 
 
 def _piece(manifold3d: Any, vertices: FloatArray, faces: np.ndarray, ids: np.ndarray) -> Any:
