@@ -14,10 +14,10 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-import trimesh
 
 from ..arrays import FloatArray
 from ..mesh import ObjectModel
+from ._mujoco import SimulationError
 
 #: A point is behind a facet's plane when its signed distance is below this fraction of the object's size.
 PLANE_TOLERANCE = 1e-7
@@ -29,13 +29,43 @@ PATCH_SPREAD = np.radians(60.0)
 PATCH_FACETS = 48
 
 
+#: Meshes with more facets grow their collision pieces only near the contacts (see :func:`collision_pieces`).
+LARGE_MESH_FACETS = 20_000
+
+#: Entries of one block of the vertex-by-facet distance matrix of :func:`is_convex` (64 MiB of float64).
+BLOCK_ENTRIES = 1 << 23
+
+
 def is_convex(obj: ObjectModel) -> bool:
-    """Whether every vertex lies behind every facet's plane (within :data:`PLANE_TOLERANCE` of the size)."""
+    r"""Whether every vertex lies behind every facet's plane (within :data:`PLANE_TOLERANCE` of the size).
+
+    The largest :math:`n_f \cdot v - n_f \cdot c_f` over the vertices is reached at a vertex of their convex
+    hull, so only the hull's vertices are tested, against blocks of facets of at most :data:`BLOCK_ENTRIES`
+    entries (never the full vertices x facets matrix: 28 GiB at 89,649 x 42,498), stopping at the first block
+    with a vertex in front. A closed mesh is tested first by its volume: it is convex exactly when it fills its
+    hull, :math:`V_{hull} - V \le arepsilon A_{hull}` with :math:`arepsilon` the plane tolerance [m] (a
+    vertex :math:`arepsilon` below the hull removes at most :math:`arepsilon A_{hull}`); only a mesh that
+    passes is checked plane by plane.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
     size = float(np.ptp(obj.vertices, axis=0).max())
+    tolerance = PLANE_TOLERANCE * size
+    try:
+        hull = ConvexHull(np.asarray(obj.vertices))
+    except QhullError:  # flat or degenerate: no hull, and no convex solid
+        return False
+    if obj.watertight and hull.volume - obj.volume > tolerance * hull.area:
+        return False
+    points = np.asarray(obj.vertices)[hull.vertices]
     normals, centroids = obj.normals[obj.valid], obj.centroids[obj.valid]
     offsets = np.einsum("fx,fx->f", normals, centroids)
-    distances = obj.vertices @ normals.T - offsets
-    return bool(np.all(distances <= PLANE_TOLERANCE * size))
+    block = max(1, BLOCK_ENTRIES // len(points))
+    for start in range(0, len(normals), block):
+        distances = points @ normals[start : start + block].T - offsets[start : start + block]
+        if np.any(distances > tolerance):
+            return False
+    return True
 
 
 def _wall_thickness(obj: ObjectModel, facets: np.ndarray) -> FloatArray:
@@ -53,7 +83,17 @@ def _wall_thickness(obj: ObjectModel, facets: np.ndarray) -> FloatArray:
     return thickness
 
 
-def _patches(obj: ObjectModel, depth: FloatArray) -> list[list[int]]:
+def _near_facets(obj: ObjectModel, facets: np.ndarray, near: FloatArray, radius: float) -> np.ndarray:
+    """Which of ``facets`` have a vertex within ``radius`` [m] of one of the points ``near`` (p, 3), shape (k,)."""
+    from scipy.spatial import cKDTree
+
+    close = np.zeros(len(obj.vertices), dtype=bool)
+    for hits in cKDTree(np.asarray(obj.vertices)).query_ball_point(near, radius):
+        close[hits] = True
+    return np.flatnonzero(np.any(close[np.asarray(obj.faces)[facets]], axis=1))
+
+
+def _patches(obj: ObjectModel, depth: FloatArray, facets: np.ndarray) -> list[list[int]]:
     """Facets grown into convex patches (breadth first over shared edges) no deeper than ``depth`` [m] per facet.
 
     A patch accepts a neighbour when every patch vertex stays behind every patch facet's plane and no deeper
@@ -61,7 +101,7 @@ def _patches(obj: ObjectModel, depth: FloatArray) -> list[list[int]]:
     """
     mesh = obj.to_trimesh()
     size = float(np.ptp(obj.vertices, axis=0).max())
-    neighbours: dict[int, list[int]] = {int(f): [] for f in np.flatnonzero(obj.valid)}
+    neighbours: dict[int, list[int]] = {int(f): [] for f in facets}
     for a, b in mesh.face_adjacency:
         if a in neighbours and b in neighbours:
             neighbours[int(a)].append(int(b))
@@ -117,10 +157,12 @@ def collision_pieces(
     if is_convex(obj):
         return [np.asarray(obj.vertices)]
     facets = np.flatnonzero(obj.valid)
+    if near is not None and np.isfinite(radius) and obj.facet_count > LARGE_MESH_FACETS:
+        facets = facets[_near_facets(obj, facets, np.asarray(near, dtype=float), radius)]
     depths = np.zeros(obj.facet_count)
     depths[facets] = np.minimum(thickness, 0.45 * _wall_thickness(obj, facets))
     pieces = []
-    for patch in _patches(obj, depths):
+    for patch in _patches(obj, depths, facets):
         index = np.unique(obj.faces[patch])
         points = obj.vertices[index]
         if near is not None and np.min(np.linalg.norm(points[:, None] - np.asarray(near)[None], axis=2)) > radius:
@@ -138,9 +180,12 @@ def collision_pieces(
 def inertia(obj: ObjectModel, mass: float) -> FloatArray:
     r"""Inertia tensor [kg*m^2] about the centre of mass, shape (3, 3), of the object at uniform density.
 
-    A watertight mesh uses its volume integrals scaled to ``mass``; an open one the solid box of its extents,
+    A description file's inertia (:attr:`~egws.mesh.ObjectModel.inertia`) is scaled from its mass to ``mass``; a
+    watertight mesh uses its volume integrals scaled to ``mass``; an open one the solid box of its extents,
     :math:`I_{xx} = m (d_y^2 + d_z^2) / 12`.
     """
+    if obj.inertia is not None and obj.mass:
+        return np.asarray(obj.inertia, dtype=float) * (mass / obj.mass)
     if obj.watertight:
         mesh = obj.to_trimesh()
         tensor = np.asarray(mesh.moment_inertia, dtype=float) * (mass / float(mesh.mass))
@@ -150,8 +195,27 @@ def inertia(obj: ObjectModel, mass: float) -> FloatArray:
 
 
 def hull_volume(points: FloatArray) -> float:
-    """Volume [m^3] of the convex hull of ``points`` (0 when flat), to drop degenerate pieces."""
-    try:
-        return float(trimesh.convex.convex_hull(points).volume)
-    except Exception:  # Qhull raises several types for flat input
+    """Volume [m^3] of the convex hull of ``points``: 0.0 exactly when they span no volume (flat, collinear).
+
+    A piece spans no volume only when its inward offset is zero (a wall of zero thickness under its facets): MuJoCo
+    cannot collide it as a convex mesh, and the simulation model leaves it out (the facets around it still have
+    their pieces). Any other Qhull failure is raised, never read as volume 0.
+
+    Raises
+    ------
+    SimulationError
+        Qhull fails on points that are not flat.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    points = np.asarray(points, dtype=float)
+    centered = points - points.mean(axis=0)
+    rank = np.linalg.matrix_rank(centered, tol=1e-9 * max(float(np.abs(centered).max()), 1e-300))
+    if len(points) < 4 or rank < 3:
         return 0.0
+    try:
+        return float(ConvexHull(points).volume)
+    except QhullError as exn:
+        raise SimulationError(
+            f"Qhull cannot build the hull of a collision piece of {len(points)} points: {exn}"
+        ) from exn
