@@ -38,11 +38,16 @@ def short(link: str) -> str:
     return link.removesuffix("_link")
 
 
-def facet_colors(forces: FloatArray) -> tuple[FloatArray, Normalize | None]:
-    """RGBA per facet, shape (F, 4), and the colour scale (None when no facet has a force)."""
+def facet_colors(forces: FloatArray, scale: FloatArray | None = None) -> tuple[FloatArray, Normalize | None]:
+    """RGBA per facet, shape (F, 4), and the colour scale (None when no facet has a force).
+
+    The scale spans the finite values of ``scale`` (default ``forces``: a decimated drawing colours its triangles
+    on the full mesh's scale).
+    """
+    reference = forces if scale is None else scale
     colors = np.tile(NAN_COLOR, (len(forces), 1))
     known = ~np.isnan(forces)
-    finite = forces[np.isfinite(forces)]
+    finite = reference[np.isfinite(reference)]
     if not known.any():
         return colors, None
     top = float(finite.max()) if finite.size else 1.0

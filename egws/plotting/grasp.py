@@ -18,6 +18,7 @@ from ..exceptions import InvalidInput
 from ..mesh import MeshLike, ObjectModel, load_object
 from ..quality import QualityResult
 from .canvas import check_output, figure, save
+from .decimate import drawn_triangles
 from .drawing import (
     Marker,
     camera_view,
@@ -200,11 +201,13 @@ def _render(
     light = camera + np.array([0.0, 0.0, 0.6])
     light /= np.linalg.norm(light)
 
-    colors, norm = facet_colors(forces)
+    drawn = drawn_triangles(obj, forces)  # every facet, or a decimated mesh for a large one
+    colors, norm = facet_colors(drawn.forces, forces)
     weak = weak_facets(quality, forces)
-    colors[list(weak)] = WEAK_COLOR
-    triangles = np.asarray(obj.vertices)[np.asarray(obj.faces)]
-    colors[:, :3] *= (0.55 + 0.45 * np.clip(np.asarray(obj.normals) @ light, 0.0, 1.0))[:, None]
+    weak_groups = drawn.group[list(weak)]
+    colors[weak_groups[weak_groups >= 0]] = WEAK_COLOR
+    triangles = drawn.triangles
+    colors[:, :3] *= (0.55 + 0.45 * np.clip(drawn.normals @ light, 0.0, 1.0))[:, None]
     hand_colors = np.tile(HAND_COLOR, (len(hand), 1))
     if hand:
         shade = np.abs(np.array([polygon_normal(p) for p in hand]) @ light)
