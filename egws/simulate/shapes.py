@@ -39,13 +39,12 @@ BLOCK_ENTRIES = 1 << 23
 def is_convex(obj: ObjectModel) -> bool:
     r"""Whether every vertex lies behind every facet's plane (within :data:`PLANE_TOLERANCE` of the size).
 
-    The largest :math:`n_f \cdot v - n_f \cdot c_f` over the vertices is reached at a vertex of their convex
-    hull, so only the hull's vertices are tested, against blocks of facets of at most :data:`BLOCK_ENTRIES`
-    entries (never the full vertices x facets matrix: 28 GiB at 89,649 x 42,498), stopping at the first block
-    with a vertex in front. A closed mesh is tested first by its volume: it is convex exactly when it fills its
-    hull, :math:`V_{hull} - V \le arepsilon A_{hull}` with :math:`arepsilon` the plane tolerance [m] (a
-    vertex :math:`arepsilon` below the hull removes at most :math:`arepsilon A_{hull}`); only a mesh that
-    passes is checked plane by plane.
+    A closed mesh is convex exactly when it fills its convex hull: :math:`V_{hull} - V \le \varepsilon A_{hull}`
+    with :math:`\varepsilon` the plane tolerance [m] (a vertex :math:`\varepsilon` below the hull removes at most
+    :math:`\varepsilon A_{hull}` of volume). An open mesh is checked plane by plane: the largest
+    :math:`n_f \cdot v - n_f \cdot c_f` over the vertices is reached at a vertex of their hull, so only the hull's
+    vertices are tested, against blocks of facets of at most :data:`BLOCK_ENTRIES` entries, stopping at the first
+    block with a vertex in front. Neither builds the vertices x facets matrix (28 GiB at 89,649 x 42,498).
     """
     from scipy.spatial import ConvexHull, QhullError
 
@@ -55,8 +54,8 @@ def is_convex(obj: ObjectModel) -> bool:
         hull = ConvexHull(np.asarray(obj.vertices))
     except QhullError:  # flat or degenerate: no hull, and no convex solid
         return False
-    if obj.watertight and hull.volume - obj.volume > tolerance * hull.area:
-        return False
+    if obj.watertight:
+        return bool(hull.volume - obj.volume <= tolerance * hull.area)
     points = np.asarray(obj.vertices)[hull.vertices]
     normals, centroids = obj.normals[obj.valid], obj.centroids[obj.valid]
     offsets = np.einsum("fx,fx->f", normals, centroids)

@@ -1,0 +1,138 @@
+"""A 200k-facet scan-like object through every stage: load, evaluate, simulate, picture, plan (against 2k facets).
+
+The object is a generated blob: a UV sphere of about 200,000 facets on the semi-axes of the paper's arbitrary
+object (0.067, 0.053, 0.043 m), deformed by a smooth egg-like factor and by 0.2 mm of seeded radial noise, as a
+scan would be; the 2k-facet blob is the same shape at a coarser grid. Both are written as OBJ files into a temporary
+folder. Each stage is timed in this process (medians of ``--repeats``) except ``egws simulate``, run as a
+subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time, and the plans, whose CPU per
+candidate is the difference of the CPU time (user + system, of a child ``egws plan``) at two sample counts divided
+by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel.
+
+Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and < 2 min, picture < 10 s, plan CPU
+per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
+
+Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from egws import GraspAnalyzer, load_object
+from egws.hand import barrett_hand
+from egws.objects import ARBITRARY_SEMI_AXES, obj_text
+from egws.plotting import render_grasp
+
+#: Table 1's grasp of the arbitrary object: the spherical preshape from its -x end, rolled by 90 degrees.
+PRESHAPE = "spherical"
+APPROACH = (1.0, 0.0, 0.0)
+ROLL = np.pi / 2
+
+
+def blob(facets: int, noise: float = 2e-4, seed: int = 0) -> trimesh.Trimesh:
+    """A UV sphere of about ``facets`` facets deformed into the arbitrary object's egg shape, with radial noise [m]."""
+    rings = max(8, round(np.sqrt(facets / 4.0)))
+    sphere = trimesh.creation.uv_sphere(radius=1.0, count=[rings, rings])
+    u = np.asarray(sphere.vertices) / np.linalg.norm(sphere.vertices, axis=1, keepdims=True)
+    ux, uy, uz = u.T
+    egg = 1.0 + 0.10 * ux + 0.06 * ux * uy + 0.05 * uz**2 * uy - 0.04 * uy * uz
+    points = np.asarray(ARBITRARY_SEMI_AXES) * u * egg[:, None]
+    rng = np.random.default_rng(seed)
+    points += u * rng.normal(0.0, noise, len(u))[:, None]
+    return trimesh.Trimesh(points, sphere.faces, process=False)
+
+
+def median_time(fn, repeats: int) -> tuple[float, object]:  # noqa: ANN001
+    times, value = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        value = fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), value
+
+
+def child_cpu(command: list[str]) -> float:
+    """CPU time [s] (user + system) of a child process run to completion."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def plan_cpu_per_candidate(path: Path, samples: tuple[int, int]) -> float:
+    cpu = [
+        child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"])
+        for n in samples
+    ]
+    return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
+
+
+def simulate(path: Path) -> tuple[float, float, str]:
+    """Peak resident memory [GiB], wall time [s] and the last output line of ``egws simulate``."""
+    grasp = ["--grasp", PRESHAPE, "--approach", ",".join(f"{a:g}" for a in APPROACH), "--roll", f"{np.degrees(ROLL):g}"]
+    command = ["/usr/bin/time", "-v", "egws", "simulate", "--object", str(path), *grasp, "--no-progress"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    peak = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", done.stderr).group(1)) / 2**20
+    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", done.stderr).group(1)
+    seconds = sum(float(x) * 60**k for k, x in enumerate(reversed(wall.split(":"))))
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    status = f"exit {done.returncode}: " + (lines[-1] if lines else done.stderr.strip().splitlines()[-1])
+    return peak, seconds, status
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--facets", type=int, default=200_000, help="facets of the large blob (default 200000)")
+    parser.add_argument("--small", type=int, default=2_000, help="facets of the small blob (default 2000)")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats of the in-process stages (default 3)")
+    parser.add_argument("--samples", default="5,15", help="two plan sample counts (default 5,15)")
+    parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
+    args = parser.parse_args()
+    samples = tuple(int(x) for x in args.samples.split(","))
+    folder = Path(tempfile.mkdtemp(prefix="egws_bench_large_"))
+    paths = {}
+    for label, facets in (("large", args.facets), ("small", args.small)):
+        mesh = blob(facets)
+        paths[label] = folder / f"blob_{label}.obj"
+        paths[label].write_text(obj_text(mesh), encoding="ascii")
+        print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
+    hand = barrett_hand(torque_limits=1.0)
+
+    load, obj = median_time(lambda: load_object(paths["large"]), args.repeats)
+    print(f"load_object: {load:.2f} s (median of {args.repeats}; target < 3 s); {'; '.join(obj.report.lines())}")
+    start = time.perf_counter()
+    analyzer = GraspAnalyzer(hand, obj)
+    first = analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL)
+    cold = time.perf_counter() - start
+    warm, result = median_time(lambda: analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL), args.repeats)
+    print(
+        f"evaluate: analyzer + first grasp {cold:.2f} s, a later grasp {warm:.2f} s (median of {args.repeats}; "
+        f"target < 1.5 s); Q = {first.q:.4g} N, {len(first.contacts)} contacts"
+    )
+    picture, _ = median_time(lambda: render_grasp(hand, obj, result, folder / "grasp.png"), 1)
+    print(f"picture: {picture:.2f} s (target < 10 s) -> {folder / 'grasp.png'}")
+    if not args.no_simulate:
+        peak, seconds, status = simulate(paths["large"])
+        print(f"egws simulate: peak {peak:.2f} GiB, {seconds:.1f} s wall (targets < 2 GB, < 120 s); {status}")
+    per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
+    print(
+        f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
+        f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
+    )
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
+
+
+if __name__ == "__main__":
+    main()
