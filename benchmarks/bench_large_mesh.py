@@ -72,10 +72,7 @@ def child_cpu(command: list[str]) -> float:
 
 
 def plan_cpu_per_candidate(path: Path, samples: tuple[int, int]) -> float:
-    cpu = [
-        child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"])
-        for n in samples
-    ]
+    cpu = [child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"]) for n in samples]
     return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
 
 

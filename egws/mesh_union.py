@@ -101,26 +101,23 @@ def unite(vertices: FloatArray, faces: np.ndarray, valid: np.ndarray, *, union: 
         manifold3d refuses the bodies or their union is empty.
     """
     points, merged = merge_vertices(vertices, faces)
-    candidates = [bodies(len(points), merged)]
+    label = bodies(len(points), merged)
     raw = bodies(len(vertices), faces)  # a decomposition's hulls keep their own vertices even where they touch
-    if int(raw.max()) + 1 <= MAX_BODIES and raw.max() > candidates[0].max():
-        candidates.insert(0, raw)
-    count = int(candidates[0].max()) + 1
+    if label.max() < raw.max() < MAX_BODIES and not isinstance(_closed_bodies(points, merged, raw), str):
+        label = raw
+    count = int(label.max()) + 1
     if count <= 1:
         return Union(vertices, faces, count, count, False, 0, "")
     if not union:
         return Union(vertices, faces, count, count, False, 0, "kept as they are (union=False)")
+    closed = _closed_bodies(points, merged, label)
+    if isinstance(closed, str):
+        return Union(vertices, faces, count, count, False, 0, f"not united: {closed}")
     manifold3d = _manifold_module()
     if manifold3d is None:
         return Union(vertices, faces, count, count, False, 0, INSTALL_HINT)
     origin = points.mean(axis=0)
-    for label in candidates:
-        pieces = _solids(manifold3d, points - origin, merged, label)
-        if not isinstance(pieces, str):
-            count = int(label.max()) + 1
-            break
-    else:
-        return Union(vertices, faces, count, count, False, 0, f"not united: {pieces}")
+    pieces = [_piece(manifold3d, body_points - origin, rows, ids) for body_points, rows, ids in closed]
     result = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add)
     if result.status() != manifold3d.Error.NoError or result.is_empty():
         raise InvalidMesh(f"the union of the mesh's {count} bodies failed ({result.status()})")
@@ -134,9 +131,11 @@ def unite(vertices: FloatArray, faces: np.ndarray, valid: np.ndarray, *, union: 
     return Union(new_vertices, new_faces, count, remaining, True, int(np.count_nonzero(inside & valid)), "")
 
 
-def _solids(manifold3d: Any, points: FloatArray, merged: np.ndarray, label: np.ndarray) -> list[Any] | str:
-    """The bodies ``label`` as manifold3d solids, or why not (a body that is not a closed surface)."""
-    pieces = []
+def _closed_bodies(
+    points: FloatArray, merged: np.ndarray, label: np.ndarray
+) -> list[tuple[FloatArray, np.ndarray, np.ndarray]] | str:
+    """Each body as (its vertices, its facets wound outward, their input indices), or why not (one is open)."""
+    out = []
     for k in range(int(label.max()) + 1):
         index = np.flatnonzero(label == k)
         used, local = np.unique(merged[index], return_inverse=True)
@@ -145,8 +144,8 @@ def _solids(manifold3d: Any, points: FloatArray, merged: np.ndarray, label: np.n
         if not check.closed:
             return f"body {k} of {int(label.max()) + 1} is not a closed surface"
         rows = rows[check.kept][:, ::-1] if check.volume < 0.0 else rows[check.kept]
-        pieces.append(_piece(manifold3d, points[used], rows, index[check.kept]))
-    return pieces
+        out.append((points[used], rows, index[check.kept]))
+    return out
 
 
 def _piece(manifold3d: Any, vertices: FloatArray, faces: np.ndarray, ids: np.ndarray) -> Any:
