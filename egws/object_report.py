@@ -9,10 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .arrays import FloatArray
+
+if TYPE_CHECKING:
+    from .hand import Hand
 
 #: Length of one unit in metres, for ``units=``.
 UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -21,7 +25,7 @@ UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 TOO_LARGE = 4.0
 
 #: An object whose largest extent is below this fraction of a fingertip's size is far too small for the hand.
-TOO_SMALL = 0.5
+TOO_SMALL = 0.2
 
 
 @dataclass(frozen=True)
@@ -132,7 +136,7 @@ def size_warning(extents: Sequence[float], hand_span: float, tip_size: float) ->
     -------
     str or None
         ``"0.05 x 0.05 x 80 m is 400 times the hand's span 0.2 m: is the file in mm? --units mm"`` when the
-        largest extent :math:`L > 4 s` (:data:`TOO_LARGE`), or the analogue when :math:`L < t / 2`
+        largest extent :math:`L > 4 s` (:data:`TOO_LARGE`), or the analogue when :math:`L < t / 5`
         (:data:`TOO_SMALL`); None when the object is within reach. The fix named is the unit (mm, cm) that
         brings :math:`L` between the fingertip and the span, else a ``--scale``.
     """
@@ -146,6 +150,35 @@ def size_warning(extents: Sequence[float], hand_span: float, tip_size: float) ->
                 return f"{what}: is the file in {unit}? --units {unit}"
         return f"{what}: is the file scaled? --scale {hand_span / largest:.2g}"
     if largest < TOO_SMALL * tip_size:
-        what = f"{shown} is smaller than half the hand's fingertip {tip_size:.3g} m"
+        what = f"{shown} is far smaller than the hand's fingertip {tip_size:.3g} m"
         return f"{what}: is the file in another unit, or meant to be scaled? --scale {hand_span / (2 * largest):.2g}"
     return None
+
+
+def hand_scale(hand: Hand) -> tuple[float, float]:
+    r"""The hand's span and fingertip size [m], the two lengths :func:`size_warning` compares an object with.
+
+    The span is the largest distance between two fingertip frames over the joint configurations at the lower
+    limits, the neutral one and the upper limits (a single finger: twice its palm-to-tip distance). The fingertip
+    size is the shortest last segment of a finger at the neutral configuration: the distance from the finger's
+    last joint to its tip frame.
+    """
+    neutral = np.asarray(hand.neutral(), dtype=float)
+    configurations = [np.where(np.isfinite(q), q, neutral) for q in (hand.q_lower, neutral, hand.q_upper)]
+    span = 0.0
+    for q in configurations:
+        tips = np.array([hand.frame_pose(f.tip_frame, q)[:3, 3] for f in hand.fingers])
+        if len(tips) == 1:
+            span = max(span, 2.0 * float(np.linalg.norm(tips[0] - hand.frame_pose(hand.palm_frame, q)[:3, 3])))
+        else:
+            span = max(span, float(np.max(np.linalg.norm(tips[:, None] - tips[None], axis=2))))
+    segments = [
+        float(
+            np.linalg.norm(
+                hand.frame_pose(f.tip_frame, neutral)[:3, 3] - hand.frame_pose(f.joint_names[-1], neutral)[:3, 3]
+            )
+        )
+        for f in hand.fingers
+        if f.joint_names
+    ]
+    return span, (min(segments) if segments else span / 10.0)

@@ -11,8 +11,9 @@ import trimesh
 
 from egws import Contact, EgwsWarning, InvalidInput, InvalidMesh, grasp_quality, load_object
 from egws.closing import object_key
+from egws.hand import Hand
 from egws.mesh_union import INSTALL_HINT
-from egws.object_report import size_warning
+from egws.object_report import hand_scale, size_warning
 from egws.objects import obj_text
 from egws.plotting.decimate import drawn_triangles
 from egws.simulate.shapes import hull_volume, inertia, is_convex
@@ -86,12 +87,21 @@ def test_bad_units_and_scales_are_refused(tmp_path: Path, kwargs: dict, message:
 
 
 def test_size_warning_names_the_extents_and_the_fix() -> None:
-    """An 80 m long can next to a 0.2 m hand is a can in mm; a 5 mm object under 20 mm fingertips is too small."""
+    """An 80 m long can next to a 0.2 m hand is a can in mm; a 3 mm object under 20 mm fingertips is too small."""
     message = size_warning((0.05, 0.05, 80.0), hand_span=0.2, tip_size=0.02)
     assert message == "0.05 x 0.05 x 80 m is 400 times the hand's span 0.2 m: is the file in mm? --units mm"
     assert "--units cm" in size_warning((0.1, 0.1, 3.0), 0.2, 0.02)
-    assert "smaller than half the hand's fingertip" in size_warning((0.005, 0.004, 0.003), 0.2, 0.02)
+    assert "far smaller than the hand's fingertip" in size_warning((0.003, 0.002, 0.001), 0.2, 0.02)
     assert size_warning(BOX, 0.2, 0.02) is None
+
+
+def test_hand_scale_of_the_barrett_hand(barrett: Hand) -> None:
+    """The Barrett's tips spread about 0.3 m apart with the fingers open; the distal segment is about 5 cm; the
+    paper's box is within reach and the same box in mm (60 m) is not."""
+    span, tip = hand_scale(barrett)
+    assert 0.2 < span < 0.4 and 0.03 < tip < 0.07
+    assert size_warning(BOX, span, tip) is None
+    assert size_warning(np.asarray(BOX) * 1000.0, span, tip).endswith("is the file in mm? --units mm")
 
 
 # --- description files ---------------------------------------------------------------------------------------------
