@@ -8,6 +8,9 @@ subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time
 candidate is the difference of the CPU time (user + system, of a child ``egws plan``) at two sample counts divided
 by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel.
 
+``egws simulate`` runs on the large blob and on a 50k-facet one: it evaluates every facet's exact cone force (its
+loads may sit on any facet), which egws refuses above 60,000 facets with a one-line error (exit 2).
+
 Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and < 2 min, picture < 10 s, plan CPU
 per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
 
@@ -89,12 +92,19 @@ def simulate(path: Path) -> tuple[float, float, str]:
     return peak, seconds, status
 
 
+def _medium(folder: Path, facets: int) -> Path:
+    path = folder / "blob_medium.obj"
+    path.write_text(obj_text(blob(facets)), encoding="ascii")
+    return path
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--facets", type=int, default=200_000, help="facets of the large blob (default 200000)")
     parser.add_argument("--small", type=int, default=2_000, help="facets of the small blob (default 2000)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats of the in-process stages (default 3)")
     parser.add_argument("--samples", default="5,15", help="two plan sample counts (default 5,15)")
+    parser.add_argument("--medium", type=int, default=50_000, help="facets of the blob simulated too (default 50000)")
     parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
     args = parser.parse_args()
     samples = tuple(int(x) for x in args.samples.split(","))
@@ -121,8 +131,10 @@ def main() -> None:
     picture, _ = median_time(lambda: render_grasp(hand, obj, result, folder / "grasp.png"), 1)
     print(f"picture: {picture:.2f} s (target < 10 s) -> {folder / 'grasp.png'}")
     if not args.no_simulate:
-        peak, seconds, status = simulate(paths["large"])
-        print(f"egws simulate: peak {peak:.2f} GiB, {seconds:.1f} s wall (targets < 2 GB, < 120 s); {status}")
+        for label, path in (("large", paths["large"]), ("medium", _medium(folder, args.medium))):
+            peak, seconds, status = simulate(path)
+            targets = "targets < 2 GB, < 120 s"
+            print(f"egws simulate ({label}): peak {peak:.2f} GiB, {seconds:.1f} s wall ({targets}); {status}")
     per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
     print(
         f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "

@@ -33,6 +33,8 @@ T = TypeVar("T")
 if TYPE_CHECKING:
     import trimesh
 
+    from .object_files import Inertial
+
 
 @dataclass(frozen=True)
 class ObjectModel:
@@ -141,7 +143,7 @@ class _Loaded:
     source: Path | None
     kind: str
     parts: int
-    inertial: Any  # object_files.Inertial | None
+    inertial: Inertial | None
 
 
 def load_object(
@@ -204,7 +206,7 @@ def load_object(
     inertial = _scaled_inertial(loaded.inertial, factor)
     report = LoadReport(
         units=units,
-        scale=tuple(float(f) / UNITS[units] for f in factor),
+        scale=(float(factor[0]) / UNITS[units], float(factor[1]) / UNITS[units], float(factor[2]) / UNITS[units]),
         kind=loaded.kind,
         parts=loaded.parts,
         bodies=joined.bodies,
@@ -249,7 +251,7 @@ def _read(mesh: Any, package_dirs: tuple[Path, ...]) -> _Loaded:
     return _Loaded(vertices, faces, source, description.kind, len(description.parts), description.inertial)
 
 
-def _scaled_inertial(inertial: Any, factor: FloatArray) -> Any:
+def _scaled_inertial(inertial: Inertial | None, factor: FloatArray) -> Inertial | None:
     r"""A description's inertial under the per-axis scale :math:`D = \mathrm{diag}(factor)`.
 
     The centre moves to :math:`D c`; the inertia through the second moment :math:`C = \tfrac12 \mathrm{tr}(I)
@@ -295,7 +297,12 @@ def _positive_area(vertices: FloatArray, faces: np.ndarray) -> np.ndarray:
 
 
 def _build(
-    vertices: FloatArray, faces: np.ndarray, source: Path | None, name: str, report: LoadReport, inertial: Any
+    vertices: FloatArray,
+    faces: np.ndarray,
+    source: Path | None,
+    name: str,
+    report: LoadReport,
+    inertial: Inertial | None,
 ) -> ObjectModel:
     cross = _cross(vertices, faces)
     double_area = np.linalg.norm(cross, axis=1)

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .arrays import FloatArray
 from .exceptions import InvalidMesh
@@ -104,21 +105,23 @@ def read_mesh_file(path: Path, scale: FloatArray) -> tuple[FloatArray, np.ndarra
     return np.asarray(loaded.vertices, dtype=float) * scale, np.asarray(loaded.faces, dtype=np.int64)
 
 
-def primitive(kind: str, size: Sequence[float]) -> tuple[FloatArray, np.ndarray]:
+def primitive(kind: str, size: ArrayLike) -> tuple[FloatArray, np.ndarray]:
     """A closed primitive about its own origin.
 
     ``box`` takes its edge lengths, ``sphere`` its radius, ``cylinder`` and ``capsule`` radius and length along z [m].
     """
     import trimesh
 
+    size = np.asarray(size, dtype=float).reshape(-1)
     if kind == "box":
         mesh = trimesh.creation.box(extents=size)
     elif kind == "sphere":
-        mesh = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=size[0])
+        mesh = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=float(size[0]))
     elif kind == "cylinder":
-        mesh = trimesh.creation.cylinder(radius=size[0], height=size[1], sections=PRIMITIVE_SECTIONS)
+        mesh = trimesh.creation.cylinder(radius=float(size[0]), height=float(size[1]), sections=PRIMITIVE_SECTIONS)
     elif kind == "capsule":
-        mesh = trimesh.creation.capsule(radius=size[0], height=size[1], count=[PRIMITIVE_SECTIONS, PRIMITIVE_SECTIONS])
+        count = [PRIMITIVE_SECTIONS, PRIMITIVE_SECTIONS]
+        mesh = trimesh.creation.capsule(radius=float(size[0]), height=float(size[1]), count=count)
     else:
         raise InvalidMesh(f"collision geometry {kind!r} is not read; use box, sphere, cylinder, capsule or a mesh")
     return np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
@@ -130,7 +133,7 @@ def placed(part: tuple[FloatArray, np.ndarray], transform: FloatArray) -> tuple[
     return vertices @ transform[:3, :3].T + transform[:3, 3], faces
 
 
-def pose_matrix(rotation: FloatArray, translation: Sequence[float]) -> FloatArray:
+def pose_matrix(rotation: FloatArray, translation: ArrayLike) -> FloatArray:
     """The (4, 4) transform of a (3, 3) rotation and a translation [m]."""
     out = np.eye(4)
     out[:3, :3] = rotation
@@ -138,7 +141,7 @@ def pose_matrix(rotation: FloatArray, translation: Sequence[float]) -> FloatArra
     return out
 
 
-def rpy_matrix(rpy: Sequence[float]) -> FloatArray:
+def rpy_matrix(rpy: ArrayLike) -> FloatArray:
     r"""URDF/SDF roll-pitch-yaw [rad]: :math:`R = R_z(y) R_y(p) R_x(r)` (fixed axes x, y, z)."""
     from scipy.spatial.transform import Rotation
 
@@ -189,7 +192,9 @@ def read_urdf(path: Path, package_dirs: Sequence[Path]) -> Description:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False)
     except Exception as exn:  # yourdfpy and lxml raise several types for a bad file
         raise InvalidMesh(f"cannot read URDF {path}: {exn}") from exn
-    parts, files, inertials = [], [], []
+    parts: list[tuple[FloatArray, np.ndarray]] = []
+    files: list[Path] = []
+    inertials: list[tuple[float, FloatArray, FloatArray | None]] = []
     for link in urdf.robot.links:
         frame = np.asarray(urdf.get_transform(link.name), dtype=float)
         for collision in link.collisions:
@@ -271,7 +276,9 @@ def read_sdf(path: Path, package_dirs: Sequence[Path]) -> Description:
         raise InvalidMesh(f"{path}: no <model> in the SDF file")
     if model.find("include") is not None or model.find("model") is not None:
         raise InvalidMesh(f"{path}: nested <model> and <include> are not read; give the object's own SDF")
-    parts, files, inertials = [], [], []
+    parts: list[tuple[FloatArray, np.ndarray]] = []
+    files: list[Path] = []
+    inertials: list[tuple[float, FloatArray, FloatArray | None]] = []
     for link in model.findall("link"):
         what = f"{path.name}: link {link.get('name')!r}"
         frame = _sdf_pose(link, what)
