@@ -198,11 +198,12 @@ def load_object(
     vertices = _checked(loaded.vertices, loaded.faces, loaded.source, name) * factor
     faces = loaded.faces.astype(np.int64)
     joined = unite(vertices, faces, _positive_area(vertices, faces), union=union)
+    notes: list[str] = []
     if joined.united:
         kept = f", {joined.remaining} separate bodies remain" if joined.remaining > 1 else ""
-        _warn(f"{name}: {joined.bodies} bodies united, {joined.internal} internal facets dropped{kept}")
+        _warn(f"{name}: {joined.bodies} bodies united, {joined.internal} internal facets dropped{kept}", notes)
     elif joined.bodies > 1 and union:
-        _warn(f"{name}: {joined.bodies} bodies, {joined.note}")
+        _warn(f"{name}: {joined.bodies} bodies, {joined.note}", notes)
     inertial = _scaled_inertial(loaded.inertial, factor)
     report = LoadReport(
         units=units,
@@ -219,10 +220,12 @@ def load_object(
         center_of_mass="volume",
         mass=None if inertial is None else inertial.mass,
     )
-    return _build(joined.vertices, joined.faces, loaded.source, name, report, inertial)
+    return _build(joined.vertices, joined.faces, loaded.source, name, replace(report, notes=tuple(notes)), inertial)
 
 
-def _warn(message: str) -> None:
+def _warn(message: str, notes: list[str]) -> None:
+    """Issue ``message`` as an :class:`~egws.exceptions.EgwsWarning` and keep it for the load report's notes."""
+    notes.append(message)
     warnings.warn(message, EgwsWarning, stacklevel=4)
 
 
@@ -304,6 +307,7 @@ def _build(
     report: LoadReport,
     inertial: Inertial | None,
 ) -> ObjectModel:
+    notes = list(report.notes)
     cross = _cross(vertices, faces)
     double_area = np.linalg.norm(cross, axis=1)
     valid = double_area > AREA_TOLERANCE * max(float(np.ptp(vertices, axis=0).max()), 1e-300) ** 2
@@ -318,7 +322,7 @@ def _build(
     if check.closed:
         volume = check.volume
         if volume < 0.0:
-            _warn(f"{name}: facets are wound inward; flipping them so normals point outward")
+            _warn(f"{name}: facets are wound inward; flipping them so normals point outward", notes)
             faces = faces[:, ::-1].copy()
             normals = -normals
             volume = -volume
@@ -327,12 +331,17 @@ def _build(
         com, origin = check.center, "volume"
     else:
         volume = float("nan")
-        com, origin = _open_center(vertices, faces, check, areas, centroids, name)
+        com, origin = _open_center(vertices, faces, check, areas, centroids, name, notes)
     if inertial is not None:
         com, origin = np.asarray(inertial.center, dtype=float), "file"
     merged = check.null + check.duplicated + check.cancelled
     report = replace(
-        report, degenerate=int(np.count_nonzero(~valid)), merged=merged, closed=check.closed, center_of_mass=origin
+        report,
+        degenerate=int(np.count_nonzero(~valid)),
+        merged=merged,
+        closed=check.closed,
+        center_of_mass=origin,
+        notes=tuple(notes),
     )
     return ObjectModel(
         vertices=frozen(vertices),
@@ -352,7 +361,13 @@ def _build(
 
 
 def _open_center(
-    vertices: FloatArray, faces: np.ndarray, check: Closure, areas: FloatArray, centroids: FloatArray, name: str
+    vertices: FloatArray,
+    faces: np.ndarray,
+    check: Closure,
+    areas: FloatArray,
+    centroids: FloatArray,
+    name: str,
+    notes: list[str],
 ) -> tuple[FloatArray, str]:
     """Centre of mass [m] of a mesh that is not closed and where it comes from, with the one warning that says so.
 
@@ -363,18 +378,21 @@ def _open_center(
     if check.open_edges == 0 and check.volume > 0.0:
         _warn(
             f"{name}: mesh is not watertight (edges shared by more than two facets); using the centre of mass of "
-            f"the volume its facets bound and {normals}"
+            f"the volume its facets bound and {normals}",
+            notes,
         )
         return check.center, "volume (non-manifold)"
     holes = fill_holes(vertices, faces, check.kept)
     if holes.fraction < HOLE_FRACTION and np.all(np.isfinite(holes.center)):
         _warn(
             f"{name}: mesh is not watertight ({holes.count} holes, {holes.fraction:.1%} of the surface); using the "
-            f"centre of mass of the volume with its holes filled and {normals}"
+            f"centre of mass of the volume with its holes filled and {normals}",
+            notes,
         )
         return holes.center, "filled holes"
     _warn(
         f"{name}: mesh is not watertight; using the area-weighted surface centroid as centre of mass (a thin shell: "
-        f"{holes.count} holes, {holes.fraction:.0%} of the surface) and {normals}"
+        f"{holes.count} holes, {holes.fraction:.0%} of the surface) and {normals}",
+        notes,
     )
     return (areas[:, None] * centroids).sum(axis=0) / areas.sum(), "surface"

@@ -324,6 +324,7 @@ def test_an_open_cup_is_a_thin_shell_with_one_warning() -> None:
         obj = load_object(cup)
     messages = egws_warnings(record)
     assert len(messages) == 1 and "area-weighted surface centroid" in messages[0] and "1 holes" in messages[0]
+    assert obj.report.notes == tuple(messages)
     assert not obj.watertight and obj.report.center_of_mass == "surface"
     expected = (cup.area_faces[:, None] * cup.triangles_center).sum(axis=0) / cup.area
     np.testing.assert_allclose(obj.center_of_mass, expected, atol=1e-15)
