@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,11 +20,11 @@ from .arrays import FloatArray
 from .closing import ClosingScene, Grasp, Preshape
 from .closing.poses import check_pose, shifted
 from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
-from .exceptions import InvalidInput
+from .exceptions import EgwsWarning, InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace
 from .hand import Hand, TorqueLimits
-from .mesh import MeshLike, ObjectModel, load_object
+from .mesh import MeshLike, ObjectModel
 from .quality import grasp_quality
 from .settings import Settings
 from .tolerances import TOL
@@ -84,7 +85,8 @@ class GraspAnalyzer:
         if torque_limits is None and isinstance(self.settings.torque_limit, float):
             torque_limits = self.settings.torque_limit
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
-        self.object: ObjectModel = load_object(mesh)
+        self.object: ObjectModel = self.settings.load_object(mesh)
+        _warn_of_size(self.object, self.hand)
         self._scene = ClosingScene(self.hand, self.object)
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()
@@ -300,6 +302,19 @@ class GraspAnalyzer:
         a = f"{theirs} [{theirs.digest}]" if same_words else str(theirs)
         b = f"{ours} [{ours.digest}]" if same_words else str(ours)
         raise InvalidInput(f"grasp was closed on {a} but this analyzer evaluates {b}")
+
+
+def _warn_of_size(obj: ObjectModel, hand: Hand) -> None:
+    """Warn when the object is far larger than the hand or far smaller than its fingertips.
+
+    An :class:`~egws.exceptions.EgwsWarning` of :func:`~egws.object_report.size_warning`: a file in other units,
+    or a scale not applied.
+    """
+    from .object_report import hand_scale, size_warning
+
+    message = size_warning(np.ptp(obj.vertices, axis=0), *hand_scale(hand))
+    if message is not None:
+        warnings.warn(message, EgwsWarning, stacklevel=3)
 
 
 def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> GraspWrenchSpace:

@@ -25,7 +25,7 @@ from .validation import check_choice, check_cone_edges, is_number, positive_scal
 if TYPE_CHECKING:
     from .analyzer import GraspAnalyzer
     from .hand import Hand
-    from .mesh import MeshLike
+    from .mesh import MeshLike, ObjectModel
 
 __all__ = ["DEFAULT_TORQUE_LIMIT", "URDF_TORQUE_LIMIT", "Settings"]
 
@@ -68,6 +68,12 @@ class Settings:
     palm_axis
         The direction out of the palm in the palm frame, ``"+x"`` ... ``"-z"``; ``None``: the shipped hand's own
         (``"+z"``), for a file inferred from the fingers.
+    units
+        Unit of an object file's lengths: ``"m"`` (default), ``"cm"`` or ``"mm"``.
+    scale
+        Per-axis scale applied after the units, shape (3,) (a single number scales every axis).
+    union
+        Replace a multi-body object mesh by its union's outer surface (default); False keeps the raw mesh.
     friction
         Coulomb coefficient :math:`\mu` of every contact.
     force_model
@@ -102,6 +108,9 @@ class Settings:
     package_dirs: tuple[str, ...] = ()
     hand_root: str | None = None
     palm_axis: str | None = None
+    units: str = "m"
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    union: bool = True
     friction: float = 0.5
     force_model: str = DEFAULT_FORCE_MODEL
     torque_model: str = "joints"
@@ -123,6 +132,8 @@ class Settings:
         self._set("hand_root", _optional_name(self.hand_root, "hand_root"))
         if self.palm_axis is not None:
             check_choice(self.palm_axis, "palm_axis", PALM_AXIS_NAMES)
+        self._set("scale", _scale(self.units, self.scale))
+        self._set("union", _flag(self.union, "union"))
         self._set("friction", _friction(self.friction))
         self._set("torque_model", model.check_torque_model(self.torque_model))
         self._set("method", model.check_method(_method(model.default_method if self.method is None else self.method)))
@@ -201,6 +212,31 @@ class Settings:
 
         return GraspAnalyzer(self.load_hand() if hand is None else hand, mesh, settings=self.base())
 
+    def load_object(self, mesh: MeshLike) -> ObjectModel:
+        """The object in these settings' units and scale (:func:`egws.mesh.load_object`).
+
+        An :class:`~egws.mesh.ObjectModel` already loaded is taken as it is when it was loaded in the same units
+        and scale.
+
+        Raises
+        ------
+        InvalidInput
+            A bad object file, or an object loaded in other units or at another scale.
+        """
+        from .mesh import ObjectModel, load_object
+
+        if not isinstance(mesh, ObjectModel):
+            options = {"units": self.units, "scale": self.scale, "package_dirs": self.package_dirs}
+            return load_object(mesh, union=self.union, **options)
+        report = mesh.report
+        units, scale = ("m", (1.0, 1.0, 1.0)) if report is None else (report.units, tuple(map(float, report.scale)))
+        if (units, scale) != (self.units, self.scale):
+            raise InvalidInput(
+                f"the object was loaded in {units} at scale {scale}, the settings say {self.units} at {self.scale}; "
+                "load it with these settings (Settings.load_object) or pass its file"
+            )
+        return mesh
+
     def summary(self) -> str:
         """One line naming what Q is computed with (the settings that change it), for a report's header."""
         limits = "joint torques" if self.torque_model == "joints" else "motor torques"
@@ -277,6 +313,15 @@ def _folders(value: Any) -> tuple[str, ...]:
             raise InvalidInput(f"package_dirs: not a folder: {item}")
         folders.append(str(path.resolve()))
     return tuple(folders)
+
+
+def _scale(units: Any, value: Any) -> tuple[float, float, float]:
+    """The per-axis scale as three positive floats (after checking ``units`` and ``value`` together)."""
+    from .object_report import scale_vector
+
+    factor = scale_vector(units, value)  # checks both; the units' length is applied at loading
+    x, y, z = (float(v) for v in factor / scale_vector(units, None))
+    return (x, y, z)
 
 
 def _friction(value: Any) -> float:

@@ -46,6 +46,9 @@ SETTING_VALUES: dict[str, tuple[str, object] | tuple[str, object, tuple[str, ...
     "--package-dir": (str(Path(__file__).parent), (str(Path(__file__).parent.resolve()),), ("--hand", BARRETT)),
     "--hand-root": ("bh_base_link", "bh_base_link", ("--hand", BARRETT)),
     "--palm-axis": ("-z", "-z"),
+    "--units": ("cm", "cm"),
+    "--scale": ("1.2", (1.2, 1.2, 1.2)),
+    "--raw-mesh": ("", False),
     "--friction": ("0.3", 0.3),
     "--force-model": ("paper", "paper"),
     "--torque-model": ("motors", "motors"),
@@ -119,7 +122,7 @@ SETTING_CASES = [
 def test_settings_options_reach_the_analyzer(command, option, captured, tmp_path, capsys) -> None:
     value, expected, *needs = SETTING_VALUES[option]
     field = next(name for name in SETTINGS_OPTIONS if option_of(name) == option)
-    extra = [option, value, *(needs[0] if needs else ())]
+    extra = [option, *([value] if value else []), *(needs[0] if needs else ())]
     if (command, option) in REFUSED:
         assert main(_argv(command, tmp_path, *extra), out=io.StringIO()) == 2
         assert REFUSED[command, option] in capsys.readouterr().err

@@ -219,14 +219,46 @@ def add_output_options(parser: argparse.ArgumentParser, plot: bool = True) -> No
     group.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def add_object_options(parser: argparse.ArgumentParser) -> None:
-    """``--object``: a paper object name or a mesh file."""
+def add_object_options(parser: argparse.ArgumentParser, positional: bool = False) -> None:
+    """``--object`` and its ``--units``, ``--scale`` and ``--raw-mesh``.
+
+    The object is a paper object name, a mesh or a URDF/SDF/MJCF file; ``positional`` leaves ``--object`` out
+    (``egws dataset`` takes its objects as arguments).
+    """
     from ..objects import PAPER_OBJECTS
 
     group = parser.add_argument_group("object options")
+    if not positional:
+        group.add_argument(
+            "--object",
+            required=True,
+            help=f"{', '.join(PAPER_OBJECTS)}, a mesh file (any format trimesh reads) or a URDF, SDF or MJCF file",
+        )
     group.add_argument(
-        "--object", required=True, help=f"{', '.join(PAPER_OBJECTS)} or a mesh file (any format trimesh reads) [m]"
+        "--units", default=None, choices=("m", "cm", "mm"), help="unit of the object file's lengths (default m)"
     )
+    group.add_argument(
+        "--scale", default=None, type=scale_value, metavar="S|X,Y,Z", help="scale after the units (default 1)"
+    )
+    group.add_argument(
+        "--raw-mesh",
+        dest="union",
+        action="store_const",
+        const=False,
+        default=None,
+        help="keep a multi-body mesh as it is (default: its bodies are united, internal facets dropped)",
+    )
+
+
+def scale_value(text: str) -> float | tuple[float, ...]:
+    """``--scale``: one number or three comma-separated ones (argparse's type function)."""
+    try:
+        values = tuple(float(v) for v in text.replace(" ", "").split(","))
+    except ValueError as exn:
+        raise argparse.ArgumentTypeError(f"must be a number or X,Y,Z, got {text!r}") from exn
+    if len(values) not in (1, 3):
+        raise argparse.ArgumentTypeError(f"must be a number or X,Y,Z, got {text!r}")
+    return values[0] if len(values) == 1 else values
 
 
 def object_path(name: str) -> Path:
@@ -238,7 +270,7 @@ def object_path(name: str) -> Path:
         return shipped(name)
     path = Path(name)
     if not path.is_file():
-        raise CliError(f"--object must be one of {', '.join(PAPER_OBJECTS)} or a mesh file, got {name!r}")
+        raise CliError(f"--object must be one of {', '.join(PAPER_OBJECTS)} or an object file, got {name!r}")
     return path
 
 
@@ -316,6 +348,9 @@ SETTINGS_OPTIONS: tuple[str, ...] = (
     "package_dirs",
     "hand_root",
     "palm_axis",
+    "units",
+    "scale",
+    "union",
     "friction",
     "force_model",
     "torque_model",
@@ -362,7 +397,7 @@ def _option_words(message: str) -> str:
 
 def option_of(field: str) -> str:
     """The command-line option of a :class:`~egws.settings.Settings` field (``package_dirs`` -> ``--package-dir``)."""
-    return "--package-dir" if field == "package_dirs" else f"--{field.replace('_', '-')}"
+    return {"package_dirs": "--package-dir", "union": "--raw-mesh"}.get(field, f"--{field.replace('_', '-')}")
 
 
 def load_hand(args: argparse.Namespace) -> Hand:
@@ -472,7 +507,13 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
 def add_gravity_options(parser: argparse.ArgumentParser) -> None:
     """``--mass`` and ``--gravity``: the gravity check."""
     group = parser.add_argument_group("gravity options")
-    group.add_argument("--mass", type=float, default=None, metavar="KG", help="object mass [kg]: gravity check")
+    group.add_argument(
+        "--mass",
+        type=float,
+        default=None,
+        metavar="KG",
+        help="object mass [kg] (default: the object file's): gravity check",
+    )
     add_vector_option(
         group, "--gravity", "gravity direction in the object frame (default 0,0,-1: the objects stand upright)"
     )

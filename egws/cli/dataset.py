@@ -6,7 +6,14 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import CliError, add_contact_model_options, add_hand_options, add_wrench_options, object_path
+from .common import (
+    CliError,
+    add_contact_model_options,
+    add_hand_options,
+    add_object_options,
+    add_wrench_options,
+    object_path,
+)
 from .plan import add_planning_options, analyzer_settings, progress_bar
 
 HELP = "evaluate sampled grasps on many objects into one resumable Parquet dataset"
@@ -14,12 +21,15 @@ HELP = "evaluate sampled grasps on many objects into one resumable Parquet datas
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Objects, output, hand, contacts, Q's options and sampling."""
-    parser.add_argument("objects", nargs="+", metavar="OBJECT", help="box, cylinder, cup, arbitrary or mesh files")
+    parser.add_argument(
+        "objects", nargs="+", metavar="OBJECT", help="box, cylinder, cup, arbitrary, mesh or URDF/SDF/MJCF files"
+    )
     parser.add_argument("--out", required=True, metavar="PATH", help="dataset directory (e.g. grasps.parquet)")
     parser.add_argument(
         "--samples-per-object", type=int, default=100, metavar="N", help="candidates per preshape and object"
     )
     parser.add_argument("--chunk-size", type=int, default=256, metavar="C", help="candidates per Parquet file")
+    add_object_options(parser, positional=True)
     add_hand_options(parser)
     add_contact_model_options(parser)
     add_wrench_options(parser, method=None)

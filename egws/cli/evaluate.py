@@ -60,16 +60,20 @@ def run_grasp(args: argparse.Namespace, *, picture: bool = False, gravity: bool 
 
     ``picture``: every facet's force is solved, for the heat map (the default solves only the weakest candidates).
     ``gravity``: the command has the gravity options (:func:`~egws.cli.common.add_gravity_options`); the gravity
-    check runs when ``--mass`` or ``--gravity`` is given.
+    check runs when ``--mass`` or ``--gravity`` is given, or when the object file gives a mass (the default of
+    ``--mass``).
     """
     hand = load_hand(args)
     path = object_path(args.object)
     analyzer = build_analyzer(args, hand)
     evaluation = analyzer.grasp(args.grasp, **palm_placement(args), all_facets=picture)
+    if not gravity:
+        return GraspRun(hand, analyzer, path, evaluation, None)
+    mass = analyzer.object.mass if args.mass is None else args.mass
     load = None
-    if gravity and (args.mass is not None or args.gravity is not None):
+    if mass is not None or args.gravity is not None:
         direction = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
-        load = analyzer.gravity(evaluation, args.mass, direction)
+        load = analyzer.gravity(evaluation, mass, direction)
     return GraspRun(hand, analyzer, path, evaluation, load)
 
 

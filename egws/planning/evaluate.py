@@ -67,7 +67,8 @@ class AnalyzerSpec(Settings):
             return object_path(self.object)
         path = Path(self.object)
         if not path.is_file():
-            raise InvalidInput(f"object must be one of {', '.join(PAPER_OBJECTS)} or a mesh file, got {self.object!r}")
+            known = ", ".join(PAPER_OBJECTS)
+            raise InvalidInput(f"object must be one of {known} or an object file, got {self.object!r}")
         return path
 
     def build(self) -> GraspAnalyzer:
