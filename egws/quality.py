@@ -241,6 +241,8 @@ def grasp_quality(
         size; :class:`~egws.exceptions.ProblemTooLarge` when the hull or the SOCP would be too large to build.
     SolverFailed
         The LP or SOCP solver failed (``"lp"`` and ``"conic"`` only).
+    DegenerateHull
+        ``"hull"`` on a force-closure grasp whose hull Qhull could not build: Q is unknown (never reported as 0).
     """
     with single_threaded_blas():
         return _evaluate(
@@ -366,8 +368,8 @@ def _evaluate(
     after_rays = time.perf_counter()
 
     reason = verdict.reason
-    if verdict.force_closure and backend.uses_hull and polytope is None:
-        reason = f"Q unknown, reported as 0: Qhull could not build the grasp wrench space ({hull_problem})"
+    if verdict.force_closure and backend.uses_hull and polytope is None:  # a failure, never Q = 0 of a closed grasp
+        raise DegenerateHull(f"Q unknown: Qhull could not build the grasp wrench space ({hull_problem})")
     weakest_facet: int | None = None
     ties: tuple[int, ...] = ()
     evaluated = rows[~np.isnan(forces[rows])]

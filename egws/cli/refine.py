@@ -36,8 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_start_options(parser)
     group = parser.add_argument_group("refine options")
     group.add_argument("--steps", type=int, default=5, metavar="N", help="most steps taken (default 5)")
-    group.add_argument("--step-mm", type=float, default=2.0, metavar="MM", help="translation step [mm] (default 2)")
-    group.add_argument("--step-deg", type=float, default=2.0, metavar="DEG", help="rotation step [deg] (default 2)")
+    group.add_argument(
+        "--step-mm", type=float, default=2.0, metavar="MM", help="translation step [mm], finite and > 0 (default 2)"
+    )
+    group.add_argument(
+        "--step-deg", type=float, default=2.0, metavar="DEG", help="rotation step [deg], finite and > 0 (default 2)"
+    )
     add_output_options(parser, plot=False)
 
 
@@ -49,8 +53,9 @@ def start_pose(analyzer: Any, args: argparse.Namespace) -> np.ndarray:
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws refine``: print Q per step, the final pose and what binds there (or one JSON object)."""
     from ..explain.binding import weakest_binding
-    from ..explain.refine import refine_pose
+    from ..explain.refine import check_steps, refine_pose
 
+    check_steps(args.steps, args.step_mm, args.step_deg)  # before the analyzer is built
     analyzer = build_analyzer(args)
     pose = start_pose(analyzer, args)
 
@@ -71,6 +76,10 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     final = ",".join(f"{v:.6g}" for v in np.asarray(result.poses[-1]).ravel())
     out.write(f"  Q {result.qualities[0]:.4f} N -> {result.qualities[-1]:.4f} N in {len(result.moves)} steps, ")
     out.write(f"{result.closings} closings\n  final pose      {final}\n")
+    if result.blocked:
+        out.write(f"  {result.blocked} trial poses inside the object (not candidates)\n")
+    for reason, count in result.failure_counts().items():
+        out.write(f"  {count} trials could not be evaluated: {reason}\n")
     if binding is not None:
         out.write(binding.table() + "\n")
     return 0

@@ -13,6 +13,7 @@ result is at least as good as the start.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -21,9 +22,11 @@ import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..exceptions import EgwsError, InvalidInput
+from ..validation import positive_scalar
 from .hand_gradients import hand_gradient, twist_pose
+from .rays import NoWeakestFacet
 
-__all__ = ["Refinement", "refine_pose"]
+__all__ = ["Refinement", "check_steps", "refine_pose"]
 
 #: Backtracking factors of a gradient step.
 BACKTRACK = (1.0, 0.5, 0.25)
@@ -50,6 +53,11 @@ class Refinement:
         The final :class:`~egws.evaluation.GraspQuality`.
     closings
         Hand closings run.
+    blocked
+        Trial poses the closing refused (the hand intersects the object there): not candidates.
+    failures
+        Why each trial pose or gradient that could not be evaluated failed (``"evaluate: SolverFailed: ..."``),
+        in the order met; a failed trial is never read as "no better pose" silently.
     """
 
     qualities: tuple[float, ...]
@@ -57,14 +65,20 @@ class Refinement:
     moves: tuple[str, ...]
     evaluation: Any
     closings: int
+    blocked: int = 0
+    failures: tuple[str, ...] = ()
 
     @property
     def improvement(self) -> float:
         """Final Q minus the start's [N] (never negative)."""
         return self.qualities[-1] - self.qualities[0]
 
+    def failure_counts(self) -> dict[str, int]:
+        """Each distinct failure reason and how many trials it ended."""
+        return dict(Counter(self.failures))
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: Q per step, the moves, the final pose and closings."""
+        """JSON-ready: Q per step, the moves, the final pose, closings, blocked and failed trials with reasons."""
         return {
             "q_per_step": list(self.qualities),
             "moves": list(self.moves),
@@ -72,7 +86,73 @@ class Refinement:
             "final_q": self.qualities[-1],
             "final_pose": np.asarray(self.poses[-1]).tolist(),
             "closings": self.closings,
+            "blocked_trials": self.blocked,
+            "failed_trials": len(self.failures),
+            "failure_reasons": self.failure_counts(),
         }
+
+
+class _Trials:
+    """Closes and evaluates trial poses, counting the closings, the blocked poses and the failures with reasons."""
+
+    def __init__(self, analyzer: Any, preshape: str) -> None:
+        self.analyzer, self.preshape = analyzer, preshape
+        self.closings = self.blocked = self.evaluated = 0
+        self.failures: list[str] = []
+
+    def start(self, pose: FloatArray) -> Any:
+        """The start pose's evaluation; any error (a pose inside the object, a failed solve) is raised as is."""
+        self.closings += 1
+        return self.analyzer.evaluate(self.analyzer.close(self.preshape, pose))
+
+    def __call__(self, pose: FloatArray) -> Any:
+        """The evaluation at a trial pose, or None (blocked by the object, or failed: recorded)."""
+        self.closings += 1
+        try:
+            grasp = self.analyzer.close(self.preshape, pose)
+        except InvalidInput:  # the start closed, so a trial the closing refuses intersects the object
+            self.blocked += 1
+            return None
+        try:
+            result = self.analyzer.evaluate(grasp)
+        except EgwsError as exn:  # too large, off the surface, a solver that failed...: a failure, not a score
+            self.failures.append(_reason("evaluate", exn))
+            return None
+        self.evaluated += 1
+        return result
+
+    def gradient(self, current: Any) -> FloatArray | None:
+        """The hand gradient of Q, or None: none at Q = 0 (no weakest facet), or a failed solve (recorded)."""
+        try:
+            return np.asarray(hand_gradient(self.analyzer, current).twist)
+        except NoWeakestFacet:  # Q = 0 or an unbounded facet: no gradient here, the pattern search decides
+            return None
+        except EgwsError as exn:
+            self.failures.append(_reason("gradient", exn))
+            return None
+
+    def check(self) -> None:
+        """Raise :class:`~egws.exceptions.EgwsError` when trials failed and none could be evaluated."""
+        if self.failures and not self.evaluated:
+            counts = "; ".join(f"{reason} (x{n})" for reason, n in Counter(self.failures).items())
+            raise EgwsError(
+                f"refine: no trial pose could be evaluated ({len(self.failures)} failed, {self.blocked} inside the "
+                f"object): {counts}"
+            )
+
+
+def _reason(stage: str, exn: Exception) -> str:
+    """``stage: Type: first line of the message``."""
+    text = str(exn).strip().splitlines()
+    return f"{stage}: {type(exn).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def check_steps(steps: int, step_mm: float, step_deg: float) -> None:
+    """Raise :class:`~egws.exceptions.InvalidInput` unless ``steps >= 0`` and both step lengths are finite, > 0."""
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise InvalidInput(f"refine needs an integer number of steps >= 0, got {steps!r}")
+    positive_scalar(step_mm, "step_mm", unit="mm")
+    positive_scalar(step_deg, "step_deg", unit="deg")
 
 
 def refine_pose(
@@ -99,34 +179,31 @@ def refine_pose(
     steps
         Most steps taken.
     step_mm, step_deg
-        Step lengths :math:`\ell_t` [mm] and :math:`\ell_r` [deg].
+        Step lengths :math:`\ell_t` [mm] and :math:`\ell_r` [deg], finite and positive.
     progress
         Called with (step, Q [N], move) at the start and after each step taken.
+
+    Raises
+    ------
+    InvalidInput
+        Negative ``steps``, step lengths that are not finite and positive, or a start pose the hand cannot close
+        from (inside the object).
+    EgwsError
+        The start pose cannot be evaluated, or trial poses failed and none could be evaluated (the reasons are
+        in the message). Trials that fail while others are evaluated are counted in :attr:`Refinement.failures`.
     """
-    if steps < 0 or step_mm <= 0.0 or step_deg <= 0.0:
-        raise InvalidInput(f"refine needs steps >= 0 and positive step lengths, got {steps}, {step_mm}, {step_deg}")
+    check_steps(steps, step_mm, step_deg)
     scales = np.array([step_mm * 1e-3] * 3 + [np.radians(step_deg)] * 3)
-    closings = 0
-
-    def close(T: FloatArray) -> Any:
-        nonlocal closings
-        closings += 1
-        try:
-            return analyzer.evaluate(analyzer.close(preshape, T))
-        except InvalidInput:  # a start pose inside the object: not a candidate
-            return None
-
-    current = close(np.asarray(pose, dtype=float))
-    if current is None:
-        raise InvalidInput("the start pose intersects the object; start from a clear pose")
+    trials = _Trials(analyzer, preshape)
     T = np.asarray(pose, dtype=float)
+    current = trials.start(T)
     qualities, poses = [float(current.q)], [T]
     moves: list[str] = []
     if progress is not None:
         progress(0, qualities[0], "start")
     halvings = 0
     while len(moves) < steps and halvings <= MAX_HALVINGS:
-        found = _gradient_step(analyzer, current, T, scales, close) or _pattern_step(current, T, scales, close)
+        found = _gradient_step(trials, current, T, scales) or _pattern_step(current, T, scales, trials)
         if found is None:
             scales = scales / 2.0
             halvings += 1
@@ -137,16 +214,24 @@ def refine_pose(
         moves.append(move)
         if progress is not None:
             progress(len(moves), qualities[-1], move)
-    return Refinement(tuple(qualities), frozen(np.stack(poses)), tuple(moves), current, closings)
+    trials.check()
+    return Refinement(
+        tuple(qualities),
+        frozen(np.stack(poses)),
+        tuple(moves),
+        current,
+        trials.closings,
+        trials.blocked,
+        tuple(trials.failures),
+    )
 
 
 def _gradient_step(
-    analyzer: Any, current: Any, T: FloatArray, scales: FloatArray, close: Callable[[FloatArray], Any]
+    trials: _Trials, current: Any, T: FloatArray, scales: FloatArray
 ) -> tuple[FloatArray, Any, str] | None:
     """The first backtracked gradient step whose re-closed Q is larger, or None."""
-    try:
-        g = np.asarray(hand_gradient(analyzer, current).twist)
-    except EgwsError:  # no weakest facet (Q = 0) or an unbounded facet: no gradient here
+    g = trials.gradient(current)
+    if g is None:
         return None
     scaled = scales * g
     norm = float(np.linalg.norm(scaled))
@@ -155,7 +240,7 @@ def _gradient_step(
     direction = scales * scaled / norm
     for alpha in BACKTRACK:
         trial = twist_pose(T, alpha * direction)
-        result = close(trial)
+        result = trials(trial)
         if result is not None and result.q > current.q:
             return trial, result, "gradient"
     return None
