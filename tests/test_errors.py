@@ -165,3 +165,52 @@ def test_cli_evaluate_qhull_failure_is_one_line(linf_qhull_fails: None, capsys: 
     code = main([*argv, "--force-model", "paper"], out=io.StringIO())
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and "Q unknown: Qhull could not build" in err
+
+
+# --- the hand sweep of a closing step -------------------------------------------------------------------------
+
+
+def sweep_of(max_steps: int) -> tuple[Any, np.ndarray]:
+    r"""One pair, one closing joint :math:`\theta \in [0, 1]`: true distance :math:`d = 0.01 - 0.0095\,\theta` [m].
+
+    The sweep's speed bound is ten times loose (0.1 m per unit step), so conservative advancement creeps:
+    :math:`s_{k+1} = s_k + (d(s_k) - \tau/2) / 0.1` with :math:`\tau = 10^{-3}` m, which reaches
+    :math:`d \le \tau` (at :math:`\theta^* = 0.009 / 0.0095 = 0.947`) after about 30 evaluations.
+    """
+    from types import SimpleNamespace
+
+    from egws.closing.sweep import HandPairs
+
+    collision = SimpleNamespace(
+        pair_distances=lambda pairs, q: np.full(len(pairs), 0.01 - 0.0095 * q[0]),
+        pair_bounds=lambda pairs, q: np.zeros(0),
+    )
+    run = SimpleNamespace(tolerance=1e-3, self_collision=True, collision=collision, max_steps=max_steps)
+    f = SimpleNamespace(
+        pair_floor=np.zeros(1),
+        pairs=np.array([[0, 1]]),
+        pair_moves=np.ones((1, 1), dtype=bool),
+        pair_lever=np.array([[0.1]]),
+        pair_start=np.array([0.01]),
+        q_index=np.array([0]),
+    )
+    q = np.zeros(1)
+    return HandPairs(run, f, q, np.zeros(2, dtype=bool)), q  # type: ignore[arg-type]
+
+
+def test_sweep_out_of_steps_cuts_the_step_at_the_last_clear_state() -> None:
+    """Out of evaluations before the pair resolves: the step ends at the last state evaluated, not accepted whole."""
+    pairs, q = sweep_of(max_steps=5)
+    s, used = pairs.sweep(np.zeros(1), np.ones(1), np.ones(1), q)
+    expected = 0.0
+    for _ in range(used):  # the advancement by hand
+        expected += (0.01 - 0.0095 * expected - 0.5e-3) / 0.1
+    assert used == 5 and s == pytest.approx(expected)
+    assert s < 0.009 / 0.0095 and q[0] == pytest.approx(s)
+    assert pairs.d[0] == pytest.approx(0.01 - 0.0095 * s) and pairs.exact[0]
+
+
+def test_sweep_with_enough_steps_finds_the_pair_within_the_tolerance() -> None:
+    pairs, q = sweep_of(max_steps=1000)
+    s, used = pairs.sweep(np.zeros(1), np.ones(1), np.ones(1), q)
+    assert s is not None and 0.01 - 0.0095 * s <= 1e-3 and s >= 0.009 / 0.0095 - 1e-12 and used > 5

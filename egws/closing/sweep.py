@@ -58,7 +58,9 @@ class HandPairs:
         :math:`s_p = s + (d_p(s) - \tau / 2) / r_p`: it is done once :math:`s_p \ge 1`; the others are all
         evaluated at the smallest :math:`s_p` (conservative advancement), until one lies within :math:`\tau`.
         Returns the :math:`s` where the step is cut (``None`` if no pair comes within :math:`\tau`) and the
-        evaluations used; the closing joints in ``q`` are left at the last state evaluated.
+        evaluations used; the closing joints in ``q`` are left at the last state evaluated. A sweep that runs out
+        of evaluations (``run.max_steps``) with pairs still open is unresolved: the step is cut at the last state
+        evaluated, which is known clear, never accepted whole (the closing then stops with ``"max_steps"``).
         """
         if len(self.pairs) == 0:
             return None, 0
@@ -81,17 +83,23 @@ class HandPairs:
             used += 1
         while len(open_):
             if np.any(d <= tol):
-                self.d = start - s * rate
-                self.d[open_], self.exact[open_] = d, True
-                return s, used
+                return self._cut(start, rate, s, open_, d), used
             reach = s + (d - 0.5 * tol) / rate[open_]
             self.d[open_] = d - (1.0 - s) * rate[open_]
             keep = reach < 1.0
             open_, d, reach = open_[keep], d[keep], reach[keep]
-            if not len(open_) or used >= self.run.max_steps:
+            if not len(open_):
                 break
+            if used >= self.run.max_steps:  # unresolved: cut at s, the last state evaluated (clear), not at 1
+                return self._cut(start, rate, s, open_, d), used
             s = float(np.min(reach))
             q[f.q_index] = theta + s * (new - theta)
             d = self.run.collision.pair_distances(self.pairs[open_], q)
             used += 1
         return None, used
+
+    def _cut(self, start: np.ndarray, rate: np.ndarray, s: float, open_: np.ndarray, d: np.ndarray) -> float:
+        """End the step at ``s``: every pair's bound there, exact for the pairs ``open_`` evaluated there (``d``)."""
+        self.d = start - s * rate
+        self.d[open_], self.exact[open_] = d, True
+        return s
