@@ -99,5 +99,9 @@ class ProblemTooLarge(InvalidInput):
     """A hull or a conic program would be too large to build; the message names the cheaper option."""
 
 
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (or SIGTERM) after its workers were stopped; the message says what was kept."""
+
+
 class EgwsWarning(UserWarning):
     """Something was accepted but handled by a documented fallback (for example an open mesh)."""

@@ -153,6 +153,7 @@ def gravity_load(
     W = gws.scale(gravity_wrench(g_hat)[None, :])
     # a direction that separates every contact cone and opposes holding the weight settles it without a solve
     scale = 0.0 if holds_nothing_along(gws, -W[0]) else float(backend.scales(gws, W, limits)[0])
+    scale, worst_scale = (_resolved(value, gws) for value in (scale, worst_scale))
     allowable = scale / gravity
     return GravityResult(
         gravity_direction=frozen(g_hat),
@@ -163,6 +164,27 @@ def gravity_load(
         worst_gravity_direction=None if worst_direction is None else frozen(worst_direction),
         gravity=float(gravity),
     )
+
+
+def force_reach(gws: GraspWrenchSpace) -> float:
+    r"""An upper bound [N] of any net force the contacts can push: :math:`R = \sum_i f_{\max,i} \sqrt{1 + \mu_i^2}`.
+
+    Every contact force lies in its cone with normal part at most :math:`f_{\max,i}`, so its norm is at most
+    :math:`f_{\max,i} \sqrt{1 + \mu_i^2}`, and the net force at most the sum.
+    """
+    return float(sum(c.max_force * np.hypot(1.0, c.friction) for c in gws.contacts))
+
+
+def _resolved(scale: float, gws: GraspWrenchSpace) -> float:
+    r"""A gravity ray's scale [N], with solver noise read as 0.
+
+    An interior-point solver renders a ray that leaves the set at once as a scale of about its tolerance times
+    the set's size (masses of :math:`10^{-21}` to :math:`10^{-10}` kg from a grasp that holds nothing): a scale
+    below :attr:`~egws.tolerances.Tolerances.accuracy` :math:`\cdot R` (:func:`force_reach`) is zero. A grasp that
+    is not force closure may still hold a weight along one direction (an object resting on the fingers); that
+    mass is kept.
+    """
+    return 0.0 if 0.0 <= scale <= TOL.accuracy * force_reach(gws) else scale
 
 
 def gravity_load_nothing(direction: ArrayLike, mass: float | None = None) -> GravityResult:

@@ -214,3 +214,153 @@ def test_sweep_with_enough_steps_finds_the_pair_within_the_tolerance() -> None:
     pairs, q = sweep_of(max_steps=1000)
     s, used = pairs.sweep(np.zeros(1), np.ones(1), np.ones(1), q)
     assert s is not None and 0.01 - 0.0095 * s <= 1e-3 and s >= 0.009 / 0.0095 - 1e-12 and used > 5
+
+
+# --- solver noise is not a mass -------------------------------------------------------------------------------
+
+
+def test_planner_rows_that_hold_nothing_have_mass_zero() -> None:
+    """Rows that are not force closure hold exactly 0 kg (not 1e-12 to 1e-10 kg of solver noise), unless they hold
+    a real weight along -z (an object resting on the fingers: more than a gram)."""
+    from egws.planning import evaluate_batch, sample_candidates
+
+    table = evaluate_batch("barrett", "box", sample_candidates(6, ("spherical", "pinch"), seed=1), workers=1)
+    held = table["allowable_mass"][~table["force_closure"] & (table["status"] == "no_closure")]
+    assert len(held) >= 6 and np.count_nonzero(held == 0.0) >= 5
+    assert np.all((held == 0.0) | (held > 1e-3))
+
+
+def test_gravity_noise_threshold_is_relative_to_the_contacts_reach() -> None:
+    r"""Below :math:`10^{-6} R` a scale is noise (0); above it is kept. Two contacts of 10 N and 20 N, :math:`\mu =
+    0.5`: :math:`R = 30 \sqrt{1.25} = 33.54` N."""
+    from types import SimpleNamespace
+
+    from egws.gravity import _resolved, force_reach
+
+    space = SimpleNamespace(
+        contacts=[SimpleNamespace(max_force=10.0, friction=0.5), SimpleNamespace(max_force=20.0, friction=0.5)]
+    )
+    assert force_reach(space) == pytest.approx(30.0 * np.sqrt(1.25))  # type: ignore[arg-type]
+    assert _resolved(3.0e-5, space) == 0.0  # type: ignore[arg-type]
+    assert _resolved(3.4e-5, space) == 3.4e-5  # type: ignore[arg-type]
+
+
+# --- egws plan: outputs, pictures and ports -------------------------------------------------------------------
+
+PLAN = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "4", "--seed", "3", "--workers", "1"]
+
+
+def no_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make any batch run fail the test: the checks must come before the work."""
+
+    def forbidden(*_: Any, **__: Any) -> Any:
+        raise AssertionError("the batch ran before the bad option was refused")
+
+    monkeypatch.setattr("egws.planning.batch.run_batch", forbidden)
+
+
+def test_plan_keeps_the_plan_when_a_picture_cannot_be_drawn(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A picture's every-facet solve fails: exit 0, the JSON and the Parquet table, and a warning naming it."""
+    from egws.analyzer import GraspAnalyzer
+
+    evaluate = GraspAnalyzer.evaluate
+
+    def failing(self: Any, grasp: Any, *, all_facets: bool = False, metrics: bool = True) -> Any:
+        if all_facets:
+            raise SolverFailed("ray SOCP", "insufficient_progress")
+        return evaluate(self, grasp, all_facets=all_facets, metrics=metrics)
+
+    monkeypatch.setattr(GraspAnalyzer, "evaluate", failing)
+    out = io.StringIO()
+    assert main([*PLAN, "--top", "2", "--json", "--out", str(tmp_path / "plan")], out=out) == 0
+    data = json.loads(out.getvalue())
+    assert (
+        data["files"] == [str(tmp_path / "plan" / "grasps.parquet")]
+        and (tmp_path / "plan" / "grasps.parquet").is_file()
+    )
+    closed = [row for row in data["top"] if row["status"] not in ("failed", "error")]
+    assert len(data["warnings"]) == len(closed) > 0
+    assert all("not drawn: SolverFailed: ray SOCP" in w for w in data["warnings"])
+
+
+def test_plan_refuses_an_existing_file_as_out_before_the_batch(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    target = tmp_path / "taken.txt"
+    target.write_text("mine")
+    no_batch(monkeypatch)
+    assert main([*PLAN, "--out", str(target)], out=io.StringIO()) == 2
+    err = capsys.readouterr().err
+    assert err == f"egws: error: --out {target}: an existing file, not a directory; choose a directory\n"
+    assert target.read_text() == "mine"
+
+
+def test_plan_view_checks_the_port_before_the_batch(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("viser")
+    no_batch(monkeypatch)
+    assert main([*PLAN, "--view", "--port", "70000"], out=io.StringIO()) == 2
+    assert capsys.readouterr().err == "egws: error: --port must be in [0, 65535], got 70000\n"
+
+
+def test_view_checks_the_screenshot_folder_before_closing(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("viser")
+
+    def forbidden(*_: Any, **__: Any) -> Any:
+        raise AssertionError("the hand was closed before the screenshot path was checked")
+
+    monkeypatch.setattr("egws.cli.view.run_grasp", forbidden)
+    missing = tmp_path / "missing_dir" / "x.png"
+    assert main(["view", "--object", "box", "--grasp", "pinch", "--screenshot", str(missing)], out=io.StringIO()) == 2
+    assert (
+        capsys.readouterr().err == f"egws: error: --screenshot {missing}: the folder {missing.parent} does not exist\n"
+    )
+
+
+def test_local_engine_caps_workers_at_the_cpus_with_a_warning() -> None:
+    from egws.exceptions import EgwsWarning
+    from egws.planning.engines import LocalEngine, available_cpus
+
+    cpus = available_cpus()
+    with pytest.warns(EgwsWarning, match=rf"--workers {cpus + 30} is more than the {cpus} CPUs here: using {cpus}"):
+        engine = LocalEngine(workers=cpus + 30)
+    assert engine.workers == cpus
+    assert LocalEngine(workers=1).workers == 1
+
+
+# --- egws dataset: a corrupted part ---------------------------------------------------------------------------
+
+DATASET = ["dataset", "box", "--grasp", "spherical", "--samples-per-object", "3", "--chunk-size", "1", "--workers", "1"]
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage"])
+def test_dataset_names_a_corrupt_part_and_redoes_it_on_request(
+    damage: str, tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A damaged chunk file stops the resume with one line naming it; ``--redo-corrupt`` drops and redoes it."""
+    pytest.importorskip("pyarrow")
+    from egws.planning import read_dataset
+
+    out = tmp_path / "grasps.parquet"
+    assert main([*DATASET, "--out", str(out)], out=io.StringIO()) == 0
+    before = read_dataset(out)
+    part = sorted(out.glob("part-*.parquet"))[1]
+    data = part.read_bytes()
+    part.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"not a parquet file at all")
+    capsys.readouterr()
+    assert main([*DATASET, "--out", str(out)], out=io.StringIO()) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"egws: error: {part} is not a readable Parquet file (")
+    assert "--redo-corrupt" in err
+    text = io.StringIO()
+    assert main([*DATASET, "--out", str(out), "--redo-corrupt"], out=text) == 0
+    assert f"egws: warning: {part} could not be read" in capsys.readouterr().err
+    assert text.getvalue().startswith(f"wrote 1 rows to {out} (2 already there, skipped)")
+    after = read_dataset(out)
+    assert list(after.candidate_id) == list(before.candidate_id)
+    np.testing.assert_array_equal(after["q"], before["q"])

@@ -8,12 +8,14 @@ Bad input ends in one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any, TextIO
 
-from ..exceptions import EgwsError, InvalidInput
+from ..exceptions import EgwsError, Interrupted, InvalidInput
 from .common import CliError, Command, Parser, join_negative_values, value_options
 
 __all__ = ["COMMANDS", "CliError", "Command", "build_parser", "load_command", "main", "read_contacts"]
@@ -108,6 +110,29 @@ def _warning_printer() -> Callable[..., None]:
     return show
 
 
+@contextmanager
+def _terminate_as_interrupt(received: list[int]) -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt for the duration (so ``kill`` stops the workers as Ctrl-C does).
+
+    ``received`` gets the signal's number. Outside the main thread (signals cannot be handled there) nothing
+    changes.
+    """
+
+    def interrupt(signum: int, _frame: object) -> None:
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, interrupt)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     """Entry point of the ``egws`` command.
 
@@ -122,7 +147,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     -------
     int
         The exit status: 0 success, 2 bad input (an :class:`~egws.exceptions.InvalidInput`, one line on stderr),
-        1 a computation that failed (another :class:`~egws.exceptions.EgwsError` or out of memory, one line).
+        1 a computation that failed (another :class:`~egws.exceptions.EgwsError` or out of memory, one line),
+        130 interrupted by Ctrl-C (143 by SIGTERM), with one line saying what was kept.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     name = _command_of(argv)
@@ -133,9 +159,14 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
         return 2
     previous = warnings.showwarning
     warnings.showwarning = _warning_printer()
+    received: list[int] = []
     try:
-        status: int = args.run(args, out or sys.stdout)
+        with _terminate_as_interrupt(received):
+            status: int = args.run(args, out or sys.stdout)
         return status
+    except KeyboardInterrupt as exn:  # the workers are stopped by then (Engine.abort); what was kept, in one line
+        sys.stderr.write(f"egws: {exn if isinstance(exn, Interrupted) else 'interrupted'}\n")
+        return 128 + (received[0] if received else signal.SIGINT)
     except (EgwsError, MemoryError) as exn:
         message = str(exn) if not isinstance(exn, MemoryError) else "out of memory; try a smaller problem"
         sys.stderr.write(f"egws: error: {message}\n")

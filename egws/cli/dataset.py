@@ -20,6 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--samples-per-object", type=int, default=100, metavar="N", help="candidates per preshape and object"
     )
     parser.add_argument("--chunk-size", type=int, default=256, metavar="C", help="candidates per Parquet file")
+    parser.add_argument(
+        "--redo-corrupt",
+        action="store_true",
+        help="delete a Parquet file of the dataset that cannot be read (truncated, garbage) and evaluate its "
+        "chunk again (default: stop and name the file)",
+    )
     add_hand_options(parser)
     add_contact_model_options(parser)
     add_wrench_options(parser, method=None)
@@ -59,6 +65,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             address=args.address,
             timeout=args.timeout,
             progress=tick,
+            redo_corrupt=args.redo_corrupt,
         )
     if args.json:
         json.dump(summary.to_dict(), out)

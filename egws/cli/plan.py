@@ -39,7 +39,13 @@ def add_planning_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--seed", type=int, default=0, help="seed of the sampling (default 0)")
     group.add_argument("--standoff", default="0.001,0.001", metavar="LO,HI", help="start gap range [m]")
     group.add_argument("--max-offset", type=float, default=0.0, metavar="M", help="lateral offsets up to M [m]")
-    group.add_argument("--workers", type=int, default=None, metavar="K", help="worker processes (default: CPUs)")
+    group.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="K",
+        help="worker processes (default: one per CPU; more than the CPUs are capped at their number, with a warning)",
+    )
     group.add_argument("--engine", default="local", help="local (worker processes, default) or ray")
     group.add_argument("--address", default=None, help="Ray cluster address host:port (--engine ray)")
     group.add_argument("--timeout", type=float, default=10.0, metavar="S", help="seconds a Ray address has to answer")
@@ -129,7 +135,12 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         from ..simulate import require_mujoco
 
         require_mujoco()  # a missing extra is one line before the batch, not after it
+    if args.view:
+        from ..viewer.server import check_port
+
+        check_port(args.port)  # a bad port or a missing viser before the batch, not after it
     settings = analyzer_settings(args)
+    directory = prepare_out(Path(args.out)) if args.out else None
     candidates = sample_candidates(
         args.samples,
         settings["preshapes"],
@@ -152,7 +163,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
-    files = _write_outputs(Path(args.out), spec, table, top, candidates) if args.out else []
+    files, problems = _write_outputs(directory, spec, table, top, candidates) if directory else ([], [])
     summary = {
         "object": args.object,
         "hand": args.hand,
@@ -165,6 +176,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "candidates_per_second": len(table) / seconds,
         "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
         "files": [str(f) for f in files],
+        "warnings": problems,
     }
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
@@ -251,6 +263,7 @@ def format_plan(summary: dict[str, Any]) -> str:
             f"simulated #{row['rank']}: {row['load']} breaks at {row['simulated']:.3g} N (predicted {predicted} N)"
         )
     lines += [f"wrote {f}" for f in summary["files"]]
+    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines) + "\n"
 
 
@@ -292,30 +305,73 @@ def _verify(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ..
     return out
 
 
-def _write_outputs(
-    directory: Path, spec: AnalyzerSpec, table: GraspTable, top: GraspTable, candidates: tuple[Candidate, ...]
-) -> list[Path]:
-    """DIR/grasps.parquet with every row, and DIR/top-<rank>-<id>.png for the top rows that closed."""
-    from ..planning.evaluate import analyzer_for
+def prepare_out(directory: Path) -> Path:
+    """Check ``--out`` before any candidate runs: pyarrow importable, the directory made (not an existing file).
+
+    Raises
+    ------
+    CliError
+        ``directory`` is an existing file, or cannot be created.
+    PyarrowMissing
+        pyarrow is not installed (needed for the Parquet table).
+    """
     from ..planning.table import import_pyarrow
-    from ..plotting import render_grasp
 
     import_pyarrow()
-    import pyarrow.parquet as pq
-
+    if directory.exists() and not directory.is_dir():
+        raise CliError(f"--out {directory}: an existing file, not a directory; choose a directory")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exn:
-        raise CliError(f"--out {directory}: cannot create the directory ({exn})") from exn
+        raise CliError(f"--out {directory}: cannot create the directory ({exn.strerror or exn})") from exn
+    return directory
+
+
+def _write_outputs(
+    directory: Path, spec: AnalyzerSpec, table: GraspTable, top: GraspTable, candidates: tuple[Candidate, ...]
+) -> tuple[list[Path], list[str]]:
+    """DIR/grasps.parquet with every row, and DIR/top-<rank>-<id>.png for the top rows that closed.
+
+    The table is written first. A picture that cannot be drawn (its every-facet evaluation fails, or the mesh is
+    too large for it) is skipped: the second list says which and why, and the plan is kept.
+    """
+    import pyarrow.parquet as pq
+
+    from ..exceptions import EgwsError
+    from ..planning.evaluate import analyzer_for
+    from ..plotting import render_grasp
+
     parquet = directory / "grasps.parquet"
     pq.write_table(table.to_arrow(), parquet)
-    files = [parquet]
+    files, problems = [parquet], []
     analyzer = analyzer_for(spec)
-    for rank, ranked in _closed(spec, top, candidates):
-        result = analyzer.evaluate(ranked.grasp, all_facets=True)  # the heat map needs every facet's force
-        path = directory / f"top-{rank:02d}-{top.candidate_id[rank - 1]}.png"
-        title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
-        files.append(
-            render_grasp(analyzer.hand, analyzer.object, result, path, friction=analyzer.friction, title=title)
-        )
-    return files
+    for rank, cid, grasp in _closed_grasps(spec, top, candidates, problems):
+        path = directory / f"top-{rank:02d}-{cid}.png"
+        try:
+            result = analyzer.evaluate(grasp, all_facets=True)  # the heat map needs every facet's force
+            title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
+            files.append(
+                render_grasp(analyzer.hand, analyzer.object, result, path, friction=analyzer.friction, title=title)
+            )
+        except EgwsError as exn:  # one picture lost, never the plan
+            problems.append(f"{path.name} not drawn: {type(exn).__name__}: {exn}")
+    return files, problems
+
+
+def _closed_grasps(
+    spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], problems: list[str]
+) -> Iterator[tuple[int, str, Any]]:
+    """(rank, id, Grasp) of the top rows that closed; a row whose closing fails again here is a problem noted."""
+    from ..exceptions import EgwsError
+    from ..planning.evaluate import analyzer_for
+
+    analyzer = analyzer_for(spec)
+    by_id = {c.id: c for c in candidates}
+    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
+        if status in ("failed", "error"):
+            continue
+        candidate = by_id[str(cid)]
+        try:
+            yield rank, str(cid), analyzer.close(candidate.preshape, candidate.palm_pose(analyzer.scene))
+        except EgwsError as exn:
+            problems.append(f"top-{rank:02d}-{cid}.png not drawn: {type(exn).__name__}: {exn}")

@@ -20,7 +20,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--friction-range", default=None, metavar="LO,HI", help="friction range (default --friction)")
     group.add_argument("--samples", type=int, default=32, metavar="N", help="samples (default 32)")
     group.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
-    group.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes (default 1)")
+    group.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="K",
+        help="worker processes (default 1; more than the CPUs are capped at their number, with a warning)",
+    )
     add_output_options(parser, plot=False)
 
 

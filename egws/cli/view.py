@@ -31,11 +31,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """Evaluate each grasp of ``--grasp`` (comma-separated names are candidates), serve them, print the URL."""
     from ..viewer import show
-    from ..viewer.server import import_viser
+    from ..viewer.browser import check_screenshot
+    from ..viewer.server import check_port
 
-    import_viser()  # one line before the closing work when viser is missing
-    if not 0 <= args.port <= 65535:
-        raise CliError(f"--port must be in [0, 65535], got {args.port}")
+    check_port(args.port)  # a bad port or a missing viser: one line before the closing work
+    if args.screenshot is not None:
+        check_screenshot(args.screenshot)  # a folder that does not exist, before 30 s of work
     names = [name for name in args.grasp.split(",") if name]
     if not names:
         raise CliError(f"--grasp must name at least one preshape, got {args.grasp!r}")

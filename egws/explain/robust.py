@@ -14,9 +14,7 @@ building its analyzer once (:func:`egws.planning.evaluate.analyzer_for`).
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,6 +22,7 @@ import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
+from ..planning.engines import capped_workers, worker_pool
 from ..planning.evaluate import AnalyzerSpec, analyzer_for, warm_up
 
 __all__ = ["RobustQuality", "perturbations", "quality_at_friction", "robust_quality"]
@@ -193,10 +192,9 @@ def robust_quality(
     if workers == 1:
         values = _chunk(spec, preshape, T, twists, mus)
     else:
+        workers = capped_workers(workers)
         size = max(1, -(-samples // (2 * workers)))
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=warm_up, initargs=(spec,)) as pool:
+        with worker_pool(workers, warm_up, (spec,)) as pool:  # terminated on Ctrl-C, no process left
             futures = [
                 pool.submit(_chunk, spec, preshape, T, twists[i : i + size], mus[i : i + size])
                 for i in range(0, samples, size)

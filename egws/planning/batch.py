@@ -13,7 +13,7 @@ from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import InvalidInput
+from ..exceptions import Interrupted, InvalidInput
 from ..settings import Settings
 from .candidates import Candidate
 from .engines import DEFAULT_TIMEOUT, Engine, chunk_size, make_engine
@@ -94,7 +94,11 @@ def run_batch(
     timeout: float = DEFAULT_TIMEOUT,
     progress: Progress | None = None,
 ) -> GraspTable:
-    """:func:`evaluate_batch` for an :class:`~egws.planning.AnalyzerSpec` (same rows, same errors)."""
+    """:func:`evaluate_batch` for an :class:`~egws.planning.AnalyzerSpec` (same rows, same errors).
+
+    Ctrl-C (or SIGTERM under the ``egws`` command) stops the workers at once and raises
+    :class:`~egws.exceptions.Interrupted` (a ``KeyboardInterrupt``) saying how many candidates were done.
+    """
     items = list(candidates)
     if not items:
         raise InvalidInput("candidates must hold at least one candidate")
@@ -102,15 +106,18 @@ def run_batch(
     runner: AbstractContextManager[Engine] = (
         nullcontext(engine) if isinstance(engine, Engine) else make_engine(engine, workers, address, timeout)
     )
-    with runner as running:
-        size = chunk_size(len(items), running.workers)
-        tables = []
-        done = 0
-        for table in running.map((spec, chunk) for chunk in _chunks(items, size)):
-            tables.append(table)
-            done += len(table)
-            if progress is not None:
-                progress(done, len(items))
+    tables = []
+    done = 0
+    try:
+        with runner as running:
+            size = chunk_size(len(items), running.workers)
+            for table in running.map((spec, chunk) for chunk in _chunks(items, size)):
+                tables.append(table)
+                done += len(table)
+                if progress is not None:
+                    progress(done, len(items))
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted after {done} of {len(items)} candidates; nothing written") from None
     return concat(tables)
 
 

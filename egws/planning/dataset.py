@@ -16,12 +16,13 @@ import json
 import os
 import re
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import InvalidInput
+from ..exceptions import EgwsWarning, Interrupted, InvalidInput
 from ..settings import Settings
 from ..validation import check_count
 from .batch import Progress, check_preshapes
@@ -40,6 +41,17 @@ FORMAT = 2
 
 class DatasetMismatch(InvalidInput):
     """An existing dataset was written by another egws version, with other settings, or is not a dataset."""
+
+
+class CorruptPart(InvalidInput):
+    """A Parquet file of a dataset cannot be read (truncated, or not Parquet); the message names it."""
+
+    def __init__(self, path: Path, detail: str) -> None:
+        self.path, self.detail = path, detail
+        super().__init__(
+            f"{path} is not a readable Parquet file ({detail}); delete it, or rerun with --redo-corrupt "
+            "(redo_corrupt=True) to drop it and evaluate its chunk again"
+        )
 
 
 @dataclass(frozen=True)
@@ -145,6 +157,7 @@ def write_dataset(
     address: str | None = None,
     timeout: float = DEFAULT_TIMEOUT,
     progress: Progress | None = None,
+    redo_corrupt: bool = False,
 ) -> DatasetSummary:
     """Evaluate ``settings.per_object`` candidates on every object and append the rows to the dataset at ``out``.
 
@@ -160,6 +173,9 @@ def write_dataset(
         As in :func:`~egws.planning.evaluate_batch`.
     progress
         Called after each chunk with (candidates done or skipped, total).
+    redo_corrupt
+        Delete a Parquet file of the dataset that cannot be read (with a warning) and evaluate its candidates
+        again; by default such a file stops the run with :class:`CorruptPart`, before anything is evaluated.
 
     Returns
     -------
@@ -168,6 +184,11 @@ def write_dataset(
 
     Raises
     ------
+    Interrupted
+        Ctrl-C or SIGTERM: the workers are stopped; the message says how many chunks were written (every file
+        complete, a rerun resumes).
+    CorruptPart
+        A file of the dataset cannot be read (without ``redo_corrupt``).
     DatasetMismatch
         ``out`` is a file, a directory that is not an egws dataset, or a dataset of another version or settings.
     InvalidInput
@@ -186,47 +207,74 @@ def write_dataset(
     files: list[Path] = []
 
     def tasks() -> Iterator[tuple[AnalyzerSpec, Sequence[Candidate]]]:
-        for name in names:
-            written = written_ids(root, name)
+        for name, ids in done.items():
             for first in range(0, settings.per_object, settings.chunk_size):
                 chunk = settings.candidates(first, first + settings.chunk_size)
-                todo = [c for c in chunk if c.id not in written]
+                todo = [c for c in chunk if c.id not in ids]
                 if len(todo) < len(chunk):
                     counts["skipped"] += len(chunk) - len(todo)
                     _tick(progress, counts, len(chunk) - len(todo), total)
                 if todo:
                     yield settings.for_object(name), todo
 
-    with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
-        root = _open(Path(out), settings.to_dict())
-        for table in runner.map(tasks()):
-            path = _part_path(root, table)
-            tmp = path.with_name(f".{path.name}.tmp")
-            pq.write_table(table.sorted().to_arrow(), tmp)
-            os.replace(tmp, path)
-            files.append(path)
-            counts["written"] += len(table)
-            _tick(progress, counts, len(table), total)
+    try:
+        with make_engine(engine, workers, address, timeout) as runner:  # a cluster that does not answer: nothing made
+            root = _open(Path(out), settings.to_dict())
+            done = {name: written_ids(root, name, redo_corrupt) for name in names}  # every file read first
+            for table in runner.map(tasks()):
+                path = _part_path(root, table)
+                tmp = path.with_name(f".{path.name}.tmp")
+                pq.write_table(table.sorted().to_arrow(), tmp)
+                os.replace(tmp, path)
+                files.append(path)
+                counts["written"] += len(table)
+                _tick(progress, counts, len(table), total)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted; {len(files)} chunks written to {out}, rerun to resume") from None
     return DatasetSummary(root, counts["written"], counts["skipped"], time.perf_counter() - start, tuple(files))
 
 
 def read_dataset(path: str | Path) -> GraspTable:
     """Every row of a dataset as one :class:`~egws.planning.GraspTable`, sorted by object and candidate id."""
-    pq = _parquet()
     root = Path(path)
     _metadata(root)
     parts = sorted(root.glob("part-*.parquet"))
     if not parts:
         raise InvalidInput(f"{root} holds no rows yet")
-    return GraspTable.from_arrow(pq.read_table(parts)).sorted()
+    return GraspTable.from_arrow(import_pyarrow().concat_tables([read_part(p) for p in parts])).sorted()
 
 
-def written_ids(root: Path, obj: str) -> set[str]:
-    """Candidate ids already in the dataset for ``obj`` (read from its files' ``candidate_id`` column only)."""
+def read_part(path: Path, columns: Sequence[str] | None = None) -> Any:
+    """One Parquet file of a dataset as a pyarrow table (``columns`` only); :class:`CorruptPart` names a bad one."""
     pq = _parquet()
+    pa = import_pyarrow()
+    try:
+        return pq.read_table(path, columns=None if columns is None else list(columns))
+    except (pa.ArrowException, OSError) as exn:  # truncated, garbage, or a schema that is not a chunk's
+        lines = str(exn).strip().splitlines()
+        raise CorruptPart(path, lines[0] if lines else type(exn).__name__) from exn
+
+
+def written_ids(root: Path, obj: str, redo_corrupt: bool = False) -> set[str]:
+    """Candidate ids already in the dataset for ``obj`` (read from its files' ``candidate_id`` column only).
+
+    A file that cannot be read raises :class:`CorruptPart`, or with ``redo_corrupt`` is deleted (a warning),
+    so that its candidates are evaluated again.
+    """
     ids: set[str] = set()
-    for part in root.glob(f"part-{_object_tag(obj)}-*.parquet"):
-        table = pq.read_table(part, columns=["object", "candidate_id"])
+    for part in sorted(root.glob(f"part-{_object_tag(obj)}-*.parquet")):
+        try:
+            table = read_part(part, ["object", "candidate_id"])
+        except CorruptPart as exn:
+            if not redo_corrupt:
+                raise
+            part.unlink()
+            warnings.warn(
+                f"{part} could not be read ({exn.detail}); deleted, its chunk is evaluated again",
+                EgwsWarning,
+                stacklevel=2,
+            )
+            continue
         objects = table.column("object").to_pylist()
         ids.update(c for o, c in zip(objects, table.column("candidate_id").to_pylist(), strict=True) if o == obj)
     return ids

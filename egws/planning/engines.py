@@ -9,17 +9,20 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import socket
+import warnings
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from typing import Any
 from urllib.parse import urlsplit
 
-from ..exceptions import EgwsError, InvalidInput
+from ..exceptions import EgwsError, EgwsWarning, InvalidInput
 from .candidates import Candidate
 from .evaluate import AnalyzerSpec, evaluate_chunk, warm_up
 from .table import GraspTable
@@ -74,11 +77,18 @@ class Engine(ABC):
     def close(self) -> None:
         """Free the workers (idempotent)."""
 
+    def abort(self) -> None:
+        """Stop at once, dropping the chunks in flight (after an interrupt or an error); default :meth:`close`."""
+        self.close()
+
     def __enter__(self) -> Engine:
         return self
 
-    def __exit__(self, *_: object) -> None:
-        self.close()
+    def __exit__(self, kind: type[BaseException] | None, *_: object) -> None:
+        if kind is None:
+            self.close()
+        else:  # an interrupt or an error: waiting for the chunks in flight could take minutes
+            self.abort()
 
 
 class LocalEngine(Engine):
@@ -108,23 +118,18 @@ class LocalEngine(Engine):
         context: str | None = None,
     ) -> None:
         super().__init__(workers)
+        self.workers = capped_workers(workers)
         if address:
             raise InvalidInput(f"an address is for the ray engine, not the local one (got {address!r})")
-        methods = multiprocessing.get_all_start_methods()
-        self.context = context or ("forkserver" if "forkserver" in methods else "spawn")
-        if self.context not in ("forkserver", "spawn") or self.context not in methods:
-            raise InvalidInput(f"context must be forkserver or spawn (available here: {', '.join(methods)})")
-        self._pool: Executor | None = None
+        self.context = check_context(context)
+        self._pool: ProcessPoolExecutor | None = None
 
     def submit(self, spec: AnalyzerSpec, chunk: list[Candidate]) -> Any:
         """Run in this process (one worker) or hand the chunk to the pool."""
         if self.workers == 1:
             return evaluate_chunk(spec, chunk)
         if self._pool is None:
-            ctx = multiprocessing.get_context(self.context)
-            if self.context == "forkserver":
-                ctx.set_forkserver_preload(["egws.planning.evaluate"])
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=warm_up, initargs=(spec,))
+            self._pool = process_pool(self.workers, self.context, warm_up, (spec,))
         return self._pool.submit(evaluate_chunk, spec, chunk)
 
     def result(self, handle: Any) -> GraspTable:
@@ -145,6 +150,111 @@ class LocalEngine(Engine):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """Terminate the workers now (:func:`stop_pool`): no chunk is waited for, no process is left."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            stop_pool(pool)
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
+
+
+def capped_workers(workers: int | None) -> int:
+    """``workers`` (``None``: one per CPU), at most :func:`available_cpus`, with a warning when it is capped.
+
+    More processes than CPUs only share the same cores: each builds its own analyzer (memory) and the batch is
+    slower, never faster.
+    """
+    cpus = available_cpus()
+    if workers is None:
+        return cpus
+    if workers > cpus:
+        warnings.warn(
+            f"--workers {workers} is more than the {cpus} CPUs here: using {cpus} worker processes",
+            EgwsWarning,
+            stacklevel=3,
+        )
+        return cpus
+    return workers
+
+
+def check_context(context: str | None) -> str:
+    """The start method: ``context``, or ``"forkserver"`` where available, else ``"spawn"`` (never ``"fork"``)."""
+    methods = multiprocessing.get_all_start_methods()
+    chosen = context or ("forkserver" if "forkserver" in methods else "spawn")
+    if chosen not in ("forkserver", "spawn") or chosen not in methods:
+        raise InvalidInput(f"context must be forkserver or spawn (available here: {', '.join(methods)})")
+    return chosen
+
+
+@contextmanager
+def _safe_path() -> Iterator[None]:
+    """``PYTHONSAFEPATH=1`` in the environment for the duration (Python >= 3.11 then puts no folder first)."""
+    old = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["PYTHONSAFEPATH"]
+        else:
+            os.environ["PYTHONSAFEPATH"] = old
+
+
+def process_pool(
+    workers: int, context: str | None, initializer: Callable[..., None], initargs: tuple[Any, ...]
+) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes started with ``context`` (:func:`check_context`) and ``initializer``.
+
+    The forkserver is started here with ``PYTHONSAFEPATH=1``: it runs ``python -c``, which would put the current
+    folder first on its ``sys.path``, and it imports egws before it forks any worker, so a folder named ``egws``
+    in the current folder (the parent of a clone) would shadow the installed package in every worker (Python
+    3.11 and 3.12 ignore the parent's ``sys.path`` there). Workers forked from it inherit the variable.
+    """
+    ctx = multiprocessing.get_context(check_context(context))
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["egws.planning.evaluate"])
+        with _safe_path():
+            multiprocessing.forkserver.ensure_running()
+    return ProcessPoolExecutor(workers, mp_context=ctx, initializer=initializer, initargs=initargs)
+
+
+@contextmanager
+def worker_pool(
+    workers: int, initializer: Callable[..., None], initargs: tuple[Any, ...], context: str | None = None
+) -> Iterator[ProcessPoolExecutor]:
+    """:func:`process_pool` as a context: shut down at the end, its workers terminated on an error or Ctrl-C."""
+    pool = process_pool(workers, context, initializer, initargs)
+    try:
+        yield pool
+    except BaseException:
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def stop_pool(pool: ProcessPoolExecutor, grace: float = 5.0) -> None:
+    """Cancel what has not started and terminate every worker (SIGTERM, then SIGKILL after ``grace`` [s]).
+
+    ``ProcessPoolExecutor.shutdown`` would wait for the chunks in flight; its worker processes are read from the
+    executor's ``_processes`` (Python 3.11 to 3.13 have no public way to stop running workers).
+    """
+    processes = list(pool._processes.values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(grace)
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 class RayEngine(Engine):

@@ -8,7 +8,9 @@ candidate. Whatever goes wrong with one candidate becomes its row's ``status`` a
 
 from __future__ import annotations
 
+import signal
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +32,9 @@ if TYPE_CHECKING:
 CACHE_SIZE = 4
 
 _CACHE: dict[AnalyzerSpec, GraspAnalyzer] = {}
+
+#: Whether this process is a worker started by :func:`warm_up` (the analyzers' build warnings are the parent's).
+_WORKER = {"quiet": False}
 
 
 @dataclass(frozen=True)
@@ -76,10 +81,17 @@ class AnalyzerSpec(Settings):
 
 
 def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
-    """The analyzer for ``spec`` in this process, built on first use and kept (at most :data:`CACHE_SIZE`)."""
+    """The analyzer for ``spec`` in this process, built on first use and kept (at most :data:`CACHE_SIZE`).
+
+    In a worker process (:func:`warm_up`) the build's warnings (an open mesh...) are not shown: the parent
+    built the same analyzer first and showed them once.
+    """
     analyzer = _CACHE.get(spec)
     if analyzer is None:
-        analyzer = spec.build()
+        with warnings.catch_warnings():
+            if _WORKER["quiet"]:
+                warnings.simplefilter("ignore")
+            analyzer = spec.build()
         while len(_CACHE) >= CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[spec] = analyzer
@@ -87,7 +99,13 @@ def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
 
 
 def warm_up(spec: AnalyzerSpec | None) -> None:
-    """Process initializer: build the analyzer of ``spec`` before the first chunk arrives."""
+    """Worker process initializer: ignore Ctrl-C, then build the analyzer of ``spec`` before the first chunk arrives.
+
+    Ctrl-C reaches every process of the terminal's group; the parent alone handles it (it stops the workers and
+    says what was kept), so a worker neither prints a traceback nor dies in the middle of a chunk's hand-off.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER["quiet"] = True
     if spec is not None:
         analyzer_for(spec)
 

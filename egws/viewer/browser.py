@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import EgwsError
+from ..exceptions import EgwsError, InvalidInput
 
-__all__ = ["BROWSER_FLAGS", "BrowserUnavailable", "distinct_colors", "find_chromium", "screenshot"]
+__all__ = ["BROWSER_FLAGS", "BrowserUnavailable", "check_screenshot", "distinct_colors", "find_chromium", "screenshot"]
 
 #: Flags of every headless run: no sandbox (root in containers), software WebGL, no network of its own.
 BROWSER_FLAGS = (
@@ -63,6 +63,28 @@ def distinct_colors(png: bytes) -> int:
 
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).reshape(-1, 3)
     return int(len(np.unique(image.astype(np.uint32) @ np.array([65536, 256, 1], dtype=np.uint32))))
+
+
+def check_screenshot(path: str | Path) -> Path:
+    """``path`` as a Path a screenshot can be written to, checked before the page is built; Chromium on PATH.
+
+    Raises
+    ------
+    InvalidInput
+        Not a ``.png`` name, an existing directory, or a folder that does not exist.
+    BrowserUnavailable
+        No Chromium on ``PATH``.
+    """
+    out = Path(path)
+    if out.suffix.lower() != ".png":
+        raise InvalidInput(f"--screenshot {out}: the file must end in .png")
+    if out.is_dir():
+        raise InvalidInput(f"--screenshot {out}: a directory, not a file name")
+    if not out.parent.is_dir():
+        raise InvalidInput(f"--screenshot {out}: the folder {out.parent} does not exist")
+    if find_chromium() is None:
+        raise BrowserUnavailable("no Chromium on PATH: apt-get install chromium")
+    return out
 
 
 def screenshot(

@@ -18,7 +18,7 @@ import trimesh
 from ..exceptions import EgwsError, InvalidInput
 from .scene import CMAP, CONTACT_RGB, WEAK_RGB, ColorScale, GraspView
 
-__all__ = ["ViewerServer", "ViewerUnavailable", "import_viser"]
+__all__ = ["ViewerServer", "ViewerUnavailable", "check_port", "import_viser"]
 
 #: RGB [0, 255] and opacity of the hand's links; RGB and opacity of the friction cones.
 HAND_RGB = (150, 155, 165)
@@ -48,6 +48,22 @@ def import_viser() -> ModuleType:
         return importlib.import_module("viser")
     except ImportError as exn:
         raise ViewerUnavailable("the 3D viewer needs viser: pip install viser") from exn
+
+
+def check_port(port: int) -> int:
+    """``port`` if it is one a server can listen on, [0, 65535] (0: any free port), with viser importable.
+
+    Raises
+    ------
+    InvalidInput
+        A port outside [0, 65535].
+    ViewerUnavailable
+        viser is not installed.
+    """
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise InvalidInput(f"--port must be in [0, 65535], got {port!r}")
+    import_viser()
+    return port
 
 
 def _rgb255(rgb: Sequence[float]) -> tuple[int, int, int]:
