@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 from functools import cache
 from typing import Any
 
@@ -364,3 +365,22 @@ def test_dataset_names_a_corrupt_part_and_redoes_it_on_request(
     after = read_dataset(out)
     assert list(after.candidate_id) == list(before.candidate_id)
     np.testing.assert_array_equal(after["q"], before["q"])
+
+
+# --- what --gws changes ---------------------------------------------------------------------------------------
+
+
+def test_gws_says_it_changes_epsilon_and_volume_under_the_coupled_model(capsys: pytest.CaptureFixture[str]) -> None:
+    """The coupled Q is the same with l1 and linf; the table says so beside the echoed ``gws linf``."""
+    grasp = ["evaluate", "--object", "box", "--grasp", "pinch", "--roll", "90"]
+    texts = {}
+    for gws in ("l1", "linf"):
+        out = io.StringIO()
+        assert main([*grasp, "--gws", gws], out=out) == 0
+        texts[gws] = out.getvalue()
+    q = {gws: re.search(r"Q\s+(\S+) N", text)[1] for gws, text in texts.items()}  # type: ignore[index]
+    assert q["l1"] == q["linf"]
+    assert "gws linf (epsilon and volume; Q from the torque limits)" in texts["linf"]
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"], out=io.StringIO())
+    assert "coupled model's Q comes from the joint torque limits" in " ".join(capsys.readouterr().out.split())

@@ -190,7 +190,13 @@ def add_wrench_options(parser: argparse.ArgumentParser, method: str | None = "hu
     from ..gws import AGGREGATIONS
 
     group = parser.add_argument_group("quality options")
-    group.add_argument("--gws", choices=AGGREGATIONS, default="l1", help="aggregation of the contacts (default l1)")
+    group.add_argument(
+        "--gws",
+        choices=AGGREGATIONS,
+        default="l1",
+        help="aggregation of the contacts' force bounds in the pyramid set: Q of --force-model paper, and epsilon and "
+        "volume; the coupled model's Q comes from the joint torque limits and does not change (default l1)",
+    )
     group.add_argument("--cone-edges", type=int, default=8, metavar="M", help="friction pyramid edges (default 8)")
     default = f"default {method}" if method else "default: hull for --force-model paper, conic for coupled"
     group.add_argument("--method", choices=METHODS, default=method, help=f"ray-shooting backend ({default})")

@@ -131,7 +131,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         json.dump(data, out)
         out.write("\n")
         return 0
-    out.write(format_table(evaluation.quality, _title(grasp_run, args, path)) + "\n")
+    coupled = evaluation.limits is not None and args.gws != "l1"  # --gws then changes epsilon and volume, not Q
+    out.write(format_table(evaluation.quality, _title(grasp_run, args, path), coupled) + "\n")
     if evaluation.reason and not evaluation.force_closure:
         out.write(f"  reason          {evaluation.reason}\n")
     out.write("  contacts        link                      position [m]                 max_force [N]\n")

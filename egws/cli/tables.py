@@ -18,8 +18,8 @@ def vector(values: Any, digits: int = 4) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
 
 
-def format_table(result: QualityResult, title: str = "") -> str:
-    """A short human-readable summary of a quality result."""
+def format_table(result: QualityResult, title: str = "", coupled: bool = False) -> str:
+    """A short human-readable summary of a quality result (``coupled``: Q came from shared torque limits)."""
     lines = [title] if title else []
     status = "force closure" if result.force_closure else f"Q = 0: {result.reason}"
     lines.append(f"  Q               {result.q:.6g} N   ({status})")
@@ -43,7 +43,8 @@ def format_table(result: QualityResult, title: str = "") -> str:
     )
     skipped = f", {len(result.skipped_facets)} zero-area skipped" if result.skipped_facets else ""
     lines.append(
-        f"  {result.facet_count} facets{skipped}; method {result.method}, gws {result.gws}, "
+        f"  {result.facet_count} facets{skipped}; method {result.method}, gws {result.gws}"
+        f"{' (epsilon and volume; Q from the torque limits)' if coupled else ''}, "
         f"{result.cone_edges} cone edges; {1e3 * result.timings.get('total', float('nan')):.2f} ms"
     )
     return "\n".join(lines)
