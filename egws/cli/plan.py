@@ -127,18 +127,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     from ..planning import AnalyzerSpec, sample_candidates
     from ..planning.batch import run_batch
 
-    if args.samples < 1:
-        raise CliError(f"--samples must be >= 1, got {args.samples}")
-    if args.top < 0 or args.verify < 0:
-        raise CliError(f"--top and --verify must be >= 0, got {args.top} and {args.verify}")
-    if args.verify:
-        from ..simulate import require_mujoco
-
-        require_mujoco()  # a missing extra is one line before the batch, not after it
-    if args.view:
-        from ..viewer.server import check_port
-
-        check_port(args.port)  # a bad port or a missing viser before the batch, not after it
+    check_plan_options(args)
     settings = analyzer_settings(args)
     directory = prepare_out(Path(args.out)) if args.out else None
     candidates = sample_candidates(
@@ -188,6 +177,22 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.view:
         _view(spec, top, candidates, args, sys.stderr if args.json else out)
     return 0
+
+
+def check_plan_options(args: argparse.Namespace) -> None:
+    """Counts, and the extras and port that ``--verify`` and ``--view`` need, checked before the batch runs."""
+    if args.samples < 1:
+        raise CliError(f"--samples must be >= 1, got {args.samples}")
+    if args.top < 0 or args.verify < 0:
+        raise CliError(f"--top and --verify must be >= 0, got {args.top} and {args.verify}")
+    if args.verify:
+        from ..simulate import require_mujoco
+
+        require_mujoco()  # a missing extra is one line before the batch, not after it
+    if args.view:
+        from ..viewer.server import check_port
+
+        check_port(args.port)  # a bad port or a missing viser before the batch, not after it
 
 
 def _view(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], args: Any, log: TextIO) -> None:
