@@ -348,7 +348,7 @@ def _write_outputs(
 
     parquet = directory / "grasps.parquet"
     pq.write_table(table.to_arrow(), parquet)
-    files, problems = [parquet], []
+    files, problems = [parquet], list[str]()
     analyzer = analyzer_for(spec)
     for rank, cid, grasp in _closed_grasps(spec, top, candidates, problems):
         path = directory / f"top-{rank:02d}-{cid}.png"

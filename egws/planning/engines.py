@@ -135,7 +135,8 @@ class LocalEngine(Engine):
     def result(self, handle: Any) -> GraspTable:
         """The table itself, or the future's result."""
         if not isinstance(handle, Future):
-            return handle
+            done: GraspTable = handle  # evaluated in this process (one worker)
+            return done
         try:
             table: GraspTable = handle.result()
         except BrokenProcessPool as exn:
