@@ -129,3 +129,14 @@ def test_workers_start_from_a_folder_holding_egws_and_warn_once(tmp_path: Path) 
     assert process.returncode == 0, err
     assert json.loads(out)["candidates"] == 2
     assert err.count("not watertight") == 1, err
+
+
+def test_workers_keep_the_parents_environment() -> None:
+    """The forkserver starts with PYTHONSAFEPATH=1; the workers and this process go back to the parent's (unset)."""
+    from egws.planning.engines import worker_pool
+    from egws.planning.evaluate import warm_up
+
+    assert "PYTHONSAFEPATH" not in os.environ
+    with worker_pool(2, warm_up, (None,)) as pool:
+        assert pool.submit(os.getenv, "PYTHONSAFEPATH").result(timeout=120) is None
+    assert "PYTHONSAFEPATH" not in os.environ

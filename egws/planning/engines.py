@@ -217,14 +217,24 @@ def process_pool(
     The forkserver is started here with ``PYTHONSAFEPATH=1``: it runs ``python -c``, which would put the current
     folder first on its ``sys.path``, and it imports egws before it forks any worker, so a folder named ``egws``
     in the current folder (the parent of a clone) would shadow the installed package in every worker (Python
-    3.11 and 3.12 ignore the parent's ``sys.path`` there). Workers forked from it inherit the variable.
+    3.11 and 3.12 ignore the parent's ``sys.path`` there). Each worker then restores the parent's environment.
     """
     ctx = multiprocessing.get_context(check_context(context))
     if ctx.get_start_method() == "forkserver":
         ctx.set_forkserver_preload(["egws.planning.evaluate"])
         with _safe_path():
             multiprocessing.forkserver.ensure_running()
-    return ProcessPoolExecutor(workers, mp_context=ctx, initializer=initializer, initargs=initargs)
+    start = (os.environ.get("PYTHONSAFEPATH"), initializer, initargs)
+    return ProcessPoolExecutor(workers, mp_context=ctx, initializer=_start_worker, initargs=start)
+
+
+def _start_worker(safe_path: str | None, initializer: Callable[..., None], initargs: tuple[Any, ...]) -> None:
+    """Worker initializer: the parent's ``PYTHONSAFEPATH`` (``None``: unset), then ``initializer(*initargs)``."""
+    if safe_path is None:
+        os.environ.pop("PYTHONSAFEPATH", None)
+    else:
+        os.environ["PYTHONSAFEPATH"] = safe_path
+    initializer(*initargs)
 
 
 @contextmanager
