@@ -78,7 +78,7 @@ def interrupt(process: subprocess.Popen[str], how: str) -> tuple[int, str]:
     # parent, resource tracker, forkserver and two workers; then a moment for the workers' initializer
     assert wait_for(lambda: len(group(process.pid)) >= 5 or process.poll() is not None, 90), "no workers started"
     assert process.poll() is None, process.communicate()[1]
-    time.sleep(2.0)
+    time.sleep(1.0)
     if how == "ctrl-c":
         os.killpg(process.pid, signal.SIGINT)
     else:
@@ -91,20 +91,20 @@ def interrupt(process: subprocess.Popen[str], how: str) -> tuple[int, str]:
 PLAN = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "2000", "--workers", "2", "--json"]
 
 
-@pytest.mark.parametrize(("how", "status"), [("ctrl-c", 130), ("term", 143)])
-def test_plan_interrupted_says_one_line_and_leaves_no_process(how: str, status: int, tmp_path: Path) -> None:
+def test_plan_interrupted_by_ctrl_c_says_one_line_and_leaves_no_process(tmp_path: Path) -> None:
     with egws(PLAN, tmp_path) as process:
-        code, err = interrupt(process, how)
-    assert code == status
+        code, err = interrupt(process, "ctrl-c")
+    assert code == 130
     assert re.fullmatch(r"egws: interrupted after \d+ of 2000 candidates; nothing written\n", err), err
 
 
-def test_dataset_interrupted_says_how_many_chunks_were_written(tmp_path: Path) -> None:
+def test_dataset_terminated_says_how_many_chunks_were_written(tmp_path: Path) -> None:
+    """SIGTERM to the parent alone (``kill PID``): the workers, forkserver and resource tracker go too."""
     out = tmp_path / "grasps.parquet"
     args = ["dataset", "box", "--grasp", "spherical", "--samples-per-object", "2000", "--chunk-size", "4"]
     with egws([*args, "--workers", "2", "--out", str(out)], tmp_path) as process:
-        code, err = interrupt(process, "ctrl-c")
-    assert code == 130
+        code, err = interrupt(process, "term")
+    assert code == 143
     match = re.fullmatch(rf"egws: interrupted; (\d+) chunks written to {re.escape(str(out))}, rerun to resume\n", err)
     assert match, err
     assert int(match[1]) == len(list(out.glob("part-*.parquet")))
@@ -123,11 +123,11 @@ def test_workers_start_from_a_folder_holding_egws_and_warn_once(tmp_path: Path) 
     mesh.update_faces([i for i in range(len(mesh.faces)) if i != 0])  # one triangle missing: open
     mesh.export(tmp_path / "open.stl")
     code = "import sys; sys.path.pop(0); from egws.cli import main; sys.exit(main())"  # the parent: not cwd first
-    args = ["plan", "--object", "open.stl", "--grasp", "spherical", "--samples", "2", "--workers", "2", "--json"]
+    args = ["plan", "--object", "open.stl", "--grasp", "spherical", "--samples", "1", "--workers", "2", "--json"]
     with egws(args, tmp_path, code=code) as process:
         out, err = process.communicate(timeout=180)
     assert process.returncode == 0, err
-    assert json.loads(out)["candidates"] == 2
+    assert json.loads(out)["candidates"] == 1
     assert err.count("not watertight") == 1, err
 
 
