@@ -325,6 +325,7 @@ ELSEWHERE: dict[tuple[str, str], str] = {
     ("dataset", "--address"): "tests/test_planning.py::test_cli_bad_input_is_one_line_and_status_2",
     ("dataset", "--timeout"): "tests/test_planning.py::test_cli_bad_input_is_one_line_and_status_2",
     ("robust", "--workers"): "tests/test_explain.py::test_robust_quality_is_deterministic_over_workers",
+    ("dataset", "--redo-corrupt"): "tests/test_errors.py::test_dataset_names_a_corrupt_part_and_redoes_it_on_request",
 }
 
 #: Options that only shape the output, not the numbers (a JSON object instead of a table, a progress bar).
