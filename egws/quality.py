@@ -134,6 +134,8 @@ def grasp_quality(
         size; :class:`~egws.exceptions.ProblemTooLarge` when the hull or the SOCP would be too large to build.
     SolverFailed
         The LP or SOCP solver failed (``"lp"`` and ``"conic"`` only).
+    DegenerateHull
+        ``"hull"`` on a force-closure grasp whose hull Qhull could not build: Q is unknown (never reported as 0).
     """
     with single_threaded_blas():
         start = time.perf_counter()

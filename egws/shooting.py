@@ -7,7 +7,6 @@ Ferrari-Canny epsilon and the GWS volume. :func:`egws.quality.grasp_quality` is 
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -198,9 +197,8 @@ def solve_quality_problem(
     if metrics and polytope is None and not backend.uses_hull and (verdict.force_closure or all_facets):
         polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     clock.append(time.perf_counter())
-    if verdict.force_closure and backend.uses_hull and polytope is None:
-        reason = f"Q unknown, reported as 0: Qhull could not build the grasp wrench space ({hull_problem})"
-        verdict = dataclasses.replace(verdict, reason=reason)
+    if verdict.force_closure and backend.uses_hull and polytope is None:  # a failure, never Q = 0 of a closed grasp
+        raise DegenerateHull(f"Q unknown: Qhull could not build the grasp wrench space ({hull_problem})")
     return _result(problem, verdict, forces, _classic_metrics(polytope, metrics, verdict, notes), notes, clock)
 
 
