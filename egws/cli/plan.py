@@ -165,7 +165,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "candidates_per_second": len(table) / seconds,
         "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
         "files": [str(f) for f in files],
-        "warnings": problems,
+        "warnings": [*_why_nothing_holds(spec, table), *problems],
     }
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
@@ -177,6 +177,25 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.view:
         _view(spec, top, candidates, args, sys.stderr if args.json else out)
     return 0
+
+
+def _why_nothing_holds(spec: AnalyzerSpec, table: GraspTable) -> list[str]:
+    """Why no candidate reached force closure, when none did.
+
+    The hand touched nothing (the palm axis it approached along), or the object's size is far from the hand's (a
+    file in other units, a scale not applied).
+    """
+    from ..object_report import hand_scale, size_warning
+    from ..planning.evaluate import analyzer_for
+
+    if np.any(table["force_closure"]):
+        return []
+    analyzer = analyzer_for(spec)
+    lines = ["no candidate reached force closure"]
+    if not np.any(table["n_contacts"]):
+        lines.append(analyzer.hand.palm_axis_note)
+    size = size_warning(np.ptp(analyzer.object.vertices, axis=0), *hand_scale(analyzer.hand))
+    return lines + ([size] if size else [])
 
 
 def check_plan_options(args: argparse.Namespace) -> None:
