@@ -95,7 +95,8 @@ def force_prices(space: GraspWrenchSpace, y: FloatArray) -> FloatArray:
     r""":math:`h_i = y_{1:3} + (y_{4:6} / L) \times (p_i - c)`: the price of a force at each contact, shape (k, 3)."""
     r = np.array([c.position for c in space.contacts]) - np.asarray(space.reference)
     a_t = np.asarray(y[3:]) / space.torque_length
-    return np.asarray(y[:3])[None, :] + np.cross(a_t[None, :], r)
+    prices: FloatArray = np.asarray(y[:3])[None, :] + np.cross(a_t[None, :], r)
+    return prices
 
 
 def tangent_derivatives(contact: Contact) -> tuple[FloatArray, FloatArray]:

@@ -184,7 +184,8 @@ def inertia(obj: ObjectModel, mass: float) -> FloatArray:
     :math:`I_{xx} = m (d_y^2 + d_z^2) / 12`.
     """
     if obj.inertia is not None and obj.mass:
-        return np.asarray(obj.inertia, dtype=float) * (mass / obj.mass)
+        scaled: FloatArray = np.asarray(obj.inertia, dtype=float) * (mass / obj.mass)
+        return scaled
     if obj.watertight:
         mesh = obj.to_trimesh()
         tensor = np.asarray(mesh.moment_inertia, dtype=float) * (mass / float(mesh.mass))
