@@ -6,9 +6,18 @@ side of the object and gravity along -z, each bisected to 1 %, with and without 
 Prints the validation table (per force model: median of simulated / predicted, range, share within +-25 %, rank
 correlation) and the feed-forward check, in Markdown, ready to paste into docs/physics.md.
 
+Planner mode (``--planner``, issue 20): the grasps a planner keeps instead of the shipped ones. On each object (the
+four shipped ones and the real-like meshes of ``benchmarks/real_like_meshes.py``: convex-decomposed blocks, a
+scanned-looking noisy ellipsoid, a thin-walled can) ``--candidates`` candidates per preshape are planned
+(:func:`egws.planning.sample_candidates`, seed 0), the ``--keep`` force-closure grasps of highest Q are kept, each is
+refined (:func:`egws.explain.refine_pose`, ``--refine-steps`` steps) and simulated with the weakest-push loads (the
+weakest facet of every force model), with the coupled torques fed forward. A grasp MuJoCo cannot build or settle is
+listed with its reason and left out.
+
 Usage: ``python benchmarks/validate_physics.py [--contacts probe|geometry] [--json out.json] [--plot out.png]``;
 ``--break-mm``/``--break-deg`` set the squeeze runs' break criterion, ``--ff-break-mm``/``--ff-break-deg`` and
-``--ff-stiffness`` the feed-forward check's (see :class:`egws.simulate.SimSettings`).
+``--ff-stiffness`` the feed-forward check's (see :class:`egws.simulate.SimSettings`);
+``--planner [--objects ...] [--candidates N] [--keep K] [--refine-steps S]`` the planner mode.
 """
 
 from __future__ import annotations
@@ -87,6 +96,90 @@ def summary(reports: list, models: dict[str, str]) -> str:
     return "\n".join(lines)
 
 
+#: The planner mode's objects: the shipped ones (by name) and the real-like meshes of ``real_like_meshes``.
+PLANNER_OBJECTS = ("box", "cylinder", "cup", "arbitrary", "blocks", "scan", "can")
+
+#: The preshapes the planner samples.
+PLANNER_PRESHAPES = ("pinch", "spherical", "cylindrical")
+
+
+def planner_mesh(name: str):  # noqa: ANN201 (a path or a trimesh)
+    """A shipped object's path, or a real-like mesh built in memory."""
+    from real_like_meshes import REAL_LIKE
+
+    from egws.objects import object_path
+
+    return REAL_LIKE[name]() if name in REAL_LIKE else object_path(name)
+
+
+def planned_grasps(analyzer, candidates: int, keep: int) -> list[tuple[str, np.ndarray, float]]:
+    """The ``keep`` force-closure grasps of highest Q among ``candidates`` per preshape: (preshape, pose, Q)."""
+    from egws.planning import evaluate_candidates, sample_candidates
+
+    table = evaluate_candidates(analyzer, sample_candidates(candidates, PLANNER_PRESHAPES, seed=0))
+    top = table.top(len(table))
+    rows = [r for r in range(len(top)) if top["force_closure"][r] and np.isfinite(top["q"][r])][:keep]
+    return [(str(top["preshape"][r]), top.pose(r), float(top["q"][r])) for r in rows]
+
+
+def planner_reports(args: argparse.Namespace, settings, hand) -> tuple[list, list[str]]:  # noqa: ANN001
+    """Plan, keep, refine and simulate on every object of ``args.objects``; the reports and the skipped grasps."""
+    import egws
+    from egws.explain import refine_pose
+    from egws.reproduce import FRICTION
+    from egws.simulate import SimulationError, simulate
+
+    reports, skipped = [], []
+    for name in args.objects:
+        analyzer = egws.GraspAnalyzer(hand, planner_mesh(name), friction=FRICTION)
+        for rank, (preshape, pose, q) in enumerate(planned_grasps(analyzer, args.candidates, args.keep)):
+            refined = refine_pose(analyzer, preshape, pose, steps=args.refine_steps)
+            label = f"{name} {preshape} #{rank + 1} (Q {q:.3f} -> {refined.qualities[-1]:.3f} N)"
+            try:
+                report = simulate(
+                    analyzer,
+                    refined.evaluation.grasp,
+                    loads="weakest",
+                    feed_forward=not args.no_feed_forward,
+                    settings=settings,
+                    label=label,
+                )
+            except SimulationError as exn:
+                skipped.append(f"{label}: {exn}")
+                continue
+            reports.append(report)
+            print(report.table(), file=sys.stderr)
+            print(file=sys.stderr)
+    return reports, skipped
+
+
+def shipped_reports(args: argparse.Namespace, settings, hand) -> list:  # noqa: ANN001
+    """The reproduce poses of :data:`CASE_LABELS`: every model's weakest facet, each side's and gravity."""
+    import egws
+    from egws.objects import object_path
+    from egws.reproduce import CASES, FRICTION, case_pose
+    from egws.simulate import simulate
+
+    cases = [c for c in CASES if c.label in CASE_LABELS and (not args.cases or c.object in args.cases)]
+    reports = []
+    for case in cases:
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
+        grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+        report = simulate(
+            analyzer,
+            grasp,
+            loads="weakest+faces",
+            gravity=np.array([0.0, 0.0, -1.0]),
+            feed_forward=not args.no_feed_forward,
+            settings=settings,
+            label=f"{case.object} {case.grasp}",
+        )
+        reports.append(report)
+        print(report.table(), file=sys.stderr)
+        print(file=sys.stderr)
+    return reports
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the validation and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -99,14 +192,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ff-break-deg", type=float, default=None, help="feed-forward break angle [deg] (0.5)")
     parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (10)")
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
+    parser.add_argument("--planner", action="store_true", help="validate on planned, refined grasps (issue 20)")
+    parser.add_argument("--objects", nargs="*", default=list(PLANNER_OBJECTS), help="planner mode's objects")
+    parser.add_argument("--candidates", type=int, default=64, help="planner candidates per preshape (64)")
+    parser.add_argument("--keep", type=int, default=3, help="force-closure grasps kept per object (3)")
+    parser.add_argument("--refine-steps", type=int, default=3, help="refine steps per kept grasp (3)")
     parser.add_argument("--json", default=None, help="write every load's result here")
     parser.add_argument("--plot", default=None, help="PNG of simulated against predicted forces")
     args = parser.parse_args(argv)
 
     import egws
-    from egws.objects import object_path
-    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
-    from egws.simulate import FORCE_MODELS, SimSettings, plot_reports, simulate
+    from egws.reproduce import TORQUE_LIMIT
+    from egws.simulate import FORCE_MODELS, SimSettings, plot_reports
 
     warnings.simplefilter("ignore", egws.EgwsWarning)
     settings = SimSettings(contacts=args.contacts)
@@ -123,24 +220,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.ff_stiffness is not None:
         settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
-    cases = [c for c in CASES if c.label in CASE_LABELS and (not args.cases or c.object in args.cases)]
-    reports = []
     start = time.perf_counter()
-    for case in cases:
-        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
-        grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
-        report = simulate(
-            analyzer,
-            grasp,
-            loads="weakest+faces",
-            gravity=np.array([0.0, 0.0, -1.0]),
-            feed_forward=not args.no_feed_forward,
-            settings=settings,
-            label=f"{case.object} {case.grasp}",
-        )
-        reports.append(report)
-        print(report.table(), file=sys.stderr)
-        print(file=sys.stderr)
+    skipped: list[str] = []
+    if args.planner:
+        reports, skipped = planner_reports(args, settings, hand)
+    else:
+        reports = shipped_reports(args, settings, hand)
     elapsed = time.perf_counter() - start
     loads = sum(len(r.loads) for r in reports)
     print(
@@ -155,6 +240,13 @@ def main(argv: list[str] | None = None) -> int:
         )
         + f": {len(reports)} grasps ({', '.join(r.label for r in reports)}), {loads} loads, {elapsed:.0f} s"
     )
+    if args.planner:
+        print(
+            f"planner mode: {args.candidates} candidates per preshape ({', '.join(PLANNER_PRESHAPES)}), top "
+            f"{args.keep} force-closure grasps of {', '.join(args.objects)}, {args.refine_steps} refine steps"
+        )
+    for line in skipped:
+        print(f"skipped: {line}")
     print()
     print(summary(reports, FORCE_MODELS))
     if args.json:

@@ -19,6 +19,7 @@ import numpy as np
 from .arrays import FloatArray
 from .closing import ClosingScene, Grasp, Preshape
 from .closing.poses import check_pose, shifted
+from .creases import crease_friction, creases, normal_uncertainty
 from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
 from .exceptions import EgwsWarning, InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
@@ -265,7 +266,9 @@ class GraspAnalyzer:
                 "analyzer); close it with this analyzer, or evaluate it with GraspAnalyzer(patches=False)"
             )
         evaluated = grasp.with_patch_contacts() if self.patches else grasp
-        bounded = bound_contacts(self._state, evaluated, self.friction, self.palm_max_force, self._bound)
+        bounded = bound_contacts(
+            self._state, evaluated, self.contact_friction(evaluated), self.palm_max_force, self._bound
+        )
         tick = time.perf_counter()
         limits = None
         if bounded.contacts:
@@ -292,6 +295,15 @@ class GraspAnalyzer:
             "total": end - start,
         }
         return GraspQuality(grasp, tuple(bounded.contacts), quality, tuple(bounded.left_out), timings, limits)
+
+    def contact_friction(self, grasp: Grasp) -> FloatArray:
+        """The friction of each contact of ``grasp``, shape (k,): the crease margin's for the coupled model."""
+        radius = self.settings.crease_radius
+        if self.force_model != "coupled" or radius == 0.0 or not grasp.contacts:
+            return np.full(len(grasp.contacts), self.friction)
+        positions = np.array([c.position for c in grasp.contacts])
+        normals = np.array([c.normal for c in grasp.contacts])
+        return crease_friction(self.friction, normal_uncertainty(creases(self.object), positions, normals, radius))
 
     def _check_object(self, grasp: Grasp) -> None:
         """Refuse a grasp closed on another object than this analyzer's (a grasp without a key passes)."""

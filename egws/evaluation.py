@@ -207,9 +207,12 @@ class BoundedContacts:
 
 
 def bound_contacts(
-    state: HandState, grasp: Grasp, friction: float, palm_max_force: float, bound: ForceBound
+    state: HandState, grasp: Grasp, friction: float | FloatArray, palm_max_force: float, bound: ForceBound
 ) -> BoundedContacts:
     r"""Each contact's Jacobian in the hand's root frame and its force bound :math:`f_{c,\max}` [N].
+
+    ``friction`` is one Coulomb coefficient for every contact or one per contact of ``grasp``, shape (k,) (the
+    coupled model's worst case near creases, :func:`egws.creases.crease_friction`).
 
     ``state`` is moved to the grasp's configuration: forward kinematics and joint Jacobians run once for all
     contacts (:meth:`egws.hand.HandState.contact_jacobian`).
@@ -228,8 +231,9 @@ def bound_contacts(
     tick = time.perf_counter()
     state.update(grasp.q)
     rows = []  # (raw contact, contact, kinematics, finger) per contact
-    for raw in grasp.contacts:
-        contact = Contact(raw.position, raw.normal, friction, 1.0, link=raw.link)
+    frictions = np.broadcast_to(np.asarray(friction, dtype=float), (len(grasp.contacts),))
+    for raw, mu in zip(grasp.contacts, frictions.tolist(), strict=True):
+        contact = Contact(raw.position, raw.normal, mu, 1.0, link=raw.link)
         J = state.contact_jacobian(raw.link, grasp.hand_point(raw))
         finger = hand.finger_of(raw.link)
         rows.append(
@@ -261,7 +265,9 @@ def bound_contacts(
         out.kinematics.append(kin)
         owner = None if finger is None else finger.name
         out.contacts.append(
-            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f, owner, friction, raw.facet)
+            EvaluatedContact(
+                raw.link, frozen(contact.position), frozen(contact.normal), f, owner, contact.friction, raw.facet
+            )
         )
     return out
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from .bounds import PALM_MAX_FORCE
+from .creases import CREASE_RADIUS
 from .exceptions import InvalidInput
 from .force_models import DEFAULT_FORCE_MODEL, FORCE_MODELS, ForceModel, check_force_model
 from .validation import check_choice, check_cone_edges, is_number, positive_scalar
@@ -97,6 +98,11 @@ class Settings:
         closest point; ``None`` resolves to the force model's default (coupled: yes, paper: no).
     palm_max_force
         Structural normal-force bound of palm contacts [N].
+    crease_radius
+        The coupled model's crease margin :math:`\rho` [m] (:mod:`egws.creases`): a contact within it of a crease
+        of the mesh (a box edge, a rim) takes the worst case over the normals it may have there, a friction
+        :math:`\tan \max(\arctan \mu - \beta, 0)`; default :data:`~egws.creases.CREASE_RADIUS` (2 mm), 0 turns
+        it off. The paper's model ignores it.
     gravity
         Whether a planner row also computes the allowable mass against gravity along -z [kg].
     """
@@ -120,6 +126,7 @@ class Settings:
     bounds: str = "closed_form"
     patches: bool | None = None
     palm_max_force: float = PALM_MAX_FORCE
+    crease_radius: float = CREASE_RADIUS
     gravity: bool = True
 
     def __post_init__(self) -> None:
@@ -142,6 +149,7 @@ class Settings:
         self._set("bounds", check_choice(self.bounds, "bounds", BOUND_NAMES))
         self._set("patches", model.patches if self.patches is None else _flag(self.patches, "patches"))
         self._set("palm_max_force", positive_scalar(self.palm_max_force, "palm_max_force", unit="N"))
+        self._set("crease_radius", positive_scalar(self.crease_radius, "crease_radius", unit="m", allow_zero=True))
         self._set("gravity", _flag(self.gravity, "gravity"))
 
     def _set(self, name: str, value: Any) -> None:

@@ -130,7 +130,8 @@ def grasp_statics(
     contacts
         The contacts that entered the GWS (``GraspQuality.contacts``: link, position, normal).
     friction
-        Coulomb coefficient of every contact.
+        Coulomb coefficient of the contacts, capped by each contact's own (``EvaluatedContact.friction``, which the
+        coupled model narrows near creases of the mesh, :mod:`egws.creases`).
     reference
         The object's centre of mass [m], shape (3,).
     palm_max_force
@@ -144,7 +145,7 @@ def grasp_statics(
     fingers = {f.name: f for f in hand.fingers}
     kinematics, egws_contacts, palm = [], [], []
     for i, raw in enumerate(contacts):
-        contact = Contact(raw.position, raw.normal, friction, 1.0, link=raw.link)
+        contact = Contact(raw.position, raw.normal, min(friction, raw.friction), 1.0, link=raw.link)
         finger = fingers.get(raw.finger) if raw.finger is not None else None
         J = hand.contact_jacobian(grasp.q, raw.link, in_hand[i])
         columns = () if finger is None else tuple(finger.v_indices)
