@@ -363,6 +363,7 @@ SETTINGS_OPTIONS: tuple[str, ...] = (
     "bounds",
     "patches",
     "palm_max_force",
+    "crease_radius",
     "method",
     "gws",
     "cone_edges",
@@ -507,6 +508,14 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="structural normal-force bound of palm contacts [N] (default 10)",
+    )
+    group.add_argument(
+        "--crease-radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="coupled model: contacts within M [m] of a sharp edge take the worst case over normals up to 5 deg "
+        "away (narrower friction; default 0.002, 0 turns it off)",
     )
 
 
