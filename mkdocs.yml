@@ -3,6 +3,7 @@ site_description: Grasp quality from the extended grasp wrench space of a torque
 docs_dir: docs
 exclude_docs: |
   griffe_rst.py
+  javascripts/mathjax/LICENSE
 strict: true
 
 validation:
@@ -35,9 +36,12 @@ markdown_extensions:
   - pymdownx.arithmatex:
       generic: true
 
+# MathJax 3.2.2 (Apache-2.0) is served with the site, not from a CDN: an offline build renders the formulas.
+# docs/javascripts/mathjax/ holds es5/tex-svg-full.js of the npm package mathjax@3.2.2 (every TeX extension and
+# the SVG output in one file, no fonts to fetch) and its LICENSE.
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-svg-full.js
 
 plugins:
   - search
