@@ -56,9 +56,40 @@ def test_q_scales_linearly_with_the_torque_limits(hand, cup_grasp):
     assert two.q == pytest.approx(2.0 * one.q, rel=1e-6)
 
 
-def test_coupled_model_runs_and_is_force_closure(hand, cup_grasp):
-    coupled = GraspAnalyzer(hand, object_path("cup"), method="conic", force_model="coupled").evaluate(cup_grasp)
-    assert coupled.force_closure and coupled.q > 0
+def test_coupled_q_is_certified_by_its_contact_forces(hand, cup_grasp):
+    r"""The coupled Q is a push the grasp can resist within the joint torques, built back by the test itself.
+
+    At the weakest facet :math:`k` (outward normal :math:`n_k`, centroid :math:`c_k`) the contact forces
+    :math:`f_i` of the facet's ray problem must (a) resist the push :math:`Q(-n_k)` into the facet at :math:`c_k`:
+    :math:`\sum f_i = Q n_k`, :math:`\sum p_i \times f_i = Q\, c_k \times n_k`; (b) lie in the exact friction
+    cones, :math:`\|f_{i,t}\| \le \mu f_{i,n}`; (c) need joint torques :math:`\tau = \sum J_i^\top R^\top f_i`
+    within :math:`\pm 1` N*m with one of them at its limit (else the push could grow) -- with :math:`J_i` from
+    Pinocchio at the contact point in the hand frame, independent of egws's statics. And Q is linear in the torque
+    box: doubling every limit doubles Q.
+    """
+    from egws.explain.binding import explain
+
+    analyzer = GraspAnalyzer(hand, object_path("cup"), method="conic", force_model="coupled")
+    coupled = analyzer.evaluate(cup_grasp)
+    assert coupled.force_closure
+    k = coupled.quality.weakest_facet
+    n, c = analyzer.object.normals[k], analyzer.object.centroids[k]
+    forces = np.asarray(explain(analyzer, coupled).contact_forces)
+    points = np.array([contact.position for contact in coupled.contacts])
+    normals = np.array([contact.normal for contact in coupled.contacts])
+    np.testing.assert_allclose(forces.sum(axis=0), coupled.q * n, atol=1e-6)
+    np.testing.assert_allclose(np.cross(points, forces).sum(axis=0), coupled.q * np.cross(c, n), atol=1e-7)
+    normal = np.einsum("ij,ij->i", forces, normals)
+    tangential = np.linalg.norm(forces - normal[:, None] * normals, axis=1)
+    assert np.all(normal >= -1e-9) and np.all(tangential <= 0.5 * normal + 1e-6)
+    rotation, origin = cup_grasp.base_pose[:3, :3], cup_grasp.base_pose[:3, 3]
+    tau = np.zeros(hand.model.nv)
+    for contact, force in zip(coupled.contacts, forces, strict=True):
+        J = hand.contact_jacobian(cup_grasp.q, contact.link, rotation.T @ (np.asarray(contact.position) - origin))
+        tau[list(hand.finger_of(contact.link).v_indices)] += J.T @ (rotation.T @ force)
+    assert np.abs(tau).max() == pytest.approx(1.0, abs=1e-6)
+    doubled = GraspAnalyzer(barrett_hand(torque_limits=2.0), object_path("cup"), force_model="coupled")
+    assert doubled.evaluate(cup_grasp).q == pytest.approx(2.0 * coupled.q, rel=1e-6)
     assert GraspAnalyzer(hand, object_path("cup"), force_model="coupled").method == "conic"  # its default backend
     with pytest.raises(egws.InvalidInput, match="needs method='conic'"):
         GraspAnalyzer(hand, object_path("cup"), force_model="coupled", method="hull")
@@ -171,12 +202,34 @@ def test_cli_reproduce_json(capsys):
         assert len(r["direction"]) == 6 and set(r["paper"]) == {"q", "facet_count", "time_s", "direction"}
 
 
-def test_force_bound_lp_is_reused_across_contacts():
+def test_force_bound_lp_is_compiled_once_per_joint_count_and_re_solved(monkeypatch):
+    r"""Hand-derived eq. (4) values from one compiled problem per joint count, its Parameters set afresh each call.
+
+    :math:`J = 0.1 [e_x\ e_y]` (3, 2): :math:`c = J^T (J J^T)^+ n = 10 (n_x, n_y)`. With :math:`n = e_x` and
+    :math:`\tau \in [-1, 1]^2`: 10 N; with :math:`n = (0.6, 0.8, 0)`, :math:`\tau_1 \in [-0.5, 2]`,
+    :math:`\tau_2 \in [-1, 1]`: :math:`6 \cdot 2 + 8 \cdot 1 = 20` N. One joint, :math:`J = 0.05 e_x`:
+    :math:`c = 20`, :math:`\tau \in [-1, 3]`: 60 N. Then the first problem again: 10 N (no stale Parameter).
+    """
+    import cvxpy
+
+    built: list[int] = []
+
+    class CountingProblem(cvxpy.Problem):
+        def __init__(self, *args, **kwargs):
+            built.append(1)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(cvxpy, "Problem", CountingProblem)
     lp = ForceBoundLP()
     J = np.array([[0.1, 0.0], [0.0, 0.1], [0.0, 0.0]])
-    lp.max_normal_force(J, np.array([1.0, 0, 0]), -np.ones(2), np.ones(2))
-    lp.max_normal_force(J, np.array([0, 1.0, 0]), -np.ones(2), np.ones(2))
-    assert len(lp._problems) == 1
+    assert lp.max_normal_force(J, np.array([1.0, 0, 0]), -np.ones(2), np.ones(2)) == pytest.approx(10.0, rel=1e-6)
+    slanted = lp.max_normal_force(J, np.array([0.6, 0.8, 0]), np.array([-0.5, -1.0]), np.array([2.0, 1.0]))
+    assert slanted == pytest.approx(20.0, rel=1e-6)
+    assert len(built) == 1  # the second contact re-solved the compiled problem
+    one = lp.max_normal_force(np.array([[0.05], [0.0], [0.0]]), np.array([1.0, 0, 0]), [-1.0], [3.0])
+    assert one == pytest.approx(60.0, rel=1e-6) and len(built) == 2
+    assert lp.max_normal_force(J, np.array([1.0, 0, 0]), -np.ones(2), np.ones(2)) == pytest.approx(10.0, rel=1e-6)
+    assert len(built) == 2
 
 
 def test_cli_evaluate_gravity(capsys):

@@ -741,14 +741,17 @@ def test_advancement_steps_are_safe_and_far_steps_query_no_bvh(
     assert all(position == first for position, first in nearest)
 
 
-def test_point_velocity_is_the_contact_jacobian_times_the_rates(barrett: Hand, allegro: Hand) -> None:
-    """The closing's point velocity (the plan's Jacobian columns of the closing joints) equals Pinocchio's contact
-    Jacobian times the rates placed by joint, for points on every moved geometry of every finger, every preshape,
-    at seeded configurations of the closing box: the Barrett's axis-aligned joints, the Allegro's unaligned ones
-    and the Panda's prismatic jaws."""
+def test_point_velocity_is_the_derivative_of_the_moving_point(barrett: Hand, allegro: Hand) -> None:
+    r"""The closing's point velocity equals a central difference of the point carried by its link's placement,
+    :math:`(T(q + h r) - T(q - h r))\, T(q)^{-1} p / 2h` with the rates :math:`r` placed at the closing joints'
+    positions, for points on every moved geometry of every finger, every preshape, at seeded configurations of
+    the closing box: the Barrett's axis-aligned joints, the Allegro's unaligned ones and the Panda's prismatic
+    jaws. The difference uses only forward kinematics (Pinocchio's frame placements), no Jacobian; its error is
+    about :math:`h^2 |p''| \approx 10^{-12}` m plus rounding :math:`10^{-16} / h`."""
     from egws.hand.panda import panda_hand
 
     rng = np.random.default_rng(29)
+    h = 1e-6
     for hand in (barrett, allegro, panda_hand()):
         scene = ClosingScene(hand, object_path("box"))
         collision = scene.collision
@@ -762,14 +765,14 @@ def test_point_velocity_is_the_contact_jacobian_times_the_rates(barrett: Hand, a
                     point = rng.normal(size=3) * 0.05
                     rates = np.where(f.moves[row], f.rates, 0.0)
                     velocity = collision.point_velocity(k, q, point, f.columns, rates)
-                    finger = hand.moving_finger(collision.link[k])
-                    assert finger is not None
-                    J = hand.state(q).contact_jacobian(collision.link[k], point)
-                    dq = np.zeros(len(finger.v_indices))
-                    for index, rate in zip(f.q_index.tolist(), rates.tolist(), strict=True):
-                        joint = next(j for j in range(1, hand.model.njoints) if hand.model.idx_qs[j] == index)
-                        dq[finger.v_indices.index(int(hand.model.idx_vs[joint]))] = rate
-                    np.testing.assert_allclose(velocity, J @ dq, rtol=0.0, atol=1e-15)
+                    link = collision.link[k]
+                    attached = np.linalg.solve(hand.frame_pose(link, q), np.append(point, 1.0))
+                    ends = []
+                    for sign in (1.0, -1.0):
+                        moved = q.copy()
+                        moved[f.q_index] += sign * h * rates
+                        ends.append((hand.frame_pose(link, moved) @ attached)[:3])
+                    np.testing.assert_allclose(velocity, (ends[0] - ends[1]) / (2.0 * h), rtol=0.0, atol=1e-8)
 
 
 def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -14,6 +14,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import egws
@@ -391,20 +392,37 @@ def test_robust_quality_is_deterministic_over_workers() -> None:
     np.testing.assert_array_equal(one.samples, two.samples)
     assert one.to_dict() == two.to_dict()
     assert one.nominal == pytest.approx(case("box pinch", "coupled")[1].q)
-    assert 0.0 <= one.force_closure_probability <= 1.0 and one.percentile5 <= one.mean
+    # each sample re-derived here: the documented draw, T exp(xi_j) by Pinocchio's exp6, a fresh analyzer at mu_j
+    twists, frictions = perturbations(4, (0.5, 0.5), (0.4, 0.6), seed=11)
+    np.testing.assert_array_equal(one.twists, twists)
+    np.testing.assert_array_equal(one.frictions, frictions)
+    for twist, mu, q in zip(twists, frictions, one.samples, strict=True):
+        moved = pose @ pin.exp6(pin.Motion(twist[:3], twist[3:])).homogeneous
+        fresh = egws.GraspAnalyzer(egws.barrett_hand(), object_path("box"), friction=float(mu), force_model="coupled")
+        assert q == pytest.approx(fresh.evaluate(fresh.close("pinch", moved)).q, rel=1e-7, abs=1e-9)
+    assert one.mean == pytest.approx(float(np.mean(one.samples)))
+    assert one.force_closure_probability == np.mean(np.asarray(one.samples) > 0.0)
 
 
 @pytest.mark.parametrize("model", ["paper", "coupled"])
 def test_refine_improves_the_reproduce_box_pinch(model: str) -> None:
-    """From egws reproduce's box pinch pose: Q never decreases along the steps and ends at least as good."""
+    r"""From egws reproduce's box pinch pose, two steps of at most 2 mm and 2 deg each (the twist
+    :math:`\log(T_{k+1} T_k^{-1})` by Pinocchio), every recorded Q the one a fresh analyzer finds by re-closing the
+    hand at the recorded pose, and Q rising."""
     analyzer, evaluation = case("box pinch", model, "hull" if model == "paper" else "conic")
     result = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2)
     q = np.array(result.qualities)
-    assert q[0] == pytest.approx(evaluation.q)
-    assert np.all(np.diff(q) > 0.0)
+    assert len(q) == len(result.poses) == len(result.moves) + 1 == 3
+    np.testing.assert_array_equal(result.poses[0], evaluation.grasp.pose)
+    fresh = case("box pinch", model, "hull" if model == "paper" else "conic")[0]
+    for pose, recorded in zip(result.poses, q, strict=True):
+        assert fresh.evaluate(fresh.close("pinch", pose)).q == pytest.approx(recorded, rel=1e-9)
+    for before, after in zip(result.poses[:-1], result.poses[1:], strict=True):
+        twist = pin.log6(after @ np.linalg.inv(before)).np
+        assert np.linalg.norm(twist) > 0.0 and np.linalg.norm(twist[:3]) <= 2e-3 * (1 + 1e-9)
+        assert np.linalg.norm(twist[3:]) <= np.radians(2.0) * (1 + 1e-9)
+    assert np.all(np.diff(q) > 0.0) and result.improvement == pytest.approx(q[-1] - q[0])
     assert result.evaluation.q == pytest.approx(q[-1])
-    assert q[-1] >= evaluation.q
-    assert result.improvement > 0.0
 
 
 # --- command line ---------------------------------------------------------------------------------------------

@@ -28,9 +28,17 @@ def winding_number(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
     return float(np.sum(np.arctan2(num, den)) / (2.0 * np.pi))
 
 
-def test_names_match_counts():
-    assert NAMES == ["box", "cylinder", "cup", "arbitrary"]
-    assert FACET_COUNTS == {"box": 1200, "cylinder": 1044, "cup": 1740, "arbitrary": 306}
+def test_facet_counts_are_the_papers_and_the_shipped_files(meshes):
+    """FACET_COUNTS, the paper's Table 1 rows of the reproduce cases (1200, 1044, 1740, 306 "meshes"), the
+    generated meshes and the shipped OBJ files (their ``f`` lines counted here, without a mesh loader) agree."""
+    from egws.reproduce import CASES
+
+    assert NAMES == ["box", "cylinder", "cup", "arbitrary"] and set(FACET_COUNTS) == set(NAMES)
+    table1 = {case.object: case.paper.meshes for case in CASES if case.table == 1}
+    assert table1 == FACET_COUNTS
+    for name in NAMES:
+        lines = object_path(name).read_text(encoding="utf-8").splitlines()
+        assert sum(line.startswith("f ") for line in lines) == FACET_COUNTS[name] == len(meshes[name].faces), name
 
 
 @pytest.mark.parametrize("name", NAMES)

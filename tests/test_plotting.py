@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -59,6 +62,35 @@ def read_png(path: Path) -> np.ndarray:
         return np.asarray(image.convert("RGB"))
 
 
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def svg_colours(root: ElementTree.Element) -> set[str]:
+    """The fill and stroke colours (``#rrggbb``) of an SVG's elements."""
+    return {colour for element in root.iter() for colour in re.findall(r"#[0-9a-f]{6}", element.get("style", ""))}
+
+
+def cone_faces(root: ElementTree.Element) -> int:
+    """Paths filled in CONTACT_COLOR (0.85, 0.15, 0.75) = #d926bf: the faces of the friction cones (the contact
+    dots are markers, not paths)."""
+    return sum("fill: #d926bf" in element.get("style", "") for element in root.iter(f"{SVG}path"))
+
+
+def svg_paths(root: ElementTree.Element) -> list[str]:
+    """The path data of an SVG's paths, in order."""
+    return [element.get("d", "") for element in root.iter(f"{SVG}path")]
+
+
+def bar_heights(svg: str, fill: str) -> list[float]:
+    """Heights [pt] of the clipped (plotted, not legend) rectangles of one fill colour, left to right."""
+    bars = []
+    for element in ElementTree.fromstring(svg).iter(f"{SVG}path"):
+        if element.get("clip-path") and f"fill: {fill}" in element.get("style", ""):
+            xy = np.array([float(v) for v in re.findall(r"-?\d+\.?\d*", element.get("d", ""))]).reshape(-1, 2)
+            bars.append((xy[:, 0].min(), xy[:, 1].max() - xy[:, 1].min()))
+    return [height for _, height in sorted(bars)]
+
+
 def red_pixels(pixels: np.ndarray) -> int:
     """Loud red pixels left of the colour bar (whose red tick marks Q)."""
     left = pixels[:, : int(0.8 * pixels.shape[1])].astype(int)
@@ -77,9 +109,21 @@ def test_render_grasp_writes_a_png_with_the_weakest_facet_in_red(tmp_path: Path,
 
 
 def test_render_grasp_without_friction_and_as_svg(tmp_path: Path, cup_grasp) -> None:
+    """An 8 x 6 in SVG (576 x 432 pt) that names the grasp's Q and weakest facet, paints a facet in WEAK_COLOR
+    (0.9, 0, 0) = #e60000 (its outline and push arrow), draws no friction cone without a friction, and whose drawing
+    follows the camera ``view``."""
     hand, obj, result = cup_grasp
     out = render_grasp(hand, obj, result, tmp_path / "cup.svg", title="cup", view=(30.0, 45.0))
-    assert out.read_text().lstrip().startswith("<?xml")
+    root = ElementTree.parse(out).getroot()
+    assert root.tag == f"{SVG}svg" and (root.get("width"), root.get("height")) == ("576pt", "432pt")
+    texts = [" ".join(text.split()) for text in re.findall(r"<!-- (.*?) -->", out.read_text(encoding="utf-8"))]
+    assert "cup" in texts and f"Q {result.q:.3g} N" in texts
+    assert f"weakest facet {result.quality.weakest_facet}" in texts
+    assert "#e60000" in svg_colours(root) and cone_faces(root) == 0
+    with_cones = render_grasp(hand, obj, result, tmp_path / "cones.svg", view=(30.0, 45.0), friction=0.5)
+    assert cone_faces(ElementTree.parse(with_cones).getroot()) > 6 * 8  # at least one face per cone edge
+    default_view = render_grasp(hand, obj, result, tmp_path / "default.svg", title="cup")
+    assert svg_paths(ElementTree.parse(default_view).getroot()) != svg_paths(root)
 
 
 def test_hand_polygons_are_in_the_object_frame(cup_grasp) -> None:
@@ -165,6 +209,16 @@ def test_q_comparison_log_scale_over_three_decades(tmp_path: Path) -> None:
     ]
     assert needs_log_scale([0.4, 1.8, 0.002, 0.0016, 0.0, None])
     read_png(plot_q_comparison(rows, tmp_path / "bars.png", title="log"))
+    # The same chart as SVG: on a log axis from floor = 0.0016 / 3 N a bar's height is log(Q / floor), so the
+    # heights' ratios are log ratios (a linear axis would give 1.8 / 0.4 = 4.5 for the first pair, not 1.23).
+    svg = plot_q_comparison(rows, tmp_path / "bars.svg", title="log").read_text(encoding="utf-8")
+    ours, paper = bar_heights(svg, "#1f77b4"), bar_heights(svg, "#ff7f0e")  # tab:blue (egws), tab:orange
+    floor = 0.0016 / 3.0
+    assert len(ours) == 3 and len(paper) == 2 and ours[2] == pytest.approx(0.0, abs=1e-6)  # Q = 0 sits on the floor
+    assert ours[0] / paper[0] == pytest.approx(math.log(0.4 / floor) / math.log(1.8 / floor), rel=1e-4)
+    assert ours[1] / paper[0] == pytest.approx(math.log(0.002 / floor) / math.log(1.8 / floor), rel=1e-4)
+    assert paper[1] / paper[0] == pytest.approx(math.log(3.0) / math.log(1.8 / floor), rel=1e-4)
+    assert "10^{-3}" in svg and "(log scale)" in svg  # decade ticks and the axis label say so
 
 
 @pytest.mark.parametrize(
