@@ -12,12 +12,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
-from scipy.spatial import ConvexHull
 
 from .exceptions import InvalidInput
+
+if TYPE_CHECKING:  # trimesh and scipy load in about a second: imported by the generators, not by the names
+    import trimesh
 
 #: Box edge lengths along x, y, z [m].
 BOX_SIZE = (0.06, 0.06, 0.10)
@@ -48,6 +50,8 @@ DECIMALS = 12
 
 def _finish(vertices: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
     """Move the centre of mass to the origin and round to :data:`DECIMALS`; nothing is merged or reordered."""
+    import trimesh
+
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
     shifted = np.round(vertices - mesh.center_mass, DECIMALS) + 0.0  # + 0.0 turns -0.0 into 0.0
     return trimesh.Trimesh(vertices=shifted, faces=np.asarray(faces, dtype=np.int64), process=False)
@@ -203,6 +207,8 @@ def arbitrary() -> trimesh.Trimesh:
     ux, uy, uz = u.T
     scale = 1.0 + 0.10 * ux + 0.06 * ux * uy + 0.05 * uz**2 * uy - 0.04 * uy * uz
     points = np.asarray(ARBITRARY_SEMI_AXES) * u * scale[:, None]
+
+    from scipy.spatial import ConvexHull
 
     hull = ConvexHull(points)
     faces = hull.simplices.astype(np.int64)

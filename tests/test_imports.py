@@ -88,3 +88,22 @@ def test_submodules_are_reachable_as_attributes_of_the_package() -> None:
     assert out.stdout.strip() == "box.obj"
     with pytest.raises(AttributeError, match="no attribute 'no_such_thing'"):
         egws.no_such_thing  # noqa: B018
+
+
+def test_command_help_loads_no_mesh_library_and_no_hand() -> None:
+    """``egws COMMAND --help`` for every command (the object names, the hands and their preshapes listed) imports
+    neither trimesh nor scipy, and parses no URDF: start-up stays near the interpreter's."""
+    code = (
+        "import contextlib, io, json, sys\n"
+        "from egws.cli import COMMANDS, main\n"
+        "import egws.hand.model as model\n"
+        "loads = []\n"
+        "original = model.Hand.from_urdf.__func__\n"
+        "model.Hand.from_urdf = classmethod(lambda cls, *a, **k: loads.append(a) or original(cls, *a, **k))\n"
+        "for name in COMMANDS:\n"
+        "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "        main([name, '--help'])\n"
+        "print(json.dumps([len(loads), [m for m in ('trimesh', 'scipy') if m in sys.modules]]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [0, []]

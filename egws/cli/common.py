@@ -337,10 +337,9 @@ def hands_help() -> str:
     from ..hand.registry import HANDS
 
     lines = ["hands (--hand) and their preshapes (--grasp):"]
-    for name, spec in HANDS.items():
-        hand = spec.load(spec.default_torque_limit)
+    for name, spec in HANDS.items():  # the preshape names without loading the hands (URDF parsing)
         lines.append(f"  {name:12s} {spec.description}")
-        lines.append(f"  {'':12s} preshapes: {', '.join(hand.preshape_names)}")
+        lines.append(f"  {'':12s} preshapes: {', '.join(spec.preshape_names)}")
     lines.append(f"  {'URDF or MJCF file':12s} preshapes: flexion, close")
     return "\n".join(lines)
 

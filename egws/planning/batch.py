@@ -103,6 +103,8 @@ def run_batch(
     if not items:
         raise InvalidInput("candidates must hold at least one candidate")
     check_preshapes(spec, (c.preshape for c in items))
+    if isinstance(workers, int) and not isinstance(workers, bool) and workers > len(items):
+        workers = len(items)  # a worker without a candidate would only pay its start-up
     runner: AbstractContextManager[Engine] = (
         nullcontext(engine) if isinstance(engine, Engine) else make_engine(engine, workers, address, timeout)
     )
