@@ -1,6 +1,9 @@
 """Benchmark of the ray-shooting backends on the paper's 1200-facet box with a three-contact pinch, and of pruning.
 
-Prints medians per backend and the ratio of the per-ray LP to the hull pass; then the hull method with
+First the l1 hull Q cold, as one ``egws quality`` pays it: in a fresh process (``import egws``, loading the box, the
+first call, which builds the task wrench space) and on a fresh object in a warm process, beside the warm median
+and the paper's 0.198 s. Then medians per backend and the ratio of the per-ray LP to the hull pass; then the hull
+method with
 ``prune=False`` and ``prune=True`` (after the first call, which computes the cached TWS hull) on the box, and
 ``prune=True`` on a 5120-facet icosphere (where pruning is skipped, with a note); asserts nothing about time.
 The paper's Table 1 reports 0.198 s for the measure on this box; Dex-Net's ferrari_canny_L1 takes about 200 ms
@@ -18,10 +21,29 @@ import time
 
 import numpy as np
 import trimesh
+from _timing import fresh_process, load_line, median_ms
 
 import egws
 from egws.cli import DEMO_CONTACTS
 from egws.objects import object_path
+
+#: A fresh process: import egws, load the box, the first hull Q; prints its times [s] as JSON.
+COLD = """
+import json, time
+start = time.perf_counter()
+import egws
+from egws.cli import DEMO_CONTACTS
+from egws.objects import object_path
+imported = time.perf_counter()
+box = egws.load_object(object_path("box"))
+contacts = [egws.Contact.from_dict(c) for c in json.loads(DEMO_CONTACTS.read_text())["contacts"]]
+loaded = time.perf_counter()
+egws.grasp_quality(box, contacts)
+done = time.perf_counter()
+print(json.dumps({"import": imported - start, "load": loaded - imported, "first": done - loaded}))
+"""
+#: The paper's Table 1 time of the measure on the box [s].
+PAPER_BOX_S = 0.198
 
 
 def median_time(run, repeats: int) -> tuple[float, egws.QualityResult]:
@@ -36,11 +58,14 @@ def median_time(run, repeats: int) -> tuple[float, egws.QualityResult]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200, help="repeats of the hull backend (default 200)")
+    parser.add_argument("--cold", type=int, default=5, help="fresh processes for the cold hull Q (default 5)")
     args = parser.parse_args()
 
+    print(load_line())
     box = egws.load_object(object_path("box"))
     contacts = [egws.Contact.from_dict(c) for c in json.loads(DEMO_CONTACTS.read_text())["contacts"]]
     print(f"box: {box.facet_count} facets; {len(contacts)} contacts; cone edges 8")
+    cold_section(contacts, args.repeats, args.cold)
 
     rows = {}
     for gws, repeats in (("l1", args.repeats), ("linf", 5)):
@@ -61,6 +86,30 @@ def main() -> None:
         print(f"  ratio lp / hull ({gws}): {lp / hull:.0f}x")
     print("  targets: hull <= 3 ms (l1), lp / hull >= 300x, conic <= 1 s; paper Table 1: 198 ms")
     prune_section(box, contacts, args.repeats)
+
+
+def cold_section(contacts: list[egws.Contact], repeats: int, runs: int) -> None:
+    """The l1 hull Q cold (a fresh process; a fresh object in this process) against warm and the paper."""
+    rows = [fresh_process(COLD) for _ in range(runs)]
+    first = median_ms([row["first"] for row in rows])
+    whole = median_ms([row["import"] + row["load"] + row["first"] for row in rows])
+    fresh = []
+    for _ in range(5):
+        obj = egws.load_object(object_path("box"))  # no task wrench space cached yet
+        start = time.perf_counter()
+        egws.grasp_quality(obj, contacts)
+        fresh.append(time.perf_counter() - start)
+    box = egws.load_object(object_path("box"))
+    warm, _ = median_time(lambda: egws.grasp_quality(box, contacts), repeats)
+    print(f"  l1 hull Q, paper's Table 1: {1e3 * PAPER_BOX_S:.0f} ms")
+    print(
+        f"  l1 hull Q cold, fresh process (median of {runs}): first call {first:.2f} ms; with import egws and "
+        f"loading the box {whole:.1f} ms"
+    )
+    print(f"  l1 hull Q cold, fresh object in this process (median of 5): {median_ms(fresh):.2f} ms")
+    ratios = f"cold first call / warm {first / (1e3 * warm):.1f}x"
+    ratios += f"; paper / cold first call {1e3 * PAPER_BOX_S / first:.1f}x, paper / warm {PAPER_BOX_S / warm:.0f}x"
+    print(f"  l1 hull Q warm (median of {repeats}): {1e3 * warm:.2f} ms; {ratios}")
 
 
 def prune_section(box: egws.ObjectModel, contacts: list[egws.Contact], repeats: int) -> None:

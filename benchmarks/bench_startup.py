@@ -1,12 +1,14 @@
 """Start-up of the ``egws`` command against the interpreter's: every ``--help``, a one-candidate plan, an evaluation.
 
-The unit is the wall time of ``python -c "import numpy"`` (the least any egws command pays), measured in the same
-run; every figure is a median over ``--runs`` fresh processes, printed with its ratio to that unit.
+The unit is the wall time of ``python -c "import numpy"`` (the least any egws command pays). Each run of a
+command is paired with a run of the unit just before it, so that a shared machine's drifting load stretches both:
+every figure is the median over ``--runs`` fresh processes and the ratio the median of the runs' ratios.
 
 - ``egws --help`` and ``egws COMMAND --help`` for every command: target under 3x.
 - ``egws plan --object box --samples 1`` with one worker, and with two: target under 12x.
 - The planner's fixed start-up: the whole command's time minus its candidates over the marginal rate,
-  :math:`t(N) - N (t(N) - t(1)) / (N - 1)` from runs with 1 and N candidates (one worker): target under 12x.
+  :math:`t(N) - N (t(N) - t(1)) / (N - 1)` from runs with 1 and N candidates (one worker), against the unit's
+  median: target under 12x.
 - ``egws evaluate --object cup --grasp spherical``, for scale.
 
 Commands run as ``python -m egws`` with this interpreter and this checkout first on ``PYTHONPATH``. Prints medians
@@ -31,17 +33,26 @@ PLAN_TARGET = 12.0
 PLAN = ("plan", "--object", "box", "--grasp", "pinch", "--seed", "1", "--json")
 
 
-def median_wall(command: Sequence[str], runs: int) -> float:
-    """Median wall time [s] of ``runs`` fresh runs of ``command``."""
-    return statistics.median(wall_of(command, timeout=900.0) for _ in range(runs))
+UNIT = (sys.executable, "-c", "import numpy")
+
+
+def paired(command: Sequence[str], runs: int) -> tuple[float, float]:
+    """Median wall time [s] of ``runs`` fresh runs of ``command`` and the median of their ratios to the unit, each
+    run timed right after a run of :data:`UNIT`."""
+    times, ratios = [], []
+    for _ in range(runs):
+        unit = wall_of(UNIT)
+        seconds = wall_of(command, timeout=900.0)
+        times.append(seconds)
+        ratios.append(seconds / unit)
+    return statistics.median(times), statistics.median(ratios)
 
 
 def egws(*args: str) -> list[str]:
     return [sys.executable, "-m", "egws", *args]
 
 
-def line(label: str, seconds: float, unit: float, target: float | None) -> str:
-    ratio = seconds / unit
+def line(label: str, seconds: float, ratio: float, target: float | None) -> str:
     verdict = "" if target is None else f"  (target < {target:.0f}x: {'met' if ratio < target else 'MISSED'})"
     return f"  {label:44s} {1e3 * seconds:8.0f} ms  {ratio:5.2f}x{verdict}"
 
@@ -52,28 +63,28 @@ def main() -> None:
     parser.add_argument("--candidates", type=int, default=33, help="N of the marginal rate (default 33)")
     args = parser.parse_args()
     print(load_line())
-    unit = median_wall([sys.executable, "-c", "import numpy"], args.runs)
-    print(f"unit: python -c 'import numpy' {1e3 * unit:.0f} ms (median of {args.runs}); ratios are to it")
+    unit = statistics.median(wall_of(UNIT) for _ in range(args.runs))
+    print(f"unit: python -c 'import numpy' {1e3 * unit:.0f} ms (median of {args.runs}); ratios to the run before each")
     print("help:")
-    helps = {"egws --help": median_wall(egws("--help"), args.runs)}
+    helps = {"egws --help": paired(egws("--help"), args.runs)}
     for name in COMMANDS:
-        helps[f"egws {name} --help"] = median_wall(egws(name, "--help"), args.runs)
-    for label, seconds in helps.items():
-        print(line(label, seconds, unit, HELP_TARGET))
-    print(f"  slowest help {max(helps.values()) / unit:.2f}x (target < {HELP_TARGET:.0f}x)")
+        helps[f"egws {name} --help"] = paired(egws(name, "--help"), args.runs)
+    for label, (seconds, ratio) in helps.items():
+        print(line(label, seconds, ratio, HELP_TARGET))
+    print(f"  slowest help {max(r for _, r in helps.values()):.2f}x (target < {HELP_TARGET:.0f}x)")
     print("plan and evaluate:")
-    one = median_wall(egws(*PLAN, "--samples", "1", "--workers", "1"), args.runs)
-    two = median_wall(egws(*PLAN, "--samples", "1", "--workers", "2"), args.runs)
-    many = median_wall(egws(*PLAN, "--samples", str(args.candidates), "--workers", "1"), args.runs)
-    evaluate = median_wall(egws("evaluate", "--object", "cup", "--grasp", "spherical"), args.runs)
-    marginal = (many - one) / (args.candidates - 1)  # [s] per candidate
-    fixed = many - args.candidates * marginal
-    print(line("egws plan --samples 1 --workers 1", one, unit, PLAN_TARGET))
-    print(line("egws plan --samples 1 --workers 2", two, unit, PLAN_TARGET))
-    print(line(f"egws plan --samples {args.candidates} --workers 1", many, unit, None))
+    one = paired(egws(*PLAN, "--samples", "1", "--workers", "1"), args.runs)
+    two = paired(egws(*PLAN, "--samples", "1", "--workers", "2"), args.runs)
+    many = paired(egws(*PLAN, "--samples", str(args.candidates), "--workers", "1"), args.runs)
+    evaluate = paired(egws("evaluate", "--object", "cup", "--grasp", "spherical"), args.runs)
+    marginal = (many[0] - one[0]) / (args.candidates - 1)  # [s] per candidate
+    fixed = many[0] - args.candidates * marginal
+    print(line("egws plan --samples 1 --workers 1", *one, PLAN_TARGET))
+    print(line("egws plan --samples 1 --workers 2", *two, PLAN_TARGET))
+    print(line(f"egws plan --samples {args.candidates} --workers 1", *many, None))
     print(f"  marginal cost {1e3 * marginal:.1f} ms per candidate ({1.0 / marginal:.0f} candidates/s on one worker)")
-    print(line("planner fixed start-up (t(N) - N x marginal)", fixed, unit, PLAN_TARGET))
-    print(line("egws evaluate --object cup --grasp spherical", evaluate, unit, None))
+    print(line("planner fixed start-up (t(N) - N x marginal)", fixed, fixed / unit, PLAN_TARGET))
+    print(line("egws evaluate --object cup --grasp spherical", *evaluate, None))
 
 
 if __name__ == "__main__":
