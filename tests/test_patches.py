@@ -88,6 +88,23 @@ def test_convex_intersection_of_two_squares() -> None:
     assert len(convex_intersection(a, b + 5.0)) == 0
 
 
+@pytest.mark.parametrize("jitter", [1e-18, -1e-17])
+def test_a_hull_of_many_points_turns_left_at_every_corner(jitter: float) -> None:
+    """A face's 35 grid points with its lower row again ``jitter`` [m] off (a face a rounding apart across a tilted
+    plane): Qhull's joggled vertex order turns clockwise at those near-duplicates; the hull is the 6 x 4 cm
+    rectangle's four corners, counter-clockwise, and clips a square inside it to itself (not to nothing)."""
+    x, y = np.meshgrid(np.linspace(-0.03, 0.03, 7), np.linspace(0.0, 0.04, 5))
+    grid = np.column_stack([x.ravel(), y.ravel()])
+    points = np.vstack([grid, grid[grid[:, 1] == 0.0] + [0.0, jitter]])
+    corners = hull(points)
+    edges = np.roll(corners, -1, axis=0) - corners
+    following = np.roll(edges, -1, axis=0)
+    assert np.all(edges[:, 0] * following[:, 1] - edges[:, 1] * following[:, 0] > 0.0)
+    assert sorted(map(tuple, corners.round(12))) == [(-0.03, 0.0), (-0.03, 0.04), (0.03, 0.0), (0.03, 0.04)]
+    inside = hull(np.array([[-0.01, 0.01], [0.01, 0.01], [0.01, 0.03], [-0.01, 0.03]]))
+    np.testing.assert_array_equal(convex_intersection(inside, corners), inside)
+
+
 def test_diameter_of_a_rectangle_is_its_diagonal() -> None:
     """A 3 x 4 rectangle's two farthest points are opposite corners, 5 apart; one point has diameter 0."""
     corners = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0], [0.0, 4.0]])

@@ -238,19 +238,24 @@ def hull(points: FloatArray) -> FloatArray:
 
 
 def _hull(points: FloatArray) -> np.ndarray:
-    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise.
+    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise, each corner a strict left turn.
 
-    Qhull (joggled, so that collinear points give their ends) for more than a dozen points, Andrew's monotone
-    chain otherwise.
+    Andrew's monotone chain; for more than a dozen points it runs over Qhull's vertices (joggled, so that collinear
+    points give their ends). Qhull's order is that of its joggled copy: on the points as given, near-duplicate or
+    near-collinear vertices (a mesh face's points a rounding apart across a tilted plane) can turn clockwise by
+    1e-18 m, and :func:`convex_intersection` would take that sliver of an edge as a whole line and clip everything
+    off; the chain drops them.
     """
+    candidates = np.arange(len(points))
     if len(points) > 12:
         from scipy.spatial import ConvexHull  # imported on first use: scipy.spatial takes most of a second
 
-        return np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
-    order = np.lexsort((points[:, 1], points[:, 0]))
+        candidates = np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
+    chosen = points[candidates]
+    order = np.lexsort((chosen[:, 1], chosen[:, 0]))
     if len(order) < 3:
-        return order
-    xy: list[list[float]] = points.tolist()  # Python floats: the same arithmetic, without numpy's cost per element
+        return candidates[order]
+    xy: list[list[float]] = chosen.tolist()  # Python floats: the same arithmetic, without numpy's cost per element
 
     def chain(indices: list[int]) -> list[int]:
         out: list[int] = []
@@ -266,4 +271,4 @@ def _hull(points: FloatArray) -> np.ndarray:
 
     indices = order.tolist()
     lower, upper = chain(indices), chain(indices[::-1])
-    return np.array(lower[:-1] + upper[:-1], dtype=int)
+    return candidates[np.array(lower[:-1] + upper[:-1], dtype=int)]
