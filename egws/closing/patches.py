@@ -271,4 +271,4 @@ def _hull(points: FloatArray) -> np.ndarray:
 
     indices = order.tolist()
     lower, upper = chain(indices), chain(indices[::-1])
-    return candidates[np.array(lower[:-1] + upper[:-1], dtype=int)]
+    return np.asarray(candidates[lower[:-1] + upper[:-1]], dtype=int)
