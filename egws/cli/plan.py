@@ -71,6 +71,86 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--port", type=int, default=8080, help="viewer port (default 8080; 0: any free port)")
     group.add_argument("--host", default="127.0.0.1", help="viewer interface (default 127.0.0.1, this machine)")
+    add_hold_plan_options(parser)
+    add_refine_export_options(parser)
+
+
+def add_hold_plan_options(parser: argparse.ArgumentParser) -> None:
+    """``--sampler``, and ``--mass``/``--accel``: the predicted hold test of every candidate (a ``hold`` column)."""
+    from ..planning.sampling import SAMPLERS
+
+    group = parser.add_argument_group("sampling and hold options")
+    group.add_argument(
+        "--sampler",
+        choices=tuple(SAMPLERS),
+        default="guided",
+        help="guided: approaches from the object's normals, axes and antipodal pairs (default); lattice: even "
+        "approaches over the sphere with random rolls",
+    )
+    group.add_argument(
+        "--mass", type=float, default=None, metavar="M", help="hold test: object mass [kg] (default 0.1 with --accel)"
+    )
+    group.add_argument(
+        "--accel",
+        type=float,
+        default=None,
+        metavar="A",
+        help="hold test: acceleration [m/s^2] (default 10 with --mass)",
+    )
+
+
+def add_refine_export_options(parser: argparse.ArgumentParser) -> None:
+    """``--refine K`` (the gradient ascent on the K best rows, in the workers) and ``--export FORMAT DIR``."""
+    from ..planning.export import EXPORTERS
+
+    group = parser.add_argument_group("refine and export options")
+    group.add_argument(
+        "--refine", type=int, default=0, metavar="K", help="refine the K best force-closure grasps before ranking"
+    )
+    group.add_argument("--refine-steps", type=int, default=5, metavar="S", help="steps of each refinement (default 5)")
+    group.add_argument(
+        "--export",
+        nargs=2,
+        default=None,
+        metavar=("FORMAT", "DIR"),
+        help=f"write one file per kept (top) force-closure grasp in FORMAT ({', '.join(EXPORTERS)}) under DIR",
+    )
+
+
+def check_refine_export(args: argparse.Namespace) -> None:
+    """One-line errors for ``--refine``, ``--refine-steps`` and ``--export`` before any work."""
+    from ..planning.export import EXPORTERS
+
+    if args.refine < 0 or args.refine_steps < 1:
+        raise CliError(f"--refine must be >= 0 and --refine-steps >= 1, got {args.refine} and {args.refine_steps}")
+    if args.export and args.export[0] not in EXPORTERS:
+        raise CliError(f"--export: the formats are {', '.join(EXPORTERS)}, got {args.export[0]!r}")
+
+
+def _export(spec: AnalyzerSpec, top: GraspTable, name: str, directory: str) -> list[Path]:
+    """``--export FORMAT DIR``: one file per top row that reached force closure, at the row's (refined) pose."""
+    from ..planning.evaluate import analyzer_for
+    from ..planning.export import EXPORTERS
+
+    stem = Path(spec.object).stem
+    grasps = [
+        (f"{stem}-{rank:02d}-{top.candidate_id[rank - 1]}", str(top["preshape"][rank - 1]), top.pose(rank - 1))
+        for rank in range(1, len(top) + 1)
+        if top["force_closure"][rank - 1]
+    ]
+    return EXPORTERS[name](analyzer_for(spec), grasps, directory)
+
+
+def hold_force(args: argparse.Namespace) -> float | None:
+    """The hold test's force M * A [N] of ``--mass``/``--accel``, or None when neither is given."""
+    from ..simulate.hold import HoldSettings
+
+    if args.mass is None and args.accel is None:
+        return None
+    defaults = HoldSettings()
+    mass = defaults.mass if args.mass is None else args.mass
+    accel = defaults.accel if args.accel is None else args.accel
+    return HoldSettings(mass=mass, accel=accel).force
 
 
 def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -120,24 +200,30 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     """Sample, evaluate, rank; print the top ``--top`` (or JSON); write the table and pictures under ``--out``."""
     from ..planning import AnalyzerSpec, sample_candidates
     from ..planning.batch import run_batch
+    from ..planning.evaluate import analyzer_for
 
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
     if args.top < 0 or args.verify < 0:
         raise CliError(f"--top and --verify must be >= 0, got {args.top} and {args.verify}")
+    check_refine_export(args)
     if args.verify:
         from ..simulate import require_mujoco
 
         require_mujoco()  # a missing extra is one line before the batch, not after it
     settings = analyzer_settings(args)
+    force = hold_force(args)
+    spec = AnalyzerSpec.from_settings(settings["settings"], object=args.object, hold=force is not None)
     candidates = sample_candidates(
         args.samples,
         settings["preshapes"],
         seed=args.seed,
         standoff=settings["standoff"],
         max_offset=args.max_offset,
+        sampler=args.sampler,
+        scene=analyzer_for(spec).scene if args.sampler == "guided" else None,
+        friction=args.friction,
     )
-    spec = AnalyzerSpec.of(settings["settings"], args.object)
     start = time.perf_counter()
     with progress_bar(len(candidates)) as tick:
         table = run_batch(
@@ -149,10 +235,18 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             timeout=args.timeout,
             progress=tick,
         )
+    if args.refine:
+        from ..planning.refining import refine_top
+
+        table = refine_top(
+            spec, table, candidates, args.refine, args.refine_steps, engine=args.engine, workers=args.workers
+        )
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
     files = _write_outputs(Path(args.out), spec, table, top, candidates) if args.out else []
+    if args.export:
+        files += _export(spec, top, *args.export)
     summary = {
         "object": args.object,
         "hand": args.hand,
@@ -163,9 +257,13 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "failed": int(np.count_nonzero(np.isin(table["status"], ("failed", "error")))),
         "seconds": seconds,
         "candidates_per_second": len(table) / seconds,
-        "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
+        "sampler": args.sampler,
+        "top": [_with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
         "files": [str(f) for f in files],
     }
+    if force is not None:
+        summary["hold_force"] = force
+        summary["hold_passed"] = int(np.count_nonzero(table["hold_capacity"] >= force))
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
     if args.json:
@@ -220,9 +318,18 @@ def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, 
         weakest_facet=None if c["weakest_facet"][row] < 0 else int(c["weakest_facet"][row]),
         direction=None if np.isnan(direction).any() else direction.tolist(),
         allowable_mass=number(c["allowable_mass"][row]),
+        hold_capacity=number(c["hold_capacity"][row]),
         time_s=number(c["t_total"][row]),
     )
     return out
+
+
+def _with_hold(row: dict[str, Any], force: float | None) -> dict[str, Any]:
+    """The row with ``hold``: ``"pass"`` when its hold capacity reaches ``force`` [N], else ``"fail"``."""
+    if force is not None:
+        capacity = row.get("hold_capacity")
+        row["hold"] = "pass" if capacity is not None and capacity >= force else "fail"
+    return row
 
 
 def format_plan(summary: dict[str, Any]) -> str:
@@ -231,15 +338,23 @@ def format_plan(summary: dict[str, Any]) -> str:
         f"{summary['hand']} on {summary['object']}: {summary['candidates']} candidates "
         f"({', '.join(summary['preshapes'])}), {summary['force_closure']} force closure, {summary['failed']} failed, "
         f"{summary['seconds']:.1f} s ({summary['candidates_per_second']:.1f} candidates/s)",
-        f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  id",
+        f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  "
+        + ("hold  " if "hold_force" in summary else "")
+        + "id",
     ]
+    if "hold_force" in summary:
+        lines.insert(
+            1,
+            f"hold test at {summary['hold_force']:.4g} N along each axis: {summary['hold_passed']} of "
+            f"{summary['candidates']} predicted to pass",
+        )
     for row in summary["top"]:
         approach = "-" if row["approach"] is None else "(" + ", ".join(f"{x:+.3f}" for x in row["approach"]) + ")"
         q = "failed" if row["q"] is None else f"{row['q']:.4g}"
         mass = "-" if row["allowable_mass"] is None else f"{row['allowable_mass']:.3g}"
         lines.append(
             f"{row['rank']:>4}  {q:>9}  {mass:>9}  {row['preshape']:<11} {approach:<24} "
-            f"{np.degrees(row['roll']):>10.1f}  {row['id']}"
+            f"{np.degrees(row['roll']):>10.1f}  " + (f"{row['hold']:<4}  " if "hold" in row else "") + f"{row['id']}"
         )
     for row in summary["top"]:
         if row["pose"] is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from .common import (
     palm_placement,
     settings_from_args,
 )
+
+if TYPE_CHECKING:
+    from ..simulate.hold import HoldSettings
 
 HELP = "check a grasp's predicted forces in the MuJoCo physics engine (needs egws[sim])"
 
@@ -51,7 +54,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="5 mm probe spheres at egws's contacts (default), or the URDF's link geometry",
     )
     group.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_hold_options(parser)
     add_output_options(parser)
+
+
+def add_hold_options(parser: argparse.ArgumentParser) -> None:
+    """``--test hold`` and its load and thresholds (``None``: the preset's value)."""
+    from ..simulate.hold import HOLD_PRESETS
+
+    group = parser.add_argument_group("hold test options (--test hold)")
+    group.add_argument(
+        "--test",
+        choices=("loads", "hold"),
+        default="loads",
+        help="loads: bisect the breaking force of each load (default); hold: push M*A along -x,+x,-y,+y,-z,+z "
+        "in turn, each predicted and simulated pass/fail",
+    )
+    group.add_argument(
+        "--preset", choices=tuple(HOLD_PRESETS), default="egws", help="hold test settings (default egws)"
+    )
+    group.add_argument("--mass", type=float, default=None, metavar="M", help="object mass [kg] (egws: 0.1)")
+    group.add_argument("--accel", type=float, default=None, metavar="A", help="acceleration [m/s^2] (egws: 10)")
+    group.add_argument(
+        "--translation", type=float, default=None, metavar="D", help="pass when the object moves < D [m] (egws: 0.02)"
+    )
+    group.add_argument(
+        "--angle", type=float, default=None, metavar="DEG", help="pass when it turns < DEG [deg] (egws: 15)"
+    )
+
+
+def hold_settings_of(args: argparse.Namespace) -> HoldSettings:
+    """The :class:`~egws.simulate.hold.HoldSettings` of ``--preset``, ``--mass``, ``--accel``, thresholds."""
+    from ..simulate.hold import hold_settings
+
+    angle = None if args.angle is None else float(np.radians(args.angle))
+    return hold_settings(args.preset, mass=args.mass, accel=args.accel, translation=args.translation, angle=angle)
 
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
@@ -60,6 +97,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     from ..simulate.loads import check_selection
 
     require_mujoco()
+    hold = hold_settings_of(args) if args.test == "hold" else None  # bad numbers fail before the closing
     loads = check_selection(args.loads)
     gravity = None if args.gravity is None else np.array(numbers(args.gravity, 3, "--gravity"))
     hand = load_hand(args)
@@ -68,6 +106,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     grasp = analyzer.close(args.grasp, analyzer.palm_pose(args.grasp, **palm_placement(args)))
     if not grasp.contacts:
         raise CliError(f"the hand closed on nothing: {grasp.reason}")
+    if hold is not None:
+        return run_hold(args, out, analyzer, grasp, hold)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -104,4 +144,18 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         out.write("\n")
         return 0
     out.write(report.table() + "\n")
+    return 0
+
+
+def run_hold(args: argparse.Namespace, out: TextIO, analyzer: Any, grasp: Any, settings: HoldSettings) -> int:
+    """``egws simulate --test hold``: the six pushes' capacity, predicted and simulated outcome (or ``--json``)."""
+    from ..simulate import SimSettings
+    from ..simulate.hold import hold_test
+
+    report = hold_test(analyzer, grasp, settings, sim_settings=SimSettings(contacts=args.contacts))
+    if args.json:
+        json.dump(report.to_dict(), out)
+        out.write("\n")
+    else:
+        out.write(report.table() + "\n")
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -40,9 +40,18 @@ class AnalyzerSpec(Settings):
     ----------
     object
         A shipped object name (:data:`egws.objects.PAPER_OBJECTS`) or a mesh path.
+    hold
+        Also compute each row's hold-test capacity (the ``hold_capacity`` column: the smallest force held along the
+        six axes, :func:`egws.simulate.hold.hold_capacities`; a few milliseconds per force-closure grasp).
+    refine
+        Steps of :func:`egws.explain.refine.refine_pose` run on every force-closure grasp before its row is
+        filled (0: none); the row then holds the refined pose and its evaluation
+        (:func:`egws.planning.refining.refine_top` asks it for the best rows only).
     """
 
     object: str = "box"
+    hold: bool = False
+    refine: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -76,13 +85,18 @@ class AnalyzerSpec(Settings):
 
 
 def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
-    """The analyzer for ``spec`` in this process, built on first use and kept (at most :data:`CACHE_SIZE`)."""
-    analyzer = _CACHE.get(spec)
+    """The analyzer for ``spec`` in this process, built on first use and kept (at most :data:`CACHE_SIZE`).
+
+    The per-row options (``gravity``, ``hold``, ``refine``) do not change the analyzer: specs that differ only in
+    them share one.
+    """
+    key = replace(spec, gravity=True, hold=False, refine=0)
+    analyzer = _CACHE.get(key)
     if analyzer is None:
-        analyzer = spec.build()
+        analyzer = key.build()
         while len(_CACHE) >= CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[spec] = analyzer
+        _CACHE[key] = analyzer
     return analyzer
 
 
@@ -143,12 +157,12 @@ def evaluate_candidates(
     cols["hand"][:] = spec.hand
     with single_threaded_blas():
         for row, candidate in enumerate(candidates):
-            _evaluate_row(analyzer, candidate, row, cols, spec.gravity)
+            _evaluate_row(analyzer, candidate, row, cols, spec)
     return GraspTable(cols, joints, {**spec.to_dict(), "egws_version": egws_version()})
 
 
 def _evaluate_row(
-    analyzer: GraspAnalyzer, candidate: Candidate, row: int, cols: dict[str, np.ndarray], gravity: bool
+    analyzer: GraspAnalyzer, candidate: Candidate, row: int, cols: dict[str, np.ndarray], spec: AnalyzerSpec
 ) -> None:
     """Fill row ``row`` of ``cols`` with the evaluation of ``candidate``."""
     cols["candidate_id"][row] = candidate.id
@@ -166,6 +180,11 @@ def _evaluate_row(
         cols["pose"][row] = pose.ravel()
         cols["t_approach"][row], stage = time.perf_counter() - tick, "grasp"
         result = analyzer.grasp(candidate.preshape, pose, metrics=False)  # the table has no epsilon or volume
+        if spec.refine and result.force_closure:
+            stage, tick = "refine", time.perf_counter()
+            pose, result = _refined(analyzer, candidate.preshape, pose, result, spec.refine)
+            cols["pose"][row] = pose.ravel()
+            cols["t_refine"][row] = time.perf_counter() - tick
         cols["joint_positions"][row] = result.grasp.q
         for name in ("closing", "jacobians", "bounds", "quality"):
             cols[f"t_{name}"][row] = result.timings.get(name, np.nan)
@@ -178,10 +197,14 @@ def _evaluate_row(
         if quality.direction is not None:
             cols["direction"][row] = quality.direction
         cols["n_contacts"][row] = len(result.contacts)
-        if gravity:
+        if spec.gravity:
             stage, tick = "gravity", time.perf_counter()
             cols["allowable_mass"][row] = analyzer.gravity(result, worst=False).allowable_mass
             cols["t_gravity"][row] = time.perf_counter() - tick
+        if spec.hold:
+            stage, tick = "hold", time.perf_counter()
+            cols["hold_capacity"][row] = _hold_capacity(analyzer, result)
+            cols["t_hold"][row] = time.perf_counter() - tick
     except EgwsError as exn:
         cols["status"][row], cols["reason"][row] = "failed", f"{stage}: {exn}"
         cols["q"][row] = np.nan
@@ -190,6 +213,27 @@ def _evaluate_row(
         cols["q"][row] = np.nan
     cols["t_total"][row] = time.perf_counter() - start
     cols["t_cpu"][row] = time.process_time() - cpu
+
+
+def _refined(
+    analyzer: GraspAnalyzer, preshape: str, pose: np.ndarray, result: GraspQuality, steps: int
+) -> tuple[np.ndarray, GraspQuality]:
+    """The pose and evaluation after ``steps`` of :func:`~egws.explain.refine.refine_pose` (never a worse Q)."""
+    from ..explain.refine import refine_pose
+
+    refinement = refine_pose(analyzer, preshape, pose, steps=steps)
+    if refinement.qualities[-1] > result.q:
+        return np.array(refinement.poses[-1]), refinement.evaluation
+    return pose, result
+
+
+def _hold_capacity(analyzer: GraspAnalyzer, result: GraspQuality) -> float:
+    """The smallest of the six hold-test capacities [N]; 0 without force closure (some push is then unheld)."""
+    from ..simulate.hold import hold_capacities
+
+    if not result.force_closure:
+        return 0.0
+    return float(np.min(hold_capacities(analyzer, result)))
 
 
 def _empty_columns(n: int, nq: int) -> dict[str, np.ndarray]:

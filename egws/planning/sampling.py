@@ -1,4 +1,8 @@
-r"""Candidate sampling: approach directions evenly over the sphere, rolls, standoffs and lateral offsets.
+r"""Candidate sampling: the uniform lattice (approaches evenly over the sphere, random rolls) or guided approaches.
+
+:data:`SAMPLERS`: ``"lattice"`` (below) or ``"guided"`` (:mod:`~egws.planning.guided`: approaches from the object's
+surface normals, principal axes and antipodal pairs, rolls across the object's local width; it needs the closing
+scene, for the object and the hand's preshapes).
 
 Directions come from a Fibonacci sphere turned by a random rotation drawn from the seed, so every seed gives an
 even cover and different seeds give different covers. Candidate :math:`k` of preshape :math:`p` draws its roll,
@@ -10,16 +14,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from ..contacts import tangent_basis
 from ..exceptions import InvalidInput
 from ..sphere import fibonacci_sphere
-from ..validation import check_count
+from ..validation import check_choice, check_count
 from .candidates import DEFAULT_STANDOFF, Candidate
 
-__all__ = ["fibonacci_sphere", "random_rotation", "sample_candidates"]
+__all__ = ["SAMPLERS", "fibonacci_sphere", "random_rotation", "sample_candidates"]
+
+#: Candidate samplers: name -> what it does.
+SAMPLERS: dict[str, str] = {
+    "lattice": "approaches evenly over the sphere through the centre of mass, random rolls and offsets",
+    "guided": "approaches from surface normals, principal axes and antipodal pairs, rolls across the local width",
+}
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -44,6 +55,10 @@ def sample_candidates(
     max_offset: float = 0.0,
     start: int = 0,
     stop: int | None = None,
+    sampler: str = "lattice",
+    scene: Any = None,
+    friction: float = 0.5,
+    surface_offset: float = 0.5,
 ) -> tuple[Candidate, ...]:
     r"""``count`` candidates per preshape: approaches over the sphere, random rolls, standoffs and offsets.
 
@@ -71,6 +86,16 @@ def sample_candidates(
     start, stop
         Slice of the ``count * len(preshapes)`` candidates to make (default all): the same candidates as the
         slice of the whole tuple.
+    sampler
+        A key of :data:`SAMPLERS`. ``"guided"`` needs ``scene`` and ignores ``max_offset`` (its offsets follow
+        the object).
+    scene
+        The :class:`~egws.closing.ClosingScene` (hand and object) of a guided sampler.
+    friction
+        Friction coefficient of the guided antipodal test (:mod:`~egws.planning.guided`).
+    surface_offset
+        Largest fraction of a surface point's lateral offset a guided surface approach keeps (0: through the
+        centre of mass).
 
     Returns
     -------
@@ -80,8 +105,12 @@ def sample_candidates(
     Raises
     ------
     InvalidInput
-        ``count`` < 1, no preshape, a negative seed, a bad standoff range or a negative offset radius.
+        ``count`` < 1, no preshape, a negative seed, a bad standoff range or a negative offset radius, an unknown
+        sampler, or a guided sampler without a scene.
     """
+    check_choice(sampler, "sampler", SAMPLERS)
+    if sampler == "guided" and scene is None:
+        raise InvalidInput("the guided sampler needs the closing scene (hand and object): pass scene=...")
     n = check_count(count, "count")
     names = tuple(preshapes)
     if not names:
@@ -99,6 +128,9 @@ def sample_candidates(
     out: list[Candidate] = []
     for p in range(first // n, (last - 1) // n + 1 if last > first else first // n):
         k0, k1 = max(first - p * n, 0), min(last - p * n, n)
+        if sampler == "guided":
+            out += _guided(scene, names[p], p, range(k0, k1), int(seed), (lo, hi), friction, surface_offset)
+            continue
         rotation = random_rotation(np.random.default_rng((int(seed), p)))
         directions = fibonacci_sphere(n, np.arange(k0, k1)) @ rotation.T
         for k, a in zip(range(k0, k1), directions, strict=True):
@@ -110,3 +142,28 @@ def sample_candidates(
                 offset = tuple(radius * math.sqrt(u) * (math.cos(angle) * t1 + math.sin(angle) * t2))
             out.append(Candidate(names[p], tuple(a), 2.0 * math.pi * roll, offset, lo + (hi - lo) * gap))
     return tuple(out)
+
+
+def _guided(
+    scene: Any,
+    name: str,
+    p: int,
+    ks: range,
+    seed: int,
+    standoff: tuple[float, float],
+    friction: float,
+    surface_offset: float,
+) -> list[Candidate]:
+    """Guided candidates ``ks`` of preshape ``name`` (index ``p``), each from the generator ``(seed, p, k)``."""
+    from .guided import ObjectGuide, guided_pose, preshape_guide
+
+    guide = preshape_guide(scene, name)
+    shape = ObjectGuide(scene.obj)
+    lo, hi = standoff
+    out = []
+    for k in ks:
+        rng = np.random.default_rng((seed, p, k))
+        a, roll, offset, _ = guided_pose(shape, guide, rng, friction, surface_offset)
+        gap = rng.random()
+        out.append(Candidate(name, tuple(a), roll, tuple(offset), lo + (hi - lo) * gap))
+    return out

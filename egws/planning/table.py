@@ -20,8 +20,11 @@ column                    shape      meaning
 ``weakest_facet``         (N,)       index of the weakest TWS facet (-1 when none)
 ``direction``             (N, 6)     unit direction of the weakest push (NaN when none)
 ``allowable_mass``        (N,)       largest mass held against gravity along -z of the object frame [kg]
+``hold_capacity``         (N,)       smallest force the grasp holds along -x, +x, -y, +y, -z, +z [N]
+                                     (:func:`egws.simulate.hold.hold_capacities`; NaN when not asked)
 ``n_contacts``            (N,)       contacts that entered the GWS
-``t_<stage>``             (N,)       wall seconds in approach, closing, jacobians, bounds, quality, gravity, total
+``t_<stage>``             (N,)       wall seconds in approach, closing, jacobians, bounds, quality, gravity, hold,
+                                     refine, total
 ``t_cpu``                 (N,)       CPU seconds of the worker process for the candidate (below ``t_total`` on a
                                      machine shared with other work)
 ========================  =========  ===========================================================================
@@ -40,7 +43,18 @@ import numpy as np
 from ..exceptions import EgwsError, InvalidInput
 
 #: Stages timed per candidate, in pipeline order (column ``t_<stage>``), then the process CPU time of the candidate.
-STAGES: tuple[str, ...] = ("approach", "closing", "jacobians", "bounds", "quality", "gravity", "total", "cpu")
+STAGES: tuple[str, ...] = (
+    "approach",
+    "closing",
+    "jacobians",
+    "bounds",
+    "quality",
+    "gravity",
+    "hold",
+    "refine",
+    "total",
+    "cpu",
+)
 
 #: Values of the ``status`` column.
 STATUSES: tuple[str, ...] = ("ok", "no_closure", "failed", "error")
@@ -56,7 +70,7 @@ _SUFFIXES: dict[str, tuple[str, ...]] = {
     "direction": ("fx", "fy", "fz", "tx", "ty", "tz"),
 }
 
-_FLOAT = ("roll", "standoff", "q", "allowable_mass", *(f"t_{s}" for s in STAGES))
+_FLOAT = ("roll", "standoff", "q", "allowable_mass", "hold_capacity", *(f"t_{s}" for s in STAGES))
 _TEXT = ("candidate_id", "object", "hand", "preshape", "status", "reason")
 #: Every column, in table order, and its numpy kind ("U" text, "f" float, "b" bool, "i" integer).
 COLUMNS: dict[str, str] = {
@@ -74,6 +88,7 @@ COLUMNS: dict[str, str] = {
     "weakest_facet": "i",
     "direction": "f",
     "allowable_mass": "f",
+    "hold_capacity": "f",
     "n_contacts": "i",
     **{f"t_{s}": "f" for s in STAGES},
 }

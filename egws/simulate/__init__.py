@@ -4,7 +4,8 @@ Stages, one module each: :mod:`~egws.simulate.statics` (the balancing squeeze an
 load, from egws's own contacts and Jacobians), :mod:`~egws.simulate.shapes` (the object's convex pieces and
 inertia), :mod:`~egws.simulate.model` (the MuJoCo model of the grasp), :mod:`~egws.simulate.servo` (settling,
 held loads, bisection), :mod:`~egws.simulate.loads` (which loads and each force model's prediction),
-:mod:`~egws.simulate.report` (results, table, plot) and :mod:`~egws.simulate.check` (:func:`simulate`).
+:mod:`~egws.simulate.report` (results, table, plot), :mod:`~egws.simulate.check` (:func:`simulate`) and
+:mod:`~egws.simulate.hold` (:func:`hold_test`: the six-push hold test, predicted and simulated).
 ``mujoco`` is imported only when a simulation runs; ``import egws.simulate`` does not import it.
 """
 
@@ -31,6 +32,10 @@ _LAZY = {
     "coupled_hold": "egws.simulate.statics",
     "FORCE_MODELS": "egws.simulate.loads",
     "build_model": "egws.simulate.model",
+    "hold_test": "egws.simulate.hold",
+    "HoldSettings": "egws.simulate.hold",
+    "HoldReport": "egws.simulate.hold",
+    "HOLD_PRESETS": "egws.simulate.hold",
 }
 
 __all__ = ["CONTACT_MODES", "MISSING_EXTRA", "SimSettings", "SimulationError", "require_mujoco", *_LAZY]

@@ -1,0 +1,154 @@
+"""The hold test: analytic capacities of a two-contact pinch, the analyzer's capacities, MuJoCo's outcome, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import egws
+from egws.contacts import Contact
+from egws.exceptions import InvalidInput
+from egws.gws import GraspWrenchSpace
+from egws.objects import object_path
+from egws.simulate.hold import (
+    HOLD_DIRECTIONS,
+    HOLD_PRESETS,
+    HoldSettings,
+    direction_capacities,
+    hold_capacities,
+    hold_settings,
+    predict_hold,
+)
+
+TAU, LEVER, MU, HALF = 1.0, 0.08, 0.5, 0.03
+
+
+def pinch_space(aggregation: str) -> GraspWrenchSpace:
+    """Two fingertips pinching a box at x = -+3 cm, each a 1 N*m joint 8 cm away: f_max = tau / r = 12.5 N."""
+    f_max = TAU / LEVER
+    contacts = (
+        Contact([-HALF, 0.0, 0.0], [1.0, 0.0, 0.0], MU, f_max),
+        Contact([HALF, 0.0, 0.0], [-1.0, 0.0, 0.0], MU, f_max),
+    )
+    return GraspWrenchSpace.build(contacts, np.zeros(3), aggregation, 8, 0.05)
+
+
+@pytest.mark.parametrize("method", ["lp", "hull"])
+def test_pinch_capacities_are_the_torque_limited_forces(method: str) -> None:
+    r"""Capacities of the pinch, by hand.
+
+    Along +-x one finger pushes alone: f_max = 12.5 N under both aggregations. Along y or z both fingers must
+    press equally (their normal forces cancel) and friction carries the load: with l1 (sum f_n / f_max <= 1)
+    each presses f_max / 2, so mu f_max = 6.25 N; with linf each presses f_max: 2 mu f_max = 12.5 N (the
+    8-edge pyramid has edges along y and z, so the linearised set is exact there).
+    """
+    f_max = TAU / LEVER
+    np.testing.assert_allclose(
+        direction_capacities(pinch_space("l1"), method), [f_max, f_max] + [MU * f_max] * 4, rtol=1e-6
+    )
+    np.testing.assert_allclose(direction_capacities(pinch_space("linf"), method), [f_max] * 6, rtol=1e-6)
+
+
+def test_pinch_passes_below_its_capacity_and_fails_above() -> None:
+    """At 0.9 of mu f_max every push passes; at 1.1 of it the four friction pushes fail and +-x still pass."""
+    capacity = direction_capacities(pinch_space("l1"), "lp")
+    weakest = MU * TAU / LEVER
+    below = predict_hold(capacity, HoldSettings(mass=0.9 * weakest / 10.0, accel=10.0))
+    above = predict_hold(capacity, HoldSettings(mass=1.1 * weakest / 10.0, accel=10.0))
+    assert all(d.predicted for d in below)
+    assert [d.predicted for d in above] == [True, True, False, False, False, False]
+    assert [d.direction for d in above] == list(HOLD_DIRECTIONS)
+
+
+def test_settings_validate_and_presets_override() -> None:
+    assert HoldSettings().force == pytest.approx(1.0)
+    with pytest.raises(InvalidInput, match="mass"):
+        HoldSettings(mass=-1.0)
+    with pytest.raises(InvalidInput, match="accel"):
+        HoldSettings(accel=float("nan"))
+    bench = hold_settings("dexgraspbench", mass=0.03)
+    assert bench.mass == 0.03 and bench.translation == HOLD_PRESETS["dexgraspbench"].translation
+    with pytest.raises(InvalidInput, match="preset"):
+        hold_settings("nope")
+
+
+@pytest.fixture(scope="module")
+def box_pinch():
+    """The reproduce box pinch (Barrett, +-1 N*m, friction 0.5, coupled model)."""
+    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
+
+    case = CASES[0]
+    hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
+    return analyzer, analyzer.close(case.grasp, case_pose(analyzer, case))
+
+
+def test_capacities_are_the_allowable_weights_of_each_direction(box_pinch) -> None:
+    """The six capacities are g m_max(d) of egws.gravity along each axis, the same model as Q."""
+    analyzer, grasp = box_pinch
+    evaluation = analyzer.evaluate(grasp)
+    expected = [
+        analyzer.gravity(evaluation, direction=np.array(d), worst=False).allowable_mass * 9.80665
+        for d in HOLD_DIRECTIONS.values()
+    ]
+    np.testing.assert_allclose(hold_capacities(analyzer, evaluation), expected, rtol=1e-9)
+    assert min(expected) > 0.0
+
+
+def test_mujoco_agrees_on_both_sides_of_the_capacities(box_pinch) -> None:
+    """A force between the weakest and the strongest capacity: MuJoCo holds exactly the pushes egws predicts."""
+    pytest.importorskip("mujoco")
+    from egws.simulate.hold import hold_test
+
+    analyzer, grasp = box_pinch
+    capacity = hold_capacities(analyzer, analyzer.evaluate(grasp))
+    force = 1.5 * capacity.min()
+    assert force < capacity.max()  # some pushes must pass and some fail
+    report = hold_test(analyzer, grasp, HoldSettings(mass=force / 10.0))
+    predicted = [d.predicted for d in report.directions]
+    assert True in predicted and False in predicted
+    assert [d.simulated for d in report.directions] == predicted
+    assert report.simulated is False and report.predicted is False
+
+
+def test_cli_hold_json_has_six_entries(capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("mujoco")
+    from egws.cli import main
+
+    code = main(["simulate", "--object", "box", "--grasp", "pinch", "--test", "hold", "--mass", "2", "--json"])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [row["direction"] for row in data["hold"]] == list(HOLD_DIRECTIONS)
+    for row in data["hold"]:
+        assert row["predicted"] in ("pass", "fail") and row["simulated"] in ("pass", "fail")
+        assert row["predicted"] == ("pass" if row["capacity"] >= 20.0 else "fail")
+    assert data["force"] == pytest.approx(20.0)
+
+
+def test_cli_bad_hold_numbers_exit_two(capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("mujoco")
+    from egws.cli import main
+
+    assert main(["simulate", "--object", "box", "--grasp", "pinch", "--test", "hold", "--angle", "-3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "angle" in err and "\n" not in err
+    assert math.isclose(HoldSettings().angle, math.radians(15.0))
+
+
+def test_plan_hold_column_is_the_capacity_against_m_a(capsys: pytest.CaptureFixture[str]) -> None:
+    from egws.cli import main
+
+    argv = ["plan", "--object", "box", "--hand", "panda", "--grasp", "parallel", "--samples", "4", "--workers", "1"]
+    assert main([*argv, "--mass", "0.5", "--accel", "12", "--top", "4", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["hold_force"] == pytest.approx(6.0)
+    for row in data["top"]:
+        assert row["hold"] == ("pass" if (row["hold_capacity"] or 0.0) >= 6.0 else "fail")
+    assert main([*argv, "--refine", "-1"]) == 2
+    assert main([*argv, "--export", "nope", "x"]) == 2
