@@ -235,8 +235,13 @@ def one_object(engine, pool, name: str, obj: str, sizes: tuple[int, int, int], t
         f"  {name:<10} {len(table)} candidates, {len(fc)} force closure, {ok} predicted to hold {force:g} N, "
         f"{dt:.1f} s: {ok / dt:.2f} passing grasps/s ({cpu:.1f} CPU s: {2 * ok / cpu:.1f}/s on two cores of their own)"
     )
-    if fc.size == 0:
-        return
+    if fc.size:
+        simulate_object(pool, spec, table, fc, top, tally, disc)
+
+
+def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+    """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
+    capacity = np.asarray(table["hold_capacity"])
     best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass)
     half = float(np.median(capacity[fc])) / HoldSettings().accel
     ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}

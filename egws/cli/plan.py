@@ -198,9 +198,8 @@ def progress_bar(total: int, unit: str = "cand") -> Iterator[Callable[[int, int]
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """Sample, evaluate, rank; print the top ``--top`` (or JSON); write the table and pictures under ``--out``."""
-    from ..planning import AnalyzerSpec, sample_candidates
+    from ..planning import AnalyzerSpec
     from ..planning.batch import run_batch
-    from ..planning.evaluate import analyzer_for
 
     if args.samples < 1:
         raise CliError(f"--samples must be >= 1, got {args.samples}")
@@ -214,16 +213,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     settings = analyzer_settings(args)
     force = hold_force(args)
     spec = AnalyzerSpec.from_settings(settings["settings"], object=args.object, hold=force is not None)
-    candidates = sample_candidates(
-        args.samples,
-        settings["preshapes"],
-        seed=args.seed,
-        standoff=settings["standoff"],
-        max_offset=args.max_offset,
-        sampler=args.sampler,
-        scene=analyzer_for(spec).scene if args.sampler == "guided" else None,
-        friction=args.friction,
-    )
+    candidates = _candidates(args, settings, spec)
     start = time.perf_counter()
     with progress_bar(len(candidates)) as tick:
         table = run_batch(
@@ -235,12 +225,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             timeout=args.timeout,
             progress=tick,
         )
-    if args.refine:
-        from ..planning.refining import refine_top
-
-        table = refine_top(
-            spec, table, candidates, args.refine, args.refine_steps, engine=args.engine, workers=args.workers
-        )
+    table = _refined(args, spec, table, candidates)
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
@@ -260,10 +245,8 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "sampler": args.sampler,
         "top": [_with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
         "files": [str(f) for f in files],
+        **_hold_summary(table, force),
     }
-    if force is not None:
-        summary["hold_force"] = force
-        summary["hold_passed"] = int(np.count_nonzero(table["hold_capacity"] >= force))
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
     if args.json:
@@ -274,6 +257,41 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.view:
         _view(spec, top, candidates, args, sys.stderr if args.json else out)
     return 0
+
+
+def _candidates(args: argparse.Namespace, settings: dict[str, Any], spec: AnalyzerSpec) -> tuple[Candidate, ...]:
+    """The candidates of ``--samples``, ``--seed``, ``--standoff``, ``--max-offset`` and ``--sampler``."""
+    from ..planning import sample_candidates
+    from ..planning.evaluate import analyzer_for
+
+    return sample_candidates(
+        args.samples,
+        settings["preshapes"],
+        seed=args.seed,
+        standoff=settings["standoff"],
+        max_offset=args.max_offset,
+        sampler=args.sampler,
+        scene=analyzer_for(spec).scene if args.sampler == "guided" else None,
+        friction=args.friction,
+    )
+
+
+def _refined(
+    args: argparse.Namespace, spec: AnalyzerSpec, table: GraspTable, candidates: tuple[Candidate, ...]
+) -> GraspTable:
+    """``--refine K``: the table with its K best force-closure rows refined in the workers (else the table)."""
+    if not args.refine:
+        return table
+    from ..planning.refining import refine_top
+
+    return refine_top(spec, table, candidates, args.refine, args.refine_steps, engine=args.engine, workers=args.workers)
+
+
+def _hold_summary(table: GraspTable, force: float | None) -> dict[str, Any]:
+    """``hold_force`` [N] and ``hold_passed`` (rows whose hold capacity reaches it), or nothing without a force."""
+    if force is None:
+        return {}
+    return {"hold_force": force, "hold_passed": int(np.count_nonzero(table["hold_capacity"] >= force))}
 
 
 def _view(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], args: Any, log: TextIO) -> None:

@@ -108,6 +108,29 @@ def sample_candidates(
         ``count`` < 1, no preshape, a negative seed, a bad standoff range or a negative offset radius, an unknown
         sampler, or a guided sampler without a scene.
     """
+    n, names, (lo, hi), radius = _checked(count, preshapes, seed, standoff, max_offset, sampler, scene)
+    total = n * len(names)
+    first, last, _ = slice(start, stop).indices(total)
+    out: list[Candidate] = []
+    for p in range(first // n, (last - 1) // n + 1 if last > first else first // n):
+        k0, k1 = max(first - p * n, 0), min(last - p * n, n)
+        if sampler == "guided":
+            out += _guided(scene, names[p], p, range(k0, k1), int(seed), (lo, hi), friction, surface_offset)
+            continue
+        out += _lattice(n, names[p], p, range(k0, k1), int(seed), (lo, hi), radius)
+    return tuple(out)
+
+
+def _checked(
+    count: int,
+    preshapes: Sequence[str],
+    seed: int,
+    standoff: tuple[float, float],
+    max_offset: float,
+    sampler: str,
+    scene: Any,
+) -> tuple[int, tuple[str, ...], tuple[float, float], float]:
+    """The checked count, preshape names, standoff range [m] and offset radius [m] (see :func:`sample_candidates`)."""
     check_choice(sampler, "sampler", SAMPLERS)
     if sampler == "guided" and scene is None:
         raise InvalidInput("the guided sampler needs the closing scene (hand and object): pass scene=...")
@@ -123,25 +146,26 @@ def sample_candidates(
     radius = float(max_offset)
     if not math.isfinite(radius) or radius < 0.0:
         raise InvalidInput(f"max_offset must be finite and >= 0 [m], got {max_offset!r}")
-    total = n * len(names)
-    first, last, _ = slice(start, stop).indices(total)
-    out: list[Candidate] = []
-    for p in range(first // n, (last - 1) // n + 1 if last > first else first // n):
-        k0, k1 = max(first - p * n, 0), min(last - p * n, n)
-        if sampler == "guided":
-            out += _guided(scene, names[p], p, range(k0, k1), int(seed), (lo, hi), friction, surface_offset)
-            continue
-        rotation = random_rotation(np.random.default_rng((int(seed), p)))
-        directions = fibonacci_sphere(n, np.arange(k0, k1)) @ rotation.T
-        for k, a in zip(range(k0, k1), directions, strict=True):
-            roll, gap, u, theta = np.random.default_rng((int(seed), p, k)).random(4)
-            offset = (0.0, 0.0, 0.0)
-            if radius > 0.0:
-                t1, t2 = tangent_basis(a)
-                angle = 2.0 * math.pi * theta
-                offset = tuple(radius * math.sqrt(u) * (math.cos(angle) * t1 + math.sin(angle) * t2))
-            out.append(Candidate(names[p], tuple(a), 2.0 * math.pi * roll, offset, lo + (hi - lo) * gap))
-    return tuple(out)
+    return n, names, (lo, hi), radius
+
+
+def _lattice(
+    n: int, name: str, p: int, ks: range, seed: int, standoff: tuple[float, float], radius: float
+) -> list[Candidate]:
+    """Lattice candidates ``ks`` of preshape ``name`` (index ``p``) of ``n``, as :func:`sample_candidates` says."""
+    lo, hi = standoff
+    rotation = random_rotation(np.random.default_rng((seed, p)))
+    directions = fibonacci_sphere(n, np.arange(ks.start, ks.stop)) @ rotation.T
+    out = []
+    for k, a in zip(ks, directions, strict=True):
+        roll, gap, u, theta = np.random.default_rng((seed, p, k)).random(4)
+        offset = (0.0, 0.0, 0.0)
+        if radius > 0.0:
+            t1, t2 = tangent_basis(a)
+            angle = 2.0 * math.pi * theta
+            offset = tuple(radius * math.sqrt(u) * (math.cos(angle) * t1 + math.sin(angle) * t2))
+        out.append(Candidate(name, tuple(a), 2.0 * math.pi * roll, offset, lo + (hi - lo) * gap))
+    return out
 
 
 def _guided(
