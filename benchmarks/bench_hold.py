@@ -246,6 +246,10 @@ def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) ->
     half = float(np.median(capacity[fc])) / HoldSettings().accel
     ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
     unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
+    common = set.intersection(*({int(r) for r in rows} for rows in ranked.values()))
+    print(
+        f"    {len(fc)} force-closure candidates; the three top-{top} sets share {len(common)}, {len(unique)} distinct"
+    )
     by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
     results = [f.result() for f in best_q]
     tally["pushes"] += [p for r in results for p in r]
