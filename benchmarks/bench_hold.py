@@ -158,6 +158,15 @@ def rankings(spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarra
     return {"epsilon": epsilon, "paper Q": paper_q, "default Q": np.asarray(table.q)}
 
 
+def overlap(ranked: dict[str, np.ndarray], closures: int, top: int) -> str:
+    """How many rows the rankings' top sets share, and how many distinct rows they hold."""
+    sets = [{int(r) for r in rows} for rows in ranked.values()]
+    common, union = set.intersection(*sets), set.union(*sets)
+    return (
+        f"    {closures} force-closure candidates; the top-{top} sets share {len(common)} rows, {len(union)} distinct"
+    )
+
+
 def confusion(pairs: list[tuple[bool, bool]]) -> str:
     """The confusion matrix of (predicted, simulated) pushes and the agreement."""
     p = np.array(pairs, dtype=bool).reshape(-1, 2)
@@ -246,10 +255,7 @@ def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) ->
     half = float(np.median(capacity[fc])) / HoldSettings().accel
     ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
     unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
-    common = set.intersection(*({int(r) for r in rows} for rows in ranked.values()))
-    print(
-        f"    {len(fc)} force-closure candidates; the three top-{top} sets share {len(common)}, {len(unique)} distinct"
-    )
+    print(overlap(ranked, len(fc), top))
     by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
     results = [f.result() for f in best_q]
     tally["pushes"] += [p for r in results for p in r]
