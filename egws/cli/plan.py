@@ -25,6 +25,17 @@ from .common import (
     object_path,
     settings_from_args,
 )
+from .plan_hold import (
+    add_hold_plan_options,
+    add_refine_export_options,
+    check_refine_export,
+    export_top,
+    hold_force,
+    hold_summary,
+    plan_candidates,
+    refined_table,
+    with_hold,
+)
 
 if TYPE_CHECKING:
     from ..planning import AnalyzerSpec, Candidate, GraspTable
@@ -73,84 +84,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--host", default="127.0.0.1", help="viewer interface (default 127.0.0.1, this machine)")
     add_hold_plan_options(parser)
     add_refine_export_options(parser)
-
-
-def add_hold_plan_options(parser: argparse.ArgumentParser) -> None:
-    """``--sampler``, and ``--mass``/``--accel``: the predicted hold test of every candidate (a ``hold`` column)."""
-    from ..planning.sampling import SAMPLERS
-
-    group = parser.add_argument_group("sampling and hold options")
-    group.add_argument(
-        "--sampler",
-        choices=tuple(SAMPLERS),
-        default="lattice",
-        help="lattice: even approaches over the sphere with random rolls (default); guided: approaches from the "
-        "object's normals, axes and antipodal pairs",
-    )
-    group.add_argument(
-        "--mass", type=float, default=None, metavar="M", help="hold test: object mass [kg] (default 0.1 with --accel)"
-    )
-    group.add_argument(
-        "--accel",
-        type=float,
-        default=None,
-        metavar="A",
-        help="hold test: acceleration [m/s^2] (default 10 with --mass)",
-    )
-
-
-def add_refine_export_options(parser: argparse.ArgumentParser) -> None:
-    """``--refine K`` (the gradient ascent on the K best rows, in the workers) and ``--export FORMAT DIR``."""
-    from ..planning.export import EXPORTERS
-
-    group = parser.add_argument_group("refine and export options")
-    group.add_argument(
-        "--refine", type=int, default=0, metavar="K", help="refine the K best force-closure grasps before ranking"
-    )
-    group.add_argument("--refine-steps", type=int, default=5, metavar="S", help="steps of each refinement (default 5)")
-    group.add_argument(
-        "--export",
-        nargs=2,
-        default=None,
-        metavar=("FORMAT", "DIR"),
-        help=f"write one file per kept (top) force-closure grasp in FORMAT ({', '.join(EXPORTERS)}) under DIR",
-    )
-
-
-def check_refine_export(args: argparse.Namespace) -> None:
-    """One-line errors for ``--refine``, ``--refine-steps`` and ``--export`` before any work."""
-    from ..planning.export import EXPORTERS
-
-    if args.refine < 0 or args.refine_steps < 1:
-        raise CliError(f"--refine must be >= 0 and --refine-steps >= 1, got {args.refine} and {args.refine_steps}")
-    if args.export and args.export[0] not in EXPORTERS:
-        raise CliError(f"--export: the formats are {', '.join(EXPORTERS)}, got {args.export[0]!r}")
-
-
-def _export(spec: AnalyzerSpec, top: GraspTable, name: str, directory: str) -> list[Path]:
-    """``--export FORMAT DIR``: one file per top row that reached force closure, at the row's (refined) pose."""
-    from ..planning.evaluate import analyzer_for
-    from ..planning.export import EXPORTERS
-
-    stem = Path(spec.object).stem
-    grasps = [
-        (f"{stem}-{rank:02d}-{top.candidate_id[rank - 1]}", str(top["preshape"][rank - 1]), top.pose(rank - 1))
-        for rank in range(1, len(top) + 1)
-        if top["force_closure"][rank - 1]
-    ]
-    return EXPORTERS[name](analyzer_for(spec), grasps, directory)
-
-
-def hold_force(args: argparse.Namespace) -> float | None:
-    """The hold test's force M * A [N] of ``--mass``/``--accel``, or None when neither is given."""
-    from ..simulate.hold import HoldSettings
-
-    if args.mass is None and args.accel is None:
-        return None
-    defaults = HoldSettings()
-    mass = defaults.mass if args.mass is None else args.mass
-    accel = defaults.accel if args.accel is None else args.accel
-    return HoldSettings(mass=mass, accel=accel).force
 
 
 def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -213,7 +146,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     settings = analyzer_settings(args)
     force = hold_force(args)
     spec = AnalyzerSpec.from_settings(settings["settings"], object=args.object, hold=force is not None)
-    candidates = _candidates(args, settings, spec)
+    candidates = plan_candidates(args, settings, spec)
     start = time.perf_counter()
     with progress_bar(len(candidates)) as tick:
         table = run_batch(
@@ -225,13 +158,13 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             timeout=args.timeout,
             progress=tick,
         )
-    table = _refined(args, spec, table, candidates)
+    table = refined_table(args, spec, table, candidates)
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
     files = _write_outputs(Path(args.out), spec, table, top, candidates) if args.out else []
     if args.export:
-        files += _export(spec, top, *args.export)
+        files += export_top(spec, top, *args.export)
     summary = {
         "object": args.object,
         "hand": args.hand,
@@ -243,9 +176,9 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "seconds": seconds,
         "candidates_per_second": len(table) / seconds,
         "sampler": args.sampler,
-        "top": [_with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
+        "top": [with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
         "files": [str(f) for f in files],
-        **_hold_summary(table, force),
+        **hold_summary(table, force),
     }
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
@@ -257,41 +190,6 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.view:
         _view(spec, top, candidates, args, sys.stderr if args.json else out)
     return 0
-
-
-def _candidates(args: argparse.Namespace, settings: dict[str, Any], spec: AnalyzerSpec) -> tuple[Candidate, ...]:
-    """The candidates of ``--samples``, ``--seed``, ``--standoff``, ``--max-offset`` and ``--sampler``."""
-    from ..planning import sample_candidates
-    from ..planning.evaluate import analyzer_for
-
-    return sample_candidates(
-        args.samples,
-        settings["preshapes"],
-        seed=args.seed,
-        standoff=settings["standoff"],
-        max_offset=args.max_offset,
-        sampler=args.sampler,
-        scene=analyzer_for(spec).scene if args.sampler == "guided" else None,
-        friction=args.friction,
-    )
-
-
-def _refined(
-    args: argparse.Namespace, spec: AnalyzerSpec, table: GraspTable, candidates: tuple[Candidate, ...]
-) -> GraspTable:
-    """``--refine K``: the table with its K best force-closure rows refined in the workers (else the table)."""
-    if not args.refine:
-        return table
-    from ..planning.refining import refine_top
-
-    return refine_top(spec, table, candidates, args.refine, args.refine_steps, engine=args.engine, workers=args.workers)
-
-
-def _hold_summary(table: GraspTable, force: float | None) -> dict[str, Any]:
-    """``hold_force`` [N] and ``hold_passed`` (rows whose hold capacity reaches it), or nothing without a force."""
-    if force is None:
-        return {}
-    return {"hold_force": force, "hold_passed": int(np.count_nonzero(table["hold_capacity"] >= force))}
 
 
 def _view(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], args: Any, log: TextIO) -> None:
@@ -340,14 +238,6 @@ def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, 
         time_s=number(c["t_total"][row]),
     )
     return out
-
-
-def _with_hold(row: dict[str, Any], force: float | None) -> dict[str, Any]:
-    """The row with ``hold``: ``"pass"`` when its hold capacity reaches ``force`` [N], else ``"fail"``."""
-    if force is not None:
-        capacity = row.get("hold_capacity")
-        row["hold"] = "pass" if capacity is not None and capacity >= force else "fail"
-    return row
 
 
 def format_plan(summary: dict[str, Any]) -> str:
