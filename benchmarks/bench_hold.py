@@ -15,8 +15,13 @@ Parts, all in one run:
   the same candidates ranked by Ferrari-Canny epsilon, by the paper's per-contact Q and by the default (coupled) Q,
   each ranking's top 10 simulated.
 
-    python benchmarks/bench_hold.py                      # about 10 minutes on 2 busy cores
-    python benchmarks/bench_hold.py --closure 20 --samples 20 --objects box,cup
+    python benchmarks/bench_hold.py --closure 10 --samples 12
+    python benchmarks/bench_hold.py --skip-closure --samples 12 --objects box,cup
+
+Run time: the closure part about 6 minutes at ``--closure 10``; the rest about 1 to 3 minutes per object at
+``--samples 12`` on an idle machine, most of it MuJoCo (up to 40 hold tests per object, 2 to 4 s each on the
+shipped meshes, up to a minute on the bottle and the mug, whose many facets make many convex pieces); several times
+longer on a loaded one.
 
 Timings depend on the machine and its load; the run prints the load average it saw.
 """
