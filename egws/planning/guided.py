@@ -14,18 +14,17 @@ candidates can be made alone, as with the lattice):
   (:math:`-n_x \cdot n_y \ge \cos\arctan\mu`) and closer than the gripper's opening is gripped across
   :math:`w = (x - y)/\|x - y\|`, approached along a random :math:`a \perp w`, offset to the pair's midpoint.
 
-The roll. The hand's closing axis :math:`e` is the principal direction of its fingertips in the palm's xy plane at
-the preshape's start configuration (the jaws' axis of a gripper, the thumb-to-fingers axis of a Barrett pinch),
-at angle :math:`\varphi_e` from the palm's x axis. :func:`egws.closing.hand_pose` puts the palm's x axis at angle
-:math:`\rho` from :math:`t_1` in the plane normal to :math:`a` (and y at :math:`\rho + \pi/2`), so the closing
-axis lies along :math:`w` at angle :math:`\varphi_w` when :math:`\rho = \varphi_w - \varphi_e` (or that plus
-:math:`\pi`, drawn at random). For surface and axis approaches :math:`w` is read off the object seen along
-:math:`a` (the axes of the projected vertices' covariance): for a two-finger gripper its narrowest direction (the
-jaws close across the local width); for a hand with more fingers its widest one, so that the fingers wrap the
-narrow side. The second is a measurement, not a derivation: on the four shipped objects (Barrett, cylindrical and
-pinch, 24 guided candidates each, seed 3, 2026-12-23) the closing axis along the narrow direction reached force
-closure on 21, 25, 23 and 35 % of the box, cylinder, cup and arbitrary candidates, along the wide one on 35, 29,
-71 and 25 %.
+The roll. The hand's closing axis :math:`e` is the principal direction of its fingertips' motion in the approach
+frame's xy plane as the fingers start to close (the jaws' axis of a gripper), at angle :math:`\varphi_e` from that
+frame's x axis. :func:`egws.closing.hand_pose` puts the x axis at angle :math:`\rho` from :math:`t_1` in the plane
+normal to :math:`a` (and y at :math:`\rho + \pi/2`), so the closing axis lies along :math:`w` at angle
+:math:`\varphi_w` when :math:`\rho = \varphi_w - \varphi_e` (or that plus :math:`\pi`, drawn at random). For surface
+and axis approaches :math:`w` is read off the object seen along :math:`a` (the axes of the projected vertices'
+covariance): for a two-finger gripper its narrowest direction (the jaws close across the local width); for a hand
+with more fingers its widest one, so that the fingers wrap the narrow side. The second is a measurement, not a
+derivation: on the four shipped objects (Barrett, cylindrical and pinch, 24 guided candidates each, seed 3,
+2026-12-23) the closing axis along the narrow direction reached force closure on 21, 25, 23 and 35 % of the box,
+cylinder, cup and arbitrary candidates, along the wide one on 35, 29, 71 and 25 %.
 """
 
 from __future__ import annotations
@@ -74,8 +73,8 @@ class Guide:
 def preshape_guide(scene: Any, name: str) -> Guide:
     """The :class:`Guide` of a preshape of the scene's hand: how its fingertips move as the fingers start to close.
 
-    The closing axis is the major principal direction of the fingertips' displacements, in the palm's xy plane,
-    between the start configuration and a small closing step (0.1 rad or m on the fastest joint).
+    The closing axis is the major principal direction of the fingertips' displacements, in the approach frame's xy
+    plane, between the start configuration and a small closing step (0.1 rad or m on the fastest joint).
     """
     hand = scene.hand
     plan = scene._plan(name)  # the prepared preshape (start configuration, closing joints and their rates)
@@ -94,10 +93,12 @@ def preshape_guide(scene: Any, name: str) -> Guide:
 
 
 def _tips(hand: Any, q: np.ndarray) -> np.ndarray:
-    """Fingertip positions in the palm frame at ``q`` [m], shape (fingers, 3)."""
-    state = hand.state(q)
-    palm = np.linalg.inv(state.frame_pose(hand.palm_frame))
-    return np.array([(palm @ state.frame_pose(f.tip_frame))[:3, 3] for f in hand.fingers])
+    """Fingertip positions in the hand's approach frame (the palm frame turned to its palm axis) at ``q`` [m].
+
+    Shape (fingers, 3); the approach frame is the frame a palm pose places (:meth:`egws.hand.Hand.approach_frame_pose`).
+    """
+    frame = np.linalg.inv(hand.approach_frame_pose(q))
+    return np.array([(frame @ hand.frame_pose(f.tip_frame, q))[:3, 3] for f in hand.fingers])
 
 
 class ObjectGuide:
