@@ -152,3 +152,38 @@ def test_plan_hold_column_is_the_capacity_against_m_a(capsys: pytest.CaptureFixt
         assert row["hold"] == ("pass" if (row["hold_capacity"] or 0.0) >= 6.0 else "fail")
     assert main([*argv, "--refine", "-1"]) == 2
     assert main([*argv, "--export", "nope", "x"]) == 2
+
+
+def test_cli_hold_options_reach_the_settings() -> None:
+    """--preset, --mass, --accel, --translation and --angle [deg] arrive in the HoldSettings given to hold_test."""
+    from egws.cli import build_parser
+    from egws.cli.simulate import hold_settings_of
+
+    base = ["simulate", "--object", "box", "--grasp", "pinch", "--test", "hold"]
+    args = build_parser(["simulate"]).parse_args([*base, "--preset", "dexgraspbench", "--accel", "9"])
+    assert hold_settings_of(args) == HoldSettings(mass=0.1, accel=9.0, translation=0.10, angle=math.pi)
+    args = build_parser(["simulate"]).parse_args([*base, "--mass", "0.3", "--translation", "0.05", "--angle", "10"])
+    assert hold_settings_of(args) == HoldSettings(mass=0.3, translation=0.05, angle=math.radians(10.0))
+
+
+def test_cli_plan_sampler_refine_and_export(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+    """--sampler guided gives the guided candidates; --refine K refines K rows (never a lower Q); --export writes."""
+    from egws.cli import main
+    from egws.planning import sample_candidates
+    from egws.planning.evaluate import AnalyzerSpec, analyzer_for
+
+    argv = ["plan", "--object", "box", "--hand", "panda", "--grasp", "parallel", "--samples", "3", "--workers", "1"]
+    assert main([*argv, "--sampler", "guided", "--top", "3", "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    scene = analyzer_for(AnalyzerSpec(hand="panda", object="box")).scene
+    guided = {c.id for c in sample_candidates(3, ("parallel",), sampler="guided", scene=scene)}
+    assert plain["sampler"] == "guided" and {row["id"] for row in plain["top"]} == guided
+    extra = ["--refine", "1", "--refine-steps", "1", "--export", "dexgraspbench", str(tmp_path)]
+    assert main([*argv, "--sampler", "guided", "--top", "3", "--json", *extra]) == 0
+    refined = json.loads(capsys.readouterr().out)
+    assert refined["refined_rows"] == 1 and plain["refined_rows"] == 0
+    before = {row["id"]: row["q"] for row in plain["top"]}
+    assert all(row["q"] >= before[row["id"]] for row in refined["top"])
+    files = sorted(tmp_path.glob("*.npy"))
+    assert files and len(files) <= sum(row["force_closure"] for row in refined["top"])  # no squeeze: not written
+    assert "squeeze_qpos" in np.load(files[0], allow_pickle=True).item()

@@ -179,6 +179,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "top": [with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
         "files": [str(f) for f in files],
         **hold_summary(table, force),
+        "refined_rows": int(table.metadata.get("refined_rows", 0)),
     }
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)

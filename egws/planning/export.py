@@ -110,6 +110,9 @@ def export_dexgraspbench(
 ) -> list[Path]:
     """One ``<name>.npy`` per ``(name, preshape, palm pose)`` under ``directory`` (created); the paths written.
 
+    A grasp without a balancing squeeze (its contacts cannot press one another) has no squeeze to replay and is not
+    written.
+
     Raises
     ------
     InvalidInput
@@ -120,10 +123,16 @@ def export_dexgraspbench(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exn:
         raise InvalidInput(f"cannot create {out} ({exn})") from exn
+    from ..simulate import SimulationError
+
     files = []
     for name, preshape, pose in grasps:
+        try:
+            data = dexgraspbench_grasp(analyzer, preshape, pose, kp=kp)
+        except SimulationError:  # no balancing squeeze (the contacts cannot press one another): nothing to replay
+            continue
         path = out / f"{name}.npy"
-        np.save(path, np.array(dexgraspbench_grasp(analyzer, preshape, pose, kp=kp), dtype=object), allow_pickle=True)
+        np.save(path, np.array(data, dtype=object), allow_pickle=True)
         files.append(path)
     return files
 
