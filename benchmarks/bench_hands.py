@@ -27,17 +27,21 @@ from egws.planning import evaluate_candidates, sample_candidates
 STANDOFF = (0.001, 0.001)
 
 
-def run_hand(name: str, objects: list[str], candidates: int) -> tuple[int, int]:
+def run_hand(name: str, objects: list[str], candidates: int, sampler: str = "lattice") -> tuple[int, int]:
     """Print one hand's rows; return its force closures and candidates over every object."""
     hand = load_hand(name)
     preshapes = hand.default_preshapes
     per = max(1, candidates // len(preshapes))
-    print(f"{name}: default preshapes {', '.join(preshapes)}, palm axis {hand.palm_axis} of {hand.palm_frame!r}")
+    print(
+        f"{name}: default preshapes {', '.join(preshapes)}, palm axis {hand.palm_axis} of {hand.palm_frame!r}, "
+        f"{sampler} sampling"
+    )
     closures, total = 0, 0
     by_preshape: dict[str, list[int]] = {p: [0, 0] for p in preshapes}
     for obj in objects:
         analyzer = GraspAnalyzer(hand, object_path(obj))
-        batch = sample_candidates(per, preshapes, seed=0, standoff=STANDOFF)
+        guided = {"scene": analyzer.scene, "friction": analyzer.friction} if sampler == "guided" else {}
+        batch = sample_candidates(per, preshapes, seed=0, standoff=STANDOFF, sampler=sampler, **guided)
         columns = evaluate_candidates(analyzer, batch).columns
         median = float(np.median(np.asarray(columns["t_total"], dtype=float)))
         fc = np.asarray(columns["force_closure"], dtype=bool)
@@ -60,11 +64,14 @@ def main() -> None:
     parser.add_argument("--hands", default=",".join(HANDS), help="comma-separated hand names (default: all)")
     parser.add_argument("--objects", default=",".join(PAPER_OBJECTS), help="comma-separated shipped objects")
     parser.add_argument("--candidates", type=int, default=300, help="candidates per hand and object (default 300)")
+    parser.add_argument(
+        "--sampler", choices=("lattice", "guided"), default="lattice", help="egws plan --sampler (default lattice)"
+    )
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f}; {args.candidates} candidates per hand and object")
     results = {}
     for name in args.hands.split(","):
-        results[name] = run_hand(name, args.objects.split(","), args.candidates)
+        results[name] = run_hand(name, args.objects.split(","), args.candidates, args.sampler)
     print("summary (target >= 10 % per hand):")
     for name, (closures, total) in results.items():
         verdict = "meets" if closures >= 0.1 * total else "misses"
