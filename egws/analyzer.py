@@ -18,12 +18,14 @@ import numpy as np
 
 from .arrays import FloatArray
 from .closing import ClosingScene, Grasp, Preshape
+from .closing.engagement import DEFAULT_ENGAGEMENT_BAND
 from .closing.poses import check_pose, shifted
 from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
 from .exceptions import EgwsWarning, InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace
 from .hand import Hand, TorqueLimits
+from .limits import engaged_limits
 from .mesh import MeshLike, ObjectModel
 from .quality import grasp_quality
 from .settings import Settings
@@ -69,6 +71,12 @@ class GraspAnalyzer:
         Fields of :class:`~egws.settings.Settings` that replace those of ``settings`` (``friction=0.3``,
         ``force_model="paper"``...): ``GraspAnalyzer(hand, mesh, force_model="paper")`` is
         ``GraspAnalyzer(hand, mesh, Settings(force_model="paper"))``.
+    engagement_band
+        The engagement band [m] of the closing (:class:`~egws.closing.ClosingScene`): every link closer than it to
+        the object is a contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm
+        tolerance, 0 at the band), so that Q is continuous in the pose (docs/closing.md). ``"default"``:
+        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND` (0.5 mm) for ``"coupled"``, ``None`` for
+        ``"paper"``; ``None``: the links within the tolerance, of weight 1 (the paper's contacts).
     """
 
     def __init__(
@@ -78,6 +86,7 @@ class GraspAnalyzer:
         settings: Settings | None = None,
         *,
         torque_limits: TorqueLimits = None,
+        engagement_band: float | str | None = "default",
         **options: Any,
     ) -> None:
         base = Settings(hand=hand.name) if settings is None else settings
@@ -87,7 +96,9 @@ class GraspAnalyzer:
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = self.settings.load_object(mesh)
         _warn_of_size(self.object, self.hand)
-        self._scene = ClosingScene(self.hand, self.object)
+        coupled_band = DEFAULT_ENGAGEMENT_BAND if self.settings.force_model == "coupled" else None
+        self.engagement_band = coupled_band if engagement_band == "default" else engagement_band
+        self._scene = ClosingScene(self.hand, self.object, engagement_band=self.engagement_band)
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()
 
@@ -270,6 +281,9 @@ class GraspAnalyzer:
         limits = None
         if bounded.contacts:
             limits = self.settings.model.limits(self.hand, bounded.kinematics, self.palm_max_force, self.torque_model)
+            if limits is not None:
+                weights = np.array([c.engagement for c in bounded.contacts])
+                limits = engaged_limits(limits, weights, self.palm_max_force)
             quality = grasp_quality(
                 self.object,
                 [c.to_contact() for c in bounded.contacts],

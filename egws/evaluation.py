@@ -24,7 +24,7 @@ import numpy as np
 
 from .arrays import FloatArray, frozen
 from .bounds import ContactKinematics, ForceBoundLP, contact_kinematics
-from .closing.grasp import Grasp, ValueResult
+from .closing.grasp import Grasp, GraspContact, ValueResult
 from .contacts import MAX_FORCE, Contact
 from .exceptions import InvalidHand
 from .gws import ForceLimits
@@ -107,7 +107,7 @@ FORCE_BOUNDS: dict[str, Callable[[], ForceBound]] = {
 
 @dataclass(frozen=True, eq=False)
 class EvaluatedContact(ValueResult):
-    """A contact of a closed grasp with its force bound, in the object frame.
+    r"""A contact of a closed grasp with its force bound, in the object frame.
 
     Attributes
     ----------
@@ -126,6 +126,10 @@ class EvaluatedContact(ValueResult):
         Its Coulomb coefficient.
     facet
         The object facet the point lies on (input-file order), or ``None`` when not known.
+    engagement
+        The weight :math:`w \in (0, 1]` of the contact's link (:attr:`~egws.closing.GraspContact.engagement`):
+        ``max_force`` is :math:`w f_{c,\max}`, and under the coupled model the contact's torque rows are
+        :math:`J^T / w` (:func:`~egws.limits.engaged_limits`), so its capacity is the fraction :math:`w`.
     """
 
     link: str
@@ -135,6 +139,7 @@ class EvaluatedContact(ValueResult):
     finger: str | None
     friction: float = 0.5
     facet: int | None = None
+    engagement: float = 1.0
 
     def to_contact(self) -> Contact:
         """The contact as the quality pipeline takes it."""
@@ -215,7 +220,10 @@ def bound_contacts(
     contacts (:meth:`egws.hand.HandState.contact_jacobian`).
 
     A contact on the palm (or a link rigidly attached to it) gets ``palm_max_force``; one whose bound is at most
-    :attr:`~egws.tolerances.Tolerances.min_force` cannot push along its normal and is left out, with why.
+    :attr:`~egws.tolerances.Tolerances.min_force` cannot push along its normal and is left out, with why. Each
+    bound is then scaled by the weight :math:`w` of the contact's link
+    (:attr:`~egws.closing.GraspContact.engagement`); a contact of weight below
+    :attr:`~egws.tolerances.Tolerances.engagement` is left out (its capacity is below that fraction).
 
     Raises
     ------
@@ -255,15 +263,28 @@ def bound_contacts(
                 f"the torque limits of {joints} give a contact force bound of {f:.3g} N at {raw.link}, above the "
                 f"{MAX_FORCE:g} N egws accepts; use the hand's physical torque limits [N*m]"
             )
-        if f <= TOL.min_force:
-            out.left_out.append(f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {f:.3g} N)")
+        w = float(raw.engagement)
+        why = _left_out(raw, f, w)
+        if why is not None:
+            out.left_out.append(why)
             continue
         out.kinematics.append(kin)
         owner = None if finger is None else finger.name
         out.contacts.append(
-            EvaluatedContact(raw.link, frozen(contact.position), frozen(contact.normal), f, owner, friction, raw.facet)
+            EvaluatedContact(
+                raw.link, frozen(contact.position), frozen(contact.normal), w * f, owner, friction, raw.facet, w
+            )
         )
     return out
+
+
+def _left_out(raw: GraspContact, f: float, w: float) -> str | None:
+    """Why a contact of bound ``f`` [N] and weight ``w`` is left out of the GWS, or None."""
+    if f <= TOL.min_force:
+        return f"{raw.link}: its joints cannot push along the contact normal (f_c,max = {f:.3g} N)"
+    if w < TOL.engagement or w * f <= TOL.min_force:
+        return f"{raw.link}: disengaged at a gap of {raw.distance:.3g} m (weight {w:.3g})"
+    return None
 
 
 def no_contact_result(obj: ObjectModel, reason: str, method: str, gws: str, cone_edges: int) -> QualityResult:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import FloatArray, frozen
-from .contacts import Contact
+from .contacts import MAX_FORCE, Contact
 from .exceptions import InvalidInput
 
 #: Default normal-force bound of contacts on the palm or on links moved by no finger joint [N]. The palm is rigid:
@@ -150,6 +150,38 @@ def coupled_limits(
     lower = np.concatenate([np.asarray(tau_min, dtype=float)[joints], np.full(len(palm), -np.inf)])
     upper = np.concatenate([np.asarray(tau_max, dtype=float)[joints], np.full(len(palm), float(palm_max_force))])
     return ForceLimits(normal, tangent1, tangent2, lower, upper)
+
+
+def engaged_limits(limits: ForceLimits, weights: FloatArray, structural: float = PALM_MAX_FORCE) -> ForceLimits:
+    r"""The limits of contacts weighted by their engagement :math:`w_i \in (0, 1]` (shape (k,)).
+
+    Contact :math:`i` of weight :math:`w_i` delivers the force :math:`f_i` at the cost, in every limit row, of
+    :math:`f_i / w_i`: its coefficients :math:`N_i, T^1_i, T^2_i` are divided by :math:`w_i`, so the forces its
+    joint torques can push are :math:`w_i` times those of the unweighted contact. A force its link's structure
+    carries (in the null space of :math:`J_i^T`) costs no torque and would not fade: a contact of weight below 1
+    also gets the row
+
+    .. math:: f_{n,i} \le F \frac{w_i}{1 - w_i},
+
+    :math:`F` = ``structural`` [N] (the analyzer's palm bound, the structural bound egws knows), which vanishes
+    with :math:`w_i` and leaves for :math:`w_i \to 1`. Q is then continuous in every weight, and the limits are
+    unchanged where every weight is 1 (the same object is returned).
+    """
+    w = np.asarray(weights, dtype=float)
+    if np.all(w == 1.0):
+        return limits
+    scale = 1.0 / w[:, None]
+    fading = np.flatnonzero(w < 1.0)
+    rows = np.zeros((len(w), len(fading)))
+    rows[fading, np.arange(len(fading))] = 1.0
+    none = np.zeros_like(rows)
+    return ForceLimits(
+        np.hstack([limits.normal * scale, rows]),
+        np.hstack([limits.tangent1 * scale, none]),
+        np.hstack([limits.tangent2 * scale, none]),
+        np.concatenate([limits.lower, np.full(len(fading), -np.inf)]),
+        np.concatenate([limits.upper, np.minimum(structural * w[fading] / (1.0 - w[fading]), MAX_FORCE)]),
+    )
 
 
 def contact_kinematics(

@@ -9,7 +9,6 @@ grasp is weaker, and that a pinch on marginal contact points has a Q orders of m
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -238,11 +237,9 @@ def run_cases(
             analyzers[case.object] = (paper, GraspAnalyzer(hand, paper.object, friction=FRICTION))
         paper, coupled = analyzers[case.object]
         coupled_evaluation = coupled.grasp(case.grasp, approach=case.approach, roll=case.roll, offset=case.offset)
-        grasp, closing = coupled_evaluation.grasp, coupled_evaluation.timings["closing"]
-        evaluation = paper.evaluate(grasp)  # one closing (with its patches), both models
-        total = closing + evaluation.timings["total"]
-        evaluation = dataclasses.replace(evaluation, timings={"closing": closing, **evaluation.timings, "total": total})
-        yield CaseResult(case, grasp, evaluation, closing, coupled_evaluation)
+        # the paper's own closing: links within the tolerance (the coupled model's engaged closing stops elsewhere)
+        evaluation = paper.grasp(case.grasp, approach=case.approach, roll=case.roll, offset=case.offset)
+        yield CaseResult(case, evaluation.grasp, evaluation, evaluation.timings["closing"], coupled_evaluation)
 
 
 def reproduce_table(results: Sequence[CaseResult]) -> str:

@@ -31,6 +31,12 @@ class Tolerances:
     #: Relative accuracy of an exact-cone scale that a duality gap must certify when Clarabel stalls short of its
     #: own tolerances (dimensionless; the agreement asked of Q between backends and paths).
     accuracy: float = 1e-6
+    #: Accuracy [m] of the root-find that stops a closing link at its target gap: the final joint values are a
+    #: function of the pose to this gap (coal's distances between convex shapes and triangles are continuous).
+    gap_root: float = 1e-12
+    #: Engagement weight below which a contact is left out of the evaluation (dimensionless): its capacity is that
+    #: fraction of a touching contact's, and its torque rows, divided by the weight, would grow beyond it.
+    engagement: float = 1e-6
     #: Relative smallest singular value under which a wrench set is not full-dimensional (dimensionless).
     rank: float = 1e-9
 

@@ -798,3 +798,39 @@ def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch
     for pose in poses:
         scene.close("spherical", pose)
     assert bisections[0] >= touches / 2
+
+
+def test_first_order_steps_bracket_the_target_gap(barrett: Hand, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With an engagement band (the physical model's closing), near the object a step aims the nearest geometry
+    at a quarter of the tolerance to first order, past the target gap (half the tolerance), and the root-find
+    stops it there: over seeded cup closings, fewer than one step in twenty overshoots into the object (and starts
+    the root-find with bisections), where nominal steps overshot in most contacts (the reference nominal step is
+    checked to, so that the test can fail); every root-find converges to the target within TOL.gap_root, in a
+    few evaluations."""
+    from egws.closing import DEFAULT_ENGAGEMENT_BAND, simulation, steps
+    from egws.tolerances import TOL as TOLERANCES
+
+    deep, used = [0], []
+    root = simulation._root
+
+    def counted(run, f, moving, lo, hi, d_hi, d_lo, q):
+        deep[0] += float(np.min(d_hi)) <= 0.0
+        out = root(run, f, moving, lo, hi, d_hi, d_lo, q)
+        assert abs(float(np.min(out[1])) - 0.5 * run.tolerance) <= TOLERANCES.gap_root
+        used.append(out[3])
+        return out
+
+    monkeypatch.setattr(simulation, "_root", counted)
+    scene = ClosingScene(barrett, object_path("cup"), engagement_band=DEFAULT_ENGAGEMENT_BAND)
+    rng = np.random.default_rng(31)
+    poses = [scene.approach_pose("spherical", rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)) for _ in range(8)]
+    touches = 0
+    for pose in poses:
+        touches += sum(stop == "contact" for stop in scene.close("spherical", pose).finger_stops.values())
+    assert touches >= 8 and deep[0] <= touches / 20
+    assert np.median(used) <= 6
+    deep[0] = 0
+    monkeypatch.setattr(steps, "first_order_step", lambda run, f, g, r, nominal, q: nominal)
+    for pose in poses:
+        scene.close("spherical", pose)
+    assert deep[0] >= touches / 2

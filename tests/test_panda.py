@@ -105,11 +105,14 @@ def test_q_scales_with_the_finger_force_limits(panda: Hand, box_grasp: tuple[Gra
 
 
 def test_cylinder_is_held_along_its_middle_column(panda: Hand) -> None:
-    """A standing cylinder meets each flat pad along one vertical line: the middle column's two spheres."""
+    """A standing cylinder meets each flat pad along one vertical line: the middle column's two spheres touch
+    (weight 1); the side columns' spheres, a fraction of a millimetre off the curved side, are within the
+    engagement band and enter with a small weight (docs/closing.md, engagement)."""
     analyzer = GraspAnalyzer(panda, object_path("cylinder"), friction=0.5)
     pose = analyzer.scene.approach_pose("parallel", (0.0, 0.0, -1.0))
     evaluation = analyzer.evaluate(analyzer.close("parallel", pose))
-    assert len(evaluation.contacts) == 2 * len(PAD_ROWS)
+    assert len([c for c in evaluation.contacts if c.engagement == 1.0]) == 2 * len(PAD_ROWS)
+    assert all(0.0 < c.engagement < 0.1 for c in evaluation.contacts if c.engagement < 1.0)
     assert evaluation.force_closure and evaluation.q > 0.0
 
 

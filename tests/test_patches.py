@@ -106,8 +106,10 @@ def test_fingertips_on_the_box_touch_along_a_line(pinch: Grasp) -> None:
         assert len(ends) == 2 and all(c.finger == closest.finger for c in ends)
         assert np.linalg.norm(ends[0].position - ends[1].position) == pytest.approx(TIP_LENGTH, abs=5e-4)
         for c in ends:
-            np.testing.assert_array_equal(c.normal, closest.normal)
-            assert float((c.position - closest.position) @ closest.normal) == pytest.approx(0.0, abs=1e-12)
+            # the physical model's normals are the separation directions (docs/closing.md): the face's to 1e-9
+            np.testing.assert_allclose(c.normal, closest.normal, rtol=0.0, atol=1e-9)
+            face = np.round(closest.normal)  # the box's faces are axis-aligned
+            assert float((c.position - closest.position) @ face) == pytest.approx(0.0, abs=1e-12)
         a, b = ends[0].position, ends[1].position
         t = float((closest.position - a) @ (b - a) / ((b - a) @ (b - a)))
         assert -1e-6 <= t <= 1 + 1e-6

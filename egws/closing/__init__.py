@@ -10,6 +10,7 @@ of the fingers, swept against the rest of the hand), :mod:`~egws.closing.touch` 
 
 from __future__ import annotations
 
+from .engagement import DEFAULT_ENGAGEMENT_BAND, engagement
 from .grasp import Grasp, GraspContact, ObjectKey, object_key
 from .poses import DEFAULT_STANDOFF, check_pose, hand_pose, standoff_pose
 from .preshapes import (
@@ -33,6 +34,8 @@ from .scene import (
 )
 
 __all__ = [
+    "DEFAULT_ENGAGEMENT_BAND",
+    "engagement",
     "BARRETT_GRASP_PRESHAPES",
     "DEFAULT_CLEARANCE",
     "DEFAULT_MAX_STEPS",

@@ -106,6 +106,13 @@ class HandCollision:
             link: np.array([k for k in range(self.count) if self.link[k] == link]) for link in dict.fromkeys(self.link)
         }
 
+    def use_gjk_tolerance(self, tolerance: float) -> None:
+        """Set the GJK tolerance of the queries against the object's BVH (coal's default 1e-6, relative).
+
+        Call it before the first query: the kept results (:meth:`distance`) are not recomputed.
+        """
+        self._request.gjk_tolerance = float(tolerance)
+
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
         """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K.
 

@@ -131,7 +131,7 @@ def object_key(obj: ObjectModel) -> ObjectKey:
 
 @dataclass(frozen=True, eq=False)
 class GraspContact(ValueResult):
-    """A link touching the object at the end of a closing.
+    r"""A link touching or engaged with the object at the end of a closing.
 
     Attributes
     ----------
@@ -146,8 +146,12 @@ class GraspContact(ValueResult):
     finger
         Finger that moves the link, or None for the palm and links fixed to it.
     distance
-        Gap between the link and the object [m]: in (0, tolerance] for a closing link, in [-tolerance,
-        tolerance] for a link that touched at the start pose.
+        Gap between the link and the object [m]: half the tolerance for the link that stopped a closing joint,
+        in [-tolerance, tolerance] for a link that touched at the start pose, up to the engagement band for an
+        engaged link (:mod:`egws.closing.engagement`).
+    engagement
+        The link's weight :math:`w \in (0, 1]` (:func:`~egws.closing.engagement.engagement` of its gap): the
+        fraction of its capacity the evaluation gives the contact; 1 within the tolerance.
     """
 
     link: str
@@ -156,6 +160,7 @@ class GraspContact(ValueResult):
     facet: int
     finger: str | None
     distance: float
+    engagement: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -240,13 +240,18 @@ def hull(points: FloatArray) -> FloatArray:
 def _hull(points: FloatArray) -> np.ndarray:
     """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise.
 
-    Qhull (joggled, so that collinear points give their ends) for more than a dozen points, Andrew's monotone
-    chain otherwise.
+    Qhull for more than a dozen points that span an area, Andrew's monotone chain otherwise (collinear points give
+    their ends). Qhull is not joggled: the vertices of a joggled hull are those of moved points, and at the original
+    positions near-collinear ones can turn a corner inward, which would make :func:`convex_intersection` clip the
+    whole polygon away.
     """
     if len(points) > 12:
-        from scipy.spatial import ConvexHull  # imported on first use: scipy.spatial takes most of a second
+        from scipy.spatial import ConvexHull, QhullError  # imported on first use: scipy.spatial takes most of a second
 
-        return np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
+        try:
+            return np.asarray(ConvexHull(points).vertices, dtype=int)
+        except QhullError:  # the points span no area: the chain below gives the ends of their line
+            pass
     order = np.lexsort((points[:, 1], points[:, 0]))
     if len(order) < 3:
         return order

@@ -16,13 +16,14 @@ from ..mesh import MeshLike, ObjectModel, load_object
 from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
 from .approach import slide_to_clearance
 from .collision import HandCollision
+from .engagement import check_band
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
 from .preshapes import Preshape, resolve_preshape
 from .simulation import ClosingRun, check_start, close_fingers
 from .target import ObjectCollision
-from .touch import find_contacts, near_links
+from .touch import exact_within, find_contacts, near_links
 
 __all__ = [
     "DEFAULT_CLEARANCE",
@@ -40,6 +41,11 @@ DEFAULT_STEP = math.radians(0.5)
 #: Contact tolerance [m]: a link touches when its distance to the object lies in (0, tolerance]; no link of a
 #: closing finger ever ends closer than 0, and a link placed at the start pose may touch down to -tolerance.
 DEFAULT_TOLERANCE = 1e-4
+
+#: GJK tolerance (relative) of the BVH queries of a closing with an engagement band: its links stop at an exact gap
+#: (a root-find to 1e-12 m), and coal's default 1e-6 leaves errors of about 2e-8 m at a 50 um gap, and jumps of that
+#: size between neighbouring poses.
+PRECISE_GJK_TOLERANCE = 1e-10
 
 #: Largest number of distance evaluations (steps and bisection halvings) per finger.
 DEFAULT_MAX_STEPS = 2000
@@ -82,15 +88,33 @@ class ClosingScene:
         object (the default); pairs of adjacent links, which touch at their joint by construction, and pairs that
         intersect in the preshape are left out (:func:`~egws.closing.plan.hand_pairs`). ``False`` lets fingers
         pass through each other, as in egws 0.1.0. An attribute, which can be changed between closings.
+    engagement_band
+        The engagement band :math:`b` [m] (:mod:`egws.closing.engagement`): every link closer than :math:`b` to the
+        object is a contact, weighted by :math:`w(d)` of its gap :math:`d` (1 within the tolerance, 0 at :math:`b`,
+        smooth between; :attr:`GraspContact.engagement`), so that the contacts, and Q, change continuously with the
+        pose. ``None`` (the default here; the physical analyzer passes
+        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND`, 0.5 mm): the links within the tolerance, of weight 1.
+        It must exceed the closing's tolerance.
     """
 
-    def __init__(self, hand: Hand, obj: MeshLike, *, lazy_distances: bool = True, self_collision: bool = True) -> None:
+    def __init__(
+        self,
+        hand: Hand,
+        obj: MeshLike,
+        *,
+        lazy_distances: bool = True,
+        self_collision: bool = True,
+        engagement_band: float | None = None,
+    ) -> None:
         self.lazy_distances = bool(lazy_distances)
         self.self_collision = bool(self_collision)
+        self._band = check_band(engagement_band, DEFAULT_TOLERANCE)
         self._hand = hand
         self._obj = load_object(obj)
         self._key = object_key(self._obj)
         self._collision = HandCollision(hand, ObjectCollision(self._obj))
+        if self._band is not None:  # an exact stop needs exact distances
+            self._collision.use_gjk_tolerance(PRECISE_GJK_TOLERANCE)
         self._plans: dict[tuple[object, ...], ClosingPlan] = {}
         self._keys: dict[str, tuple[object, ...]] = {}  # preshape name -> key of its plan
         # the last approach pose found: (plan, palm pose bytes, lower bounds of the distances there)
@@ -100,6 +124,11 @@ class ClosingScene:
     def hand(self) -> Hand:
         """The hand."""
         return self._hand
+
+    @property
+    def engagement_band(self) -> float | None:
+        """The engagement band [m], or None (contacts within the tolerance, of weight 1; the paper's closing)."""
+        return self._band
 
     @property
     def obj(self) -> ObjectModel:
@@ -288,13 +317,19 @@ class ClosingScene:
         steps = check_count(max_steps, "max_steps")
         q = plan.q0.copy()
         T_OB = frozen(T_OP @ plan.base_in_palm)
-        run = ClosingRun.at(self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision)
+        band = check_band(self._band, tol)
+        run = ClosingRun.at(
+            self._collision, T_OB, h, tol, steps, self.lazy_distances, self.self_collision, band is not None
+        )
         cleared = self._cleared
         known = cleared[2] if cleared is not None and cleared[0] is plan and cleared[1] == T_OP.tobytes() else None
         dist, exact = check_start(run, q, known)
         stops, evaluations = close_fingers(run, plan, q, dist, exact)
-        contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches)
-        near = near_links(self._collision, q, dist, run.place, tol, max(DEFAULT_NEAR, tol))
+        reach = tol if band is None else band
+        if band is not None:
+            exact_within(self._collision, q, dist, exact, run.place, band)
+        contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches, band=band)
+        near = near_links(self._collision, q, dist, run.place, reach, max(DEFAULT_NEAR, reach))
         return Grasp(
             preshape=plan.preshape.name,
             pose=T_OP,

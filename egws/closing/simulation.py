@@ -28,14 +28,24 @@ import pinocchio as pin
 
 from ..arrays import FloatArray
 from ..exceptions import InvalidInput
+from ..tolerances import TOL
 from . import steps
 from .collision import HandCollision
+from .engagement import TARGET_FRACTION
 from .plan import ClosingPlan, FingerPlan
+from .steps import AIM_FRACTION
 from .sweep import HandPairs
 
 __all__ = ["ClosingRun", "check_start", "close_fingers"]
 
+#: Largest number of root-finding evaluations of one contact (regula falsi converges in a few; the bisections that
+#: start it inside the object take at most about 50 to reach the bracket width :data:`_ROOT_SPAN`).
+_MAX_ROOT_ITERATIONS = 80
+
 _MAX_BISECTIONS = 60
+
+#: Width of the step fraction under which the root's bracket is closed (a distance that jumps has no root).
+_ROOT_SPAN = 1e-15
 
 
 @dataclass(frozen=True)
@@ -62,6 +72,11 @@ class ClosingRun:
     self_collision
         Also stop a finger at the other fingers and the palm (the pairs of :func:`~egws.closing.plan.hand_pairs`,
         swept by :class:`_HandPairs` in both modes).
+    exact_stop
+        Stop each link where its gap reaches the target :math:`\tau / 2` exactly (a converged root-find,
+        :func:`_root`: the final joint values are a function of the pose), as the engaged contacts of the physical
+        model need; ``False`` (the paper model's closing) accepts any state with the gap in :math:`(0, \tau]` and
+        bisects a step that lands inside the object (:func:`_bisect`).
     """
 
     collision: HandCollision
@@ -72,6 +87,7 @@ class ClosingRun:
     max_steps: int
     lazy: bool = True
     self_collision: bool = True
+    exact_stop: bool = False
 
     @classmethod
     def at(
@@ -83,10 +99,26 @@ class ClosingRun:
         max_steps: int,
         lazy: bool = True,
         self_collision: bool = True,
+        exact_stop: bool = False,
     ) -> ClosingRun:
         """The run of a hand placed at ``T_OB`` (4, 4) in the object frame."""
         place = pin.SE3(np.asarray(T_OB, dtype=float)).inverse()
-        return cls(collision, T_OB, place, step, tolerance, max_steps, lazy, self_collision)
+        return cls(collision, T_OB, place, step, tolerance, max_steps, lazy, self_collision, exact_stop)
+
+    @property
+    def stop_gap(self) -> float:
+        """Gap [m] at or below which a link stops its joints: the target (to the root-find's accuracy) or tolerance."""
+        return TARGET_FRACTION * self.tolerance + TOL.gap_root if self.exact_stop else self.tolerance
+
+    @property
+    def refine_gap(self) -> float:
+        """Gap [m] at or below which a step is refined: the target (root-find) or 0 (inside the object: bisection)."""
+        return TARGET_FRACTION * self.tolerance if self.exact_stop else 0.0
+
+    @property
+    def aim(self) -> float:
+        """Gap [m] the first-order step aims the nearest geometry at: past the target, or half the tolerance."""
+        return (AIM_FRACTION if self.exact_stop else 0.5) * self.tolerance
 
     def distances(self, geoms: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances [m] of geometries ``geoms`` (G,) to the object at ``q``, shape (G,)."""
@@ -184,7 +216,7 @@ def _close_finger(
     hand = HandPairs(run, f, q, moved)
     evaluations = 0
     touching_hand = hand.touching() & free
-    free &= ~f.moves[d <= tol].any(axis=0) & ~touching_hand
+    free &= ~f.moves[d <= run.stop_gap].any(axis=0) & ~touching_hand
     cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
     state = b""  # the free joints the quantities below were computed for: they change only with them
     hulled = np.zeros(len(d), dtype=bool)  # d[g] is already the hull's bound at theta
@@ -216,9 +248,9 @@ def _close_finger(
         else:
             d_probe, probed = run.distances(f.geoms[probe], q), np.ones(len(probe), dtype=bool)
         evaluations += 1
-        bisected = probe.size > 0 and float(d_probe.min()) <= 0.0
-        if bisected:
-            new, d_probe, probed, used = _bisect(run, f, probe, theta, new, q)
+        crossed = probe.size > 0 and float(d_probe.min()) <= run.refine_gap
+        if crossed:
+            new, d_probe, probed, used = _refine(run, f, probe, theta, new, d_probe, float(d[moving].min()), q)
             evaluations += used
             at_limit[:] = False
         hit, used = hand.sweep(theta, new, speed * dt, q)
@@ -233,10 +265,10 @@ def _close_finger(
         d[probe], exact[probe] = d_probe, probed
         hulled[:] = False
         hulled[probe] = ~probed
-        # only a probed geometry can have come within the tolerance; the others that are there froze their joints
-        near = probe[d_probe <= tol]
+        # only a probed geometry can have reached the target gap; the others that are there froze their joints
+        near = probe[d_probe <= run.stop_gap]
         touching = f.moves[near].any(axis=0) & free if near.size else none
-        if bisected and hit is None and not touching.any():  # the distance jumped over (0, tol]: stop there
+        if crossed and hit is None and not touching.any():  # the distance jumped over the target: stop there
             d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
             touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
         # only a hit makes a pair exact within the tolerance (the others were so at the start and froze their joints)
@@ -251,6 +283,80 @@ def _close_finger(
     q[f.q_index] = theta
     dist[f.geoms], known[f.geoms] = d, exact
     return cause, evaluations
+
+
+def _refine(
+    run: ClosingRun,
+    f: FingerPlan,
+    moving: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    d_hi: np.ndarray,
+    d_lo: float,
+    q: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The state a step ``lo -> hi`` that crossed ``run.refine_gap`` ends at: :func:`_root` or :func:`_bisect`."""
+    if run.exact_stop:
+        return _root(run, f, moving, lo, hi, d_hi, d_lo, q)
+    return _bisect(run, f, moving, lo, hi, q)
+
+
+def _target(run: ClosingRun) -> float:
+    """The gap [m] at which a closing link stops: :data:`~egws.closing.engagement.TARGET_FRACTION` of the tolerance."""
+    return TARGET_FRACTION * run.tolerance
+
+
+def _root(
+    run: ClosingRun,
+    f: FingerPlan,
+    moving: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    d_hi: np.ndarray,
+    d_lo: float,
+    q: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    r"""The state of the step ``lo -> hi`` where the closest moving geometry's gap reaches the target, converged.
+
+    On the segment :math:`\theta(s) = \theta_{lo} + s (\theta_{hi} - \theta_{lo})`, :math:`\phi(s) = \min_g
+    d_g(\theta(s)) - d^*` (:math:`d^*` = :func:`_target`) is positive at :math:`s = 0` (a lower bound ``d_lo`` of
+    the gaps there is known) and not at :math:`s = 1` (``d_hi``, the gaps of ``moving`` at ``hi``). The root is
+    bracketed and found by regula falsi with the Illinois modification (halving a stale end's value), with a
+    bisection where the closer end is inside the object (a penetration depth is no gap to interpolate), until
+    :math:`|\phi| \le` :attr:`~egws.tolerances.Tolerances.gap_root`: the final joint values are a continuous
+    function of the pose, whatever steps led there. Returns the joint values, the distances of ``moving`` there,
+    which are exact (those the hull keeps beyond the tolerance hold their bound, :meth:`ClosingRun.screened`) and
+    the evaluations used. When the bracket closes without a root (a distance that jumps, which a continuous
+    distance cannot do), the last clear state ``lo`` is returned; the caller then freezes the closest geometry.
+    """
+    target, every = _target(run), np.ones(len(moving), dtype=bool)
+    a, fa, b, fb, side = 0.0, d_lo - target, 1.0, float(d_hi.min()) - target, 0
+    deep = fb <= -target  # the end b is inside the object
+    for used in range(1, _MAX_ROOT_ITERATIONS + 1):
+        s = 0.5 * (a + b) if deep else (a * fb - b * fa) / (fb - fa)
+        if not a < s < b:
+            s = 0.5 * (a + b)
+        mid = lo + s * (hi - lo)
+        q[f.q_index] = mid
+        if run.lazy:
+            d_mid, exact = run.screened(f.geoms[moving], q, run.tolerance)
+        else:
+            d_mid, exact = run.distances(f.geoms[moving], q), every
+        phi = float(np.min(d_mid)) - target
+        if abs(phi) <= TOL.gap_root:
+            return mid, d_mid, exact, used
+        if phi > 0.0:
+            a, fa = s, phi
+            fb = 0.5 * fb if side > 0 else fb
+            side = 1
+        else:
+            b, fb, deep = s, phi, phi <= -target
+            fa = 0.5 * fa if side < 0 else fa
+            side = -1
+        if b - a <= _ROOT_SPAN:
+            break
+    at = lo + a * (hi - lo)
+    return at, _finger_distances(run, f, moving, at, q), every, _MAX_ROOT_ITERATIONS + 1
 
 
 def _bisect(

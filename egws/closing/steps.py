@@ -18,7 +18,11 @@ from .plan import FingerPlan
 if TYPE_CHECKING:
     from .simulation import ClosingRun
 
-__all__ = ["advancement", "first_order_step", "nearest"]
+__all__ = ["AIM_FRACTION", "advancement", "first_order_step", "nearest"]
+
+#: The first-order step aims the nearest geometry at this fraction of the tolerance, half the target gap
+#: (:data:`~egws.closing.engagement.TARGET_FRACTION`), so that it lands past the target and brackets it.
+AIM_FRACTION = 0.25
 
 
 def advancement(
@@ -116,13 +120,15 @@ def nearest(
 
 
 def first_order_step(run: ClosingRun, f: FingerPlan, g: int, r: np.ndarray, nominal: float, q: np.ndarray) -> float:
-    r"""The step [rad] that brings the nearest geometry ``g`` to :math:`\tau / 2` to first order, at most ``nominal``.
+    r"""The step [rad] that brings the nearest geometry ``g`` to ``run.aim`` to first order, at most ``nominal``.
 
     With coal's witness at ``q`` (distance :math:`d_g`, the geometry's nearest point :math:`p` and the unit normal
     :math:`n` toward it from the object) and the point's velocity :math:`J_p r` for the closing rates ``r`` (n,),
     the distance changes at :math:`\dot d = n \cdot J_p r` per unit of the motion, and the step is
-    :math:`(d_g - \tau / 2) / (-\dot d)`; ``nominal`` when the geometry does not approach. A step that lands
-    beyond the object is bisected like a nominal one.
+    :math:`(d_g - a) / (-\dot d)`, :math:`a` = ``run.aim``; ``nominal`` when the geometry does not approach. With
+    ``run.exact_stop`` the aim is :math:`\tau / 4`, below the target gap :math:`\tau / 2`: the step nearly always
+    brackets it, and the root-find of the closing then stops the link there
+    (:func:`egws.closing.simulation.close_fingers`); otherwise :math:`\tau / 2`, in the middle of the band.
     """
     k = int(f.geoms[g])
     dist, point, normal = run.collision.witness(k, q, run.place)
@@ -130,4 +136,4 @@ def first_order_step(run: ClosingRun, f: FingerPlan, g: int, r: np.ndarray, nomi
     approach = float(normal @ run.collision.point_velocity(k, q, point, f.columns, rates))
     if approach >= 0.0:
         return nominal
-    return min(nominal, (dist - 0.5 * run.tolerance) / -approach)
+    return min(nominal, (dist - run.aim) / -approach)

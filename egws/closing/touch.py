@@ -1,6 +1,7 @@
-r"""The contacts at the end of a closing: one per touching link at its closest point, and its patch.
+r"""The contacts at the end of a closing: one per engaged link at its closest point, and its patch.
 
-Every link within the tolerance :math:`\tau` of the object gives one :class:`~egws.closing.GraspContact` at its
+Every link within the engagement band of the object (:mod:`egws.closing.engagement`; the tolerance
+:math:`\tau` without one) gives one :class:`~egws.closing.GraspContact` at its
 closest point (:attr:`~egws.closing.Grasp.contacts`, the paper's contacts) and its patch contacts
 (:attr:`~egws.closing.Grasp.patches`): the corners or ends of its touching region (:mod:`egws.closing.patches`),
 or the closest point alone when the region is smaller than :data:`~egws.closing.patches.SINGLE_POINT`.
@@ -15,10 +16,11 @@ from ..arrays import FloatArray, frozen
 from ..contacts import tangent_basis
 from ..tolerances import TOL
 from .collision import HandCollision
+from .engagement import engagement
 from .grasp import GraspContact
 from .patches import SINGLE_POINT, convex_intersection, diameter, extreme_points, hull, slab_region
 
-__all__ = ["find_contacts", "near_links", "separation_direction"]
+__all__ = ["NORMAL_BLEND", "exact_within", "find_contacts", "near_links", "separation_direction", "surface_normals"]
 
 #: coal's separation of one geometry: triangle (input facet), nearest point [m], normal toward the link, distance.
 Separation = tuple[int, FloatArray, FloatArray, float]
@@ -32,6 +34,11 @@ Separation = tuple[int, FloatArray, FloatArray, float]
 POINT_REGION = SINGLE_POINT * (1.0 - TOL.hull)
 
 
+#: Gap [m] below which a contact takes its facet's normal (:func:`surface_normals`): far below the tolerance,
+#: far above the rounding of a point on a facet (about 1e-17 m for coordinates of a decimetre).
+NORMAL_BLEND = 1e-9
+
+
 def find_contacts(
     collision: HandCollision,
     q: np.ndarray,
@@ -41,19 +48,19 @@ def find_contacts(
     tolerance: float,
     *,
     patches: bool = True,
+    band: float | None = None,
 ) -> tuple[tuple[GraspContact, ...], tuple[GraspContact, ...]]:
-    """Contacts of every link within ``tolerance`` [m] of the object at ``q``: closest points, and patches.
+    r"""Contacts of every link engaged with the object at ``q``: closest points, and patches.
 
-    ``d`` holds the distances (K,) of every collision geometry at ``q`` (exact up to ``tolerance``, lower
-    bounds above); each contact's normal is the inward normal :math:`-n_f` of the facet it lies on. Returns the
-    closest-point contacts (one per link, in geometry order) and the patch contacts (one or more per link, in
-    the same order; none when ``patches`` is False).
+    Without ``band``, the links within ``tolerance`` [m], each of weight 1; with an engagement band :math:`b`
+    [m], every link closer than :math:`b`, weighted by :func:`~egws.closing.engagement.engagement` of its gap
+    (:attr:`GraspContact.engagement`, shared by its patch contacts). ``d`` holds the distances (K,) of every
+    collision geometry at ``q`` (exact up to the reach, ``band`` or ``tolerance``, lower bounds above:
+    :func:`exact_within`); each contact's normal is the inward normal :math:`-n_f` of the facet it lies on.
+    Returns the closest-point contacts (one per link, in geometry order) and the patch contacts (one or more per
+    link, in the same order; none when ``patches`` is False).
     """
-    best: dict[str, int] = {}
-    for k in collision.every[d <= tolerance]:
-        link = collision.link[int(k)]
-        if link not in best or d[k] < d[best[link]]:
-            best[link] = int(k)
+    best = _closest_geometries(collision, d, tolerance if band is None else band, band is None)
     normals = np.asarray(collision.target.obj.normals)
     points: list[GraspContact] = []
     corners: list[GraspContact] = []
@@ -65,7 +72,12 @@ def find_contacts(
     )
     for (link, k), separation, facet, point in zip(best.items(), separations, facets.tolist(), on_facets, strict=True):
         finger = collision.finger[k]
-        closest = GraspContact(link, frozen(point), frozen(-normals[facet]), facet, finger, float(d[k]))
+        outward = separation[2]
+        if band is not None:  # from the object's nearest point to the link's: coal's normal can be reversed
+            _, on_link, _ = collision.witness(k, q, place)
+            outward = np.asarray(T_OB)[:3, :3] @ on_link + np.asarray(T_OB)[:3, 3] - separation[1]
+        weight, inward = _engaged(float(d[k]), outward, normals[facet], tolerance, band)
+        closest = GraspContact(link, frozen(point), frozen(inward), facet, finger, float(d[k]), weight)
         points.append(closest)
         if not patches:
             continue
@@ -78,8 +90,35 @@ def find_contacts(
             corners.append(closest)
             continue
         for f, x, gap in patch:
-            corners.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap))
+            corners.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap, weight))
     return tuple(points), tuple(corners)
+
+
+def _closest_geometries(collision: HandCollision, d: np.ndarray, reach: float, inclusive: bool) -> dict[str, int]:
+    """``{link: its closest geometry}`` of the links with a geometry within ``reach`` [m] (``<=`` or ``<``)."""
+    best: dict[str, int] = {}
+    for k in collision.every[d <= reach] if inclusive else collision.every[d < reach]:
+        link = collision.link[int(k)]
+        if link not in best or d[k] < d[best[link]]:
+            best[link] = int(k)
+    return best
+
+
+def _engaged(
+    gap: float, outward: FloatArray, facet_normal: FloatArray, tolerance: float, band: float | None
+) -> tuple[float, FloatArray]:
+    """Weight and inward normal (3,) of a link's closest point at ``gap`` [m]: 1 and the facet's without a band.
+
+    With a band, :func:`~egws.closing.engagement.engagement` of the gap and the separation direction ``outward``
+    blended with the facet's outward normal (:func:`surface_normals`): continuous where the closest point crosses
+    an edge.
+    """
+    size = float(np.linalg.norm(outward))
+    if band is None or size == 0.0:
+        return 1.0 if band is None else float(engagement(gap, tolerance, band)), -facet_normal
+    direction = outward / size
+    blended = surface_normals((max(gap, 0.0) * direction)[None], facet_normal[None])[0]
+    return float(engagement(gap, tolerance, band)), -blended
 
 
 def separation_direction(outward: FloatArray, fallback: FloatArray) -> FloatArray:
@@ -180,6 +219,44 @@ def _slab_regions(
         if len(region):
             regions.append(region)
     return regions
+
+
+def surface_normals(offsets: FloatArray, facet_normals: FloatArray) -> FloatArray:
+    r"""Outward unit normals (P, 3) at points :math:`x` off the surface: the direction from the surface, blended.
+
+    A point :math:`x` (a link's nearest point) has its closest point on the object at :math:`c`, on a facet of
+    outward normal :math:`n_f`. With :math:`v = \pm (x - c)`, signed so that
+    :math:`v \cdot n_f \ge 0`, the normal is
+    :math:`(v + \epsilon n_f) / |v + \epsilon n_f|`, :math:`\epsilon` = :data:`NORMAL_BLEND`: the facet normal
+    where the corner lies on the surface (a flat face), and where it lies above an edge or a vertex the direction to
+    it, which turns continuously through the edge's normal cone as the corner moves, where the facet normal would
+    jump from one facet to the next. A direction that leaves the facet's side (:math:`\cdot n_f \le 0`: no point of
+    the facet's normal cone; a witness of coal's for a link touching beyond an edge) gives the facet normal.
+    ``offsets`` are :math:`x - c` [m] (P, 3), ``facet_normals`` the :math:`n_f`.
+    """
+    sign = np.where(np.einsum("ij,ij->i", offsets, facet_normals) < 0.0, -1.0, 1.0)[:, None]
+    blend = sign * offsets + NORMAL_BLEND * facet_normals
+    blend = np.where(np.einsum("ij,ij->i", blend, facet_normals)[:, None] > 0.0, blend, facet_normals)
+    out: FloatArray = blend / np.linalg.norm(blend, axis=1)[:, None]
+    return out
+
+
+def exact_within(
+    collision: HandCollision, q: np.ndarray, d: np.ndarray, exact: np.ndarray, place: pin.SE3, reach: float
+) -> None:
+    """Make exact, in place in ``d`` (K,) and ``exact`` (K,), every distance at ``q`` that may be below ``reach`` [m].
+
+    ``d`` holds exact distances where ``exact`` says so and lower bounds elsewhere; a geometry whose bound, or its
+    bound to the object's convex hull (:meth:`~egws.closing.collision.HandCollision.hull_bounds`), exceeds
+    ``reach`` keeps it.
+    """
+    candidates = collision.every[(d < reach) & ~exact]
+    if not len(candidates):
+        return
+    bounds = collision.hull_bounds(candidates, q, place)
+    d[candidates] = np.maximum(d[candidates], bounds)
+    query = candidates[bounds < reach]
+    d[query], exact[query] = collision.distances(query, q, place), True
 
 
 def near_links(

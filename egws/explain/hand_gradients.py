@@ -139,13 +139,14 @@ def _limit_rows(hand: Any, grasp: Any, contacts: Any, forces: FloatArray, couple
     rotation = np.asarray(grasp.base_pose)[:3, :3]
     fingers = {f.name: f for f in hand.fingers}
     tau = np.zeros(hand.nv)
-    jacobians, normals, lower, upper, rows = [], [], [], [], []
+    jacobians, normals, lower, upper, rows, weights = [], [], [], [], [], []
     for i, raw in enumerate(raw_contacts(grasp, contacts)):
         if raw.finger is None:
             continue
         cols = list(fingers[raw.finger].v_indices)
         J = state.contact_jacobian(raw.link, grasp.hand_point(raw))
-        tau[cols] += J.T @ (rotation.T @ forces[i])
+        tau[cols] += J.T @ (rotation.T @ forces[i]) / raw.engagement  # an engaged contact's rows are J^T / w
+        weights.append(raw.engagement)
         jacobians.append(J)
         normals.append(rotation.T @ np.asarray(raw.normal))
         lower.append(np.asarray(hand.tau_min)[cols])
@@ -155,7 +156,7 @@ def _limit_rows(hand: Any, grasp: Any, contacts: Any, forces: FloatArray, couple
         return tau
     fmax = np.zeros(len(contacts))
     if rows:
-        fmax[rows] = closed_form_bounds(jacobians, np.array(normals), lower, upper)
+        fmax[rows] = np.array(weights) * closed_form_bounds(jacobians, np.array(normals), lower, upper)
     return fmax
 
 

@@ -1,0 +1,143 @@
+"""Continuity of Q in the palm pose: rounding a pose to 9 significant digits, and fine sweeps of offset and roll.
+
+Part ``rounding``: on each shipped object, the force-closure grasps of a ``--candidates`` plan (Barrett, spherical,
+:func:`egws.planning.sample_candidates`, the default coupled analyzer) are evaluated again at their palm pose
+rounded to ``--digits`` significant digits (a change of at most 5e-10 of each entry at 9 digits). Prints, per
+object, the force-closure count, the largest relative change of Q, how many grasps move by more than 1e-6 and by
+more than 10 %, and how many lose force closure. Target (issue 20): every change within 1e-6.
+
+Part ``sweep``: from the first ``--sweeps`` force-closure candidates of each object, the palm is translated along
+the two tangents of its approach (``--span`` [m] each way, ``--points`` poses) and rolled about it (``--roll-span``
+[deg] each way). The largest relative change of Q between neighbours (relative to the larger of the two) is scaled
+to 0.25 mm and to 0.5 deg. Target (issue 20): at most 5 %.
+
+    python benchmarks/bench_continuity.py --part rounding --candidates 1000
+    python benchmarks/bench_continuity.py --part sweep --sweeps 3
+
+The closing of the physical model stops each finger where its first link's gap reaches half the tolerance (a
+converged root-find) and weighs every link within the engagement band (docs/closing.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from egws import GraspAnalyzer
+from egws.exceptions import EgwsError
+from egws.hand import barrett_hand
+from egws.objects import PAPER_OBJECTS, object_path
+from egws.planning import sample_candidates
+
+
+def rounded(pose: np.ndarray, digits: int) -> np.ndarray:
+    """Each entry of ``pose`` rounded to ``digits`` significant digits (as ``f"{x:.{digits - 1}e}"`` prints it)."""
+    return np.array([[float(f"{x:.{digits - 1}e}") for x in row] for row in np.asarray(pose)])
+
+
+def quality(analyzer: GraspAnalyzer, preshape: str, pose: np.ndarray) -> tuple[float, bool]:
+    """Q [N] and force closure of the grasp closed at ``pose`` (0 and False when the closing refuses it)."""
+    try:
+        result = analyzer.grasp(preshape, pose, metrics=False)
+    except EgwsError:
+        return 0.0, False
+    return result.q, result.force_closure
+
+
+def force_closure_poses(analyzer: GraspAnalyzer, count: int, seed: int) -> list[tuple[str, np.ndarray, float]]:
+    """Preshape, palm pose and Q of the force-closure grasps of ``count`` sampled candidates."""
+    out = []
+    for candidate in sample_candidates(count, ("spherical",), seed=seed):
+        try:
+            pose = np.asarray(candidate.palm_pose(analyzer.scene))
+        except EgwsError:
+            continue
+        q, closure = quality(analyzer, candidate.preshape, pose)
+        if closure:
+            out.append((candidate.preshape, pose, q))
+    return out
+
+
+def rounding_part(args: argparse.Namespace) -> None:
+    """Q at each force-closure pose and at its rounding: the largest change per object."""
+    hand = barrett_hand()
+    for name in args.objects.split(","):
+        analyzer = GraspAnalyzer(hand, object_path(name))
+        start = time.perf_counter()
+        grasps = force_closure_poses(analyzer, args.candidates, args.seed)
+        changes, lost = [], 0
+        for preshape, pose, q in grasps:
+            q_r, closure = quality(analyzer, preshape, rounded(pose, args.digits))
+            lost += not closure
+            changes.append(abs(q_r - q) / q)
+        c = np.array(changes) if changes else np.zeros(1)
+        print(
+            f"{name}: {len(grasps)} force-closure grasps of {args.candidates}; rounded to {args.digits} digits: "
+            f"largest |dQ|/Q {c.max():.2e}, {int(np.sum(c > 1e-6))} above 1e-6, {int(np.sum(c > 0.1))} above 10 %, "
+            f"{lost} lose force closure ({time.perf_counter() - start:.0f} s)"
+        )
+
+
+def swept(pose: np.ndarray, axis: np.ndarray, amount: float, turn: bool) -> np.ndarray:
+    """The palm pose translated by ``amount`` [m] along ``axis`` or turned by ``amount`` [rad] about its own z."""
+    out = np.array(pose, dtype=float)
+    if not turn:
+        out[:3, 3] += amount * axis
+        return out
+    c, s = np.cos(amount), np.sin(amount)
+    out[:3, :3] = out[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return out
+
+
+def largest_step(values: np.ndarray) -> float:
+    """The largest relative change between neighbours, relative to the larger of the two (0 for zeros)."""
+    a, b = values[:-1], values[1:]
+    top = np.maximum(np.abs(a), np.abs(b))
+    return float(np.max(np.where(top > 0.0, np.abs(b - a) / np.where(top > 0.0, top, 1.0), 0.0)))
+
+
+def sweep_part(args: argparse.Namespace) -> None:
+    """Offset and roll sweeps around force-closure poses: the largest neighbour change, scaled."""
+    hand = barrett_hand()
+    span, roll = args.span, np.radians(args.roll_span)
+    for name in args.objects.split(","):
+        analyzer = GraspAnalyzer(hand, object_path(name))
+        grasps = force_closure_poses(analyzer, args.candidates, args.seed)[: args.sweeps]
+        for preshape, pose, _ in grasps:
+            x, y = pose[:3, 0], pose[:3, 1]
+            line = []
+            for label, axis, amount, turn, unit in (
+                ("x", x, span, False, 0.25e-3),
+                ("y", y, span, False, 0.25e-3),
+                ("roll", x, roll, True, np.radians(0.5)),
+            ):
+                steps = np.linspace(-amount, amount, args.points)
+                values = np.array([quality(analyzer, preshape, swept(pose, axis, s, turn))[0] for s in steps])
+                per = largest_step(values) * unit / (steps[1] - steps[0])
+                line.append(f"{label} Q {values.min():.3f}..{values.max():.3f} N, {100 * per:.1f} %")
+            print(f"{name} sweep ({args.points} poses): " + "; ".join(line))
+
+
+def main() -> None:
+    """Run the parts asked for."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--part", choices=("rounding", "sweep", "all"), default="all")
+    parser.add_argument("--candidates", type=int, default=1000)
+    parser.add_argument("--digits", type=int, default=9)
+    parser.add_argument("--objects", default=",".join(PAPER_OBJECTS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sweeps", type=int, default=2)
+    parser.add_argument("--span", type=float, default=1e-3)
+    parser.add_argument("--roll-span", type=float, default=2.0)
+    parser.add_argument("--points", type=int, default=41)
+    args = parser.parse_args()
+    if args.part in ("rounding", "all"):
+        rounding_part(args)
+    if args.part in ("sweep", "all"):
+        sweep_part(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,166 @@
+"""Continuous contact engagement: the weight function, the weighted limits, the converged closing, Q under rounding."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from egws import GraspAnalyzer
+from egws.closing import DEFAULT_TOLERANCE, ClosingScene, engagement
+from egws.closing.engagement import DEFAULT_ENGAGEMENT_BAND, check_band, engagement_slope
+from egws.closing.touch import NORMAL_BLEND, surface_normals
+from egws.exceptions import EgwsError, InvalidInput
+from egws.hand import barrett_hand
+from egws.limits import ForceLimits, engaged_limits
+from egws.objects import object_path
+from egws.planning import sample_candidates
+from egws.tolerances import TOL
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_continuity import rounded  # noqa: E402
+
+FULL, BAND = DEFAULT_TOLERANCE, DEFAULT_ENGAGEMENT_BAND
+
+
+def test_weight_is_one_at_contact_zero_beyond_the_band_and_a_smoothstep_between() -> None:
+    """w = 1 up to the tolerance, 0 from the band on; at the middle of (d0, b), x = 1/2: 1 - 3/4 + 1/4 = 1/2."""
+    assert engagement(-1e-4, FULL, BAND) == 1.0 and engagement(FULL, FULL, BAND) == 1.0
+    assert engagement(BAND, FULL, BAND) == 0.0 and engagement(5e-3, FULL, BAND) == 0.0
+    assert engagement(0.5 * (FULL + BAND), FULL, BAND) == pytest.approx(0.5, abs=1e-15)
+    gaps = np.linspace(0.0, 2.0 * BAND, 2001)
+    w = engagement(gaps, FULL, BAND)
+    assert np.all(np.diff(w) <= 0.0) and np.all((w >= 0.0) & (w <= 1.0))
+
+
+def test_weight_slope_matches_differences_and_vanishes_at_both_ends() -> None:
+    """C1: the derivative is -6 x (1 - x) / (b - d0), 0 at both ends; its largest value 1.5 / (b - d0) at x = 1/2."""
+    gaps = np.linspace(FULL - 1e-4, BAND + 1e-4, 301)
+    h = 1e-9
+    fd = (engagement(gaps + h, FULL, BAND) - engagement(gaps - h, FULL, BAND)) / (2.0 * h)
+    assert np.allclose(engagement_slope(gaps, FULL, BAND), fd, atol=1e-3 * 1.5 / (BAND - FULL))
+    assert engagement_slope(FULL, FULL, BAND) == 0.0 and engagement_slope(BAND, FULL, BAND) == 0.0
+    assert float(-engagement_slope(0.5 * (FULL + BAND), FULL, BAND)) == pytest.approx(1.5 / (BAND - FULL))
+
+
+def test_band_is_validated() -> None:
+    assert check_band(None, FULL) is None and check_band(1e-3, FULL) == 1e-3
+    for bad in (FULL, 0.0, -1.0, float("nan"), "wide"):
+        with pytest.raises(InvalidInput, match="engagement_band"):
+            check_band(bad, FULL)
+    with pytest.raises(InvalidInput, match="engagement_band"):
+        GraspAnalyzer(barrett_hand(), object_path("box"), engagement_band=5e-5)
+
+
+def test_engaged_limits_divide_each_contacts_rows_by_its_weight() -> None:
+    """Rows of contact i over w_i, bounds unchanged, a structural row per fading contact; all 1: the same object."""
+    rng = np.random.default_rng(3)
+    N, T1, T2 = (rng.normal(size=(3, 4)) for _ in range(3))
+    limits = ForceLimits(N, T1, T2, -np.ones(4), np.ones(4))
+    assert engaged_limits(limits, np.ones(3)) is limits
+    w = np.array([1.0, 0.5, 0.25])
+    out = engaged_limits(limits, w, structural=10.0)
+    assert np.allclose(out.normal[:, :4] * w[:, None], N) and np.allclose(out.tangent2[:, :4] * w[:, None], T2)
+    assert np.array_equal(out.upper[:4], limits.upper) and np.array_equal(out.lower[:4], limits.lower)
+    # one structural row f_n <= F w / (1 - w) per contact of weight below 1: 10 N for w = 1/2, 10/3 N for 1/4
+    assert np.array_equal(out.normal[:, 4:], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert not out.tangent1[:, 4:].any() and np.allclose(out.upper[4:], [10.0, 10.0 / 3.0])
+
+
+def test_surface_normals_take_the_facet_on_the_surface_and_the_direction_above_an_edge() -> None:
+    """A corner on a face (offset 0) takes the facet normal; one 0.1 mm above an edge the direction to it."""
+    facet = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    offsets = np.array([[0.0, 0.0, 0.0], [1e-4, 0.0, 1e-4]])
+    out = surface_normals(offsets, facet)
+    assert np.allclose(out[0], [0.0, 0.0, 1.0])
+    assert np.allclose(out[1], np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0), atol=10 * NORMAL_BLEND / 1e-4)
+    assert np.allclose(np.linalg.norm(out, axis=1), 1.0)
+
+
+@pytest.fixture(scope="module")
+def hand():  # type: ignore[no-untyped-def]
+    return barrett_hand()
+
+
+def test_links_within_the_band_are_weighted_contacts(hand) -> None:  # type: ignore[no-untyped-def]
+    """After approach_pose with a 0.3 mm clearance the knuckles sit 0.3 mm above the box top: contacts of weight
+    w(0.3 mm) (not contacts without a band, near links instead); a contact's evaluated bound is w times the
+    unweighted one."""
+    weighted = ClosingScene(hand, object_path("box"), engagement_band=BAND)
+    binary = ClosingScene(hand, object_path("box"))
+    pose = weighted.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=3e-4)
+    g, g0 = weighted.close("pinch", pose), binary.close("pinch", pose)
+    knuckles = [c for c in g.contacts if c.link.endswith("knuckle")]
+    assert knuckles and not [c for c in g0.contacts if c.link.endswith("knuckle")]
+    for c in knuckles:
+        assert c.distance == pytest.approx(3e-4, abs=1e-9)
+        assert c.engagement == pytest.approx(float(engagement(c.distance, FULL, BAND)), abs=1e-15)
+        assert 0.0 < c.engagement < 1.0
+    assert all(c.engagement == 1.0 for c in g.contacts if not c.link.endswith("knuckle"))
+    analyzer = GraspAnalyzer(hand, object_path("box"))
+    evaluated = analyzer.evaluate(analyzer.close("pinch", pose))
+    for c in evaluated.contacts:
+        assert 0.0 < c.engagement <= 1.0
+
+
+def test_a_fading_contact_leaves_q_continuously_at_the_band_edge(hand) -> None:  # type: ignore[no-untyped-def]
+    """The box pinch approached to a clearance just inside the 0.5 mm band: the knuckles are contacts of weight
+    w(b - 10 um) = 1.9e-3 and w(b - 1 um) = 1.9e-5, and Q comes down to the Q without them (at the band) as the
+    weight does: within 5 % at 10 um and 0.1 % at 1 um (a knuckle's structural force fades by the row
+    f_n <= F w / (1 - w), :func:`egws.limits.engaged_limits`; without it Q stayed 75 % above until w = 0)."""
+    analyzer = GraspAnalyzer(hand, object_path("box"))
+
+    def q_at(clearance: float) -> tuple[float, list[float]]:
+        pose = analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=clearance)
+        result = analyzer.grasp("pinch", pose, metrics=False)
+        return result.q, [c.engagement for c in result.grasp.contacts if c.link.endswith("knuckle")]
+
+    q_band, none = q_at(BAND)
+    q_10, w_10 = q_at(BAND - 1e-5)
+    q_1, w_1 = q_at(BAND - 1e-6)
+    assert not none and w_10 and w_1
+    assert np.allclose(w_10, float(engagement(BAND - 1e-5, FULL, BAND)), rtol=1e-6)
+    assert abs(q_10 - q_band) <= 0.05 * q_band and abs(q_1 - q_band) <= 1e-3 * q_band
+    assert abs(q_1 - q_band) < abs(q_10 - q_band)
+
+
+def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type: ignore[no-untyped-def]
+    """Each finger stops where its first link's gap reaches half the tolerance, to TOL.gap_root: the final joint
+    values of 60 cup candidates move by at most 1e-7 rad when the pose is rounded to 9 significant digits (a change
+    of at most 5e-10 m or rad; the lever of a Barrett link is about 0.1 m)."""
+    scene = ClosingScene(hand, object_path("cup"), engagement_band=BAND)
+    worst = 0.0
+    for candidate in sample_candidates(60, ("spherical",), seed=1):
+        try:
+            pose = np.asarray(candidate.palm_pose(scene))
+            g1, g2 = scene.close(candidate.preshape, pose), scene.close(candidate.preshape, rounded(pose, 9))
+        except EgwsError:
+            continue
+        assert g1.links == g2.links
+        worst = max(worst, float(np.abs(g1.q - g2.q).max()))
+    assert worst <= 1e-7
+
+
+def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[no-untyped-def]
+    """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding:
+    none loses force closure and the median change is below 1e-6 relative, the largest below 1e-2 (measured
+    today: benchmarks/bench_continuity.py; facet edges of coarse meshes are the rest, docs/closing.md)."""
+    changes = []
+    for name in ("box", "cylinder", "cup", "arbitrary"):
+        analyzer = GraspAnalyzer(hand, object_path(name))
+        for candidate in sample_candidates(60, ("spherical",), seed=0):
+            try:
+                pose = np.asarray(candidate.palm_pose(analyzer.scene))
+                r1 = analyzer.grasp(candidate.preshape, pose, metrics=False)
+            except EgwsError:
+                continue
+            if not r1.force_closure:
+                continue
+            r2 = analyzer.grasp(candidate.preshape, rounded(pose, 9), metrics=False)
+            assert r2.force_closure
+            changes.append(abs(r2.q - r1.q) / r1.q)
+    assert len(changes) >= 20
+    assert float(np.median(changes)) <= 1e-6 and max(changes) <= 1e-2
+    assert TOL.gap_root <= 1e-12
