@@ -25,6 +25,17 @@ from .common import (
     object_path,
     settings_from_args,
 )
+from .plan_hold import (
+    add_hold_plan_options,
+    add_refine_export_options,
+    check_refine_export,
+    export_top,
+    hold_force,
+    hold_summary,
+    plan_candidates,
+    refined_table,
+    with_hold,
+)
 
 if TYPE_CHECKING:
     from ..planning import AnalyzerSpec, Candidate, GraspTable
@@ -77,6 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--port", type=int, default=8080, help="viewer port (default 8080; 0: any free port)")
     group.add_argument("--host", default="127.0.0.1", help="viewer interface (default 127.0.0.1, this machine)")
+    add_hold_plan_options(parser)
+    add_refine_export_options(parser)
 
 
 def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -124,20 +137,16 @@ def progress_bar(total: int, unit: str = "cand") -> Iterator[Callable[[int, int]
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """Sample, evaluate, rank; print the top ``--top`` (or JSON); write the table and pictures under ``--out``."""
-    from ..planning import AnalyzerSpec, sample_candidates
+    from ..planning import AnalyzerSpec
     from ..planning.batch import run_batch
 
     check_plan_options(args)
+    check_refine_export(args)
     settings = analyzer_settings(args)
     directory = prepare_out(Path(args.out)) if args.out else None
-    candidates = sample_candidates(
-        args.samples,
-        settings["preshapes"],
-        seed=args.seed,
-        standoff=settings["standoff"],
-        max_offset=args.max_offset,
-    )
-    spec = AnalyzerSpec.of(settings["settings"], args.object)
+    force = hold_force(args)
+    spec = AnalyzerSpec.from_settings(settings["settings"], object=args.object, hold=force is not None)
+    candidates = plan_candidates(args, settings, spec)
     start = time.perf_counter()
     with progress_bar(len(candidates)) as tick:
         table = run_batch(
@@ -149,10 +158,13 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             timeout=args.timeout,
             progress=tick,
         )
+    table = refined_table(args, spec, table, candidates)
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
     files, problems = _write_outputs(directory, spec, table, top, candidates) if directory else ([], [])
+    if args.export:
+        files += export_top(spec, top, *args.export)
     summary = {
         "object": args.object,
         "hand": args.hand,
@@ -163,9 +175,12 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "failed": int(np.count_nonzero(np.isin(table["status"], ("failed", "error")))),
         "seconds": seconds,
         "candidates_per_second": len(table) / seconds,
-        "top": [row_dict(top, k, rank=k + 1) for k in range(len(top))],
+        "sampler": args.sampler,
+        "top": [with_hold(row_dict(top, k, rank=k + 1), force) for k in range(len(top))],
         "files": [str(f) for f in files],
         "warnings": [*_why_nothing_holds(spec, table), *problems],
+        **hold_summary(table, force),
+        "refined_rows": int(table.metadata.get("refined_rows", 0)),
     }
     if args.verify:
         summary["verified"] = _verify(spec, ranked, candidates, args.verify)
@@ -256,6 +271,7 @@ def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, 
         weakest_facet=None if c["weakest_facet"][row] < 0 else int(c["weakest_facet"][row]),
         direction=None if np.isnan(direction).any() else direction.tolist(),
         allowable_mass=number(c["allowable_mass"][row]),
+        hold_capacity=number(c["hold_capacity"][row]),
         time_s=number(c["t_total"][row]),
     )
     return out
@@ -269,15 +285,23 @@ def format_plan(summary: dict[str, Any]) -> str:
         f"{summary['hand']} on {summary['object']}: {summary['candidates']} candidates "
         f"({', '.join(summary['preshapes'])}), {summary['force_closure']} force closure, {summary['failed']} failed, "
         f"{summary['seconds']:.1f} s ({summary['candidates_per_second']:.1f} candidates/s)",
-        f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  id",
+        f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  "
+        + ("hold  " if "hold_force" in summary else "")
+        + "id",
     ]
+    if "hold_force" in summary:
+        lines.insert(
+            1,
+            f"hold test at {summary['hold_force']:.4g} N along each axis: {summary['hold_passed']} of "
+            f"{summary['candidates']} predicted to pass",
+        )
     for row in summary["top"]:
         approach = "-" if row["approach"] is None else "(" + ", ".join(f"{x:+.3f}" for x in row["approach"]) + ")"
         q = "failed" if row["q"] is None else f"{row['q']:.4g}"
         mass = "-" if row["allowable_mass"] is None else f"{row['allowable_mass']:.3g}"
         lines.append(
             f"{row['rank']:>4}  {q:>9}  {mass:>9}  {row['preshape']:<11} {approach:<24} "
-            f"{np.degrees(row['roll']):>10.1f}  {row['id']}"
+            f"{np.degrees(row['roll']):>10.1f}  " + (f"{row['hold']:<4}  " if "hold" in row else "") + f"{row['id']}"
         )
     for row in summary["top"]:
         if row["pose"] is not None:

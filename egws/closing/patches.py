@@ -238,24 +238,27 @@ def hull(points: FloatArray) -> FloatArray:
 
 
 def _hull(points: FloatArray) -> np.ndarray:
-    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise.
+    """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise, each corner a strict left turn.
 
-    Qhull for more than a dozen points that span an area, Andrew's monotone chain otherwise (collinear points give
-    their ends). Qhull is not joggled: the vertices of a joggled hull are those of moved points, and at the original
-    positions near-collinear ones can turn a corner inward, which would make :func:`convex_intersection` clip the
-    whole polygon away.
+    Andrew's monotone chain; for more than a dozen points that span an area it runs over Qhull's vertices.
+    Qhull is not joggled (a joggled hull's vertices are those of moved points), and its order is not used: on the
+    points as given, near-duplicate or near-collinear vertices (a mesh face's points a rounding apart across a
+    tilted plane) can turn clockwise by 1e-18 m, and :func:`convex_intersection` would take that sliver of an edge
+    as a whole line and clip everything off; the chain drops them.
     """
+    candidates = np.arange(len(points))
     if len(points) > 12:
         from scipy.spatial import ConvexHull, QhullError  # imported on first use: scipy.spatial takes most of a second
 
         try:
-            return np.asarray(ConvexHull(points).vertices, dtype=int)
+            candidates = np.asarray(ConvexHull(points).vertices, dtype=int)
         except QhullError:  # the points span no area: the chain below gives the ends of their line
             pass
-    order = np.lexsort((points[:, 1], points[:, 0]))
+    chosen = points[candidates]
+    order = np.lexsort((chosen[:, 1], chosen[:, 0]))
     if len(order) < 3:
-        return order
-    xy: list[list[float]] = points.tolist()  # Python floats: the same arithmetic, without numpy's cost per element
+        return candidates[order]
+    xy: list[list[float]] = chosen.tolist()  # Python floats: the same arithmetic, without numpy's cost per element
 
     def chain(indices: list[int]) -> list[int]:
         out: list[int] = []
@@ -271,4 +274,4 @@ def _hull(points: FloatArray) -> np.ndarray:
 
     indices = order.tolist()
     lower, upper = chain(indices), chain(indices[::-1])
-    return np.array(lower[:-1] + upper[:-1], dtype=int)
+    return np.asarray(candidates[lower[:-1] + upper[:-1]], dtype=int)
