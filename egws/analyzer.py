@@ -18,7 +18,6 @@ import numpy as np
 
 from .arrays import FloatArray
 from .closing import ClosingScene, Grasp, Preshape
-from .closing.engagement import DEFAULT_ENGAGEMENT_BAND
 from .closing.poses import check_pose, shifted
 from .creases import crease_friction, creases, normal_uncertainty
 from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
@@ -72,12 +71,6 @@ class GraspAnalyzer:
         Fields of :class:`~egws.settings.Settings` that replace those of ``settings`` (``friction=0.3``,
         ``force_model="paper"``...): ``GraspAnalyzer(hand, mesh, force_model="paper")`` is
         ``GraspAnalyzer(hand, mesh, Settings(force_model="paper"))``.
-    engagement_band
-        The engagement band [m] of the closing (:class:`~egws.closing.ClosingScene`): every link closer than it to
-        the object is a contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm
-        tolerance, 0 at the band), so that Q is continuous in the pose (docs/closing.md). ``"default"``:
-        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND` (0.5 mm) for ``"coupled"``, ``None`` for
-        ``"paper"``; ``None``: the links within the tolerance, of weight 1 (the paper's contacts).
     """
 
     def __init__(
@@ -87,7 +80,6 @@ class GraspAnalyzer:
         settings: Settings | None = None,
         *,
         torque_limits: TorqueLimits = None,
-        engagement_band: float | str | None = "default",
         **options: Any,
     ) -> None:
         base = Settings(hand=hand.name) if settings is None else settings
@@ -97,8 +89,7 @@ class GraspAnalyzer:
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = self.settings.load_object(mesh)
         _warn_of_size(self.object, self.hand)
-        coupled_band = DEFAULT_ENGAGEMENT_BAND if self.settings.force_model == "coupled" else None
-        self.engagement_band = coupled_band if engagement_band == "default" else engagement_band
+        self.engagement_band = self.settings.engagement_band
         self._scene = ClosingScene(self.hand, self.object, engagement_band=self.engagement_band)
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()

@@ -103,6 +103,12 @@ class Settings:
         of the mesh (a box edge, a rim) takes the worst case over the normals it may have there, a friction
         :math:`\tan \max(\arctan \mu - \beta, 0)`; default :data:`~egws.creases.CREASE_RADIUS` (2 mm), 0 turns
         it off. The paper's model ignores it.
+    engagement_band
+        The closing's engagement band [m] (docs/closing.md): every link closer than it to the object is a
+        contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm tolerance, 0 at
+        the band), each finger stops at an exact gap, so that Q is continuous in the pose; ``None`` (default):
+        the links within the tolerance, of weight 1. Not yet the default: with it the physics check's
+        feed-forward test misses on one load (docs/closing.md).
     gravity
         Whether a planner row also computes the allowable mass against gravity along -z [kg].
     """
@@ -127,6 +133,7 @@ class Settings:
     patches: bool | None = None
     palm_max_force: float = PALM_MAX_FORCE
     crease_radius: float = CREASE_RADIUS
+    engagement_band: float | None = None
     gravity: bool = True
 
     def __post_init__(self) -> None:
@@ -149,6 +156,7 @@ class Settings:
         self._set("bounds", check_choice(self.bounds, "bounds", BOUND_NAMES))
         self._set("patches", model.patches if self.patches is None else _flag(self.patches, "patches"))
         self._set("palm_max_force", positive_scalar(self.palm_max_force, "palm_max_force", unit="N"))
+        self._set("engagement_band", _band(self.engagement_band))
         self._set("crease_radius", positive_scalar(self.crease_radius, "crease_radius", unit="m", allow_zero=True))
         self._set("gravity", _flag(self.gravity, "gravity"))
 
@@ -330,6 +338,14 @@ def _scale(units: Any, value: Any) -> tuple[float, float, float]:
     factor = scale_vector(units, value)  # checks both; the units' length is applied at loading
     x, y, z = (float(v) for v in factor / scale_vector(units, None))
     return (x, y, z)
+
+
+def _band(value: Any) -> float | None:
+    """The engagement band [m], beyond the contact tolerance, or None (no engagement)."""
+    from .closing.engagement import check_band
+    from .closing.scene import DEFAULT_TOLERANCE
+
+    return check_band(value, DEFAULT_TOLERANCE)
 
 
 def _friction(value: Any) -> float:

@@ -99,7 +99,7 @@ def test_links_within_the_band_are_weighted_contacts(hand) -> None:  # type: ign
         assert c.engagement == pytest.approx(float(engagement(c.distance, FULL, BAND)), abs=1e-15)
         assert 0.0 < c.engagement < 1.0
     assert all(c.engagement == 1.0 for c in g.contacts if not c.link.endswith("knuckle"))
-    analyzer = GraspAnalyzer(hand, object_path("box"))
+    analyzer = GraspAnalyzer(hand, object_path("box"), engagement_band=BAND)
     evaluated = analyzer.evaluate(analyzer.close("pinch", pose))
     for c in evaluated.contacts:
         assert 0.0 < c.engagement <= 1.0
@@ -110,7 +110,7 @@ def test_a_fading_contact_leaves_q_continuously_at_the_band_edge(hand) -> None: 
     w(b - 10 um) = 1.9e-3 and w(b - 1 um) = 1.9e-5, and Q comes down to the Q without them (at the band) as the
     weight does: within 5 % at 10 um and 0.1 % at 1 um (a knuckle's structural force fades by the row
     f_n <= F w / (1 - w), :func:`egws.limits.engaged_limits`; without it Q stayed 75 % above until w = 0)."""
-    analyzer = GraspAnalyzer(hand, object_path("box"))
+    analyzer = GraspAnalyzer(hand, object_path("box"), engagement_band=BAND)
 
     def q_at(clearance: float) -> tuple[float, list[float]]:
         pose = analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=clearance)
@@ -149,7 +149,7 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
     today: benchmarks/bench_continuity.py; facet edges of coarse meshes are the rest, docs/closing.md)."""
     changes = []
     for name in ("box", "cylinder", "cup", "arbitrary"):
-        analyzer = GraspAnalyzer(hand, object_path(name))
+        analyzer = GraspAnalyzer(hand, object_path(name), engagement_band=BAND)
         for candidate in sample_candidates(60, ("spherical",), seed=0):
             try:
                 pose = np.asarray(candidate.palm_pose(analyzer.scene))

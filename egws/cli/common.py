@@ -363,6 +363,7 @@ SETTINGS_OPTIONS: tuple[str, ...] = (
     "patches",
     "palm_max_force",
     "crease_radius",
+    "engagement_band",
     "method",
     "gws",
     "cone_edges",
@@ -515,6 +516,14 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
         metavar="M",
         help="coupled model: contacts within M [m] of a sharp edge take the worst case over normals up to 5 deg "
         "away (narrower friction; default 0.002, 0 turns it off)",
+    )
+    group.add_argument(
+        "--engagement-band",
+        type=float,
+        default=None,
+        metavar="M",
+        help="links within M [m] of the object are contacts weighted by their gap, each finger stopping at an exact "
+        "gap, so that Q is continuous in the pose (default: off, contacts within 0.1 mm only)",
     )
 
 
