@@ -25,6 +25,7 @@ from .exceptions import EgwsWarning, InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace
 from .hand import Hand, TorqueLimits
+from .limits import engaged_limits
 from .mesh import MeshLike, ObjectModel
 from .quality import grasp_quality
 from .settings import Settings
@@ -88,7 +89,8 @@ class GraspAnalyzer:
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = self.settings.load_object(mesh)
         _warn_of_size(self.object, self.hand)
-        self._scene = ClosingScene(self.hand, self.object)
+        self.engagement_band = self.settings.engagement_band
+        self._scene = ClosingScene(self.hand, self.object, engagement_band=self.engagement_band)
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()
 
@@ -273,6 +275,9 @@ class GraspAnalyzer:
         limits = None
         if bounded.contacts:
             limits = self.settings.model.limits(self.hand, bounded.kinematics, self.palm_max_force, self.torque_model)
+            if limits is not None:
+                weights = np.array([c.engagement for c in bounded.contacts])
+                limits = engaged_limits(limits, weights, self.palm_max_force)
             quality = grasp_quality(
                 self.object,
                 [c.to_contact() for c in bounded.contacts],

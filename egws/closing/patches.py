@@ -240,17 +240,20 @@ def hull(points: FloatArray) -> FloatArray:
 def _hull(points: FloatArray) -> np.ndarray:
     """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise, each corner a strict left turn.
 
-    Andrew's monotone chain; for more than a dozen points it runs over Qhull's vertices (joggled, so that collinear
-    points give their ends). Qhull's order is that of its joggled copy: on the points as given, near-duplicate or
-    near-collinear vertices (a mesh face's points a rounding apart across a tilted plane) can turn clockwise by
-    1e-18 m, and :func:`convex_intersection` would take that sliver of an edge as a whole line and clip everything
-    off; the chain drops them.
+    Andrew's monotone chain; for more than a dozen points that span an area it runs over Qhull's vertices.
+    Qhull is not joggled (a joggled hull's vertices are those of moved points), and its order is not used: on the
+    points as given, near-duplicate or near-collinear vertices (a mesh face's points a rounding apart across a
+    tilted plane) can turn clockwise by 1e-18 m, and :func:`convex_intersection` would take that sliver of an edge
+    as a whole line and clip everything off; the chain drops them.
     """
     candidates = np.arange(len(points))
     if len(points) > 12:
-        from scipy.spatial import ConvexHull  # imported on first use: scipy.spatial takes most of a second
+        from scipy.spatial import ConvexHull, QhullError  # imported on first use: scipy.spatial takes most of a second
 
-        candidates = np.asarray(ConvexHull(points, qhull_options="QJ").vertices, dtype=int)
+        try:
+            candidates = np.asarray(ConvexHull(points).vertices, dtype=int)
+        except QhullError:  # the points span no area: the chain below gives the ends of their line
+            pass
     chosen = points[candidates]
     order = np.lexsort((chosen[:, 1], chosen[:, 0]))
     if len(order) < 3:
