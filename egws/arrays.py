@@ -14,7 +14,27 @@ from numpy.typing import ArrayLike
 
 from .validation import FloatArray, as_vector, unit_vector
 
-__all__ = ["FloatArray", "as_vector", "finite_or_none", "frozen", "single_threaded_blas", "skew", "unit_vector"]
+__all__ = [
+    "SIGNED_AXES",
+    "FloatArray",
+    "as_vector",
+    "finite_or_none",
+    "frozen",
+    "single_threaded_blas",
+    "skew",
+    "unit_vector",
+]
+
+#: The signed coordinate axes by name (``"+x"`` ... ``"-z"``), as unit vectors: the palm axes a hand may name and
+#: the axis pushes of the physics check.
+SIGNED_AXES: dict[str, tuple[float, float, float]] = {
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
+}
 
 
 def finite_or_none(value: float | None) -> float | None:

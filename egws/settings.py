@@ -1,7 +1,7 @@
 r"""The analyzer's settings as one frozen value, validated once: the hand, the contact model and how Q is solved.
 
 Every entry point takes a :class:`Settings`: :class:`~egws.analyzer.GraspAnalyzer`, the planner's worker recipe
-(:class:`~egws.planning.AnalyzerSpec`), every ``egws`` command (:func:`egws.cli.common.settings_from_args`), the
+(:class:`~egws.planning.AnalyzerSpec`), every ``egws`` command (:func:`egws.cli.options.settings_from_args`), the
 Parquet dataset's metadata and its resume check, ``egws simulate`` and :mod:`egws.explain`. A setting is checked
 here and nowhere else; a value that is not given is resolved here too (the force model's backend and whether it
 reads patch contacts), so two settings that mean the same are equal, hash alike and pickle in a few hundred bytes.
@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from .arrays import SIGNED_AXES
 from .bounds import PALM_MAX_FORCE
 from .creases import CREASE_RADIUS
 from .exceptions import InvalidInput
@@ -38,8 +39,8 @@ DEFAULT_TORQUE_LIMIT = "default"
 #: ``torque_limit`` that keeps the hand file's own effort limits.
 URDF_TORQUE_LIMIT = "urdf"
 
-#: The palm axes: the keys of :data:`egws.hand.axis.PALM_AXES` (a test keeps them equal).
-PALM_AXIS_NAMES: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+#: The palm axes (:data:`egws.hand.axis.PALM_AXES`).
+PALM_AXIS_NAMES: tuple[str, ...] = tuple(SIGNED_AXES)
 
 #: How eq. (4) is solved: the keys of :data:`egws.evaluation.FORCE_BOUNDS` (a test keeps them equal).
 BOUND_NAMES: tuple[str, ...] = ("closed_form", "lp")

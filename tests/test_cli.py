@@ -15,7 +15,8 @@ import trimesh
 
 from egws import grasp_quality
 from egws.cli import build_parser, main
-from egws.cli.common import join_negative_values, load_hand, value_options
+from egws.cli.common import join_negative_values, value_options
+from egws.cli.options import load_hand
 from egws.exceptions import ProblemTooLarge, SolverFailed
 from egws.io import DEMO_CONTACTS, read_contacts
 from egws.io import write_contacts as save_contacts

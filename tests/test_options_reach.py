@@ -23,7 +23,7 @@ import pytest
 
 import egws
 from egws.cli import build_parser, main
-from egws.cli.common import SETTINGS_OPTIONS, option_of
+from egws.cli.options import SETTINGS_OPTIONS, option_of
 from egws.hand.barrett import barrett_urdf_path
 from egws.objects import object_path
 from egws.settings import Settings
@@ -138,7 +138,7 @@ def test_settings_options_reach_the_analyzer(command, option, captured, tmp_path
 
 
 def test_every_settings_option_has_a_value() -> None:
-    from egws.cli.common import option_of
+    from egws.cli.options import option_of
 
     assert {option_of(name) for name in SETTINGS_OPTIONS} == set(SETTING_VALUES)
 

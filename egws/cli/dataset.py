@@ -6,14 +6,8 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import (
-    CliError,
-    add_contact_model_options,
-    add_hand_options,
-    add_object_options,
-    add_wrench_options,
-    object_path,
-)
+from .common import CliError
+from .options import add_contact_model_options, add_hand_options, add_object_options, add_wrench_options, object_path
 from .plan import add_planning_options, analyzer_settings, progress_bar
 
 HELP = "evaluate sampled grasps on many objects into one resumable Parquet dataset"

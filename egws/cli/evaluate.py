@@ -10,16 +10,8 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from .common import (
-    Command,
-    add_gravity_options,
-    add_output_options,
-    build_analyzer,
-    load_hand,
-    numbers,
-    object_path,
-    palm_placement,
-)
+from .common import Command, numbers, palm_placement
+from .options import add_gravity_options, add_output_options, build_analyzer, load_hand, object_path
 
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer, GraspQuality
@@ -59,7 +51,7 @@ def run_grasp(args: argparse.Namespace, *, picture: bool = False, gravity: bool 
     """Close the hand of the command line on its object and evaluate the grasp (and gravity when asked).
 
     ``picture``: every facet's force is solved, for the heat map (the default solves only the weakest candidates).
-    ``gravity``: the command has the gravity options (:func:`~egws.cli.common.add_gravity_options`); the gravity
+    ``gravity``: the command has the gravity options (:func:`~egws.cli.options.add_gravity_options`); the gravity
     check runs when ``--mass`` or ``--gravity`` is given, or when the object file gives a mass (the default of
     ``--mass``).
     """

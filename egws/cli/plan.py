@@ -13,15 +13,14 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from .common import (
-    CliError,
+from .common import CliError, numbers
+from .options import (
     add_contact_model_options,
     add_hand_options,
     add_object_options,
     add_wrench_options,
     load_hand,
     name_list,
-    numbers,
     object_path,
     settings_from_args,
 )

@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 from typing import TextIO
 
-from .common import Command, add_output_options, add_wrench_options
+from .common import Command
+from .options import add_output_options, add_wrench_options
 
 HELP = "evaluate a grasp given as a mesh and a contacts file"
 

@@ -8,7 +8,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .common import (
+from .common import palm_placement
+from .options import (
     add_contact_model_options,
     add_grasp_options,
     add_hand_options,
@@ -16,7 +17,6 @@ from .common import (
     add_output_options,
     add_wrench_options,
     build_analyzer,
-    palm_placement,
 )
 
 HELP = "improve a grasp: local ascent of Q over the palm pose, re-closing at each step"

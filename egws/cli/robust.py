@@ -6,7 +6,8 @@ import argparse
 import json
 from typing import TextIO
 
-from .common import CliError, add_output_options, numbers, settings_from_args
+from .common import CliError, numbers
+from .options import add_output_options, settings_from_args
 from .refine import add_start_options
 
 HELP = "robust Q: mean, 5th percentile and force-closure probability under pose and friction errors"

@@ -9,17 +9,14 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from .common import (
-    CliError,
+from .common import CliError, add_vector_option, numbers, palm_placement
+from .options import (
     add_grasp_options,
     add_hand_options,
     add_object_options,
     add_output_options,
-    add_vector_option,
     load_hand,
-    numbers,
     object_path,
-    palm_placement,
     settings_from_args,
 )
 

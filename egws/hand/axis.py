@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import FloatArray, frozen
+from ..arrays import SIGNED_AXES, FloatArray, frozen
 from ..exceptions import InvalidHand
 
 __all__ = [
@@ -36,14 +36,7 @@ __all__ = [
 ]
 
 #: The palm axes a caller may name, as unit vectors in the palm frame.
-PALM_AXES: dict[str, tuple[float, float, float]] = {
-    "+x": (1.0, 0.0, 0.0),
-    "-x": (-1.0, 0.0, 0.0),
-    "+y": (0.0, 1.0, 0.0),
-    "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0),
-    "-z": (0.0, 0.0, -1.0),
-}
+PALM_AXES: dict[str, tuple[float, float, float]] = SIGNED_AXES
 
 #: Smallest length of the mean unit tip velocity :math:`\bar v` that makes it the palm axis (fingers that agree
 #: within about 60 degrees); below, the fingertips' mean direction decides.

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..arrays import FloatArray, frozen
+from ..arrays import SIGNED_AXES, FloatArray, frozen
 from ..exceptions import InvalidInput
 from ..mesh import ObjectModel
 
@@ -36,14 +36,7 @@ PRIMARY = "coupled"
 #: Facets within this angle of an axis belong to that side of the object [rad].
 SIDE_ANGLE = np.radians(30.0)
 
-_AXES = {
-    "+x": (1.0, 0.0, 0.0),
-    "-x": (-1.0, 0.0, 0.0),
-    "+y": (0.0, 1.0, 0.0),
-    "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0),
-    "-z": (0.0, 0.0, -1.0),
-}
+_AXES = SIGNED_AXES
 
 
 @dataclass(frozen=True)
