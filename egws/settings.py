@@ -343,6 +343,8 @@ def _scale(units: Any, value: Any) -> tuple[float, float, float]:
 
 def _band(value: Any) -> float | None:
     """The engagement band [m], beyond the contact tolerance, or None (no engagement)."""
+    if value is None:
+        return None
     from .closing.engagement import check_band
     from .closing.scene import DEFAULT_TOLERANCE
 
