@@ -88,7 +88,10 @@ class GraspAnalyzer:
             torque_limits = self.settings.torque_limit
         self.hand = hand if torque_limits is None else hand.with_torque_limits(torque_limits)
         self.object: ObjectModel = self.settings.load_object(mesh)
-        _warn_of_size(self.object, self.hand)
+        #: The size check's one-line warning, or None (:func:`~egws.object_report.size_warning`).
+        self.size_note: str | None = _size_note(self.object, self.hand)
+        if self.size_note is not None:
+            warnings.warn(self.size_note, EgwsWarning, stacklevel=2)
         self.engagement_band = self.settings.engagement_band
         self._scene = ClosingScene(self.hand, self.object, engagement_band=self.engagement_band)
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
@@ -321,17 +324,15 @@ class GraspAnalyzer:
         raise InvalidInput(f"grasp was closed on {a} but this analyzer evaluates {b}")
 
 
-def _warn_of_size(obj: ObjectModel, hand: Hand) -> None:
-    """Warn when the object is far larger than the hand or far smaller than its fingertips.
+def _size_note(obj: ObjectModel, hand: Hand) -> str | None:
+    """The warning when the object is far larger than the hand or far smaller than its fingertips, or None.
 
-    An :class:`~egws.exceptions.EgwsWarning` of :func:`~egws.object_report.size_warning`: a file in other units,
-    or a scale not applied.
+    :func:`~egws.object_report.size_warning` of the object's extents against the hand's span and fingertip: a
+    file in other units, or a scale not applied.
     """
     from .object_report import hand_scale, size_warning
 
-    message = size_warning(np.ptp(obj.vertices, axis=0), *hand_scale(hand))
-    if message is not None:
-        warnings.warn(message, EgwsWarning, stacklevel=3)
+    return size_warning(np.ptp(obj.vertices, axis=0), *hand_scale(hand))
 
 
 def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> GraspWrenchSpace:

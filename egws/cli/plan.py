@@ -199,7 +199,6 @@ def _why_nothing_holds(spec: AnalyzerSpec, table: GraspTable) -> list[str]:
     The hand touched nothing (the palm axis it approached along), or the object's size is far from the hand's (a
     file in other units, a scale not applied).
     """
-    from ..object_report import hand_scale, size_warning
     from ..planning.evaluate import analyzer_for
 
     if np.any(table["force_closure"]):
@@ -208,8 +207,7 @@ def _why_nothing_holds(spec: AnalyzerSpec, table: GraspTable) -> list[str]:
     lines = ["no candidate reached force closure"]
     if not np.any(table["n_contacts"]):
         lines.append(analyzer.hand.palm_axis_note)
-    size = size_warning(np.ptp(analyzer.object.vertices, axis=0), *hand_scale(analyzer.hand))
-    return lines + ([size] if size else [])
+    return lines + ([analyzer.size_note] if analyzer.size_note else [])
 
 
 def check_plan_options(args: argparse.Namespace) -> None:
