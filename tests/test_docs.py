@@ -34,7 +34,6 @@ PYTHON_OUTPUTS = {
 }
 #: An HTML comment on the last non-blank line before a fence marks the block as not runnable.
 NO_TEST = "<!-- no-test -->"
-FENCE = re.compile(r"^(?P<indent>[ \t]*)(?P<fence>`{3,}|~{3,})[ \t]*(?P<info>[^`\s]*)")
 
 
 @dataclass(frozen=True)
@@ -54,28 +53,10 @@ class Block:
 
 def python_blocks(path: Path) -> list[Block]:
     """The ```python blocks of a Markdown file, dedented, in order (other fenced blocks are passed over)."""
-    lines = path.read_text(encoding="utf-8").splitlines()
     blocks: list[Block] = []
-    previous = ""  # last non-blank line outside a code block
-    k = 0
-    while k < len(lines):
-        opening = FENCE.match(lines[k])
-        if opening is None:
-            if lines[k].strip():
-                previous = lines[k].strip()
-            k += 1
-            continue
-        indent, fence = opening["indent"], opening["fence"]
-        start = k + 1
-        k = start
-        while k < len(lines) and not lines[k].strip().startswith(fence):
-            k += 1
-        if opening["info"] == "python":
-            body = [line[len(indent) :] if line.startswith(indent) else line.lstrip() for line in lines[start:k]]
-            code = "\n".join(body) + "\n"
-            blocks.append(Block(path, len(blocks), start + 1, code, previous == NO_TEST))
-        previous = ""
-        k += 1
+    for fence in docs_outputs.fences(path.read_text(encoding="utf-8").splitlines()):
+        if fence.info == "python":
+            blocks.append(Block(path, len(blocks), fence.start + 2, fence.body + "\n", fence.previous == NO_TEST))
     return blocks
 
 

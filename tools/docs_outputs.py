@@ -110,11 +110,21 @@ def _marker(line: str) -> tuple[str | None, str, str | None]:
     return match["kind"], arg.strip(), vary.strip() or None
 
 
-def text_blocks(path: Path) -> list[OutputBlock]:
-    """The ```text blocks of a Markdown file with their markers, in order."""
-    lines = path.read_text(encoding="utf-8").splitlines()
-    blocks: list[OutputBlock] = []
-    previous, python, prose = "", None, []  # last non-blank line, last python block, prose since the last block
+@dataclass(frozen=True)
+class Fence:
+    """A fenced code block of a Markdown file: its info word, fence lines (0-based), dedented body and context."""
+
+    info: str
+    start: int
+    end: int
+    body: str
+    previous: str  # the last non-blank line before the block, outside any block (a marker, if any)
+    prose: str  # the lines between the previous block and this one
+
+
+def fences(lines: Sequence[str]) -> Iterator[Fence]:
+    """Every fenced block of a Markdown file's lines, in order (the one walker of the docs and their tests)."""
+    previous, prose = "", []
     k = 0
     while k < len(lines):
         opening = FENCE.match(lines[k])
@@ -128,15 +138,23 @@ def text_blocks(path: Path) -> list[OutputBlock]:
         k += 1
         while k < len(lines) and not lines[k].strip().startswith(fence):
             k += 1
-        body = "\n".join(line[len(indent) :] for line in lines[start + 1 : k])
-        if opening["info"] == "python":
-            python = body + "\n"
-        elif opening["info"] == "text":
-            kind, arg, vary = _marker(previous)
-            said = COMMENT.sub("", "\n".join(prose))  # what a reader sees, not the marker
-            blocks.append(OutputBlock(path, start, k, kind, arg, vary, body, python, said))
+        body = [line[len(indent) :] if line.startswith(indent) else line.lstrip() for line in lines[start + 1 : k]]
+        yield Fence(opening["info"], start, k, "\n".join(body), previous, "\n".join(prose))
         previous, prose = "", []
         k += 1
+
+
+def text_blocks(path: Path) -> list[OutputBlock]:
+    """The ```text blocks of a Markdown file with their markers, in order."""
+    blocks: list[OutputBlock] = []
+    python = None  # the last python block
+    for fence in fences(path.read_text(encoding="utf-8").splitlines()):
+        if fence.info == "python":
+            python = fence.body + "\n"
+        elif fence.info == "text":
+            kind, arg, vary = _marker(fence.previous)
+            said = COMMENT.sub("", fence.prose)  # what a reader sees, not the marker
+            blocks.append(OutputBlock(path, fence.start, fence.end, kind, arg, vary, fence.body, python, said))
     return blocks
 
 
