@@ -70,7 +70,7 @@ def coupled_case(label: str):
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
     analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION, force_model="coupled")
     evaluation = analyzer.evaluate(analyzer.close(case.grasp, case_pose(analyzer, case)))
-    return analyzer.object, [c.to_contact() for c in evaluation.contacts], evaluation.limits
+    return analyzer.object, list(evaluation.contacts), evaluation.limits
 
 
 def compare(label: str, repeats: int) -> None:

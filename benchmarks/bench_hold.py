@@ -139,7 +139,7 @@ def simulate_one(spec: AnalyzerSpec, preshape: str, pose: np.ndarray, mass: floa
 
 def simulate_rows(pool: ProcessPoolExecutor, spec: AnalyzerSpec, table, rows, mass: float) -> list:  # type: ignore[no-untyped-def]
     """Futures of :func:`simulate_one` for table rows."""
-    return [pool.submit(simulate_one, spec, str(table["preshape"][r]), table.pose(r), mass) for r in rows]
+    return [pool.submit(simulate_one, spec, str(table["preshape"][r]), table.palm_pose(r), mass) for r in rows]
 
 
 def best(table, key: np.ndarray, count: int) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -157,7 +157,7 @@ def rankings(spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarra
     epsilon = np.full(len(table), np.nan)
     paper_q = np.full(len(table), np.nan)
     for r in rows:
-        preshape, pose = str(table["preshape"][r]), table.pose(r)
+        preshape, pose = str(table["preshape"][r]), table.palm_pose(r)
         epsilon[r] = coupled.grasp(preshape, pose).quality.epsilon
         paper_q[r] = paper.grasp(preshape, pose).q
     return {"epsilon": epsilon, "paper Q": paper_q, "default Q": np.asarray(table.q)}

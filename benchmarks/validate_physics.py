@@ -119,7 +119,7 @@ def planned_grasps(analyzer, candidates: int, keep: int) -> list[tuple[str, np.n
     table = evaluate_candidates(analyzer, sample_candidates(candidates, PLANNER_PRESHAPES, seed=0))
     top = table.top(len(table))
     rows = [r for r in range(len(top)) if top["force_closure"][r] and np.isfinite(top["q"][r])][:keep]
-    return [(str(top["preshape"][r]), top.pose(r), float(top["q"][r])) for r in rows]
+    return [(str(top["preshape"][r]), top.palm_pose(r), float(top["q"][r])) for r in rows]
 
 
 def planner_reports(args: argparse.Namespace, settings, hand) -> tuple[list, list[str]]:  # noqa: ANN001

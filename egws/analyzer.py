@@ -20,7 +20,7 @@ from .arrays import FloatArray
 from .closing import ClosingScene, Grasp, Preshape
 from .closing.poses import check_pose, shifted
 from .creases import crease_friction, creases, normal_uncertainty
-from .evaluation import FORCE_BOUNDS, EvaluatedContact, GraspQuality, bound_contacts, no_contact_result
+from .evaluation import FORCE_BOUNDS, GraspQuality, bound_contacts, no_contact_result
 from .exceptions import EgwsWarning, InvalidInput
 from .gravity import GravityResult, gravity_load, gravity_load_nothing
 from .gws import GraspWrenchSpace
@@ -33,7 +33,6 @@ from .tolerances import TOL
 
 __all__ = [
     "MIN_FORCE",
-    "EvaluatedContact",
     "GraspAnalyzer",
     "GraspQuality",
     "grasp_wrench_space",
@@ -283,7 +282,7 @@ class GraspAnalyzer:
                 limits = engaged_limits(limits, weights, self.palm_max_force)
             quality = grasp_quality(
                 self.object,
-                [c.to_contact() for c in bounded.contacts],
+                bounded.contacts,
                 gws=self.gws,
                 cone_edges=self.cone_edges,
                 method=self.method,
@@ -343,7 +342,7 @@ def grasp_wrench_space(analyzer: GraspAnalyzer, evaluation: GraspQuality) -> Gra
     """
     if evaluation.quality.space is not None:
         return evaluation.quality.space
-    contacts = tuple(c.to_contact() for c in evaluation.contacts)
+    contacts = tuple(evaluation.contacts)
     if not contacts:
         raise InvalidInput("the grasp has no contact that can push: there is no grasp wrench space")
     return GraspWrenchSpace.build(

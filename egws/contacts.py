@@ -77,11 +77,27 @@ class Contact:
     tangent
         Optional reference tangent direction fixing the orientation of the linearised cone (see
         :func:`tangent_basis`); it makes the pyramid follow the contact under rigid motions.
+    finger
+        Optional name of the finger that moves ``link`` (None for the palm, or for a contact you give).
+    facet
+        Optional index of the object facet the point lies on (input-file order).
+    engagement
+        Weight :math:`w \in (0, 1]` of the contact's link (:mod:`egws.closing.engagement`): ``max_force`` is
+        already :math:`w f_{c,\max}`, and the coupled model divides the contact's torque rows by :math:`w`
+        (:func:`~egws.limits.engaged_limits`). 1 for a contact you give.
+
+    Notes
+    -----
+    This is the one contact value with a force bound. The analyzer makes it from a closed grasp's
+    :class:`~egws.closing.GraspContact` (geometry only) with :meth:`~egws.closing.GraspContact.to_contact`, once
+    the bound is known, and fills ``link``, ``finger``, ``facet`` and ``engagement``; a contacts file
+    (:mod:`egws.io`) or your own code gives position, normal, friction and ``max_force``.
 
     Raises
     ------
     InvalidContact
-        Wrong shape, NaN or infinite values, a zero normal, :math:`\mu < 0` or ``max_force <= 0``.
+        Wrong shape, NaN or infinite values, a zero normal, :math:`\mu < 0`, ``max_force <= 0``, a facet that
+        is not a non-negative integer or an engagement outside (0, 1].
     """
 
     position: FloatArray
@@ -90,14 +106,21 @@ class Contact:
     max_force: float
     link: str | None = None
     tangent: FloatArray | None = field(default=None)
+    finger: str | None = None
+    facet: int | None = None
+    engagement: float = 1.0
 
     def __post_init__(self) -> None:
         position = as_vector(self.position, "position")
         normal = unit_vector(self.normal, "normal")
         friction = check_friction(self.friction)
         max_force = positive_scalar(self.max_force, "max_force", InvalidContact, largest=MAX_FORCE)
-        if self.link is not None and not isinstance(self.link, str):
-            raise InvalidContact(f"link must be a string or None, got {self.link!r}")
+        for name in ("link", "finger"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
+                raise InvalidContact(f"{name} must be a string or None, got {getattr(self, name)!r}")
+        if self.facet is not None and (not isinstance(self.facet, int | np.integer) or self.facet < 0):
+            raise InvalidContact(f"facet must be a non-negative integer or None, got {self.facet!r}")
+        engagement = positive_scalar(self.engagement, "engagement", InvalidContact, largest=1.0)
         tangent = None if self.tangent is None else frozen(as_vector(self.tangent, "tangent"))
         if tangent is not None:
             tangent_basis(normal, tangent)  # rejects a tangent parallel to the normal
@@ -106,6 +129,8 @@ class Contact:
         object.__setattr__(self, "friction", friction)
         object.__setattr__(self, "max_force", max_force)
         object.__setattr__(self, "tangent", tangent)
+        object.__setattr__(self, "facet", None if self.facet is None else int(self.facet))
+        object.__setattr__(self, "engagement", engagement)
 
     def _key(self) -> tuple[object, ...]:
         tangent = None if self.tangent is None else tuple(self.tangent.tolist())
@@ -116,6 +141,9 @@ class Contact:
             self.max_force,
             self.link,
             tangent,
+            self.finger,
+            self.facet,
+            self.engagement,
         )
 
     def __eq__(self, other: object) -> bool:
@@ -146,11 +174,24 @@ class Contact:
         every edge has normal component ``max_force`` and lies on the Coulomb cone, so the pyramid is inscribed
         in it. With :math:`\mu = 0` all edges coincide with :math:`f_{c,\max} n`.
         """
+        return self.max_force * self._spans(edges)
+
+    def edge_directions(self, edges: int = 8) -> FloatArray:
+        r"""Unit directions of the pyramid's edges, shape (edges, 3): :math:`e_k / \|e_k\|` (no force bound in them).
+
+        What a picture draws of the cone: its shape depends on the normal, the tangents and :math:`\mu` only.
+        """
+        spans = self._spans(edges)
+        return spans / np.linalg.norm(spans, axis=1, keepdims=True)
+
+    def _spans(self, edges: int) -> FloatArray:
+        r""":math:`n + \mu (\cos\theta_k\, t_1 + \sin\theta_k\, t_2)`, shape (edges, 3): the edges per newton."""
         edges = check_cone_edges(edges, InvalidContact)
         t1, t2 = self.frame()
         theta = 2.0 * np.pi * np.arange(edges) / edges
         tangential = np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2
-        return self.max_force * (self.normal + self.friction * tangential)
+        result: FloatArray = self.normal + self.friction * tangential
+        return result
 
     def wrench_map(self, reference: FloatArray) -> FloatArray:
         r"""Contact wrench map :math:`G(p, r)`, shape (6, 3): force [N] to wrench [N; N*m] about ``reference``."""
@@ -164,15 +205,18 @@ class Contact:
             "friction": self.friction,
             "max_force": self.max_force,
         }
-        if self.link is not None:
-            out["link"] = self.link
+        for name in ("link", "finger", "facet"):
+            if getattr(self, name) is not None:
+                out[name] = getattr(self, name)
         if self.tangent is not None:
             out["tangent"] = self.tangent.tolist()
+        if self.engagement != 1.0:
+            out["engagement"] = self.engagement
         return out
 
     @classmethod
     def from_dict(cls, data: Any) -> Contact:
-        """Build a contact from a mapping with keys position, normal, friction, max_force (and optional link)."""
+        """Build a contact from a mapping with keys position, normal, friction, max_force (and the optional ones)."""
         if not isinstance(data, dict):
             raise InvalidContact(
                 f"a contact must be an object with position, normal, friction, max_force, got {data!r}"
@@ -180,17 +224,14 @@ class Contact:
         missing = [key for key in ("position", "normal", "friction", "max_force") if key not in data]
         if missing:
             raise InvalidContact(f"contact is missing {', '.join(missing)}: got keys {sorted(data)}")
-        unknown = sorted(set(data) - {"position", "normal", "friction", "max_force", "link", "tangent"})
+        unknown = sorted(set(data) - set(_KEYS))
         if unknown:
             raise InvalidContact(f"contact has unknown keys {unknown}")
-        return cls(
-            position=data["position"],
-            normal=data["normal"],
-            friction=data["friction"],
-            max_force=data["max_force"],
-            link=data.get("link"),
-            tangent=data.get("tangent"),
-        )
+        return cls(**data)
+
+
+#: The keys of :meth:`Contact.to_dict` / :meth:`Contact.from_dict`: its fields.
+_KEYS = ("position", "normal", "friction", "max_force", "link", "tangent", "finger", "facet", "engagement")
 
 
 #: Largest accepted friction coefficient and normal-force bound [N]: beyond them a value is no physical contact,

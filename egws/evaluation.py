@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -35,7 +34,6 @@ from .tolerances import TOL
 
 __all__ = [
     "FORCE_BOUNDS",
-    "EvaluatedContact",
     "ForceBound",
     "GraspQuality",
     "bound_contacts",
@@ -106,66 +104,16 @@ FORCE_BOUNDS: dict[str, Callable[[], ForceBound]] = {
 
 
 @dataclass(frozen=True, eq=False)
-class EvaluatedContact(ValueResult):
-    r"""A contact of a closed grasp with its force bound, in the object frame.
-
-    Attributes
-    ----------
-    link
-        URDF link name touching the object.
-    position
-        Contact point on the object surface [m], shape (3,).
-    normal
-        Inward unit normal, shape (3,).
-    max_force
-        Largest normal force the joint torque limits allow there [N] (:data:`~egws.bounds.PALM_MAX_FORCE` or the
-        analyzer's palm bound for the palm).
-    finger
-        Name of the finger owning the link, or ``None`` for the palm.
-    friction
-        Its Coulomb coefficient.
-    facet
-        The object facet the point lies on (input-file order), or ``None`` when not known.
-    engagement
-        The weight :math:`w \in (0, 1]` of the contact's link (:attr:`~egws.closing.GraspContact.engagement`):
-        ``max_force`` is :math:`w f_{c,\max}`, and under the coupled model the contact's torque rows are
-        :math:`J^T / w` (:func:`~egws.limits.engaged_limits`), so its capacity is the fraction :math:`w`.
-    """
-
-    link: str
-    position: FloatArray
-    normal: FloatArray
-    max_force: float
-    finger: str | None
-    friction: float = 0.5
-    facet: int | None = None
-    engagement: float = 1.0
-
-    def to_contact(self) -> Contact:
-        """The contact as the quality pipeline takes it."""
-        return Contact(self.position, self.normal, self.friction, self.max_force, link=self.link)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description."""
-        return {
-            "link": self.link,
-            "position": self.position.tolist(),
-            "normal": self.normal.tolist(),
-            "max_force": self.max_force,
-            "finger": self.finger,
-        }
-
-
-@dataclass(frozen=True, eq=False)
 class GraspQuality(ValueResult):
-    """Quality of one closed grasp; it pickles and compares by value.
+    r"""Quality of one closed grasp; it pickles and compares by value.
 
     Attributes
     ----------
     grasp
         The closed grasp (joint positions, palm pose, raw contacts).
     contacts
-        The contacts that entered the GWS, with their force bounds.
+        The contacts that entered the GWS, with their force bounds :math:`w f_{c,\max}` [N], friction, link,
+        finger, facet and engagement :math:`w` (object frame): what :func:`~egws.quality.grasp_quality` takes.
     quality
         The ray-shooting result (Q, weakest facet, facet forces, epsilon...).
     left_out
@@ -178,7 +126,7 @@ class GraspQuality(ValueResult):
     """
 
     grasp: Grasp
-    contacts: tuple[EvaluatedContact, ...]
+    contacts: tuple[Contact, ...]
     quality: QualityResult
     left_out: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict, compare=False)
@@ -205,7 +153,7 @@ class BoundedContacts:
     """The contacts of a grasp that can push, their kinematics, those left out, and the stage times [s]."""
 
     kinematics: list[ContactKinematics] = field(default_factory=list)
-    contacts: list[EvaluatedContact] = field(default_factory=list)
+    contacts: list[Contact] = field(default_factory=list)
     left_out: list[str] = field(default_factory=list)
     jacobians: float = 0.0
     bounds: float = 0.0
@@ -238,20 +186,17 @@ def bound_contacts(
     rotation = np.asarray(grasp.base_pose)[:3, :3]
     tick = time.perf_counter()
     state.update(grasp.q)
-    rows = []  # (raw contact, contact, kinematics, finger) per contact
-    frictions = np.broadcast_to(np.asarray(friction, dtype=float), (len(grasp.contacts),))
-    for raw, mu in zip(grasp.contacts, frictions.tolist(), strict=True):
-        contact = Contact(raw.position, raw.normal, mu, 1.0, link=raw.link)
+    rows = []  # (raw contact, kinematics, finger) per contact
+    for raw in grasp.contacts:
         J = state.contact_jacobian(raw.link, grasp.hand_point(raw))
         finger = hand.finger_of(raw.link)
-        rows.append(
-            (raw, contact, contact_kinematics(J, contact, rotation, () if finger is None else finger.v_indices), finger)
-        )
+        columns = () if finger is None else finger.v_indices
+        rows.append((raw, contact_kinematics(J, raw.normal, rotation, columns), finger))
     tock = time.perf_counter()
-    pushing = [i for i, row in enumerate(rows) if row[3] is not None]  # the palm's bound is structural
+    pushing = [i for i, row in enumerate(rows) if row[2] is not None]  # the palm's bound is structural
     f_max = np.full(len(rows), float(palm_max_force))
     if pushing:
-        kins = [rows[i][2] for i in pushing]
+        kins = [rows[i][1] for i in pushing]
         idx = [list(k.v_indices) for k in kins]
         f_max[pushing] = bound(
             [k.jacobian for k in kins],
@@ -260,7 +205,8 @@ def bound_contacts(
             [hand.tau_max[j] for j in idx],
         )
     out.jacobians, out.bounds = tock - tick, time.perf_counter() - tock
-    for (raw, contact, kin, finger), f in zip(rows, f_max.tolist(), strict=True):
+    frictions = np.broadcast_to(np.asarray(friction, dtype=float), (len(rows),)).tolist()
+    for (raw, kin, finger), f, mu in zip(rows, f_max.tolist(), frictions, strict=True):
         if f > MAX_FORCE:
             joints = ", ".join(finger.joint_names) if finger is not None else raw.link
             raise InvalidHand(
@@ -273,12 +219,7 @@ def bound_contacts(
             out.left_out.append(why)
             continue
         out.kinematics.append(kin)
-        owner = None if finger is None else finger.name
-        out.contacts.append(
-            EvaluatedContact(
-                raw.link, frozen(contact.position), frozen(contact.normal), w * f, owner, contact.friction, raw.facet, w
-            )
-        )
+        out.contacts.append(raw.to_contact(mu, w * f))
     return out
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import FloatArray, frozen
-from .contacts import MAX_FORCE, Contact
+from .contacts import MAX_FORCE, Contact, tangent_basis
 from .exceptions import InvalidInput
 
 #: Default normal-force bound of contacts on the palm or on links moved by no finger joint [N]. The palm is rigid:
@@ -92,7 +92,11 @@ AGGREGATION_LIMITS: dict[str, str] = {"l1": "l1", "linf": "linf"}
 
 @dataclass(frozen=True)
 class ContactKinematics:
-    r"""What the force models need of one contact, in the hand's root frame.
+    r"""What the force models need of one contact, in the hand's root frame: its Jacobian and its frame.
+
+    Not a contact value (that is :class:`~egws.contacts.Contact`, in the object frame): the link between a
+    contact and the joints behind it, made by :func:`contact_kinematics` from the hand's state and read by
+    :func:`coupled_limits` and the torque models (:mod:`egws.hand.transmission`).
 
     Attributes
     ----------
@@ -185,25 +189,29 @@ def engaged_limits(limits: ForceLimits, weights: FloatArray, structural: float =
 
 
 def contact_kinematics(
-    jacobian: FloatArray, contact: Contact, rotation: FloatArray, v_indices: Sequence[int]
+    jacobian: FloatArray, normal: FloatArray, rotation: FloatArray, v_indices: Sequence[int]
 ) -> ContactKinematics:
-    r"""Express a contact's frame in the hand's root frame: :math:`x_{hand} = R^T x_{object}`.
+    r"""Express a contact's frame in the hand's root frame: :math:`x_B = R^T x_O`.
+
+    The frame is the normal and the tangents :func:`~egws.contacts.tangent_basis` gives it, the frame of a
+    :class:`~egws.contacts.Contact` without a reference tangent.
 
     Parameters
     ----------
     jacobian
-        The finger's contact Jacobian in the hand's root frame, shape (3, n).
-    contact
-        The contact, in the object frame.
+        The finger's contact Jacobian in the hand's root frame, shape (3, n) [m/rad].
+    normal
+        The contact's inward unit normal in the object frame, shape (3,).
     rotation
-        Rotation :math:`R` of the hand's root frame in the object frame, shape (3, 3).
+        Rotation :math:`R` of the hand's root frame in the object frame (of :math:`T_{OB}`), shape (3, 3).
     v_indices
         The finger's joint columns, length n.
     """
-    t1, t2 = contact.frame()
+    n = np.asarray(normal, dtype=float)
+    t1, t2 = tangent_basis(n)
     return ContactKinematics(
         jacobian=np.asarray(jacobian, dtype=float),
-        normal=rotation.T @ contact.normal,
+        normal=rotation.T @ n,
         tangent1=rotation.T @ t1,
         tangent2=rotation.T @ t2,
         v_indices=tuple(int(j) for j in v_indices),

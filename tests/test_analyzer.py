@@ -42,6 +42,8 @@ def test_evaluate_bounds_every_contact_by_its_finger_torques(cup, cup_grasp, han
         gain = normal_force_gain(J, rotation.T @ contact.normal)
         cols = list(finger.v_indices)
         assert contact.max_force == pytest.approx(box_maximum(gain, hand.tau_min[cols], hand.tau_max[cols]), rel=1e-6)
+        assert contact == raw.to_contact(0.5, contact.max_force)  # link, finger, facet and weight of its closing
+        assert contact.finger == finger.name
     # the quality is exactly grasp_quality on those contacts
     direct = egws.grasp_quality(
         cup.object, [egws.Contact(c.position, c.normal, 0.5, c.max_force) for c in result.contacts]
@@ -326,7 +328,7 @@ def test_grasp_equals_close_then_evaluate(cup):
     assert set(once.timings) == {"closing", "jacobians", "bounds", "quality", "total"}
     assert all(t >= 0.0 for t in once.timings.values())
     assert once.timings["total"] >= once.timings["closing"] + once.timings["quality"]
-    again = cup.grasp("spherical", closed.pose)
+    again = cup.grasp("spherical", closed.palm_pose)
     assert again == once
     assert cup.grasp("pinch", approach=down) != once  # equality compares values: another grasp differs
 
@@ -338,10 +340,10 @@ def test_grasp_offset_shifts_the_palm(cup):
     missed = cup.grasp("spherical", approach=down, roll=np.pi / 3, offset=[0.5, 0.0, 0.0])
     expected = pose.copy()
     expected[:3, 3] += [0.5, 0.0, 0.0]
-    np.testing.assert_allclose(missed.grasp.pose, expected, atol=1e-15)
+    np.testing.assert_allclose(missed.grasp.palm_pose, expected, atol=1e-15)
     assert missed.q == 0.0 and "no contact" in missed.reason
     lifted = cup.grasp("spherical", pose, offset=(0.0, 0.0, 0.002))
-    np.testing.assert_allclose(lifted.grasp.pose[:3, 3], pose[:3, 3] + [0.0, 0.0, 0.002], atol=1e-15)
+    np.testing.assert_allclose(lifted.grasp.palm_pose[:3, 3], pose[:3, 3] + [0.0, 0.0, 0.002], atol=1e-15)
 
 
 @pytest.mark.parametrize(

@@ -252,7 +252,7 @@ def test_box_pinch_from_above(scenes: dict[str, ClosingScene]) -> None:
     assert by_finger["f3"].position[1] == pytest.approx(-0.03, abs=1e-9)
     np.testing.assert_allclose(by_finger["f3"].normal, (0.0, 1.0, 0.0), atol=1e-12)
     assert grasp.preshape == "pinch"
-    np.testing.assert_array_equal(grasp.pose, scenes["box"].approach_pose("pinch", DOWN))
+    np.testing.assert_array_equal(grasp.palm_pose, scenes["box"].approach_pose("pinch", DOWN))
 
 
 @pytest.mark.parametrize(
@@ -455,6 +455,10 @@ def test_to_contacts(scenes: dict[str, ClosingScene]) -> None:
     assert all(isinstance(c, Contact) for c in contacts)
     assert [c.max_force for c in contacts] == [4.0, 2.0, 3.0]
     assert [c.link for c in contacts] == list(grasp.links)
+    assert [(c.finger, c.facet, c.engagement) for c in contacts] == [
+        (r.finger, r.facet, r.engagement) for r in grasp.contacts
+    ]
+    assert contacts[1] == grasp.contacts[1].to_contact(0.5, 2.0)  # the one way from a closing to a contact
     np.testing.assert_allclose(contacts[0].normal, grasp.contacts[0].normal)
     assert len(grasp.to_contacts(0.5, 1.0)) == 3
     with pytest.raises(InvalidInput, match=re.escape("one value per contact, shape (3,), got (2,)")):

@@ -254,6 +254,35 @@ def test_to_dict_round_trip_without_tangent() -> None:
     assert (again.friction, again.max_force, again.link) == (c.friction, c.max_force, c.link)
 
 
+def test_a_closed_grasps_contact_keeps_its_finger_facet_and_weight() -> None:
+    """finger, facet and engagement round-trip, count in equality, and are checked like the other fields."""
+    c = Contact(P0, N0, 0.5, 2.0, link="bh_link3", finger="f3", facet=np.int64(7), engagement=0.25)
+    assert (c.finger, c.facet, c.engagement) == ("f3", 7, 0.25) and type(c.facet) is int
+    again = Contact.from_dict(c.to_dict())
+    assert again == c and hash(again) == hash(c)
+    assert Contact(P0, N0, 0.5, 2.0, link="bh_link3", finger="f2", facet=7, engagement=0.25) != c
+    assert set(Contact(P0, N0, 0.5, 2.0).to_dict()) == {"position", "normal", "friction", "max_force"}
+    for kwargs, message in [
+        ({"facet": -1}, "facet must be a non-negative integer or None, got -1"),
+        ({"facet": 1.5}, "facet must be a non-negative integer or None, got 1.5"),
+        ({"finger": 3}, "finger must be a string or None, got 3"),
+        ({"engagement": 0.0}, "engagement must be finite and > 0, got 0.0"),
+        ({"engagement": 1.5}, "engagement must be at most 1, got 1.5"),
+    ]:
+        with pytest.raises(InvalidContact, match=exactly(message)):
+            Contact(P0, N0, 0.5, 2.0, **kwargs)
+
+
+def test_edge_directions_are_the_pyramids_edges_made_unit() -> None:
+    r"""mu = 0.75 along +z: each edge is (0.75 cos, 0.75 sin, 1) / 1.25, whatever the force bound."""
+    for bound in (0.3, 2.0, 40.0):
+        c = Contact(P0, N0, 0.75, bound)
+        directions = c.edge_directions(4)
+        np.testing.assert_allclose(np.linalg.norm(directions, axis=1), 1.0, atol=1e-15)
+        np.testing.assert_allclose(directions[:, 2], 0.8, atol=1e-15)  # cos of the cone's half-angle, 1 / 1.25
+        np.testing.assert_allclose(directions * 1.25 * bound, c.pyramid_edges(4), atol=1e-14)
+
+
 def test_to_dict_round_trip_keeps_the_pyramid() -> None:
     c = Contact(P0, N0, 0.5, 2.0, tangent=[1.0, 1.0, 0.0])
     np.testing.assert_allclose(Contact.from_dict(c.to_dict()).pyramid_edges(4), c.pyramid_edges(4), atol=1e-15)

@@ -410,10 +410,10 @@ def test_refine_improves_the_reproduce_box_pinch(model: str) -> None:
     :math:`\log(T_{k+1} T_k^{-1})` by Pinocchio), every recorded Q the one a fresh analyzer finds by re-closing the
     hand at the recorded pose, and Q rising."""
     analyzer, evaluation = case("box pinch", model, "hull" if model == "paper" else "conic")
-    result = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2)
+    result = refine_pose(analyzer, "pinch", evaluation.grasp.palm_pose, steps=2)
     q = np.array(result.qualities)
     assert len(q) == len(result.poses) == len(result.moves) + 1 == 3
-    np.testing.assert_array_equal(result.poses[0], evaluation.grasp.pose)
+    np.testing.assert_array_equal(result.poses[0], evaluation.grasp.palm_pose)
     fresh = case("box pinch", model, "hull" if model == "paper" else "conic")[0]
     for pose, recorded in zip(result.poses, q, strict=True):
         assert fresh.evaluate(fresh.close("pinch", pose)).q == pytest.approx(recorded, rel=1e-9)
@@ -491,9 +491,9 @@ def test_the_picture_marks_the_sliding_contacts_and_binding_joints(tmp_path, mon
     seen: dict[str, Any] = {}
     original = drawing.summary
 
-    def spy(quality, weak, markers, info, reason):
-        seen.update(labels=[m.label for m in markers], info=list(info))
-        return original(quality, weak, markers, info, reason)
+    def spy(picture, weak):
+        seen.update(labels=list(picture.labels), info=list(picture.info))
+        return original(picture, weak)
 
     monkeypatch.setattr("egws.plotting.grasp.summary", spy)
     path = render_grasp(analyzer.hand, analyzer.object, evaluation, tmp_path / "b.png", binding=binding)

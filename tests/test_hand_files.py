@@ -422,7 +422,7 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
         ours, theirs = GraspAnalyzer(right, ellipsoid, **options), GraspAnalyzer(left, ellipsoid, **options)
         for approach in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
             a = ours.grasp("close", approach=approach, roll=math.pi / 2)
-            b = theirs.grasp("close", S @ np.asarray(a.grasp.pose) @ S)
+            b = theirs.grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
             assert [c.link for c in a.grasp.contacts] == [c.link for c in b.grasp.contacts]
             for x, y in zip(a.grasp.contacts, b.grasp.contacts, strict=True):
                 np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)

@@ -238,7 +238,7 @@ def test_links_near_the_object_are_kept_clear_and_listed(box: GraspAnalyzer, pin
     assert set(pinch.near_links) == knuckles and not knuckles & set(pinch.links)
     for gap in pinch.near_links.values():
         assert gap == pytest.approx(DEFAULT_CLEARANCE, abs=1e-9) and gap > 10 * DEFAULT_TOLERANCE - 1e-12
-    gaps = box.scene.link_distances(pinch.q, pinch.pose)
+    gaps = box.scene.link_distances(pinch.q, pinch.palm_pose)
     expected = {link for link, d in gaps.items() if DEFAULT_TOLERANCE < d <= DEFAULT_NEAR} - set(pinch.links)
     assert set(pinch.near_links) == expected
     pytest.importorskip("mujoco")

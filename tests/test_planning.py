@@ -129,7 +129,7 @@ def test_batch_rows_match_the_analyzer(box_table: GraspTable) -> None:
         result = evaluate_candidate(analyzer, candidate)
         assert box_table.q[row] == result.q
         np.testing.assert_array_equal(box_table["joint_positions"][row], result.grasp.q)
-        np.testing.assert_array_equal(box_table.pose(row), result.grasp.pose)
+        np.testing.assert_array_equal(box_table.palm_pose(row), result.grasp.palm_pose)
         assert box_table["allowable_mass"][row] == analyzer.gravity(result).allowable_mass
 
 
@@ -380,8 +380,8 @@ def test_every_column_is_an_attribute(box_table: GraspTable) -> None:
     from egws.planning.table import COLUMNS
 
     for name in COLUMNS:
-        if name != "pose":  # GraspTable.pose(row) is the 4x4 pose of one row
-            assert getattr(box_table, name) is box_table[name]
+        assert getattr(box_table, name) is box_table[name]
+    np.testing.assert_array_equal(box_table.palm_pose(0), box_table.pose[0].reshape(4, 4))
     with pytest.raises(AttributeError, match="no attribute or column 'qq'"):
         _ = box_table.qq
     assert {"force_closure", "allowable_mass", "q"} <= set(dir(box_table))

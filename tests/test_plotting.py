@@ -251,7 +251,7 @@ def test_pictures_need_neither_pyplot_nor_a_display(tmp_path: Path) -> None:
 def test_q_zero_has_no_weakest_facet_and_says_why(tmp_path: Path, box: ObjectModel) -> None:
     """Two opposed contacts on the box: Q = 0 (no torque about their line), 800 facets tie at s_f = 0 and 400 have
     s_f > 0. The picture has no red facet (not 'facet 400, tied with 799 more' painted red) and says why."""
-    from egws.plotting.drawing import open_grasp_line, summary
+    from egws.plotting.drawing import GraspPicture, open_grasp_line, summary
 
     contacts = [contact([0.03, 0.0, 0.0], [-1, 0, 0], 0.5, 2.0), contact([-0.03, 0.0, 0.0], [1, 0, 0], 0.5, 2.0)]
     quality = grasp_quality(box, contacts, all_facets=True)  # a heat map asks for every facet
@@ -260,5 +260,6 @@ def test_q_zero_has_no_weakest_facet_and_says_why(tmp_path: Path, box: ObjectMod
     assert red_pixels(pixels) == 0
     line = open_grasp_line(quality, quality.reason)
     assert line is not None and line.startswith("not force closure: ") and line.count("not force closure") == 1
-    assert "no weakest facet (Q = 0)" in summary(quality, (), [], [], quality.reason)
+    picture = GraspPicture(box, quality, (), (), cones=True, reason=quality.reason)
+    assert "no weakest facet (Q = 0)" in summary(picture, ())
     assert open_grasp_line(dataclasses.replace(quality, q=1.0), None) is None

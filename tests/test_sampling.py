@@ -105,7 +105,7 @@ def test_export_dexgraspbench_file(panda_table, tmp_path) -> None:
     spec, _, table = panda_table
     analyzer = analyzer_for(spec)
     row = int(np.flatnonzero(table["force_closure"])[0])
-    pose = table.pose(row)
+    pose = table.palm_pose(row)
     (path,) = export_dexgraspbench(analyzer, [("g", "parallel", pose)], tmp_path, kp=5.0)
     data = np.load(path, allow_pickle=True).item()
     keys = {"obj_path", "obj_pose", "obj_scale", "pregrasp_pose", "pregrasp_qpos", "grasp_pose", "grasp_qpos"}

@@ -296,8 +296,8 @@ def test_simulate_refuses_bad_gravity_and_empty_grasps(pinch) -> None:
     analyzer, grasp, _, _ = pinch
     with pytest.raises(InvalidInput, match="gravity must be"):
         simulate(analyzer, grasp, gravity=(0.0, 0.0, 0.0))
-    far = np.array(grasp.pose, dtype=float)
-    far[:3, 3] += np.asarray(grasp.pose)[:3, 2] * -0.5  # half a metre back along the approach: nothing to touch
+    far = np.array(grasp.palm_pose, dtype=float)
+    far[:3, 3] += np.asarray(grasp.palm_pose)[:3, 2] * -0.5  # half a metre back along the approach: nothing to touch
     empty = analyzer.close(grasp.preshape, far)
     assert not empty.contacts
     with pytest.raises(SimulationError) as info:

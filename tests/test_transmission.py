@@ -90,7 +90,7 @@ def _motor_q(analyzer: egws.GraspAnalyzer, grasp: egws.Grasp, transmission: Tran
         analyzer.hand.state(), grasp.with_patch_contacts(), analyzer.friction, PALM_MAX_FORCE, closed_form_bounds
     )
     limits = motor_limits(bounded.kinematics, transmission, PALM_MAX_FORCE)
-    contacts = [c.to_contact() for c in bounded.contacts]
+    contacts = list(bounded.contacts)
     return grasp_quality(analyzer.object, contacts, method="conic", limits=limits).q
 
 

@@ -76,7 +76,7 @@ def evaluation_dict(evaluation: GraspQuality, object_path: Path, hand_joints: di
     out.update(
         object_path=str(object_path),
         joint_positions=hand_joints,
-        hand_pose=np.asarray(evaluation.grasp.pose).tolist(),
+        hand_pose=np.asarray(evaluation.grasp.palm_pose).tolist(),
         contacts=[
             {"link": c.link, "position": c.position.tolist(), "normal": c.normal.tolist(), "max_force": c.max_force}
             for c in evaluation.contacts

@@ -128,7 +128,7 @@ def export_top(spec: AnalyzerSpec, top: GraspTable, name: str, directory: str) -
 
     stem = Path(spec.object).stem
     grasps = [
-        (f"{stem}-{rank:02d}-{top.candidate_id[rank - 1]}", str(top["preshape"][rank - 1]), top.pose(rank - 1))
+        (f"{stem}-{rank:02d}-{top.candidate_id[rank - 1]}", str(top["preshape"][rank - 1]), top.palm_pose(rank - 1))
         for rank in range(1, len(top) + 1)
         if top["force_closure"][rank - 1]
     ]

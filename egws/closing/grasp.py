@@ -131,7 +131,11 @@ def object_key(obj: ObjectModel) -> ObjectKey:
 
 @dataclass(frozen=True, eq=False)
 class GraspContact(ValueResult):
-    r"""A link touching or engaged with the object at the end of a closing.
+    r"""Where a link touches (or is engaged with) the object at the end of a closing: geometry, no force.
+
+    A closing knows where the hand touches, not how hard it can push there: that takes the hand's Jacobians and
+    torque limits (:func:`egws.evaluation.bound_contacts`), after which :meth:`to_contact` makes the
+    :class:`~egws.contacts.Contact` the quality pipeline takes (the one way from a closing to a contact).
 
     Attributes
     ----------
@@ -162,6 +166,28 @@ class GraspContact(ValueResult):
     distance: float
     engagement: float = 1.0
 
+    def to_contact(self, friction: float, max_force: float) -> Contact:
+        r"""The contact with a Coulomb coefficient :math:`\mu` and a normal-force bound [N], object frame.
+
+        The contact keeps the link, finger, facet and engagement; ``max_force`` is the bound the link delivers
+        (already scaled by the engagement when the caller weights it, as the analyzer does).
+
+        Raises
+        ------
+        InvalidContact
+            A bad friction or force bound.
+        """
+        return Contact(
+            self.position,
+            self.normal,
+            friction,
+            max_force,
+            link=self.link,
+            finger=self.finger,
+            facet=self.facet,
+            engagement=self.engagement,
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class Grasp(ValueResult):
@@ -171,8 +197,10 @@ class Grasp(ValueResult):
     ----------
     preshape
         Preshape name.
-    pose
-        Palm pose in the object frame, shape (4, 4).
+    palm_pose
+        :math:`T_{OP}`: the palm frame's pose in the object frame, shape (4, 4) (rotation and translation [m]).
+        What a planner chooses (:meth:`egws.planning.GraspTable.palm_pose`, :meth:`egws.GraspAnalyzer.grasp`'s
+        ``pose``) and what the closing keeps fixed.
     q
         Final configuration, shape (nq,) [rad].
     joint_positions
@@ -183,8 +211,11 @@ class Grasp(ValueResult):
         None for a grasp with contacts on at least two bodies (fingers or palm); otherwise why not
         (``"no contact: the hand closed on nothing"``, ...).
     base_pose
-        Pose of the hand's root frame (the URDF's "world", ``bh_base_link`` for the Barrett) in the object
-        frame, shape (4, 4).
+        :math:`T_{OB}`: the pose of the hand's root frame (the URDF's root, ``bh_base_link`` for the Barrett) in
+        the object frame, shape (4, 4) [m]: the frame of the hand model's joint Jacobians and contact points
+        (:meth:`hand_point`). It follows from the two above, :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}`
+        (:meth:`~egws.closing.ClosingScene.base_pose`): read ``palm_pose`` for where the grasp is, ``base_pose``
+        to place the hand model.
     finger_stops
         Why each finger stopped: ``"contact"`` (its last free joint was blocked by a link touching the object),
         ``"hand"`` (by a link touching another finger or the palm), ``"joint limits"`` (its last free joint
@@ -210,7 +241,7 @@ class Grasp(ValueResult):
     _proxies = ("joint_positions", "finger_stops", "near_links")
 
     preshape: str
-    pose: FloatArray
+    palm_pose: FloatArray
     q: FloatArray
     joint_positions: Mapping[str, float]
     contacts: tuple[GraspContact, ...]
@@ -247,7 +278,10 @@ class Grasp(ValueResult):
         return inverse[:3, :3] @ contact.position + inverse[:3, 3]
 
     def to_contacts(self, friction: float, max_forces: float | Sequence[float] | FloatArray) -> list[Contact]:
-        r"""The contacts as :class:`egws.Contact` values for the quality pipeline.
+        r"""The contacts with force bounds you choose, as :class:`egws.Contact` (:meth:`GraspContact.to_contact`).
+
+        The analyzer computes the bounds from the hand (:meth:`egws.GraspAnalyzer.evaluate`); this is for
+        bounds of your own.
 
         Parameters
         ----------
@@ -256,11 +290,6 @@ class Grasp(ValueResult):
         max_forces
             Largest normal force [N] of each contact, one per contact in :attr:`contacts` order (a scalar
             applies to all).
-
-        Returns
-        -------
-        list of Contact
-            Position, inward normal, friction, max_force and link of each contact (object frame).
 
         Raises
         ------
@@ -273,10 +302,7 @@ class Grasp(ValueResult):
             forces = np.full(n, float(forces))
         if forces.shape != (n,):
             raise InvalidInput(f"max_forces must have one value per contact, shape ({n},), got {forces.shape}")
-        return [
-            Contact(c.position, c.normal, friction, float(f), link=c.link)
-            for c, f in zip(self.contacts, forces, strict=True)
-        ]
+        return [c.to_contact(friction, float(f)) for c, f in zip(self.contacts, forces, strict=True)]
 
 
 def closing_reason(contacts: Sequence[GraspContact], stops: Mapping[str, str]) -> str | None:

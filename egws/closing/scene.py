@@ -332,7 +332,7 @@ class ClosingScene:
         near = near_links(self._collision, q, dist, run.place, reach, max(DEFAULT_NEAR, reach))
         return Grasp(
             preshape=plan.preshape.name,
-            pose=T_OP,
+            palm_pose=T_OP,
             q=frozen(q),
             joint_positions=MappingProxyType(self._hand.q_to_dict(q)),
             contacts=contacts,

@@ -208,7 +208,7 @@ def explain(analyzer: GraspAnalyzer, evaluation: GraspQuality, facet: int | None
         facet=chosen,
         scale=float(solution.scale),
         force_model="coupled" if coupled else "paper",
-        links=tuple(c.link for c in evaluation.contacts),
+        links=tuple(str(c.link) for c in evaluation.contacts),
         contact_forces=frozen(np.asarray(solution.forces)),
         joint_names=tuple(hand.joint_names),
         joint_torques=frozen(tau),

@@ -91,9 +91,9 @@ def moved_grasp(hand: Any, grasp: Any, q: FloatArray | None = None, twist: Float
     """
     q0 = np.asarray(grasp.q, dtype=float)
     q1 = q0 if q is None else np.asarray(q, dtype=float)
-    pose1 = np.asarray(grasp.pose) if twist is None else twist_pose(grasp.pose, twist)
+    pose1 = np.asarray(grasp.palm_pose) if twist is None else twist_pose(grasp.palm_pose, twist)
     base0 = np.asarray(grasp.base_pose)
-    base1 = pose1 @ np.linalg.inv(np.asarray(grasp.pose)) @ base0
+    base1 = pose1 @ np.linalg.inv(np.asarray(grasp.palm_pose)) @ base0
     s0, s1 = hand.state(q0), hand.state(q1)
 
     def carried(c: Any) -> Any:

@@ -116,7 +116,7 @@ def quality_at_friction(analyzer: Any, evaluation: Any, friction: float) -> floa
         return 0.0
     if friction == analyzer.friction:
         return float(evaluation.q)
-    contacts = [dataclasses.replace(c.to_contact(), friction=friction) for c in evaluation.contacts]
+    contacts = [dataclasses.replace(c, friction=friction) for c in evaluation.contacts]
     result = grasp_quality(
         analyzer.object,
         contacts,

@@ -11,7 +11,8 @@ column                    shape      meaning
 ``approach``              (N, 3)     approach direction (NaN for a candidate given by its pose)
 ``roll``, ``standoff``    (N,)       roll [rad] and start gap [m]
 ``offset``                (N, 3)     palm shift after the approach [m]
-``pose``                  (N, 16)    palm pose used, row by row (NaN when no pose could be made)
+``pose``                  (N, 16)    palm pose :math:`T_{OP}` used (object frame, [m]), row by row; NaN when no
+                                     pose could be made (:meth:`GraspTable.palm_pose` gives one row's (4, 4))
 ``joint_positions``       (N, nq)    final configuration [rad] (NaN when the hand did not close)
 ``q``                     (N,)       Q [N]; 0 without force closure, NaN for a failed candidate
 ``force_closure``         (N,)       bool
@@ -151,10 +152,7 @@ class GraspTable:
         return self.columns[name]
 
     def __getattr__(self, name: str) -> np.ndarray:
-        """Every column is an attribute too: ``table.force_closure``, ``table.allowable_mass``...
-
-        ``pose(row)`` is a method; that column is ``table["pose"]``.
-        """
+        """Every column is an attribute too: ``table.force_closure``, ``table.allowable_mass``, ``table.pose``..."""
         columns = self.__dict__.get("columns")
         if columns is not None and name in columns:
             return columns[name]  # type: ignore[no-any-return]
@@ -192,8 +190,8 @@ class GraspTable:
         """The ``count`` rows of highest Q (see :meth:`ranking`)."""
         return self.take(self.ranking()[:count])
 
-    def pose(self, row: int) -> np.ndarray:
-        """Palm pose of a row in the object frame, shape (4, 4)."""
+    def palm_pose(self, row: int) -> np.ndarray:
+        r"""Palm pose :math:`T_{OP}` of a row in the object frame, shape (4, 4) [m] (:attr:`egws.Grasp.palm_pose`)."""
         return np.array(self.columns["pose"][row]).reshape(4, 4)
 
     def to_arrow(self) -> Any:

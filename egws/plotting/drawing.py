@@ -23,14 +23,40 @@ from .style import CMAP, CONTACT_COLOR, NAN_COLOR, SEGMENTS, VIEW_OFFSETS, WEAK_
 
 
 @dataclass(frozen=True)
-class Marker:
-    """A contact as drawn: point [m], inward normal, force bound [N], friction (None: unknown) and label."""
+class GraspPicture:
+    """What a grasp picture shows: the object and its quality, the contacts with their labels, the hand.
 
-    position: FloatArray
-    normal: FloatArray
-    max_force: float
-    friction: float | None
-    label: str
+    Attributes
+    ----------
+    obj
+        The object, heat-mapped by ``quality.facet_forces``.
+    quality
+        The quality result on ``obj``.
+    contacts
+        The contacts drawn (object frame), each with its normal force ~ ``max_force`` [N].
+    labels
+        One label per contact.
+    cones
+        Whether to draw each contact's friction cone (of its ``friction``); otherwise its normal force only.
+    hand
+        The hand's polygons (object frame [m], (n_i, 3) each), or none.
+    name
+        The grasp's name (for the title).
+    info
+        First lines of the text box (hand, grasp, binding joints).
+    reason
+        Why Q = 0, for the line under the title and the text box; None when it is not said.
+    """
+
+    obj: ObjectModel
+    quality: QualityResult
+    contacts: tuple[Contact, ...]
+    labels: tuple[str, ...]
+    cones: bool
+    hand: tuple[FloatArray, ...] = ()
+    name: str = ""
+    info: tuple[str, ...] = ()
+    reason: str | None = None
 
 
 def short(link: str) -> str:
@@ -82,11 +108,10 @@ def open_grasp_line(quality: QualityResult, reason: str | None) -> str | None:
     return why if why.startswith("not force closure") else f"not force closure: {why}"
 
 
-def summary(
-    quality: QualityResult, weak: Sequence[int], markers: Sequence[Marker], info: Sequence[str], reason: str | None
-) -> str:
+def summary(picture: GraspPicture, weak: Sequence[int]) -> str:
     """The text box: hand and grasp, Q, the weakest facet (or why there is none), the contacts' force bounds."""
-    lines = list(info)
+    quality, reason = picture.quality, picture.reason
+    lines = list(picture.info)
     lines.append(f"Q       {quality.q:.4g} N")
     if quality.q == 0.0:
         lines.append("no weakest facet (Q = 0)")
@@ -97,46 +122,49 @@ def summary(
         lines.append(f"every facet ties at s_f = {value:.3g} N")
     if quality.q > 0.0 and (reason or not quality.force_closure):  # at Q = 0 the line under the title says why
         lines.extend(textwrap.wrap(reason or quality.reason or "not force closure", 44))
-    if markers:
-        lines.append("f_max   " + ", ".join(f"{m.label} {m.max_force:.3g}" for m in markers) + " N")
+    if picture.contacts:
+        bounds = (f"{label} {c.max_force:.3g}" for c, label in zip(picture.contacts, picture.labels, strict=True))
+        lines.append("f_max   " + ", ".join(bounds) + " N")
     return "\n".join(lines)
 
 
-def draw_contacts(ax: Axes3D, markers: Sequence[Marker], length: float, camera: FloatArray) -> list[FloatArray]:
+def draw_contacts(ax: Axes3D, picture: GraspPicture, length: float, camera: FloatArray) -> list[FloatArray]:
     """Each contact's cone (apex on the contact, opening outward) and normal force; returns the drawn points.
 
     A contact on a surface facing the camera is drawn over the object; one facing away is drawn under it, so the
-    object hides it (the hand is translucent).
+    object hides it (the hand is translucent). The cone's edges are :meth:`~egws.contacts.Contact.edge_directions`;
+    the arrow's length is ``length`` times the contact's share of the largest ``max_force`` (at least a quarter).
     """
-    if not markers:
+    if not picture.contacts:
         return []
-    biggest = max(m.max_force for m in markers)
+    biggest = max(c.max_force for c in picture.contacts)
     drawn: list[FloatArray] = []
-    for m in markers:
-        z = 3.0 if faces(m.normal, camera) else 0.0
-        scale = length * max(m.max_force / biggest, 0.25)
-        tail = m.position - scale * m.normal
-        if m.friction is not None and m.friction > 0.0:
-            contact = Contact(m.position, m.normal, m.friction, 1.0)
-            rays = contact.pyramid_edges(SEGMENTS)
-            rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-            base = m.position - scale * rays
-            fans = [np.array([m.position, base[k], base[(k + 1) % len(base)]]) for k in range(len(base))]
-            cone = Poly3DCollection(fans, facecolors=(*CONTACT_COLOR, 0.18), edgecolors="none")
-            cone.set_zorder(z)
-            ax.add_collection3d(cone, autolim=False)
-            rim = Line3DCollection(
-                [[base[k], base[(k + 1) % len(base)]] for k in range(len(base))], colors=[CONTACT_COLOR], linewidths=1
-            )
-            rim.set_zorder(z)
-            ax.add_collection3d(rim, autolim=False)
-            drawn.append(base)
-        force = scale * m.normal
+    for c, label in zip(picture.contacts, picture.labels, strict=True):
+        z = 3.0 if faces(c.normal, camera) else 0.0
+        scale = length * max(c.max_force / biggest, 0.25)
+        tail = c.position - scale * c.normal
+        if picture.cones and c.friction > 0.0:
+            drawn.append(_draw_cone(ax, c.position, c.position - scale * c.edge_directions(SEGMENTS), z))
+        force = scale * c.normal
         ax.quiver(*tail, *force, color=CONTACT_COLOR, linewidth=1.8, arrow_length_ratio=0.25, zorder=z + 0.1)
-        ax.scatter(*m.position, color="black", s=18, zorder=z + 0.2, depthshade=False)
-        ax.text(*tail, f" {m.label}", color="black", fontsize=9, zorder=z + 0.3)
+        ax.scatter(*c.position, color="black", s=18, zorder=z + 0.2, depthshade=False)
+        ax.text(*tail, f" {label}", color="black", fontsize=9, zorder=z + 0.3)
         drawn.append(tail[None])
     return drawn
+
+
+def _draw_cone(ax: Axes3D, apex: FloatArray, base: FloatArray, z: float) -> FloatArray:
+    """A translucent cone from ``apex`` (3,) to the ring ``base`` (M, 3) [m], with its rim; returns ``base``."""
+    ring = [(base[k], base[(k + 1) % len(base)]) for k in range(len(base))]
+    cone = Poly3DCollection(
+        [np.array([apex, a, b]) for a, b in ring], facecolors=(*CONTACT_COLOR, 0.18), edgecolors="none"
+    )
+    cone.set_zorder(z)
+    ax.add_collection3d(cone, autolim=False)
+    rim = Line3DCollection([[a, b] for a, b in ring], colors=[CONTACT_COLOR], linewidths=1)
+    rim.set_zorder(z)
+    ax.add_collection3d(rim, autolim=False)
+    return base
 
 
 def draw_weakest(
@@ -161,7 +189,7 @@ def draw_weakest(
     return tail[None]
 
 
-def camera_view(obj: ObjectModel, quality: QualityResult, markers: Sequence[Marker]) -> tuple[float, float]:
+def camera_view(obj: ObjectModel, quality: QualityResult, contacts: Sequence[Contact]) -> tuple[float, float]:
     """Camera (elevation, azimuth) [deg] that sees the weakest facet from the side and the most contacts.
 
     The elevation follows the facet's normal, 20 to 60 deg above (or, for a facet facing down, below) the horizon;
@@ -175,5 +203,5 @@ def camera_view(obj: ObjectModel, quality: QualityResult, markers: Sequence[Mark
     elev = math.copysign(min(max(abs(elev), 20.0), 60.0), elev if abs(elev) > 45.0 else 1.0)
     horizontal = normal[:2] if np.linalg.norm(normal[:2]) > 1e-6 else np.array([1.0, -1.0])
     base = float(np.degrees(np.arctan2(horizontal[1], horizontal[0])))
-    seen = [sum(faces(m.normal, direction(elev, base + offset)) for m in markers) for offset in VIEW_OFFSETS]
+    seen = [sum(faces(c.normal, direction(elev, base + offset)) for c in contacts) for offset in VIEW_OFFSETS]
     return elev, base + VIEW_OFFSETS[int(np.argmax(seen))]

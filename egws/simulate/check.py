@@ -29,7 +29,7 @@ from .statics import GraspStatics, Hold, Squeeze, best_squeeze, coupled_hold, gr
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
     from ..closing import Grasp
-    from ..evaluation import EvaluatedContact
+    from ..contacts import Contact
     from ..quality import QualityResult
 
 Progress = Callable[[int, int, str], None]
@@ -65,8 +65,8 @@ class Predictions:
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
         # every facet's exact force (the conic backend screens facets by default): the loads may be any facet
-        paper_contacts = [c.to_contact() for c in self.paper_evaluation.contacts]
-        coupled_contacts = [c.to_contact() for c in self.coupled_evaluation.contacts]
+        paper_contacts = self.paper_evaluation.contacts
+        coupled_contacts = self.coupled_evaluation.contacts
         self.linf: QualityResult | None = None
         if paper_contacts:
             self.linf = grasp_quality(
@@ -84,7 +84,7 @@ class Predictions:
             )
 
     @property
-    def contacts(self) -> tuple[EvaluatedContact, ...]:
+    def contacts(self) -> tuple[Contact, ...]:
         """The contacts that entered the GWS (link, position, normal, finger)."""
         return tuple(self.coupled_evaluation.contacts)
 
@@ -154,7 +154,7 @@ def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | Non
 
 
 def _unexpected(
-    simulator: Simulator, contacts: tuple[EvaluatedContact, ...], settings: SimSettings
+    simulator: Simulator, contacts: tuple[Contact, ...], settings: SimSettings
 ) -> tuple[tuple[str, float], ...]:
     """Links touching the object at rest (MuJoCo's contacts) or within ``break_distance`` of it, not egws's."""
     known = {c.link for c in contacts}
@@ -248,7 +248,7 @@ def simulate(
     )
     source = predictions.object.source
     name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
-    contacts = tuple((c.link, _triple(c.position)) for c in predictions.contacts)
+    contacts = tuple((str(c.link), _triple(c.position)) for c in predictions.contacts)
     try:
         squeeze = best_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
     except SimulationError as exn:

@@ -29,7 +29,7 @@ from .shapes import collision_pieces, hull_volume, inertia
 
 if TYPE_CHECKING:
     from ..closing import Grasp
-    from ..evaluation import EvaluatedContact
+    from ..contacts import Contact
     from ..hand import Hand
 
 #: Name of the object's body in the MuJoCo model.
@@ -209,7 +209,7 @@ def build_model(
     hand: Hand,
     grasp: Grasp,
     obj: ObjectModel,
-    contacts: Sequence[EvaluatedContact],
+    contacts: Sequence[Contact],
     friction: float,
     settings: SimSettings,
 ) -> SimModel:

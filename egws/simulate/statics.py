@@ -32,7 +32,7 @@ load. Between the squeeze (:math:`s = 0`) and :math:`s^\star` the convex combina
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, cast
 
 import cvxpy as cp
@@ -47,7 +47,6 @@ from ._mujoco import SimulationError
 
 if TYPE_CHECKING:
     from ..closing import Grasp
-    from ..evaluation import EvaluatedContact
     from ..hand import Hand
 
 #: Kinds of :class:`Squeeze`: name -> what it is.
@@ -114,7 +113,7 @@ class GraspStatics:
 def grasp_statics(
     hand: Hand,
     grasp: Grasp,
-    contacts: Sequence[EvaluatedContact],
+    contacts: Sequence[Contact],
     friction: float,
     reference: FloatArray,
     palm_max_force: float = PALM_MAX_FORCE,
@@ -130,7 +129,7 @@ def grasp_statics(
     contacts
         The contacts that entered the GWS (``GraspQuality.contacts``: link, position, normal).
     friction
-        Coulomb coefficient of the contacts, capped by each contact's own (``EvaluatedContact.friction``, which the
+        Coulomb coefficient of the contacts, capped by each contact's own (``Contact.friction``, which the
         coupled model narrows near creases of the mesh, :mod:`egws.creases`).
     reference
         The object's centre of mass [m], shape (3,).
@@ -145,11 +144,11 @@ def grasp_statics(
     fingers = {f.name: f for f in hand.fingers}
     kinematics, egws_contacts, palm = [], [], []
     for i, raw in enumerate(contacts):
-        contact = Contact(raw.position, raw.normal, min(friction, raw.friction), 1.0, link=raw.link)
+        contact = raw if raw.friction <= friction else replace(raw, friction=friction)
         finger = fingers.get(raw.finger) if raw.finger is not None else None
-        J = hand.contact_jacobian(grasp.q, raw.link, in_hand[i])
+        J = hand.contact_jacobian(grasp.q, str(raw.link), in_hand[i])
         columns = () if finger is None else tuple(finger.v_indices)
-        kinematics.append(contact_kinematics(J, contact, rotation, columns))
+        kinematics.append(contact_kinematics(J, contact.normal, rotation, columns))
         egws_contacts.append(contact)
         if not columns:
             palm.append(i)

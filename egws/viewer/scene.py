@@ -19,7 +19,6 @@ from matplotlib.colors import LogNorm, Normalize
 
 from ..analyzer import GraspAnalyzer, GraspQuality
 from ..arrays import FloatArray
-from ..contacts import Contact
 from ..exceptions import EgwsError, InvalidInput
 from ..plotting import drawing
 from ..plotting.style import ARROW_LENGTH, CMAP, CONTACT_COLOR, NAN_COLOR, WEAK_COLOR
@@ -272,12 +271,11 @@ def _cones(evaluation: GraspQuality, length: float) -> tuple[ConeView, ...]:
     out = []
     for c in evaluation.contacts:
         scale = length * max(c.max_force / biggest, 0.25)
-        rays = Contact(c.position, c.normal, c.friction, 1.0).pyramid_edges(CONE_EDGES)
-        rays = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        rays = c.edge_directions(CONE_EDGES)
         vertices = np.vstack([c.position, c.position - scale * rays])
         ring = np.arange(1, CONE_EDGES + 1)
         faces = np.column_stack([np.zeros(CONE_EDGES, dtype=int), ring, np.roll(ring, -1)])
-        name = c.finger or c.link.removesuffix("_link")
+        name = c.finger or str(c.link).removesuffix("_link")
         out.append(ConeView(f"{name} {c.max_force:.3g} N", c.position, c.position - scale * c.normal, vertices, faces))
     return tuple(out)
 
