@@ -27,7 +27,7 @@ from .closing.grasp import Grasp, GraspContact, ValueResult
 from .contacts import MAX_FORCE, Contact
 from .exceptions import InvalidHand
 from .gws import ForceLimits
-from .hand import HandState
+from .hand import Finger, HandState
 from .mesh import ObjectModel
 from .quality import QualityResult
 from .tolerances import TOL
@@ -208,11 +208,7 @@ def bound_contacts(
     frictions = np.broadcast_to(np.asarray(friction, dtype=float), (len(rows),)).tolist()
     for (raw, kin, finger), f, mu in zip(rows, f_max.tolist(), frictions, strict=True):
         if f > MAX_FORCE:
-            joints = ", ".join(finger.joint_names) if finger is not None else raw.link
-            raise InvalidHand(
-                f"the torque limits of {joints} give a contact force bound of {f:.3g} N at {raw.link}, above the "
-                f"{MAX_FORCE:g} N egws accepts; use the hand's physical torque limits [N*m]"
-            )
+            raise InvalidHand(_too_large(raw, f, finger))
         w = float(raw.engagement)
         why = _left_out(raw, f, w)
         if why is not None:
@@ -221,6 +217,15 @@ def bound_contacts(
         out.kinematics.append(kin)
         out.contacts.append(raw.to_contact(mu, w * f))
     return out
+
+
+def _too_large(raw: GraspContact, f: float, finger: Finger | None) -> str:
+    """The message for a bound ``f`` [N] above :data:`~egws.contacts.MAX_FORCE`: the torque limits are not physical."""
+    joints = ", ".join(finger.joint_names) if finger is not None else raw.link
+    return (
+        f"the torque limits of {joints} give a contact force bound of {f:.3g} N at {raw.link}, above the "
+        f"{MAX_FORCE:g} N egws accepts; use the hand's physical torque limits [N*m]"
+    )
 
 
 def _left_out(raw: GraspContact, f: float, w: float) -> str | None:

@@ -15,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from ..arrays import FloatArray
+from ..arrays import FloatArray, frozen
 from ..contacts import Contact
 from ..exceptions import InvalidInput
 from ..mesh import ObjectModel
+from ..validation import unit_vector
 
 __all__ = ["Grasp", "GraspContact", "ObjectKey", "closing_reason", "object_key", "same_value"]
 
@@ -144,7 +145,8 @@ class GraspContact(ValueResult):
     position
         Closest point on the object surface [m], shape (3,), in the object frame (on facet ``facet``).
     normal
-        Inward unit normal (into the object: minus the outward normal of ``facet``), shape (3,).
+        Inward unit normal (into the object: minus the outward normal of ``facet``), shape (3,); normalised on
+        input.
     facet
         Index of the object facet the point lies on (input-file order).
     finger
@@ -165,6 +167,10 @@ class GraspContact(ValueResult):
     finger: str | None
     distance: float
     engagement: float = 1.0
+
+    def __post_init__(self) -> None:
+        # the one normalisation of the normal: every contact, bound and frame made from this value reads it as is
+        object.__setattr__(self, "normal", frozen(unit_vector(self.normal, "normal")))
 
     def to_contact(self, friction: float, max_force: float) -> Contact:
         r"""The contact with a Coulomb coefficient :math:`\mu` and a normal-force bound [N], object frame.

@@ -106,7 +106,7 @@ def moved_grasp(hand: Any, grasp: Any, q: FloatArray | None = None, twist: Float
         moved["patches"] = tuple(carried(c) for c in grasp.patches)
     return dataclasses.replace(
         grasp,
-        pose=pose1,
+        palm_pose=pose1,
         q=q1,
         base_pose=base1,
         joint_positions=dict(zip(hand.joint_names, q1.tolist(), strict=True)),
