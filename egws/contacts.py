@@ -118,7 +118,9 @@ class Contact:
         for name in ("link", "finger"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
                 raise InvalidContact(f"{name} must be a string or None, got {getattr(self, name)!r}")
-        if self.facet is not None and (not isinstance(self.facet, int | np.integer) or self.facet < 0):
+        if self.facet is not None and (
+            isinstance(self.facet, bool) or not isinstance(self.facet, int | np.integer) or self.facet < 0
+        ):
             raise InvalidContact(f"facet must be a non-negative integer or None, got {self.facet!r}")
         engagement = positive_scalar(self.engagement, "engagement", InvalidContact, largest=1.0)
         tangent = None if self.tangent is None else frozen(as_vector(self.tangent, "tangent"))

@@ -265,6 +265,7 @@ def test_a_closed_grasps_contact_keeps_its_finger_facet_and_weight() -> None:
     for kwargs, message in [
         ({"facet": -1}, "facet must be a non-negative integer or None, got -1"),
         ({"facet": 1.5}, "facet must be a non-negative integer or None, got 1.5"),
+        ({"facet": True}, "facet must be a non-negative integer or None, got True"),
         ({"finger": 3}, "finger must be a string or None, got 3"),
         ({"engagement": 0.0}, "engagement must be finite and > 0, got 0.0"),
         ({"engagement": 1.5}, "engagement must be at most 1, got 1.5"),
