@@ -156,6 +156,15 @@ class Contact:
     def __hash__(self) -> int:
         return hash(self._key())
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickling keeps the arrays read-only, the cached frame's too (results cross process pools)."""
+        for key, value in state.items():
+            if isinstance(value, np.ndarray):
+                value = frozen(value)
+            elif key == "_frame":
+                value = tuple(frozen(v) for v in value)
+            object.__setattr__(self, key, value)
+
     def frame(self) -> tuple[FloatArray, FloatArray]:
         """Tangents :math:`(t_1, t_2)` of this contact, each of shape (3,) (computed once, read-only)."""
         return self._frame

@@ -274,6 +274,17 @@ def test_a_closed_grasps_contact_keeps_its_finger_facet_and_weight() -> None:
             Contact(P0, N0, 0.5, 2.0, **kwargs)
 
 
+def test_a_pickled_contact_is_equal_and_read_only() -> None:
+    """Results with their contacts cross process pools: the arrays (and the cached frame) stay read-only."""
+    import pickle
+
+    c = Contact(P0, [0, 3, 4], 0.5, 2.0, link="tip", finger="f1", facet=2)
+    c.frame()
+    back = pickle.loads(pickle.dumps(c))
+    assert back == c and back is not c
+    assert not any(a.flags.writeable for a in (back.position, back.normal, *back.frame()))
+
+
 def test_edge_directions_are_the_pyramids_edges_made_unit() -> None:
     r"""mu = 0.75 along +z: each edge is (0.75 cos, 0.75 sin, 1) / 1.25, whatever the force bound."""
     for bound in (0.3, 2.0, 40.0):
