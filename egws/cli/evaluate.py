@@ -109,31 +109,44 @@ def _title(run: GraspRun, args: argparse.Namespace, path: Path | str) -> str:
 
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """``egws evaluate``: close a hand on an object and print the quality of the grasp and what binds."""
-    from ..explain.binding import evaluate_entries, weakest_binding
-    from .tables import format_gravity, format_table, vector
+    from ..explain.binding import weakest_binding
 
     grasp_run = run_grasp(args, picture=args.plot is not None, gravity=True)
-    path, evaluation, gravity = grasp_run.object_path, grasp_run.evaluation, grasp_run.gravity
-    binding = weakest_binding(grasp_run.analyzer, evaluation)  # forces, torques and marginal values at Q's facet
+    binding = weakest_binding(grasp_run.analyzer, grasp_run.evaluation)  # forces, torques, marginals at Q's facet
     if args.plot is not None:
-        picture = _render(grasp_run, args.plot, _title(grasp_run, args, path.name), binding)
+        picture = _render(grasp_run, args.plot, _title(grasp_run, args, grasp_run.object_path.name), binding)
         if not args.json:
             out.write(f"wrote {picture}\n")
     if args.json:
-        data = evaluation_dict(evaluation, path, dict(evaluation.grasp.joint_positions))
-        hand = grasp_run.hand
-        data.update(palm_axis=hand.palm_axis, palm_axis_inferred=hand.palm_axis_inferred)
-        if gravity is not None:
-            data.update(gravity.to_dict())
-        data.update(evaluate_entries(binding))
-        json.dump(data, out)
-        out.write("\n")
-        return 0
+        _write_json(grasp_run, binding, out)
+    else:
+        _write_text(grasp_run, args, binding, out)
+    return 0
+
+
+def _write_json(grasp_run: GraspRun, binding: Binding | None, out: TextIO) -> None:
+    """``egws evaluate --json``: one JSON object per run."""
+    from ..explain.binding import evaluate_entries
+
+    evaluation, gravity, hand = grasp_run.evaluation, grasp_run.gravity, grasp_run.hand
+    data = evaluation_dict(evaluation, grasp_run.object_path, dict(evaluation.grasp.joint_positions))
+    data.update(palm_axis=hand.palm_axis, palm_axis_inferred=hand.palm_axis_inferred)
+    if gravity is not None:
+        data.update(gravity.to_dict())
+    data.update(evaluate_entries(binding))
+    json.dump(data, out)
+    out.write("\n")
+
+
+def _write_text(grasp_run: GraspRun, args: argparse.Namespace, binding: Binding | None, out: TextIO) -> None:
+    """``egws evaluate``'s table: Q, the contacts and their bounds, what binds, gravity and the stage times."""
+    from .tables import format_gravity, format_table, vector
+
+    evaluation, gravity, hand = grasp_run.evaluation, grasp_run.gravity, grasp_run.hand
     coupled = evaluation.limits is not None and args.gws != "l1"  # --gws then changes epsilon and volume, not Q
-    out.write(format_table(evaluation.quality, _title(grasp_run, args, path), coupled) + "\n")
+    out.write(format_table(evaluation.quality, _title(grasp_run, args, grasp_run.object_path), coupled) + "\n")
     if evaluation.reason and not evaluation.force_closure:
         out.write(f"  reason          {evaluation.reason}\n")
-    hand = grasp_run.hand
     if not evaluation.contacts:
         out.write(f"  palm axis       {hand.palm_axis_note}\n")
     elif hand.palm_axis_inferred:
@@ -149,7 +162,6 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         out.write(format_gravity(gravity) + "\n")
     stages = ", ".join(f"{k} {1e3 * v:.1f}" for k, v in evaluation.timings.items() if k != "total")
     out.write(f"  stages [ms]     {stages}\n")
-    return 0
 
 
 def _add_render_arguments(parser: argparse.ArgumentParser) -> None:
