@@ -263,11 +263,12 @@ def test_model_builds_for_a_hand_with_mesh_geometry() -> None:
     """Any URDF hand egws loads: the Allegro's package:// meshes resolve and its grasp compiles with its servos."""
     from egws.hand.registry import load_hand
     from egws.simulate.check import Predictions
-    from egws.simulate.model import build_model, hand_urdf
+    from egws.simulate.hand_spec import mujoco_urdf
+    from egws.simulate.model import build_model
 
     hand = load_hand("allegro")
-    assert hand.urdf_path is not None
-    text = hand_urdf(hand.urdf_path)
+    assert hand.source is not None
+    text = mujoco_urdf(hand.source)
     assert "package://" not in text and "<compiler" in text
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", egws.EgwsWarning)

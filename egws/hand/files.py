@@ -11,15 +11,58 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..exceptions import InvalidHand, LinkNotFound
 
-__all__ = ["NotXml", "cut_subtree", "package_roots", "prepared_urdf", "resolve_mesh"]
+__all__ = ["HandSource", "NotXml", "cut_subtree", "package_roots", "prepared_urdf", "resolve_mesh"]
 
 
 class NotXml(InvalidHand):
     """A URDF file that is not well-formed XML (the loader then quotes urdfdom's own error)."""
+
+
+#: Suffixes of MJCF (MuJoCo XML) hand files; any other file is read as a URDF.
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+@dataclass(frozen=True)
+class HandSource:
+    """The file a hand was loaded from and how it was read, so that others read it again the same way.
+
+    The MuJoCo model of :mod:`egws.simulate` and the viewer's visual geometry read the file with these settings,
+    so that a hand cut at ``hand_root`` or found through ``package_dirs`` is the same hand everywhere.
+
+    Attributes
+    ----------
+    path
+        The hand file.
+    format
+        ``"urdf"`` or ``"mjcf"``.
+    package_dirs
+        The folders searched first for ``package://`` URIs (URDF).
+    hand_root
+        The link (URDF) or body (MJCF) the hand was cut at; None for the whole file.
+    """
+
+    path: Path
+    format: str
+    package_dirs: tuple[str, ...] = ()
+    hand_root: str | None = None
+
+    @staticmethod
+    def of_file(path: str | Path, package_dirs: Iterable[str | Path] = (), hand_root: str | None = None) -> HandSource:
+        """The source of a hand file, its format told by its suffix (:data:`MJCF_SUFFIXES`: MJCF, else URDF)."""
+        path = Path(path)
+        kind = "mjcf" if path.suffix.lower() in MJCF_SUFFIXES else "urdf"
+        return HandSource(path, kind, tuple(str(d) for d in package_dirs), hand_root)
+
+    def urdf_text(self, *, visual: bool = False) -> str:
+        """The URDF's text as the hand was loaded (:func:`prepared_urdf`); InvalidHand for an MJCF source."""
+        if self.format != "urdf":
+            raise InvalidHand(f"{self.path} is an MJCF file, not a URDF")
+        return prepared_urdf(self.path, self.package_dirs, self.hand_root, visual=visual)
 
 
 _PACKAGE = "package://"

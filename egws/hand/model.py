@@ -14,6 +14,7 @@ from ..arrays import FloatArray
 from ..exceptions import InvalidHand, InvalidInput
 from .axis import approach_rotation, check_palm_axis
 from .close import CLOSE, close_preshape
+from .files import HandSource
 from .fingers import Finger, FingerChains, frame_id
 from .joints import JointSpace
 from .palm import PalmApproach
@@ -21,6 +22,7 @@ from .preshape import FLEXION, Preshape, PreshapeFactory, flexion_preshape
 from .state import CachedKinematics
 from .torque import TorqueLimits, resolve_torque_limits
 from .urdf import load_urdf
+from .urdf import package_dirs as _package_dirs
 
 __all__ = ["Hand"]
 
@@ -59,7 +61,11 @@ class Hand(CachedKinematics, PalmApproach):
         it from the fingers (:func:`~egws.hand.axis.infer_palm_axis`, what :func:`~egws.hand.load_hand` does for a
         hand file); :attr:`palm_axis_inferred` says which.
     urdf_path
-        Where the model came from, if from a file.
+        Where the model came from, if from a file (a URDF with the default package folders, or an MJCF file by its
+        suffix); ``source`` says more.
+    source
+        The file and the settings that made the model (:class:`~egws.hand.files.HandSource`), which the MuJoCo model
+        and the viewer read again; default from ``urdf_path``.
     name
         Hand name; defaults to the model's name.
     preshapes
@@ -92,10 +98,13 @@ class Hand(CachedKinematics, PalmApproach):
         preshapes: Mapping[str, PreshapeFactory] | None = None,
         palm_axis: str | None = "+z",
         default_preshapes: Sequence[str] | None = None,
+        source: HandSource | None = None,
     ) -> None:
         self._model = model
         self._geometry = geometry
-        self._urdf_path = None if urdf_path is None else Path(urdf_path)
+        if source is None and urdf_path is not None:
+            source = HandSource.of_file(urdf_path, _package_dirs(None))
+        self._source = source
         self._name = name if name is not None else str(model.name)
         self._joints = JointSpace(model)
         self._chains = FingerChains(model, palm_frame, tip_frames)
@@ -159,7 +168,7 @@ class Hand(CachedKinematics, PalmApproach):
             torque_limits,
             tip_frames=tip_frames,
             palm_frame=palm_frame,
-            urdf_path=path,
+            source=HandSource(Path(path), "urdf", tuple(_package_dirs(package_dirs)), hand_root),
             name=name,
             preshapes=preshapes,
             palm_axis=palm_axis,
@@ -199,7 +208,7 @@ class Hand(CachedKinematics, PalmApproach):
             limits,
             tip_frames=tip_frames,
             palm_frame=palm_frame,
-            urdf_path=path,
+            source=HandSource(Path(path), "mjcf", (), hand_root),
             name=name,
             palm_axis=palm_axis,
         )
@@ -214,7 +223,7 @@ class Hand(CachedKinematics, PalmApproach):
             torque_limits,
             tip_frames=tip_frames,
             palm_frame=palm_frame,
-            urdf_path=self._urdf_path,
+            source=self._source,
             name=self._name,
             preshapes=self._preshapes,
             palm_axis=axis,
@@ -270,8 +279,13 @@ class Hand(CachedKinematics, PalmApproach):
 
     @property
     def urdf_path(self) -> Path | None:
-        """The URDF file the hand was loaded from, if any."""
-        return self._urdf_path
+        """The hand file (URDF or MJCF) the hand was loaded from, if any (:attr:`source` says how)."""
+        return None if self._source is None else self._source.path
+
+    @property
+    def source(self) -> HandSource | None:
+        """The file and settings that made the model (package folders, ``hand_root``), None for a model in memory."""
+        return self._source
 
     @property
     def palm_frame(self) -> str:

@@ -12,6 +12,7 @@ from ..exceptions import EgwsWarning, InvalidInput
 from .allegro import ALLEGRO_PRESHAPES, allegro_grasp_hand, allegro_urdf_path
 from .barrett import BARRETT_PRESHAPES, BARRETT_TORQUE_LIMIT, barrett_hand, barrett_urdf_path
 from .close import CLOSE
+from .files import MJCF_SUFFIXES
 from .fingers import DEFAULT_PALM
 from .model import Hand
 from .panda import PANDA_PRESHAPES, panda_hand
@@ -108,10 +109,6 @@ def _limits(torque_limits: TorqueLimits | str, default: float | None) -> TorqueL
             return None
         raise InvalidInput(f"torque_limits must be a number, {DEFAULT!r} or {URDF!r}, got {torque_limits!r}")
     return torque_limits
-
-
-#: File suffixes :func:`load_hand` reads as MJCF (every other path is read as URDF).
-MJCF_SUFFIXES = (".xml", ".mjcf")
 
 
 def load_hand(

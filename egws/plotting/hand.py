@@ -6,9 +6,12 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
+import trimesh
 
 from ..arrays import FloatArray
 from ..exceptions import InvalidInput
+from ..hand.meshes import shape_mesh
 from .geometry import shape_polygons
 
 if TYPE_CHECKING:
@@ -35,8 +38,9 @@ def hand_polygons(hand: Hand, q: FloatArray | Sequence[float], base_pose: FloatA
     Returns
     -------
     list of ndarray
-        One (k, 3) array of vertices [m] per polygon; shapes other than boxes, cylinders, spheres, capsules and
-        cones give none.
+        One (k, 3) array of vertices [m] per polygon: primitives as :func:`~egws.plotting.geometry.shape_polygons`
+        draws them, a mesh (a URDF or MJCF mesh file, a convex) as the triangles of its convex hull
+        (:func:`geometry_polygons`).
     """
     T_OB = np.asarray(base_pose, dtype=float)
     if T_OB.shape != (4, 4):
@@ -45,5 +49,25 @@ def hand_polygons(hand: Hand, q: FloatArray | Sequence[float], base_pose: FloatA
     out: list[FloatArray] = []
     for placement, geometry in zip(placements, hand.geometry.geometryObjects, strict=True):
         T = T_OB @ placement.homogeneous
-        out.extend(poly @ T[:3, :3].T + T[:3, 3] for poly in shape_polygons(geometry.geometry))
+        out.extend(poly @ T[:3, :3].T + T[:3, 3] for poly in geometry_polygons(geometry))
     return out
+
+
+def geometry_polygons(obj: pin.GeometryObject) -> list[FloatArray]:
+    """Surface polygons of a geometry object in its own frame: its primitive's, else its mesh's convex hull.
+
+    The hull (a few hundred triangles at most for a finger link) stands for a mesh of thousands of triangles,
+    which a picture cannot draw one by one; a shape with no mesh (a plane, a height field) gives none.
+    """
+    polygons = shape_polygons(obj.geometry)
+    if polygons:
+        return polygons
+    mesh = shape_mesh(obj)
+    if mesh is None or len(mesh[0]) < 4:
+        return []
+    try:
+        hull = trimesh.Trimesh(vertices=mesh[0], faces=mesh[1], process=False).convex_hull
+    except (ValueError, IndexError, RuntimeError):  # flat or degenerate vertices: Qhull has no hull to give
+        return []
+    vertices = np.asarray(hull.vertices, dtype=float)
+    return [vertices[face] for face in np.asarray(hull.faces)]

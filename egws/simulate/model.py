@@ -1,29 +1,28 @@
-r"""The MuJoCo model of a grasp: the hand's URDF welded at the grasp's pose, probes or link geometry, the object.
+r"""The MuJoCo model of a grasp: the hand welded at the grasp's pose, probes or link geometry, the object.
 
-World = the object frame of egws. The hand's root body is fixed in the world at the grasp's base pose
-:math:`T_{OB}` (a weld), every URDF joint gets a position servo whose force is clamped at the hand's torque
-limits, and hand-hand collisions are off. The object is a free body with its centre of mass, mass and inertia
-(:func:`~egws.simulate.shapes.inertia`) and the convex pieces of :func:`~egws.simulate.shapes.collision_pieces`.
+World = the object frame of egws. The hand (:func:`~egws.simulate.hand_spec.hand_spec`: its URDF as loaded,
+or its Pinocchio model rebuilt) has its root body fixed in the world at the grasp's base pose :math:`T_{OB}` (a
+weld) times the root's own placement in the hand's world, every hand joint gets a position servo whose force is
+clamped at the hand's torque limits, and hand-hand collisions are off. The object is a free body with its centre of
+mass, mass and inertia (:func:`~egws.simulate.shapes.inertia`) and the convex pieces of
+:func:`~egws.simulate.shapes.collision_pieces`.
 Contacts are either a sphere of radius :math:`r` per egws contact on its link, centred at
 :math:`p_i - r\, n_i` so that its surface touches the object at the contact point :math:`p_i` (``"probe"``), or
-the URDF's collision geometry (``"geometry"``). Gravity is off: a gravity load is an applied force like a push.
+the hand's collision geometry (``"geometry"``). Gravity is off: a gravity load is an applied force like a push.
 """
 
 from __future__ import annotations
 
-import re
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..arrays import FloatArray
-from ..hand.urdf import package_dirs
 from ..mesh import ObjectModel
 from ._mujoco import MjData, MjModel, MjsGeom, MjSpec, SimulationError, require_mujoco
+from .hand_spec import hand_spec, pose_matrix, quaternion
 from .settings import SimSettings
 from .shapes import collision_pieces, hull_volume, inertia
 
@@ -42,8 +41,6 @@ HAND_BITS = (2, 1)
 #: Hand geoms that touch nothing in probe mode (kept for the distance check; contype 0 and conaffinity 0 would
 #: make MuJoCo's ``discardvisual`` drop them as visual geoms).
 INERT_BITS = (4, 0)
-
-_COMPILER = '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="true"/></mujoco>'
 
 
 @dataclass(frozen=True)
@@ -84,56 +81,6 @@ class SimModel:
     probes: tuple[int, ...]
 
 
-def _package_roots(urdf: Path) -> list[Path]:
-    """Where ``package://`` URIs may resolve: the URDF's parent directories, then egws's default package dirs."""
-    return [*urdf.parents, *(Path(d) for d in package_dirs(None))]
-
-
-def _resolve_mesh(filename: str, urdf: Path) -> str:
-    """Absolute path of a URDF mesh file (relative to the URDF, or ``package://name/...`` in a package root)."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        package, _, inner = rest.partition("/")
-        for root in _package_roots(urdf):
-            for candidate in (root / package / inner, root / inner):
-                if candidate.is_file():
-                    return str(candidate)
-        raise SimulationError(f"cannot find the mesh {filename} of the hand's URDF {urdf}")
-    path = Path(filename)
-    return str(path if path.is_absolute() else urdf.parent / path)
-
-
-def hand_urdf(path: Path) -> str:
-    """The hand's URDF text made ready for MuJoCo's compiler.
-
-    Adds the ``<mujoco><compiler/></mujoco>`` element (drop visuals, keep every link a body, balance inertias),
-    makes collision names unique (URDFs repeat them across links and MuJoCo would drop the repeats) and resolves
-    mesh paths.
-    """
-    try:
-        root = ET.fromstring(Path(path).read_text())
-    except (OSError, ET.ParseError) as exn:
-        raise SimulationError(f"cannot read the hand's URDF {path}: {exn}") from exn
-    for link in root.iter("link"):
-        for i, collision in enumerate(link.iter("collision")):
-            collision.set("name", f"{link.get('name')}__collision{i}")
-    for mesh in root.iter("mesh"):
-        if mesh.get("filename"):
-            mesh.set("filename", _resolve_mesh(str(mesh.get("filename")), Path(path)))
-    for old in root.findall("mujoco"):
-        root.remove(old)
-    root.insert(0, ET.fromstring(_COMPILER))
-    return re.sub(r"<\?xml[^>]*\?>", "", ET.tostring(root, encoding="unicode"))
-
-
-def _quat(rotation: FloatArray) -> FloatArray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    mujoco = require_mujoco()
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).ravel())
-    return quat
-
-
 def _contact_geom(geom: MjsGeom, friction: float, settings: SimSettings, bits: tuple[int, int]) -> None:
     geom.contype, geom.conaffinity = bits
     geom.condim = settings.condim
@@ -144,12 +91,7 @@ def _contact_geom(geom: MjsGeom, friction: float, settings: SimSettings, bits: t
 
 def _spec(hand: Hand, grasp: Grasp, settings: SimSettings, friction: float) -> MjSpec:
     mujoco = require_mujoco()
-    if hand.urdf_path is None:
-        raise SimulationError("egws simulate needs a hand loaded from a URDF file (hand.urdf_path is None)")
-    try:
-        spec = mujoco.MjSpec.from_string(hand_urdf(Path(hand.urdf_path)))
-    except ValueError as exn:
-        raise SimulationError(f"MuJoCo cannot compile the hand's URDF: {exn}") from exn
+    spec = hand_spec(hand)
     spec.option.timestep = settings.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = (
@@ -160,9 +102,9 @@ def _spec(hand: Hand, grasp: Grasp, settings: SimSettings, friction: float) -> M
     spec.option.gravity = [0.0, 0.0, 0.0]
     roots = list(spec.worldbody.bodies)
     if len(roots) != 1:
-        raise SimulationError(f"the hand's URDF must have one root link, MuJoCo found {[b.name for b in roots]}")
-    base = np.asarray(grasp.base_pose, dtype=float)
-    roots[0].pos, roots[0].quat = base[:3, 3], _quat(base[:3, :3])
+        raise SimulationError(f"the hand must have one root body, MuJoCo found {[b.name for b in roots]}")
+    placed = np.asarray(grasp.base_pose, dtype=float) @ pose_matrix(roots[0].pos, roots[0].quat)
+    roots[0].pos, roots[0].quat = placed[:3, 3], quaternion(placed[:3, :3])
     contact_bits = HAND_BITS if settings.contacts == "geometry" else INERT_BITS
     for geom in spec.geoms:
         _contact_geom(geom, friction, settings, contact_bits)
@@ -170,7 +112,7 @@ def _spec(hand: Hand, grasp: Grasp, settings: SimSettings, friction: float) -> M
         joint.armature = settings.armature
     for k, name in enumerate(hand.joint_names):
         if spec.joint(name) is None:
-            raise SimulationError(f"joint {name!r} of the hand is not in MuJoCo's model of its URDF")
+            raise SimulationError(f"joint {name!r} of the hand is not in MuJoCo's model of the hand")
         actuator = spec.add_actuator(name=f"servo_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.set_to_position(kp=settings.kp, kv=settings.kv)
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -205,6 +147,60 @@ def _set_q(model: MjModel, data: MjData, hand: Hand, q: FloatArray) -> np.ndarra
     return qpos
 
 
+def _add_probes(
+    spec: MjSpec,
+    hand: Hand,
+    q: FloatArray,
+    contacts: Sequence[EvaluatedContact],
+    friction: float,
+    settings: SimSettings,
+) -> None:
+    r"""Add a probe per contact: a sphere of radius :math:`r` on its link, centred at :math:`p_i - r\, n_i`.
+
+    The link's frame is MuJoCo's own kinematics at the grasp configuration ``q``.
+    """
+    mujoco = require_mujoco()
+    model = _compile(spec)
+    data = mujoco.MjData(model)
+    _set_q(model, data, hand, q)
+    mujoco.mj_kinematics(model, data)
+    for i, contact in enumerate(contacts):
+        body = spec.body(contact.link)
+        if body is None:
+            raise SimulationError(f"contact link {contact.link!r} is not a body of MuJoCo's model")
+        centre = np.asarray(contact.position) - settings.probe_radius * np.asarray(contact.normal)
+        bid = model.body(contact.link).id
+        local = data.xmat[bid].reshape(3, 3).T @ (centre - data.xpos[bid])
+        geom = body.add_geom(name=f"egws_probe{i}", pos=local, size=[settings.probe_radius, 0, 0])
+        geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        geom.mass = 0.0
+        _contact_geom(geom, friction, settings, HAND_BITS)
+
+
+def _sim_model(model: MjModel, hand: Hand, q: FloatArray, n_probes: int) -> SimModel:
+    """The compiled model with the indices of the hand's joints, servos, geoms and ``n_probes`` probes."""
+    object_body = model.body(OBJECT_BODY).id
+    link_geoms = {
+        g: model.body(model.geom_bodyid[g]).name
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] not in (object_body, 0)
+    }
+    probes = tuple(model.geom(f"egws_probe{i}").id for i in range(n_probes))
+    contact_geoms = probes if probes else tuple(g for g in link_geoms if model.geom_contype[g] == HAND_BITS[0])
+    return SimModel(
+        model=model,
+        object_body=object_body,
+        qpos=_set_q(model, require_mujoco().MjData(model), hand, q),
+        dofs=np.array([model.joint(name).dofadr[0] for name in hand.joint_names], dtype=int),
+        actuators=np.array([model.actuator(f"servo_{name}").id for name in hand.joint_names], dtype=int),
+        q=q,
+        contact_geoms=contact_geoms,
+        link_geoms=link_geoms,
+        object_geoms=tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] == object_body),
+        probes=probes,
+    )
+
+
 def build_model(
     hand: Hand,
     grasp: Grasp,
@@ -231,54 +227,16 @@ def build_model(
     Raises
     ------
     SimulationError
-        The URDF does not compile, a joint or contact link is missing from MuJoCo's model.
+        The hand does not compile, a joint or contact link is missing from MuJoCo's model.
     """
-    mujoco = require_mujoco()
     spec = _spec(hand, grasp, settings, friction)
     positions = np.array([c.position for c in contacts], dtype=float).reshape(-1, 3)
     _add_object(spec, obj, settings, friction, positions)
     q = np.asarray(grasp.q, dtype=float)
-    if settings.contacts == "probe":  # place the probes with MuJoCo's own kinematics of the grasp configuration
-        model = _compile(spec)
-        data = mujoco.MjData(model)
-        _set_q(model, data, hand, q)
-        mujoco.mj_kinematics(model, data)
-        for i, contact in enumerate(contacts):
-            body = spec.body(contact.link)
-            if body is None:
-                raise SimulationError(f"contact link {contact.link!r} is not a body of MuJoCo's model")
-            centre = np.asarray(contact.position) - settings.probe_radius * np.asarray(contact.normal)
-            bid = model.body(contact.link).id
-            local = data.xmat[bid].reshape(3, 3).T @ (centre - data.xpos[bid])
-            geom = body.add_geom(name=f"egws_probe{i}", pos=local, size=[settings.probe_radius, 0, 0])
-            geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
-            geom.mass = 0.0
-            _contact_geom(geom, friction, settings, HAND_BITS)
-    model = _compile(spec)
-    data = mujoco.MjData(model)
-    qpos = _set_q(model, data, hand, q)
-    link_geoms = {
-        g: model.body(model.geom_bodyid[g]).name
-        for g in range(model.ngeom)
-        if model.geom_bodyid[g] != model.body(OBJECT_BODY).id and model.geom_bodyid[g] != 0
-    }
-    object_body = model.body(OBJECT_BODY).id
-    probes = (
-        tuple(model.geom(f"egws_probe{i}").id for i in range(len(contacts))) if settings.contacts == "probe" else ()
-    )
-    contact_geoms = probes if probes else tuple(g for g in link_geoms if model.geom_contype[g] == HAND_BITS[0])
-    return SimModel(
-        model=model,
-        object_body=object_body,
-        qpos=qpos,
-        dofs=np.array([model.joint(name).dofadr[0] for name in hand.joint_names], dtype=int),
-        actuators=np.array([model.actuator(f"servo_{name}").id for name in hand.joint_names], dtype=int),
-        q=q,
-        contact_geoms=contact_geoms,
-        link_geoms=link_geoms,
-        object_geoms=tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] == object_body),
-        probes=probes,
-    )
+    probe = settings.contacts == "probe"
+    if probe:
+        _add_probes(spec, hand, q, contacts, friction, settings)
+    return _sim_model(_compile(spec), hand, q, len(contacts) if probe else 0)
 
 
 def _compile(spec: MjSpec) -> MjModel:
