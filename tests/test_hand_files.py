@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ import pytest
 import trimesh
 
 from egws.analyzer import GraspAnalyzer
+from egws.closing import GraspContact
 from egws.exceptions import InvalidHand, InvalidInput, LinkNotFound
 from egws.hand import Hand, load_hand
 from egws.hand.axis import approach_rotation, check_palm_axis
@@ -399,6 +401,15 @@ def test_mjcf_degrees_and_hand_root(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------ left and right Allegro
 
 
+def _mirror_order(touches: Sequence[GraspContact], S: np.ndarray | None = None) -> list[GraspContact]:
+    """Contacts sorted by link, then by position (mirrored by ``S`` first): a patch's corners as a set.
+
+    A reflection reverses a patch's corner order (counter-clockwise in the tangent plane becomes clockwise).
+    """
+    R = np.eye(3) if S is None else S[:3, :3]
+    return sorted(touches, key=lambda c: (c.link, *np.round(R @ np.asarray(c.position), 9)))
+
+
 def test_left_allegro_is_the_mirror_of_the_right() -> None:
     r"""The left Allegro file on the mirror of a right-hand grasp gives the right one's Q.
 
@@ -406,7 +417,13 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     own mirror image, the left hand is the right one reflected in its palm frame's xz plane (and so is the approach
     frame of palm axis +x), so the left hand's pose is :math:`S T S`. The closings end on mirrored contacts and Q, a
     distance in a wrench space that a reflection maps isometrically, is the same: to rounding for the paper's
-    model, to the conic solver's tolerance for the coupled one at point contacts.
+    model, to the conic solver's tolerance for the coupled one at point contacts and with patches (the default),
+    whose corners the reflection maps as a set (in the reverse order).
+
+    On the box (mirrored with its triangulation), a link lying flat on a face touches a region of equal gaps:
+    without patches its one contact is coal's witness point, which the mirror need not map (24 mm apart on
+    ``link_5.0`` from +x); the patch's corners span the region either way, and Q agrees to the closing's bisection
+    (joint values within 1e-9 rad).
     """
     from egws.hand.urdf import example_robot_data_dir
 
@@ -418,13 +435,21 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     ellipsoid = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     ellipsoid.apply_scale([0.03, 0.035, 0.045])
     S = np.diag([1.0, -1.0, 1.0, 1.0])
-    for options, rel in (({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9)):
-        ours, theirs = GraspAnalyzer(right, ellipsoid, **options), GraspAnalyzer(left, ellipsoid, **options)
-        for approach in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
+    box = trimesh.load(object_path("box"), force="mesh")
+    mirrored = box.copy().apply_transform(S)
+    cases = [({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9), ({}, 1e-10)]
+    cases = [(ellipsoid, ellipsoid, options, rel, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)) for options, rel in cases]
+    for right_object, left_object, options, rel, *approaches in [*cases, (box, mirrored, {}, 1e-8, (0.0, 0.0, -1.0))]:
+        ours, theirs = GraspAnalyzer(right, right_object, **options), GraspAnalyzer(left, left_object, **options)
+        for approach in approaches:
             a = ours.grasp("close", approach=approach, roll=math.pi / 2)
             b = theirs.grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
-            assert [c.link for c in a.grasp.contacts] == [c.link for c in b.grasp.contacts]
-            for x, y in zip(a.grasp.contacts, b.grasp.contacts, strict=True):
+            touches = [
+                _mirror_order(a.grasp.patches or a.grasp.contacts, S),
+                _mirror_order(b.grasp.patches or b.grasp.contacts),
+            ]
+            assert [c.link for c in touches[0]] == [c.link for c in touches[1]]
+            for x, y in zip(*touches, strict=True):
                 np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)
                 np.testing.assert_allclose(S[:3, :3] @ x.normal, y.normal, atol=1e-12)
             assert a.force_closure and b.quality.q == pytest.approx(a.quality.q, rel=rel)
