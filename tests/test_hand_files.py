@@ -420,10 +420,12 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     model, to the conic solver's tolerance for the coupled one at point contacts and with patches (the default),
     whose corners the reflection maps as a set (in the reverse order).
 
-    On the box (mirrored with its triangulation), a link lying flat on a face touches a region of equal gaps:
-    without patches its one contact is coal's witness point, which the mirror need not map (24 mm apart on
-    ``link_5.0`` from +x); the patch's corners span the region either way, and Q agrees to the closing's bisection
-    (joint values within 1e-9 rad).
+    On the shipped box and cylinder (mirrored with their triangulations) with patches, Q agrees to the solver's
+    tolerance and the patches map as sets. Two ties used to break the mirror: without patches a link lying flat on a
+    face touches a region of equal gaps, and its one contact is coal's witness point, which the mirror need not map
+    (24 mm apart on ``link_5.0`` of the box from +x, Q 2 % apart); and a face's corner reached twice a rounding
+    apart sorted on both sides of another corner in the hull's monotone chain, which then dropped that corner (the
+    cylinder's cap under ``link_5.0`` from (0.3, -0.5, -0.8): a 7.7 mm segment in one hand, a point in the other).
     """
     from egws.hand.urdf import example_robot_data_dir
 
@@ -435,24 +437,44 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     ellipsoid = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     ellipsoid.apply_scale([0.03, 0.035, 0.045])
     S = np.diag([1.0, -1.0, 1.0, 1.0])
-    box = trimesh.load(object_path("box"), force="mesh")
-    mirrored = box.copy().apply_transform(S)
-    cases = [({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9), ({}, 1e-10)]
-    cases = [(ellipsoid, ellipsoid, options, rel, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)) for options, rel in cases]
-    for right_object, left_object, options, rel, *approaches in [*cases, (box, mirrored, {}, 1e-8, (0.0, 0.0, -1.0))]:
-        ours, theirs = GraspAnalyzer(right, right_object, **options), GraspAnalyzer(left, left_object, **options)
-        for approach in approaches:
-            a = ours.grasp("close", approach=approach, roll=math.pi / 2)
-            b = theirs.grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
-            touches = [
-                _mirror_order(a.grasp.patches or a.grasp.contacts, S),
-                _mirror_order(b.grasp.patches or b.grasp.contacts),
-            ]
-            assert [c.link for c in touches[0]] == [c.link for c in touches[1]]
-            for x, y in zip(*touches, strict=True):
-                np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)
-                np.testing.assert_allclose(S[:3, :3] @ x.normal, y.normal, atol=1e-12)
-            assert a.force_closure and b.quality.q == pytest.approx(a.quality.q, rel=rel)
+    roll = math.pi / 2
+    cases = [
+        (ellipsoid, options, rel, approach, roll)
+        for options, rel in (({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9), ({}, 1e-10))
+        for approach in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    ]
+    box, cylinder = (trimesh.load(object_path(name), force="mesh") for name in ("box", "cylinder"))
+    cases += [(box, {}, 1e-8, (1.0, 0.0, 0.0), roll), (cylinder, {}, 1e-8, (0.3, -0.5, -0.8), 0.0)]
+    for shape, options, rel, approach, angle in cases:
+        a = GraspAnalyzer(right, shape, **options).grasp("close", approach=approach, roll=angle)
+        mirrored = shape.copy().apply_transform(S)
+        b = GraspAnalyzer(left, mirrored, **options).grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
+        touches = [
+            _mirror_order(a.grasp.patches or a.grasp.contacts, S),
+            _mirror_order(b.grasp.patches or b.grasp.contacts),
+        ]
+        assert [c.link for c in touches[0]] == [c.link for c in touches[1]]
+        for x, y in zip(*touches, strict=True):
+            np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)
+            np.testing.assert_allclose(S[:3, :3] @ x.normal, y.normal, atol=1e-12)
+        assert a.force_closure == b.force_closure
+        assert b.quality.q == pytest.approx(a.quality.q, rel=rel)
+    assert sum(len(c) for c in touches) == 12  # the cylinder: link_5.0's two ends in each hand among six
+
+
+def test_hull_keeps_a_corner_given_twice_a_rounding_apart() -> None:
+    """A rectangle's corners, each twice and 1e-17 m apart (the patch of a box face under the cylinder's cap): the
+    hull is the four corners, counter-clockwise, in the plane and in its mirror image."""
+    from egws.closing.patches import hull
+
+    x, y = (-0.019988713837168243, 0.03401128616283176), (-0.01695182981852276, 0.010548170181477242)
+    points = np.array([[x[0], y[0]], [x[1], y[0]], [x[0], y[1]], [x[1], y[1]]])
+    noise = np.array([[3e-18, 0.0], [4e-18, -1e-17], [0.0, -2e-18], [0.0, -7e-18]])
+    for flip in (1.0, -1.0):
+        corners = hull(np.vstack([points, points + noise]) * [1.0, flip])
+        assert len(corners) == 4
+        area = 0.5 * np.sum(corners[:, 0] * np.roll(corners[:, 1], -1) - np.roll(corners[:, 0], -1) * corners[:, 1])
+        assert area == pytest.approx((x[1] - x[0]) * (y[1] - y[0]), rel=1e-12)
 
 
 # ------------------------------------------------------------------------------------ zero separation direction

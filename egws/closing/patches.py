@@ -237,6 +237,21 @@ def hull(points: FloatArray) -> FloatArray:
     return np.asarray(points)[_hull(np.asarray(points))]
 
 
+#: Points of a hull closer than this [m] are one point (:func:`_distinct`).
+DUPLICATE = 1e-12
+
+
+def _distinct(points: FloatArray) -> np.ndarray:
+    """Mask (P,) of the points (P, 2) farther than :data:`DUPLICATE` [m] from every earlier one.
+
+    Two copies of a corner a rounding apart (a box's face reached from two of its edges) would otherwise sort apart
+    in the monotone chain, on either side of another corner, and the turn back to the copy would pop that corner.
+    """
+    gaps = points[:, None, :] - points[None, :, :]
+    close = np.einsum("ijk,ijk->ij", gaps, gaps) <= DUPLICATE * DUPLICATE
+    return ~np.tril(close, -1).any(axis=1)
+
+
 def _hull(points: FloatArray) -> np.ndarray:
     """Indices of the 2-D convex hull's vertices of points (P, 2), counter-clockwise, each corner a strict left turn.
 
@@ -254,6 +269,8 @@ def _hull(points: FloatArray) -> np.ndarray:
             candidates = np.asarray(ConvexHull(points).vertices, dtype=int)
         except QhullError:  # the points span no area: the chain below gives the ends of their line
             pass
+    keep = _distinct(points[candidates])
+    candidates = candidates[keep]
     chosen = points[candidates]
     order = np.lexsort((chosen[:, 1], chosen[:, 0]))
     if len(order) < 3:
