@@ -100,8 +100,10 @@ def close_preshape(hand: Hand) -> Preshape:
         if joints:
             closing.append(FingerClosing(finger.name, tuple(joints), tuple(rates)))
     if not closing:
+        fixed = [n for n, lo, hi in zip(hand.joint_names, hand.q_lower, hand.q_upper, strict=True) if hi - lo <= 0.0]
+        why = f" (joints {', '.join(fixed)} have no range: lower limit = upper limit)" if fixed else ""
         raise InvalidInput(
             f"hand {hand.name!r}: no finger joint moves its tip toward the palm axis {hand.palm_axis} of "
-            f"{hand.palm_frame!r}; pass palm_axis (--palm-axis) or a Preshape"
+            f"{hand.palm_frame!r}{why}; pass palm_axis (--palm-axis) or a Preshape"
         )
     return Preshape(CLOSE, None, start, tuple(closing), f"every joint that brings its tip toward {hand.palm_axis}")

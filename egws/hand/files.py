@@ -131,6 +131,21 @@ def _subtree(robot: ET.Element, root: str) -> set[str]:
     return kept
 
 
+def _check_parents(robot: ET.Element, urdf: Path) -> None:
+    """InvalidHand for a link that is the child of several joints (a URDF is a tree; urdfdom keeps the last)."""
+    parents: dict[str, list[str]] = {}
+    for joint in robot.findall("joint"):
+        child = joint.find("child")
+        if child is not None:
+            parents.setdefault(child.get("link") or "", []).append(joint.get("name") or "?")
+    for link, joints in parents.items():
+        if len(joints) > 1:
+            raise InvalidHand(
+                f"link {link!r} of {urdf} is the child of joints {', '.join(joints)}: a URDF is a tree, every "
+                "link has one parent joint (a closed loop cannot be a hand's kinematics)"
+            )
+
+
 def _inside(joint: ET.Element, links: set[str]) -> bool:
     """Whether both ends of a joint are among ``links``."""
     ends = [joint.find("parent"), joint.find("child")]
@@ -212,6 +227,7 @@ def prepared_urdf(
         raise NotXml(f"cannot parse URDF {urdf}: {exn}") from exn
     if robot.tag != "robot":
         raise InvalidHand(f"cannot parse URDF {urdf}: its root element is <{robot.tag}>, not <robot>")
+    _check_parents(robot, urdf)
     if hand_root is not None:
         cut_subtree(robot, hand_root)
     _unknown_efforts_as_zero(robot)

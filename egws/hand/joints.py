@@ -27,7 +27,7 @@ class JointSpace:
     Raises
     ------
     InvalidHand
-        A joint with several degrees of freedom.
+        A joint with several degrees of freedom, or a lower position limit above the upper one.
     """
 
     def __init__(self, model: pin.Model) -> None:
@@ -37,6 +37,12 @@ class JointSpace:
                 raise InvalidHand(
                     f"joint {model.names[j]!r} has {model.nvs[j]} degrees of freedom; "
                     "hand joints must have exactly one (revolute, continuous or prismatic)"
+                )
+        for j in joint_ids:
+            lower, upper = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
+            if not lower <= upper:  # NaN too
+                raise InvalidHand(
+                    f"joint {model.names[j]!r} has its lower position limit {lower} above its upper {upper}"
                 )
         joint_ids.sort(key=lambda j: model.idx_qs[j])
         self._model = model

@@ -89,6 +89,34 @@ def _keep_subtree(root: ET.Element, body: str) -> None:
         found.remove(joint)
 
 
+#: MJCF elements egws cannot model (deformables, procedural macros, engine plugins), refused by name.
+UNSUPPORTED = {
+    "flexcomp": "a deformable",
+    "flex": "a deformable",
+    "composite": "a procedural body",
+    "replicate": "a procedural copy",
+    "skin": "a deformable's skin",
+    "plugin": "an engine plugin",
+}
+
+
+def _check_supported(root: ET.Element, path: Path) -> None:
+    """InvalidHand for an element of :data:`UNSUPPORTED`, or a body with several joints (one line each)."""
+    for element in root.iter():
+        if element.tag in UNSUPPORTED:
+            raise InvalidHand(
+                f"MJCF {path}: <{element.tag}> ({UNSUPPORTED[element.tag]}) is not supported by egws; remove it "
+                "or pass hand_root (--hand-root BODY) to keep a subtree without it"
+            )
+    for body in _bodies(root):
+        joints = [j.get("name") or "?" for j in body.findall("joint") if j.get("type") != "free"]
+        if len(joints) > 1:
+            raise InvalidHand(
+                f"MJCF {path}: body {body.get('name')!r} has {len(joints)} joints ({', '.join(joints)}); egws hand "
+                "joints must be one per body (split the body, one joint each)"
+            )
+
+
 def _drop_free_joints(root: ET.Element) -> None:
     """Remove the free joints (``<freejoint>``, ``<joint type="free">``) of the worldbody's bodies: a floating base."""
     for world in root.iter("worldbody"):
@@ -116,7 +144,11 @@ def flattened_mjcf(path: Path, hand_root: str | None = None) -> ET.Element:
         raise InvalidHand(f"cannot parse MJCF {path}: its root element is <{root.tag}>, not <mujoco>")
     folder = path.resolve().parent
     _inline_includes(root, folder)
-    compilers = root.findall("compiler") or [ET.SubElement(root, "compiler")]
+    compilers = root.findall("compiler") or [ET.Element("compiler")]
+    for k, compiler in enumerate(compilers):  # first: Pinocchio reads the assets with the compiler settings seen so far
+        if compiler in list(root):
+            root.remove(compiler)
+        root.insert(k, compiler)
     for compiler in compilers:
         assets = compiler.get("assetdir", "")
         for key in ("meshdir", "texturedir"):
@@ -124,6 +156,7 @@ def flattened_mjcf(path: Path, hand_root: str | None = None) -> ET.Element:
     if hand_root is not None:
         _keep_subtree(root, hand_root)
     _drop_free_joints(root)
+    _check_supported(root, path)
     for tag in ("keyframe", "sensor", "contact"):
         for element in root.findall(tag):
             root.remove(element)

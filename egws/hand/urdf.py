@@ -178,8 +178,17 @@ def _quietly(what: str, build: Callable[[], T]) -> T:
             return build()
         except (RuntimeError, ValueError, OSError, IndexError) as exn:
             failure = exn
-    detail = _parser_error(lines) or str(failure)
+    detail = _parser_error(lines) or _one_line(str(failure))
     raise InvalidHand(f"cannot {what}: {detail}") from failure
+
+
+def _one_line(message: str) -> str:
+    """A C++ library's message on one line: from its ``message:`` line on (Pinocchio's and coal's traces), or joined."""
+    lines = [line.strip() for line in message.splitlines() if line.strip()]
+    for k, line in enumerate(lines):
+        if line.startswith("message:"):
+            return " ".join([line.removeprefix("message:").strip(), *lines[k + 1 :]])
+    return " ".join(lines)
 
 
 def load_geometry(
