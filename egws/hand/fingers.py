@@ -147,23 +147,13 @@ def build_fingers(model: pin.Model, palm_frame: str, tip_frames: Iterable[str] |
         No tip frame, a tip not downstream of the palm or rigidly attached to it, or two fingers sharing a joint.
     """
     palm_joint = model.frames[frame_id(model, palm_frame)].parentJoint
-    if tip_frames is None:
-        names = _default_tip_frames(model)
-    else:
-        names = list(tip_frames)
-        if not names:
-            raise InvalidHand("tip_frames is empty; a hand needs at least one fingertip frame")
-    palm_support = set(model.supports[palm_joint])
-    fingers: list[Finger] = []
+    names = _default_tip_frames(model) if tip_frames is None else list(tip_frames)
+    if not names:
+        raise InvalidHand("tip_frames is empty; a hand needs at least one fingertip frame")
     owner: dict[int, str] = {}
+    fingers = []
     for tip in names:
-        tip_joint = model.frames[frame_id(model, tip)].parentJoint
-        support = list(model.supports[tip_joint])
-        if palm_joint not in support:
-            raise InvalidHand(f"tip frame {tip!r} is not downstream of the palm frame {palm_frame!r}")
-        joints = [j for j in support if j not in palm_support and model.nvs[j] > 0]
-        if not joints:
-            raise InvalidHand(f"tip frame {tip!r} is rigidly attached to the palm: its finger has no joint")
+        joints = _finger_joints(model, palm_joint, palm_frame, tip)
         for j in joints:
             if j in owner:
                 raise InvalidHand(
@@ -172,22 +162,40 @@ def build_fingers(model: pin.Model, palm_frame: str, tip_frames: Iterable[str] |
                     "hand_root=LINK, --hand-root LINK, the link the hand hangs from)"
                 )
             owner[j] = tip
-        q_idx: list[int] = []
-        for j in joints:
-            q_idx.extend(range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j]))
-        moved = set(joints)
-        finger_links = tuple(f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in moved)
-        fingers.append(
-            Finger(
-                name=tip.removesuffix(TIP_SUFFIX),
-                tip_frame=tip,
-                joint_names=tuple(model.names[j] for j in joints),
-                q_indices=tuple(q_idx),
-                v_indices=tuple(int(model.idx_vs[j]) for j in joints),
-                link_names=finger_links,
-            )
-        )
+        fingers.append(_finger(model, tip, joints))
     return tuple(fingers)
+
+
+def _finger_joints(model: pin.Model, palm_joint: int, palm_frame: str, tip: str) -> list[int]:
+    """The actuated joints from the palm's parent joint (excluded) to tip frame ``tip``'s, in chain order.
+
+    Raises
+    ------
+    InvalidHand
+        The tip is not downstream of the palm, or rigidly attached to it.
+    """
+    support = list(model.supports[model.frames[frame_id(model, tip)].parentJoint])
+    if palm_joint not in support:
+        raise InvalidHand(f"tip frame {tip!r} is not downstream of the palm frame {palm_frame!r}")
+    palm_support = set(model.supports[palm_joint])
+    joints = [j for j in support if j not in palm_support and model.nvs[j] > 0]
+    if not joints:
+        raise InvalidHand(f"tip frame {tip!r} is rigidly attached to the palm: its finger has no joint")
+    return joints
+
+
+def _finger(model: pin.Model, tip: str, joints: list[int]) -> Finger:
+    """The finger of tip frame ``tip`` moved by ``joints``: its configuration and velocity indices and links."""
+    q_idx = [k for j in joints for k in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])]
+    moved = set(joints)
+    return Finger(
+        name=tip.removesuffix(TIP_SUFFIX),
+        tip_frame=tip,
+        joint_names=tuple(model.names[j] for j in joints),
+        q_indices=tuple(q_idx),
+        v_indices=tuple(int(model.idx_vs[j]) for j in joints),
+        link_names=tuple(f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in moved),
+    )
 
 
 class FingerChains:

@@ -116,28 +116,39 @@ def panda_hand_urdf(source: str | Path | None = None) -> str:
         robot = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exn:
         raise InvalidHand(f"cannot read the Panda URDF {path}: {exn}") from exn
-    links = {el.get("name"): el for el in robot.findall("link")}
+    links = {el.get("name") for el in robot.findall("link")}
     missing = [name for name in _HAND_LINKS if name not in links]
     if missing:
         raise InvalidHand(f"{path} is not the Panda URDF: it lacks the link(s) {', '.join(missing)}")
+    _keep_hand_links(robot)
+    robot.set("name", "panda_hand")
+    for link, side in _FINGERS:
+        _add_pads(robot, link, side)
+    return ET.tostring(robot, encoding="unicode")
+
+
+def _keep_hand_links(robot: ET.Element) -> None:
+    """Drop (in place) every link but the hand's and every joint not between two of them; unmimic the jaws."""
     for el in list(robot):
         if el.tag == "link" and el.get("name") not in _HAND_LINKS:
             robot.remove(el)
         elif el.tag == "joint":
             ends = (el.find("parent"), el.find("child"))
+            mimic = el.find("mimic")
             if any(end is None or end.get("link") not in _HAND_LINKS for end in ends):
                 robot.remove(el)
-            elif el.find("mimic") is not None:
-                el.remove(el.find("mimic"))  # type: ignore[arg-type]
-    robot.set("name", "panda_hand")
-    for link, side in _FINGERS:
-        _add_fixed_link(robot, link, f"{link}_tip", (0.0, side * PAD_FACE_Y, PAD_CENTER_Z), None)
-        y = side * (PAD_FACE_Y + PAD_RADIUS - PAD_PROUD)  # sphere centre: its surface PAD_PROUD beyond the face
-        points = [(sx, sz) for sz in PAD_ROWS for sx in PAD_COLUMNS]
-        for k, (sx, sz) in enumerate(points):
-            xyz = (sx * (PAD_HALF_X - PAD_INSET), y, PAD_CENTER_Z + sz * (PAD_HALF_Z - PAD_INSET))
-            _add_fixed_link(robot, link, f"{link}_pad{k}", xyz, PAD_RADIUS)
-    return ET.tostring(robot, encoding="unicode")
+            elif mimic is not None:
+                el.remove(mimic)
+
+
+def _add_pads(robot: ET.Element, link: str, side: float) -> None:
+    """Add the tip frame and the pad contact spheres of one jaw (``side`` +1 left, -1 right) as fixed links."""
+    _add_fixed_link(robot, link, f"{link}_tip", (0.0, side * PAD_FACE_Y, PAD_CENTER_Z), None)
+    y = side * (PAD_FACE_Y + PAD_RADIUS - PAD_PROUD)  # sphere centre: its surface PAD_PROUD beyond the face
+    points = [(sx, sz) for sz in PAD_ROWS for sx in PAD_COLUMNS]
+    for k, (sx, sz) in enumerate(points):
+        xyz = (sx * (PAD_HALF_X - PAD_INSET), y, PAD_CENTER_Z + sz * (PAD_HALF_Z - PAD_INSET))
+        _add_fixed_link(robot, link, f"{link}_pad{k}", xyz, PAD_RADIUS)
 
 
 def panda_parallel(hand: Hand) -> Preshape:
