@@ -151,7 +151,7 @@ def _add_probes(
     spec: MjSpec,
     hand: Hand,
     q: FloatArray,
-    contacts: Sequence[EvaluatedContact],
+    contacts: Sequence[Contact],
     friction: float,
     settings: SimSettings,
 ) -> None:
