@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ import pytest
 import trimesh
 
 from egws.analyzer import GraspAnalyzer
+from egws.closing import GraspContact
 from egws.exceptions import InvalidHand, InvalidInput, LinkNotFound
 from egws.hand import Hand, load_hand
 from egws.hand.axis import approach_rotation, check_palm_axis
@@ -399,6 +401,15 @@ def test_mjcf_degrees_and_hand_root(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------ left and right Allegro
 
 
+def _mirror_order(touches: Sequence[GraspContact], S: np.ndarray | None = None) -> list[GraspContact]:
+    """Contacts sorted by link, then by position (mirrored by ``S`` first): a patch's corners as a set.
+
+    A reflection reverses a patch's corner order (counter-clockwise in the tangent plane becomes clockwise).
+    """
+    R = np.eye(3) if S is None else S[:3, :3]
+    return sorted(touches, key=lambda c: (c.link, *np.round(R @ np.asarray(c.position), 9)))
+
+
 def test_left_allegro_is_the_mirror_of_the_right() -> None:
     r"""The left Allegro file on the mirror of a right-hand grasp gives the right one's Q.
 
@@ -406,7 +417,15 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     own mirror image, the left hand is the right one reflected in its palm frame's xz plane (and so is the approach
     frame of palm axis +x), so the left hand's pose is :math:`S T S`. The closings end on mirrored contacts and Q, a
     distance in a wrench space that a reflection maps isometrically, is the same: to rounding for the paper's
-    model, to the conic solver's tolerance for the coupled one at point contacts.
+    model, to the conic solver's tolerance for the coupled one at point contacts and with patches (the default),
+    whose corners the reflection maps as a set (in the reverse order).
+
+    On the shipped box and cylinder (mirrored with their triangulations) with patches, Q agrees to the solver's
+    tolerance and the patches map as sets. Two ties used to break the mirror: without patches a link lying flat on a
+    face touches a region of equal gaps, and its one contact is coal's witness point, which the mirror need not map
+    (24 mm apart on ``link_5.0`` of the box from +x, Q 2 % apart); and a face's corner reached twice a rounding
+    apart sorted on both sides of another corner in the hull's monotone chain, which then dropped that corner (the
+    cylinder's cap under ``link_5.0`` from (0.3, -0.5, -0.8): a 7.7 mm segment in one hand, a point in the other).
     """
     from egws.hand.urdf import example_robot_data_dir
 
@@ -418,16 +437,44 @@ def test_left_allegro_is_the_mirror_of_the_right() -> None:
     ellipsoid = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     ellipsoid.apply_scale([0.03, 0.035, 0.045])
     S = np.diag([1.0, -1.0, 1.0, 1.0])
-    for options, rel in (({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9)):
-        ours, theirs = GraspAnalyzer(right, ellipsoid, **options), GraspAnalyzer(left, ellipsoid, **options)
-        for approach in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
-            a = ours.grasp("close", approach=approach, roll=math.pi / 2)
-            b = theirs.grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
-            assert [c.link for c in a.grasp.contacts] == [c.link for c in b.grasp.contacts]
-            for x, y in zip(a.grasp.contacts, b.grasp.contacts, strict=True):
-                np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)
-                np.testing.assert_allclose(S[:3, :3] @ x.normal, y.normal, atol=1e-12)
-            assert a.force_closure and b.quality.q == pytest.approx(a.quality.q, rel=rel)
+    roll = math.pi / 2
+    cases = [
+        (ellipsoid, options, rel, approach, roll)
+        for options, rel in (({"force_model": "paper"}, 1e-12), ({"patches": False}, 1e-9), ({}, 1e-10))
+        for approach in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    ]
+    box, cylinder = (trimesh.load(object_path(name), force="mesh") for name in ("box", "cylinder"))
+    cases += [(box, {}, 1e-8, (1.0, 0.0, 0.0), roll), (cylinder, {}, 1e-8, (0.3, -0.5, -0.8), 0.0)]
+    for shape, options, rel, approach, angle in cases:
+        a = GraspAnalyzer(right, shape, **options).grasp("close", approach=approach, roll=angle)
+        mirrored = shape.copy().apply_transform(S)
+        b = GraspAnalyzer(left, mirrored, **options).grasp("close", S @ np.asarray(a.grasp.palm_pose) @ S)
+        touches = [
+            _mirror_order(a.grasp.patches or a.grasp.contacts, S),
+            _mirror_order(b.grasp.patches or b.grasp.contacts),
+        ]
+        assert [c.link for c in touches[0]] == [c.link for c in touches[1]]
+        for x, y in zip(*touches, strict=True):
+            np.testing.assert_allclose(S[:3, :3] @ x.position, y.position, atol=1e-9)
+            np.testing.assert_allclose(S[:3, :3] @ x.normal, y.normal, atol=1e-12)
+        assert a.force_closure == b.force_closure
+        assert b.quality.q == pytest.approx(a.quality.q, rel=rel)
+    assert sum(len(c) for c in touches) == 12  # the cylinder: link_5.0's two ends in each hand among six
+
+
+def test_hull_keeps_a_corner_given_twice_a_rounding_apart() -> None:
+    """A rectangle's corners, each twice and 1e-17 m apart (the patch of a box face under the cylinder's cap): the
+    hull is the four corners, counter-clockwise, in the plane and in its mirror image."""
+    from egws.closing.patches import hull
+
+    x, y = (-0.019988713837168243, 0.03401128616283176), (-0.01695182981852276, 0.010548170181477242)
+    points = np.array([[x[0], y[0]], [x[1], y[0]], [x[0], y[1]], [x[1], y[1]]])
+    noise = np.array([[3e-18, 0.0], [4e-18, -1e-17], [0.0, -2e-18], [0.0, -7e-18]])
+    for flip in (1.0, -1.0):
+        corners = hull(np.vstack([points, points + noise]) * [1.0, flip])
+        assert len(corners) == 4
+        area = 0.5 * np.sum(corners[:, 0] * np.roll(corners[:, 1], -1) - np.roll(corners[:, 0], -1) * corners[:, 1])
+        assert area == pytest.approx((x[1] - x[0]) * (y[1] - y[0]), rel=1e-12)
 
 
 # ------------------------------------------------------------------------------------ zero separation direction

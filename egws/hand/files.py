@@ -11,15 +11,58 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..exceptions import InvalidHand, LinkNotFound
 
-__all__ = ["NotXml", "cut_subtree", "package_roots", "prepared_urdf", "resolve_mesh"]
+__all__ = ["HandSource", "NotXml", "cut_subtree", "package_roots", "prepared_urdf", "resolve_mesh"]
 
 
 class NotXml(InvalidHand):
     """A URDF file that is not well-formed XML (the loader then quotes urdfdom's own error)."""
+
+
+#: Suffixes of MJCF (MuJoCo XML) hand files; any other file is read as a URDF.
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+@dataclass(frozen=True)
+class HandSource:
+    """The file a hand was loaded from and how it was read, so that others read it again the same way.
+
+    The MuJoCo model of :mod:`egws.simulate` and the viewer's visual geometry read the file with these settings,
+    so that a hand cut at ``hand_root`` or found through ``package_dirs`` is the same hand everywhere.
+
+    Attributes
+    ----------
+    path
+        The hand file.
+    format
+        ``"urdf"`` or ``"mjcf"``.
+    package_dirs
+        The folders searched first for ``package://`` URIs (URDF).
+    hand_root
+        The link (URDF) or body (MJCF) the hand was cut at; None for the whole file.
+    """
+
+    path: Path
+    format: str
+    package_dirs: tuple[str, ...] = ()
+    hand_root: str | None = None
+
+    @staticmethod
+    def of_file(path: str | Path, package_dirs: Iterable[str | Path] = (), hand_root: str | None = None) -> HandSource:
+        """The source of a hand file, its format told by its suffix (:data:`MJCF_SUFFIXES`: MJCF, else URDF)."""
+        path = Path(path)
+        kind = "mjcf" if path.suffix.lower() in MJCF_SUFFIXES else "urdf"
+        return HandSource(path, kind, tuple(str(d) for d in package_dirs), hand_root)
+
+    def urdf_text(self, *, visual: bool = False) -> str:
+        """The URDF's text as the hand was loaded (:func:`prepared_urdf`); InvalidHand for an MJCF source."""
+        if self.format != "urdf":
+            raise InvalidHand(f"{self.path} is an MJCF file, not a URDF")
+        return prepared_urdf(self.path, self.package_dirs, self.hand_root, visual=visual)
 
 
 _PACKAGE = "package://"
@@ -86,6 +129,21 @@ def _subtree(robot: ET.Element, root: str) -> set[str]:
             kept.add(link)
             stack.extend(children.get(link, []))
     return kept
+
+
+def _check_parents(robot: ET.Element, urdf: Path) -> None:
+    """InvalidHand for a link that is the child of several joints (a URDF is a tree; urdfdom keeps the last)."""
+    parents: dict[str, list[str]] = {}
+    for joint in robot.findall("joint"):
+        child = joint.find("child")
+        if child is not None:
+            parents.setdefault(child.get("link") or "", []).append(joint.get("name") or "?")
+    for link, joints in parents.items():
+        if len(joints) > 1:
+            raise InvalidHand(
+                f"link {link!r} of {urdf} is the child of joints {', '.join(joints)}: a URDF is a tree, every "
+                "link has one parent joint (a closed loop cannot be a hand's kinematics)"
+            )
 
 
 def _inside(joint: ET.Element, links: set[str]) -> bool:
@@ -169,6 +227,7 @@ def prepared_urdf(
         raise NotXml(f"cannot parse URDF {urdf}: {exn}") from exn
     if robot.tag != "robot":
         raise InvalidHand(f"cannot parse URDF {urdf}: its root element is <{robot.tag}>, not <robot>")
+    _check_parents(robot, urdf)
     if hand_root is not None:
         cut_subtree(robot, hand_root)
     _unknown_efforts_as_zero(robot)
