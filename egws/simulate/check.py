@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..arrays import FloatArray, frozen
+from ..backends.conic import MAX_EXACT_FACETS
 from ..exceptions import InvalidInput
 from ..mesh import ObjectModel
 from ._mujoco import SimulationError, require_mujoco
@@ -64,16 +65,18 @@ class Predictions:
         self.paper = GraspAnalyzer(self.hand, self.object, paper)
         self.coupled_evaluation = self.coupled.evaluate(grasp)
         self.paper_evaluation = self.paper.evaluate(grasp)
-        # every facet's exact force (the conic backend screens facets by default): the loads may be any facet
+        # every facet's exact force (the conic backend screens facets by default): the loads may be any facet; a
+        # mesh too large for that gets the forces its load selection reads (egws.simulate.facet_forces)
+        self.complete = self.object.facet_count <= MAX_EXACT_FACETS
         paper_contacts = self.paper_evaluation.contacts
         coupled_contacts = self.coupled_evaluation.contacts
         self.linf: QualityResult | None = None
-        if paper_contacts:
+        if paper_contacts and self.complete:
             self.linf = grasp_quality(
                 self.object, paper_contacts, gws="linf", method="conic", metrics=False, all_facets=True
             )
         self.coupled_all: QualityResult | None = None
-        if coupled_contacts and self.coupled_evaluation.limits is not None:
+        if coupled_contacts and self.coupled_evaluation.limits is not None and self.complete:
             self.coupled_all = grasp_quality(
                 self.object,
                 coupled_contacts,
@@ -87,6 +90,21 @@ class Predictions:
     def contacts(self) -> tuple[Contact, ...]:
         """The contacts that entered the GWS (link, position, normal, finger)."""
         return tuple(self.coupled_evaluation.contacts)
+
+    def selection_forces(self, loads: str | int) -> dict[str, FloatArray]:
+        """Force model -> :math:`s_f` [N] (F,): :attr:`facet_forces`, or on a large mesh the values ``loads`` reads."""
+        if self.complete:
+            return self.facet_forces
+        from .facet_forces import RayForces, selection_forces
+
+        coupled, paper = self.coupled_evaluation, self.paper_evaluation
+        if not coupled.contacts or coupled.limits is None:
+            return self.facet_forces
+        models = {"coupled": RayForces(self.object, coupled.contacts, "l1", coupled.limits)}
+        if paper.contacts:
+            models["paper_linf"] = RayForces(self.object, paper.contacts, "linf", None)
+        forces = selection_forces(self.object, models, {"paper_l1": np.asarray(paper.quality.facet_forces)}, loads)
+        return {name: forces.get(name, values) for name, values in self.facet_forces.items()}
 
     @property
     def facet_forces(self) -> dict[str, FloatArray]:
@@ -142,7 +160,7 @@ def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, t
 
 def _loads(predictions: Predictions, loads: str | int, gravity: FloatArray | None) -> list[Load]:
     """The chosen facet pushes, then gravity along ``gravity`` (unit, object frame) when given."""
-    forces = predictions.facet_forces
+    forces = predictions.selection_forces(loads)
     chosen = [
         facet_load(predictions.object, f, why, forces) for f, why in select_facets(predictions.object, forces, loads)
     ]
