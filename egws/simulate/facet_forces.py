@@ -131,21 +131,27 @@ def selection_forces(
     parts = loads.split("+") if isinstance(loads, str) and "+" in loads else [loads]
     primary = models[PRIMARY]
     primary.screen(primary.rows)
-    for part in (check_selection(p) for p in parts):
-        if part == "weakest":
-            for forces in models.values():
-                forces.screen(forces.rows)
-        elif part == "faces":
-            normals = np.asarray(obj.normals)[primary.rows]
-            for axis in SIGNED_AXES.values():
-                primary.screen(primary.rows[normals @ np.asarray(axis, dtype=float) >= np.cos(SIDE_ANGLE)])
-        elif isinstance(part, int):
-            finite = np.flatnonzero(np.isfinite(primary.values) & (primary.values > 0.0))
-            if finite.size:
-                spread_picks(obj, primary, int(finite[np.argmin(primary.values[finite])]), part)
+    for part in parts:
+        _fill(obj, models, check_selection(part))
     values = {name: forces.values for name, forces in models.items()} | dict(known)
     chosen = np.array([facet for facet, _ in select_facets(obj, values, loads)], dtype=int)
     for forces in models.values():
         forces.solve(chosen)
     out = {name: forces.values.copy() for name, forces in models.items()}
     return out | {name: np.asarray(values) for name, values in known.items()}
+
+
+def _fill(obj: ObjectModel, models: Mapping[str, RayForces], part: str | int) -> None:
+    """Solve what one selection ``part`` (``"weakest"``, ``"faces"``, ``"none"`` or a count) reads."""
+    primary = models[PRIMARY]
+    if part == "weakest":
+        for forces in models.values():
+            forces.screen(forces.rows)
+    elif part == "faces":
+        normals = np.asarray(obj.normals)[primary.rows]
+        for axis in SIGNED_AXES.values():
+            primary.screen(primary.rows[normals @ np.asarray(axis, dtype=float) >= np.cos(SIDE_ANGLE)])
+    elif isinstance(part, int):
+        finite = np.flatnonzero(np.isfinite(primary.values) & (primary.values > 0.0))
+        if finite.size:
+            spread_picks(obj, primary, int(finite[np.argmin(primary.values[finite])]), part)
