@@ -74,7 +74,7 @@ class HandCollision:
         # each geometry's last query against the BVH: its result and (its chain's joint values, placement, distance),
         # so that the same query asked again (a contact's witness, the first-order step) is answered without coal
         self._bvh_results = [coal.DistanceResult() for _ in range(self.count)]
-        self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
+        self._bvh_at: list[tuple[bytes, pin.SE3, float, int] | None] = [None] * self.count
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
         model = hand.model
         # the configuration entries that place each geometry (its chain's joints): the key of its cached query
@@ -160,10 +160,13 @@ class HandCollision:
         key, last = self._slots[0][1].q[self._chain_q[k]].tobytes(), self._bvh_at[k]
         if last is not None and last[1] is place and last[0] == key:
             return last[2]
-        result = self._bvh_results[k]
-        result.clear()
-        d = float(coal.distance(self.target.bvh, place, self.shapes[k], oMg[k], self._request, result))
-        self._bvh_at[k] = (key, place, d)
+        sphere = (
+            None if self.target.forest is None else (place.actInv(oMg[k].act(self.local_centre[k])), self.radius[k])
+        )
+        d, self._bvh_results[k], facet = self.target.distance(
+            place, self.shapes[k], oMg[k], self._request, self._bvh_results[k], sphere
+        )
+        self._bvh_at[k] = (key, place, d, facet)
         return d
 
     def witness(self, k: int, q: np.ndarray, place: pin.SE3) -> tuple[float, FloatArray, FloatArray]:
@@ -302,7 +305,7 @@ class HandCollision:
         R, p = np.asarray(T_OB)[:3, :3], np.asarray(T_OB)[:3, 3]
         point = R @ np.asarray(result.getNearestPoint1()) + p
         outward = R @ np.asarray(result.normal)  # from the object toward the link
-        return int(self.target.facet_of_triangle[result.b1]), point, outward, d
+        return self._bvh_at[k][3], point, outward, d
 
     def outline_in(self, k: int, q: np.ndarray, T_OB: FloatArray) -> FloatArray | None:
         """Corners [m] (m, 3) of geometry ``k``'s polytope (:attr:`outline`) in the object frame, or None."""

@@ -14,14 +14,26 @@ import numpy as np
 from ..arrays import FloatArray
 from ..mesh import ObjectModel
 from ..proximity import closest_on_triangles
+from .forest import BVHForest
 
-__all__ = ["COAL_MAX_NEIGHBORS", "HULL_THINNING", "ObjectCollision", "flat_interior", "winding_numbers"]
+__all__ = [
+    "COAL_MAX_NEIGHBORS",
+    "FOREST_FACETS",
+    "HULL_THINNING",
+    "ObjectCollision",
+    "flat_interior",
+    "winding_numbers",
+]
 
 
 #: Meshes with more distinct corners than this leave out the corners inside flat closed stars
 #: (:func:`flat_interior`) before Qhull builds their hull: the same hull, without Qhull's slow merging of the many
 #: coplanar points of a finely subdivided flat face (a 2M-facet cylinder: about 1M points, 16 s of Qhull).
 HULL_THINNING = 50_000
+
+#: Meshes with more valid facets than this get a :class:`~egws.closing.forest.BVHForest` (chunk BVHs built on
+#: their first query) instead of one BVH, whose build (about 7 us per facet) would dominate a first evaluation.
+FOREST_FACETS = 50_000
 
 #: Most neighbours coal keeps for a vertex of a :class:`coal.Convex` (it counts them in an unsigned char and
 #: refuses 255 or more with "Too many neighbors").
@@ -91,6 +103,22 @@ def flat_interior(triangles: np.ndarray, normals: FloatArray, tolerance: float =
     return used & ~kept & (bend <= tolerance)
 
 
+def merge_coincident(vertices: FloatArray, decimals: int = 12) -> np.ndarray:
+    """One index per distinct vertex rounded to ``decimals`` (their rank in lexicographic order), shape (V,).
+
+    The inverse of ``np.unique(np.round(vertices, decimals), axis=0)``, by one lexicographic sort of the columns.
+    """
+    if len(vertices) == 0:
+        return np.zeros(0, dtype=np.intp)
+    x, y, z = np.round(np.asarray(vertices, dtype=float), decimals).T
+    order = np.lexsort((z, y, x))
+    xs, ys, zs = x[order], y[order], z[order]
+    start = np.r_[True, (xs[1:] != xs[:-1]) | (ys[1:] != ys[:-1]) | (zs[1:] != zs[:-1])]
+    merged = np.empty(len(order), dtype=np.intp)
+    merged[order] = np.cumsum(start) - 1
+    return merged
+
+
 def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
     """Row-wise dot product of two (P, F, 3) arrays, shape (P, F)."""
     return np.einsum("pfi,pfi->pf", u, v)
@@ -110,18 +138,21 @@ class ObjectCollision:
         vertices, faces = np.asarray(obj.vertices, dtype=float), np.asarray(obj.faces)
         valid = np.flatnonzero(np.asarray(obj.valid))
         self.facet_of_triangle = valid  # (T,) input facet of each BVH triangle
-        bvh = coal.BVHModelOBBRSS()
-        bvh.beginModel(len(valid), len(vertices))
-        bvh.addVertices(vertices)
-        bvh.addTriangles(faces[valid])
-        bvh.endModel()
-        self.bvh = bvh
+        self.bvh: coal.BVHModelOBBRSS | None = None
+        self.forest: BVHForest | None = None
+        if len(valid) > FOREST_FACETS:
+            self.forest = BVHForest(vertices, faces[valid])
+        else:
+            self.bvh = coal.BVHModelOBBRSS()
+            self.bvh.beginModel(len(valid), len(vertices))
+            self.bvh.addVertices(vertices)
+            self.bvh.addTriangles(faces[valid])
+            self.bvh.endModel()
         self.triangles = vertices[faces]  # (F, 3, 3)
         self.lower, self.upper = np.min(vertices, axis=0), np.max(vertices, axis=0)
         # valid facets around each vertex (coincident vertices merged), as CSR arrays
-        _, merged = np.unique(np.round(vertices, 12), axis=0, return_inverse=True)
-        self._merged_vertex = merged.reshape(-1)
-        corners = np.unique(faces[valid])
+        self._merged_vertex = merge_coincident(vertices)
+        corners = np.flatnonzero(np.bincount(faces[valid].reshape(-1), minlength=len(vertices)))
         if len(corners) > HULL_THINNING:
             flat = flat_interior(self._merged_vertex[faces[valid]], np.asarray(obj.normals)[valid])
             corners = corners[~flat[self._merged_vertex[corners]]]
@@ -134,7 +165,33 @@ class ObjectCollision:
         # bounding spheres of the BVH's triangles, for the nearest-point search of closest_points
         triangles = self.triangles[valid]
         self._centroid = triangles.mean(axis=1)
-        self._reach = np.linalg.norm(triangles - self._centroid[:, None, :], axis=-1).max(axis=1)
+        offsets = triangles - self._centroid[:, None, :]
+        self._reach = np.sqrt(np.einsum("tki,tki->tk", offsets, offsets).max(axis=1))
+
+    def distance(
+        self,
+        place: coal.Transform3s,
+        shape: coal.ShapeBase,
+        placement: coal.Transform3s,
+        request: coal.DistanceRequest,
+        result: coal.DistanceResult,
+        sphere: tuple[FloatArray, float] | None,
+    ) -> tuple[float, coal.DistanceResult, int]:
+        """Distance [m] of ``shape`` to the object's triangles (negative: intersecting), coal's result, the facet.
+
+        ``place`` places the object and ``placement`` the shape, as in ``coal.distance``; ``sphere`` is the shape's
+        bounding sphere (centre (3,) [m] in the object frame, radius [m]), read by the forest of a large mesh only
+        (:class:`~egws.closing.forest.BVHForest`). One BVH writes into ``result``; the forest returns the result of
+        the chunk holding the nearest triangle. The facet is the input facet of coal's nearest triangle.
+        """
+        if self.forest is not None:
+            if sphere is None:
+                raise ValueError("the forest of a large mesh needs the shape's bounding sphere")
+            d, found, triangle = self.forest.distance(place, shape, placement, request, *sphere)
+            return d, found if found is not None else result, int(self.facet_of_triangle[triangle])
+        result.clear()
+        d = float(coal.distance(self.bvh, place, shape, placement, request, result))
+        return d, result, int(self.facet_of_triangle[result.b1])
 
     def inside(self, points: FloatArray) -> np.ndarray:
         r"""Which points [m] (P, 3) lie inside the object: in its bounding box and of winding number > 1/2."""
