@@ -31,7 +31,7 @@ roll, :math:`\mu' = \tan 21.57^\circ = 0.395`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -75,9 +75,25 @@ class Creases:
 
     def __init__(self, start: FloatArray, stop: FloatArray, normals: FloatArray) -> None:
         self.start, self.stop, self.normals = start, stop, normals
+        self._tree: Any = None  # a k-d tree of the segments' midpoints, built on the first :meth:`near`
+        self._reach = 0.0
 
     def __len__(self) -> int:
         return int(self.start.shape[0])
+
+    def near(self, points: FloatArray, radius: float) -> np.ndarray:
+        r"""The creases that may pass within ``radius`` [m] of one of ``points`` (k, 3): sorted indices (n,).
+
+        Every crease within ``radius`` is among them: its midpoint lies within ``radius`` plus the longest
+        half-length :math:`\max_e |b_e - a_e| / 2` of the point (a k-d tree of the midpoints, built once).
+        """
+        from scipy.spatial import cKDTree
+
+        if self._tree is None:
+            self._tree = cKDTree(0.5 * (self.start + self.stop))
+            self._reach = float(0.5 * np.linalg.norm(self.stop - self.start, axis=1).max()) if len(self) else 0.0
+        found = self._tree.query_ball_point(np.asarray(points, dtype=float), float(radius) + self._reach)
+        return np.unique(np.concatenate([np.asarray(f, dtype=np.intp) for f in found] + [np.zeros(0, np.intp)]))
 
 
 def creases(obj: ObjectModel, angle: float = CREASE_ANGLE) -> Creases:
@@ -149,14 +165,17 @@ def normal_uncertainty(
     n = -np.asarray(normals, dtype=float).reshape(-1, 3)  # outward, like the facets'
     if len(found) == 0 or len(p) == 0:
         return np.zeros(len(p))
-    a, b = found.start, found.stop
+    near = found.near(p, radius)  # the others are beyond the radius: weight 0
+    if near.size == 0:
+        return np.zeros(len(p))
+    a, b, found_normals = found.start[near], found.stop[near], found.normals[near]
     ab = b - a
     t = np.clip(
         np.einsum("kex,ex->ke", p[:, None, :] - a[None], ab) / np.maximum(np.einsum("ex,ex->e", ab, ab), 1e-300), 0, 1
     )
     closest = a[None] + t[..., None] * ab[None]
     distance = np.linalg.norm(p[:, None, :] - closest, axis=2)  # (k, E)
-    cosines = np.clip(np.einsum("kx,efx->kef", n, found.normals), -1.0, 1.0)
+    cosines = np.clip(np.einsum("kx,efx->kef", n, found_normals), -1.0, 1.0)
     angles = np.minimum(np.arccos(cosines).max(axis=2), cap)  # (k, E)
     out: FloatArray = (angles * _weight(distance / radius)).max(axis=1)
     return out

@@ -100,3 +100,53 @@ def test_a_grasp_on_the_forest_is_the_grasp_on_one_bvh(monkeypatch: pytest.Monke
     for a, b in zip(got.contacts, expected.contacts, strict=True):
         assert a.link == b.link and a.facet == b.facet
         np.testing.assert_allclose(a.position, b.position, atol=1e-9)
+
+
+def test_the_centroid_tree_finds_the_triangles_of_the_full_test(cup, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Slab points and closest points of the cup with the k-d tree forced on: equal to testing every triangle.
+
+    Oracle: the same calls with the tree off (the cup is below :data:`TREE_TRIANGLES`).
+    """
+    import egws.closing.target as target
+
+    obj, _, one, _ = cup
+    rng = np.random.default_rng(6)
+    points = np.asarray(obj.centroids)[rng.choice(obj.facet_count, 12)] + rng.normal(0.0, 0.004, (12, 3))
+    bounds = rng.uniform(0.0, 0.01, 12)
+    normal = np.array([0.0, 0.6, 0.8])
+    expected = [one.slab_points(points[0], normal, 0.01, 0.002), one.closest_points(points, bounds, normal)]
+    monkeypatch.setattr(target, "TREE_TRIANGLES", 0)
+    tree = ObjectCollision(obj)
+    got = [tree.slab_points(points[0], normal, 0.01, 0.002), tree.closest_points(points, bounds, normal)]
+    assert tree._tree is not None and len(expected[0]) > 0
+    np.testing.assert_array_equal(got[0], expected[0])
+    for a, b in zip(got[1], expected[1], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_normal_uncertainty_reads_only_the_creases_within_the_radius() -> None:
+    """The box's crease uncertainty at random points: equal to the formula over every crease written out here.
+
+    Oracle: :math:`\\beta = \\max_e \\min(\\max_j \\arccos(n \\cdot n_{e,j}), \\beta_{roll})\\, w(d_e / \\rho)` over all
+    creases, with :math:`w(t) = 1 - 3t^2 + 2t^3` on [0, 1] and 0 beyond.
+    """
+    from egws.creases import CREASE_RADIUS, CREASE_ROLL, creases, normal_uncertainty
+
+    obj = egws.load_object(object_path("box"))
+    found = creases(obj)
+    rng = np.random.default_rng(7)
+    facets = rng.choice(obj.facet_count, 40)
+    points = np.asarray(obj.centroids)[facets] + rng.normal(0.0, 0.003, (40, 3))
+    normals = -np.asarray(obj.normals)[facets]
+    radius = CREASE_RADIUS
+    expected = np.zeros(40)
+    for k in range(40):
+        for a, b, pair in zip(found.start, found.stop, found.normals, strict=True):
+            t = np.clip((points[k] - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+            s = min(np.linalg.norm(points[k] - (a + t * (b - a))) / radius, 1.0)
+            angle = min(max(np.arccos(np.clip(-normals[k] @ n, -1.0, 1.0)) for n in pair), CREASE_ROLL)
+            expected[k] = max(expected[k], angle * (1.0 - s * s * (3.0 - 2.0 * s)))
+    got = normal_uncertainty(found, points, normals)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert (got == 0.0).any() and (got > 0.0).any()
+    assert len(found.near(points[:1], 1e-9)) < len(found)

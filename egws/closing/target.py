@@ -7,6 +7,7 @@ r"""The object's side of the collision queries: its coal BVH, its convex hull an
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import coal
 import numpy as np
@@ -20,6 +21,7 @@ __all__ = [
     "COAL_MAX_NEIGHBORS",
     "FOREST_FACETS",
     "HULL_THINNING",
+    "TREE_TRIANGLES",
     "ObjectCollision",
     "flat_interior",
     "winding_numbers",
@@ -34,6 +36,10 @@ HULL_THINNING = 50_000
 #: Meshes with more valid facets than this get a :class:`~egws.closing.forest.BVHForest` (chunk BVHs built on
 #: their first query) instead of one BVH, whose build (about 7 us per facet) would dominate a first evaluation.
 FOREST_FACETS = 50_000
+
+#: Meshes with more valid facets than this find the triangles near a point with a k-d tree of their centroids
+#: (:meth:`ObjectCollision.slab_points`, :meth:`ObjectCollision.closest_points`) instead of testing every one.
+TREE_TRIANGLES = 20_000
 
 #: Most neighbours coal keeps for a vertex of a :class:`coal.Convex` (it counts them in an unsigned char and
 #: refuses 255 or more with "Too many neighbors").
@@ -165,8 +171,8 @@ class ObjectCollision:
         # bounding spheres of the BVH's triangles, for the nearest-point search of closest_points
         triangles = self.triangles[valid]
         self._centroid = triangles.mean(axis=1)
-        offsets = triangles - self._centroid[:, None, :]
-        self._reach = np.sqrt(np.einsum("tki,tki->tk", offsets, offsets).max(axis=1))
+        self._reach = np.linalg.norm(triangles - self._centroid[:, None, :], axis=-1).max(axis=1)
+        self._tree: Any = None  # a k-d tree of the centroids of a large mesh, built on its first use
 
     def distance(
         self,
@@ -207,7 +213,7 @@ class ObjectCollision:
         :math:`h = (v - o) \cdot n \ge -w` and the crossings of their edges with the plane :math:`h = -w`,
         shape (p, 3): the object's side of a contact patch (:mod:`egws.closing.patches`).
         """
-        near = np.linalg.norm(self._centroid - origin, axis=1) - self._reach <= radius
+        _, near = self._near_triangles(np.asarray(origin, dtype=float)[None, :], np.array([float(radius)]))
         triangles = self.triangles[self.facet_of_triangle[near]]  # (T, 3, 3)
         h = (triangles - origin) @ normal + width  # >= 0 inside the slab
         corners = triangles[h >= 0.0]
@@ -228,8 +234,7 @@ class ObjectCollision:
         closest point (an edge or a vertex), the one whose outward normal is closest to ``outward`` (3,) is given,
         as in :meth:`contact_facet`.
         """
-        gap = np.linalg.norm(points[:, None, :] - self._centroid[None, :, :], axis=-1) - self._reach[None, :]
-        p, t = np.nonzero(gap <= np.asarray(bound, dtype=float)[:, None] + 1e-12)
+        p, t = self._near_triangles(points, np.asarray(bound, dtype=float) + 1e-12)
         facets = self.facet_of_triangle[t]
         near, _, _ = closest_on_triangles(self.obj, points[p], facets)
         d = np.linalg.norm(near - points[p], axis=1)
@@ -243,6 +248,31 @@ class ObjectCollision:
         facet_out, point_out = np.full(len(points), -1, dtype=int), np.full((len(points), 3), np.nan)
         facet_out[found], point_out[found], least[found] = facets[first], near[first], d[first]
         return facet_out, point_out, least
+
+    def _near_triangles(self, points: FloatArray, limits: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+        r"""Pairs (point, triangle) with :math:`|x_p - c_t| - \rho_t \le` ``limits[p]``, sorted, as (n,) each.
+
+        ``points`` (P, 3) [m], ``limits`` (P,) [m]. A mesh of more than :data:`TREE_TRIANGLES` triangles asks a k-d
+        tree of the centroids for the candidates within the limit plus the largest :math:`\rho_t`, then keeps the
+        pairs of the same test: the same pairs as testing every triangle.
+        """
+        if len(self._centroid) <= TREE_TRIANGLES:
+            gap = np.linalg.norm(points[:, None, :] - self._centroid[None, :, :], axis=-1) - self._reach[None, :]
+            p, t = np.nonzero(gap <= limits[:, None])
+            return p, t
+        from scipy.spatial import cKDTree
+
+        if self._tree is None:
+            self._tree = cKDTree(self._centroid)
+        reach = float(self._reach.max())
+        found = self._tree.query_ball_point(points, np.maximum(limits, 0.0) + reach)
+        p = np.repeat(np.arange(len(points)), [len(f) for f in found])
+        t = np.concatenate([np.sort(np.asarray(f, dtype=np.intp)) for f in found] + [np.zeros(0, np.intp)])
+        if t.size:
+            gap = np.linalg.norm(points[p, None, :] - self._centroid[t][:, None, :], axis=-1)[:, 0] - self._reach[t]
+            keep = gap <= limits[p]
+            p, t = p[keep], t[keep]
+        return p, t
 
     def contact_facet(self, facet: int, point: FloatArray, outward: FloatArray) -> tuple[int, FloatArray]:
         """The facet a contact lies on, and the point [m] projected onto it.
