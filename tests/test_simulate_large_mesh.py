@@ -80,3 +80,27 @@ def test_spread_picks_pass_over_facets_without_a_finite_force() -> None:
         expected.append(int(np.argmax(distance)))
         distance = np.minimum(distance, np.linalg.norm(scaled - scaled[expected[-1]], axis=1))
     assert picks == odd[expected].tolist()
+
+
+def test_a_large_mesh_is_cut_into_a_bounded_number_of_compact_pieces(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The cup taken as a large mesh (threshold lowered to 100 facets, MAX_PIECES 16): at most 32 clusters covering
+    every facet once, most within :data:`PATCH_SPREAD` of their mean normal (the thin wall's two sides apart);
+    every piece holds its cluster's corners and the same corners moved inward (twice the corner count)."""
+    import egws.simulate.shapes as shapes
+
+    obj = egws.load_object(object_path("cup"))
+    monkeypatch.setattr(shapes, "LARGE_MESH_FACETS", 100)
+    monkeypatch.setattr(shapes, "MAX_PIECES", 16)
+    facets = np.flatnonzero(obj.valid)
+    clusters = shapes._clusters(obj, facets)
+    assert 16 <= len(clusters) <= 32
+    assert np.array_equal(np.sort(np.concatenate(clusters)), facets)
+    normals = np.asarray(obj.normals)
+    spreads = [(normals[g] @ (normals[g].sum(0) / np.linalg.norm(normals[g].sum(0)))).min() for g in clusters]
+    assert np.mean(np.array(spreads) >= np.cos(shapes.PATCH_SPREAD)) > 0.8
+    pieces = shapes.collision_pieces(obj, 2e-3)
+    assert len(pieces) == len(clusters)
+    for piece, group in zip(pieces, clusters, strict=True):
+        corners = np.unique(np.asarray(obj.faces)[group])
+        assert len(piece) == 2 * len(corners)
+        np.testing.assert_array_equal(piece[: len(corners)], np.asarray(obj.vertices)[corners])

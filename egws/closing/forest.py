@@ -46,7 +46,7 @@ def chunk_triangles(centroids: FloatArray, size: int | None = None) -> list[np.n
     Parameters
     ----------
     centroids
-        Triangle centroids [m], shape (T, 3).
+        Triangle centroids [m], shape (T, 3) (or any points, shape (T, d)).
     size
         Most triangles of a chunk (>= 1); default :data:`CHUNK_TRIANGLES`.
     """

@@ -6,7 +6,9 @@ patch vertex lies behind the plane of every patch facet, and the patch's normals
 patch becomes the hull of its vertices and of the same vertices moved inward along their normals by a thickness
 :math:`t` (at most 0.45 of the wall thickness there, measured by a ray cast through the mesh). A patch of a convex
 surface offset inward stays behind its facets' planes, so the outer side of every piece is the mesh itself: a probe
-touching a piece touches the object where egws put the contact.
+touching a piece touches the object where egws put the contact. A mesh of more than :data:`LARGE_MESH_FACETS`
+facets is cut into at most :data:`MAX_PIECES` compact clusters instead (:func:`_clusters`): a bounded model, whose
+pieces' outer sides lie outside a rough or curved surface by the clusters' concavity.
 """
 
 from __future__ import annotations
@@ -31,6 +33,11 @@ PATCH_FACETS = 48
 
 #: Meshes with more facets grow their collision pieces only near the contacts (see :func:`collision_pieces`).
 LARGE_MESH_FACETS = 20_000
+
+#: Most collision pieces of a large mesh: beyond :data:`LARGE_MESH_FACETS` facets, facets are grouped into at most
+#: this many compact clusters (:func:`~egws.closing.forest.chunk_triangles`) instead of convex patches, whose count
+#: grows with the mesh's resolution (a 200k-facet scan: about 13,000 pieces within 3 cm of six contacts).
+MAX_PIECES = 256
 
 #: Entries of one block of the vertex-by-facet distance matrix of :func:`is_convex` (64 MiB of float64).
 BLOCK_ENTRIES = 1 << 23
@@ -132,6 +139,38 @@ def _patches(obj: ObjectModel, depth: FloatArray, facets: np.ndarray) -> list[li
     return patches
 
 
+def _clusters(obj: ObjectModel, facets: np.ndarray) -> list[list[int]]:
+    r"""``facets`` (n,) in at most :math:`2\,` :data:`MAX_PIECES` compact clusters of similar normals.
+
+    Median cuts (:func:`~egws.closing.forest.chunk_triangles`) of the points :math:`(c_f, \ell n_f)` with
+    :math:`\ell` half the object's size, so that the two sides of a thin wall fall apart, into clusters of at most
+    :math:`\lceil n / \text{MAX\_PIECES} \rceil` facets; while there are fewer than :math:`2\,` ``MAX_PIECES``,
+    a cluster whose normals leave :data:`PATCH_SPREAD` of their mean is halved again. A cluster of a curved or
+    rough surface is not convex: its piece's outer side, the hull of its corners, lies outside the mesh by the
+    cluster's concavity (a 200k-facet scan with 0.2 mm noise: about that much), where the patches of a coarser
+    mesh follow it exactly.
+    """
+    from ..closing.forest import chunk_triangles
+
+    facets = np.asarray(facets, dtype=int)
+    if facets.size == 0:
+        return []
+    normals = np.asarray(obj.normals)
+    length = 0.5 * float(np.ptp(obj.vertices, axis=0).max())
+    points = np.hstack([np.asarray(obj.centroids), length * normals])
+    todo = [facets[c] for c in chunk_triangles(points[facets], max(1, -(-len(facets) // MAX_PIECES)))]
+    out: list[list[int]] = []
+    while todo:
+        group = todo.pop()
+        mean = normals[group].sum(axis=0)
+        spread = float((normals[group] @ (mean / max(float(np.linalg.norm(mean)), 1e-300))).min())
+        if len(group) > 1 and spread < np.cos(PATCH_SPREAD) and len(out) + len(todo) + 2 <= 2 * MAX_PIECES:
+            todo.extend(group[c] for c in chunk_triangles(points[group], (len(group) + 1) // 2))
+            continue
+        out.append(group.tolist())
+    return out
+
+
 def collision_pieces(
     obj: ObjectModel, thickness: float, near: FloatArray | None = None, radius: float = np.inf
 ) -> list[FloatArray]:
@@ -161,16 +200,16 @@ def collision_pieces(
     depths = np.zeros(obj.facet_count)
     depths[facets] = np.minimum(thickness, 0.45 * _wall_thickness(obj, facets))
     pieces = []
-    for patch in _patches(obj, depths, facets):
+    groups = _clusters(obj, facets) if obj.facet_count > LARGE_MESH_FACETS else _patches(obj, depths, facets)
+    for patch in groups:
         index = np.unique(obj.faces[patch])
         points = obj.vertices[index]
         if near is not None and np.min(np.linalg.norm(points[:, None] - np.asarray(near)[None], axis=2)) > radius:
             continue
         depth = float(depths[patch].min())
         vertex_normals = np.zeros_like(points)
-        for facet in patch:
-            for v in obj.faces[facet]:
-                vertex_normals[np.searchsorted(index, v)] += obj.normals[facet] * obj.areas[facet]
+        corners = np.searchsorted(index, np.asarray(obj.faces)[patch].reshape(-1))  # facet by facet, as a loop
+        np.add.at(vertex_normals, corners, np.repeat(obj.normals[patch] * obj.areas[patch][:, None], 3, axis=0))
         vertex_normals /= np.linalg.norm(vertex_normals, axis=1, keepdims=True)
         pieces.append(np.vstack([points, points - depth * vertex_normals]))
     return pieces
