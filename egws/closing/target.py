@@ -95,10 +95,11 @@ def flat_interior(triangles: np.ndarray, normals: FloatArray, tolerance: float =
     """
     count = int(triangles.max()) + 1
     edges = np.sort(np.stack([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]], 1), axis=2)
-    edges = edges.reshape(-1, 2)
-    _, inverse, uses = np.unique(edges[:, 0] * count + edges[:, 1], return_inverse=True, return_counts=True)
+    keys = np.sort((edges[..., 0] * count + edges[..., 1]).reshape(-1))
+    first = np.r_[True, keys[1:] != keys[:-1]]
+    odd = keys[first][np.bincount(np.cumsum(first) - 1) != 2]  # the edges not shared by exactly two triangles
     kept = np.zeros(count, dtype=bool)
-    kept[edges[uses[inverse.reshape(-1)] != 2].reshape(-1)] = True
+    kept[odd // count] = kept[odd % count] = True
     corner, corner_normal = triangles.reshape(-1), np.repeat(normals, 3, axis=0)
     reference = np.zeros((count, 3))
     reference[corner] = corner_normal  # any one triangle's normal at each vertex
