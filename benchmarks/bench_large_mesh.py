@@ -8,8 +8,12 @@ subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time
 candidate is the difference of the CPU time (user + system, of a child ``egws plan``) at two sample counts divided
 by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel.
 
-``egws simulate`` runs on the large blob and on a 50k-facet one: it evaluates every facet's exact cone force (its
-loads may sit on any facet), which egws refuses above 60,000 facets with a one-line error (exit 2).
+``egws simulate`` runs on the large blob and on a 50k-facet one: up to 60,000 facets it solves every facet's exact
+cone force (its loads may sit on any facet); above, only the forces its load selection reads
+(:mod:`egws.simulate.facet_forces`).
+
+The machine may be shared: beside each in-process wall time, the process's CPU time (user + system) of the same
+stage is printed, which other processes' load changes far less.
 
 Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and < 2 min, picture < 10 s, plan CPU
 per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
@@ -58,12 +62,19 @@ def blob(facets: int, noise: float = 2e-4, seed: int = 0) -> trimesh.Trimesh:
 
 
 def median_time(fn, repeats: int) -> tuple[float, object]:  # noqa: ANN001
-    times, value = [], None
+    (wall, _), value = median_times(fn, repeats)
+    return wall, value
+
+
+def median_times(fn, repeats: int) -> tuple[tuple[float, float], object]:  # noqa: ANN001
+    """Median wall and CPU (this process's user + system) times [s] of ``repeats`` calls, and the last value."""
+    walls, cpus, value = [], [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         value = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), value
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return (statistics.median(walls), statistics.median(cpus)), value
 
 
 def child_cpu(command: list[str]) -> float:
@@ -79,17 +90,20 @@ def plan_cpu_per_candidate(path: Path, samples: tuple[int, int]) -> float:
     return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
 
 
-def simulate(path: Path) -> tuple[float, float, str]:
-    """Peak resident memory [GiB], wall time [s] and the last output line of ``egws simulate``."""
+def simulate(path: Path) -> tuple[float, float, float, str]:
+    """Peak resident memory [GiB], wall and CPU (user + system) times [s], last output line of ``egws simulate``."""
     grasp = ["--grasp", PRESHAPE, "--approach", ",".join(f"{a:g}" for a in APPROACH), "--roll", f"{np.degrees(ROLL):g}"]
     command = ["/usr/bin/time", "-v", "egws", "simulate", "--object", str(path), *grasp, "--no-progress"]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     peak = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", done.stderr).group(1)) / 2**20
     wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", done.stderr).group(1)
     seconds = sum(float(x) * 60**k for k, x in enumerate(reversed(wall.split(":"))))
+    cpu = sum(
+        float(re.search(rf"{kind} time \(seconds\): ([\d.]+)", done.stderr).group(1)) for kind in ("User", "System")
+    )
     lines = [line for line in done.stdout.splitlines() if line.strip()]
     status = f"exit {done.returncode}: " + (lines[-1] if lines else done.stderr.strip().splitlines()[-1])
-    return peak, seconds, status
+    return peak, seconds, cpu, status
 
 
 def _medium(folder: Path, facets: int) -> Path:
@@ -117,24 +131,37 @@ def main() -> None:
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
     hand = barrett_hand(torque_limits=1.0)
 
-    load, obj = median_time(lambda: load_object(paths["large"]), args.repeats)
-    print(f"load_object: {load:.2f} s (median of {args.repeats}; target < 3 s); {'; '.join(obj.report.lines())}")
-    start = time.perf_counter()
-    analyzer = GraspAnalyzer(hand, obj)
-    first = analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL)
-    cold = time.perf_counter() - start
-    warm, result = median_time(lambda: analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL), args.repeats)
+    (load, load_cpu), obj = median_times(lambda: load_object(paths["large"]), args.repeats)
     print(
-        f"evaluate: analyzer + first grasp {cold:.2f} s, a later grasp {warm:.2f} s (median of {args.repeats}; "
-        f"target < 1.5 s); Q = {first.q:.4g} N, {len(first.contacts)} contacts"
+        f"load_object: {load:.2f} s (CPU {load_cpu:.2f} s; median of {args.repeats}; target < 3 s); "
+        f"{'; '.join(obj.report.lines())}"
+    )
+    analyzer = None
+
+    def first_grasp():  # noqa: ANN202
+        nonlocal analyzer
+        analyzer = GraspAnalyzer(hand, obj)
+        return analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL)
+
+    (cold, cold_cpu), first = median_times(first_grasp, 1)
+    (warm, warm_cpu), result = median_times(
+        lambda: analyzer.grasp(PRESHAPE, approach=APPROACH, roll=ROLL), args.repeats
+    )
+    print(
+        f"evaluate: analyzer + first grasp {cold:.2f} s (CPU {cold_cpu:.2f} s), a later grasp {warm:.2f} s "
+        f"(CPU {warm_cpu:.2f} s; median of {args.repeats}; target < 1.5 s); Q = {first.q:.4g} N, "
+        f"{len(first.contacts)} contacts"
     )
     picture, _ = median_time(lambda: render_grasp(hand, obj, result, folder / "grasp.png"), 1)
     print(f"picture: {picture:.2f} s (target < 10 s) -> {folder / 'grasp.png'}")
     if not args.no_simulate:
         for label, path in (("large", paths["large"]), ("medium", _medium(folder, args.medium))):
-            peak, seconds, status = simulate(path)
+            peak, seconds, cpu, status = simulate(path)
             targets = "targets < 2 GB, < 120 s"
-            print(f"egws simulate ({label}): peak {peak:.2f} GiB, {seconds:.1f} s wall ({targets}); {status}")
+            print(
+                f"egws simulate ({label}): peak {peak:.2f} GiB, {seconds:.1f} s wall, CPU {cpu:.1f} s ({targets}); "
+                f"{status}"
+            )
     per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
     print(
         f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
