@@ -74,7 +74,8 @@ class HandCollision:
         # each geometry's last query against the BVH: its result and (its chain's joint values, placement, distance),
         # so that the same query asked again (a contact's witness, the first-order step) is answered without coal
         self._bvh_results = [coal.DistanceResult() for _ in range(self.count)]
-        self._bvh_at: list[tuple[bytes, pin.SE3, float, int] | None] = [None] * self.count
+        self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
+        self._bvh_facet = [-1] * self.count  # the input facet of each geometry's last nearest triangle
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
         model = hand.model
         # the configuration entries that place each geometry (its chain's joints): the key of its cached query
@@ -163,10 +164,10 @@ class HandCollision:
         sphere = (
             None if self.target.forest is None else (place.actInv(oMg[k].act(self.local_centre[k])), self.radius[k])
         )
-        d, self._bvh_results[k], facet = self.target.distance(
+        d, self._bvh_results[k], self._bvh_facet[k] = self.target.distance(
             place, self.shapes[k], oMg[k], self._request, self._bvh_results[k], sphere
         )
-        self._bvh_at[k] = (key, place, d, facet)
+        self._bvh_at[k] = (key, place, d)
         return d
 
     def witness(self, k: int, q: np.ndarray, place: pin.SE3) -> tuple[float, FloatArray, FloatArray]:
@@ -305,7 +306,7 @@ class HandCollision:
         R, p = np.asarray(T_OB)[:3, :3], np.asarray(T_OB)[:3, 3]
         point = R @ np.asarray(result.getNearestPoint1()) + p
         outward = R @ np.asarray(result.normal)  # from the object toward the link
-        return self._bvh_at[k][3], point, outward, d
+        return self._bvh_facet[k], point, outward, d
 
     def outline_in(self, k: int, q: np.ndarray, T_OB: FloatArray) -> FloatArray | None:
         """Corners [m] (m, 3) of geometry ``k``'s polytope (:attr:`outline`) in the object frame, or None."""
