@@ -52,7 +52,7 @@ def closed_form_bounds(
 ) -> FloatArray:
     r"""Eq. (4) in closed form for k contacts at once (:func:`egws.bounds.max_normal_force`, batched), shape (k,).
 
-    The Jacobians are padded with zero columns to the widest finger, :math:`J_i \in \mathbb{R}^{3 	imes m}`: a
+    The Jacobians are padded with zero columns to the widest finger, :math:`J_i \in \mathbb{R}^{3 \times m}`: a
     zero column adds nothing to :math:`J_i J_i^T` and has gain :math:`c_{ij} = 0`, so it adds nothing to
 
     .. math:: f_{c,\max,i} = \sum_j \max(c_{ij} \tau_{\min,ij},\ c_{ij} \tau_{\max,ij}),

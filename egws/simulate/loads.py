@@ -117,33 +117,49 @@ def select_facets(obj: ObjectModel, forces: Mapping[str, FloatArray], loads: str
                 merged.setdefault(facet, why)
         return list(merged.items())
     primary = np.asarray(forces[PRIMARY])
-    chosen: dict[int, str] = {}
     usable = _finite(primary)
     if loads == "none" or usable.size == 0:
         return []
-    weakest = int(usable[np.argmin(primary[usable])])
     if loads == "weakest":
-        for name, values in forces.items():
-            ok = _finite(np.asarray(values))
-            if ok.size:
-                facet = int(ok[np.argmin(np.asarray(values)[ok])])
-                chosen[facet] = f"{chosen[facet]}, {name}" if facet in chosen else f"weakest {name}"
-    elif loads == "faces":
-        for side, axis in _AXES.items():
-            on_side = usable[np.asarray(obj.normals)[usable] @ np.asarray(axis) >= np.cos(SIDE_ANGLE)]
-            if on_side.size:
-                facet = int(on_side[np.argmin(primary[on_side])])
-                chosen.setdefault(facet, f"weakest on {side}")
-    else:
-        length = obj.default_torque_length()
-        scaled = np.array([_unit_wrench(obj, f, length) for f in usable])
-        picks = [int(np.flatnonzero(usable == weakest)[0])]
-        distance = np.linalg.norm(scaled - scaled[picks[0]], axis=1)
-        while len(picks) < min(int(loads), usable.size):
-            picks.append(int(np.argmax(distance)))
-            distance = np.minimum(distance, np.linalg.norm(scaled - scaled[picks[-1]], axis=1))
-        for rank, index in enumerate(picks):
-            chosen.setdefault(int(usable[index]), "weakest coupled" if rank == 0 else f"spread {rank}")
+        return _weakest_facets(forces)
+    if loads == "faces":
+        return _side_facets(obj, primary, usable)
+    return _spread_facets(obj, primary, usable, int(loads))
+
+
+def _weakest_facets(forces: Mapping[str, FloatArray]) -> list[tuple[int, str]]:
+    """The weakest facet of each force model, named by the models that share it."""
+    chosen: dict[int, str] = {}
+    for name, values in forces.items():
+        ok = _finite(np.asarray(values))
+        if ok.size:
+            facet = int(ok[np.argmin(np.asarray(values)[ok])])
+            chosen[facet] = f"{chosen[facet]}, {name}" if facet in chosen else f"weakest {name}"
+    return list(chosen.items())
+
+
+def _side_facets(obj: ObjectModel, primary: FloatArray, usable: np.ndarray) -> list[tuple[int, str]]:
+    """On each side of the object (outward normal within :data:`SIDE_ANGLE` of a signed axis), its weakest facet."""
+    chosen: dict[int, str] = {}
+    for side, axis in _AXES.items():
+        on_side = usable[np.asarray(obj.normals)[usable] @ np.asarray(axis) >= np.cos(SIDE_ANGLE)]
+        if on_side.size:
+            chosen.setdefault(int(on_side[np.argmin(primary[on_side])]), f"weakest on {side}")
+    return list(chosen.items())
+
+
+def _spread_facets(obj: ObjectModel, primary: FloatArray, usable: np.ndarray, count: int) -> list[tuple[int, str]]:
+    """The weakest facet and ``count - 1`` more by farthest-point sampling of the scaled unit wrenches."""
+    length = obj.default_torque_length()
+    scaled = np.array([_unit_wrench(obj, f, length) for f in usable])
+    picks = [int(np.argmin(primary[usable]))]
+    distance = np.linalg.norm(scaled - scaled[picks[0]], axis=1)
+    while len(picks) < min(count, usable.size):
+        picks.append(int(np.argmax(distance)))
+        distance = np.minimum(distance, np.linalg.norm(scaled - scaled[picks[-1]], axis=1))
+    chosen: dict[int, str] = {}
+    for rank, index in enumerate(picks):
+        chosen.setdefault(int(usable[index]), "weakest coupled" if rank == 0 else f"spread {rank}")
     return list(chosen.items())
 
 

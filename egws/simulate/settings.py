@@ -41,6 +41,28 @@ ContactMode = Literal["probe", "geometry"]
 CONTACT_MODES: tuple[str, ...] = ("probe", "geometry")
 
 
+#: Settings that take one of a few values: name -> (the values, how the error names them).
+_CHOICES: dict[str, tuple[tuple[Any, ...], str]] = {
+    "contacts": (CONTACT_MODES, "one of " + ", ".join(CONTACT_MODES)),
+    "cone": (("elliptic", "pyramidal"), "'elliptic' or 'pyramidal'"),
+    "condim": ((1, 3, 4, 6), "1, 3, 4 or 6"),
+}
+
+#: Integer settings that may be 0.
+_COUNTS = ("noslip_iterations", "max_bracket_steps")
+
+#: Settings not checked as finite positive numbers (checked above, or by their own rule).
+_NOT_POSITIVE = (*_CHOICES, *_COUNTS, "feed_forward_stiffness")
+
+#: Settings that are fractions in (0, 1].
+_FRACTIONS = ("squeeze_cone_fraction", "squeeze_torque_fraction", "bisection_tolerance")
+
+
+def _is_number(value: object) -> bool:
+    """Whether ``value`` is a finite int or float."""
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
 @dataclass(frozen=True)
 class SimSettings:
     r"""Settings of the MuJoCo physics check.
@@ -133,32 +155,30 @@ class SimSettings:
     piece_radius: float = 0.03
 
     def __post_init__(self) -> None:
-        if self.contacts not in CONTACT_MODES:
-            raise InvalidInput(f"contacts must be one of {', '.join(CONTACT_MODES)}, got {self.contacts!r}")
-        if self.cone not in ("elliptic", "pyramidal"):
-            raise InvalidInput(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
-        if self.condim not in (1, 3, 4, 6):
-            raise InvalidInput(f"condim must be 1, 3, 4 or 6, got {self.condim!r}")
-        for name in ("noslip_iterations", "max_bracket_steps"):
+        for name, (choices, allowed) in _CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise InvalidInput(f"{name} must be {allowed}, got {getattr(self, name)!r}")
+        for name in _COUNTS:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
                 raise InvalidInput(f"{name} must be an integer >= 0, got {value!r}")
         stiffness = self.feed_forward_stiffness
-        if not (isinstance(stiffness, int | float) and math.isfinite(stiffness) and stiffness >= 0):
+        if not (_is_number(stiffness) and stiffness >= 0):
             raise InvalidInput(f"feed_forward_stiffness must be finite and >= 0, got {stiffness!r}")
-        skip = ("contacts", "cone", "condim", "noslip_iterations", "max_bracket_steps", "feed_forward_stiffness")
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if item.name in skip:
-                continue
-            values = value if isinstance(value, tuple) else (value,)
-            if not all(isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in values):
-                raise InvalidInput(f"{item.name} must be finite and > 0, got {value!r}")
+        self._check_positive()
         if self.bracket_factor <= 1.0:
             raise InvalidInput(f"bracket_factor must be > 1, got {self.bracket_factor!r}")
-        for name in ("squeeze_cone_fraction", "squeeze_torque_fraction", "bisection_tolerance"):
+        for name in _FRACTIONS:
             if getattr(self, name) > 1.0:
                 raise InvalidInput(f"{name} must lie in (0, 1], got {getattr(self, name)!r}")
+
+    def _check_positive(self) -> None:
+        """Every other setting (each entry of a tuple) is a finite number > 0."""
+        for item in fields(self):
+            value = getattr(self, item.name)
+            values = value if isinstance(value, tuple) else (value,)
+            if item.name not in _NOT_POSITIVE and not all(_is_number(v) and v > 0 for v in values):
+                raise InvalidInput(f"{item.name} must be finite and > 0, got {value!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values."""
