@@ -17,7 +17,9 @@ listed with its reason and left out.
 Usage: ``python benchmarks/validate_physics.py [--contacts probe|geometry] [--json out.json] [--plot out.png]``;
 ``--break-mm``/``--break-deg`` set the squeeze runs' break criterion, ``--ff-break-mm``/``--ff-break-deg`` and
 ``--ff-stiffness`` the feed-forward check's (see :class:`egws.simulate.SimSettings`);
-``--planner [--objects ...] [--candidates N] [--keep K] [--refine-steps S]`` the planner mode.
+``--planner [--objects ...] [--candidates N] [--keep K] [--refine-steps S]`` the planner mode;
+``--refine-example`` simulates docs/why-weak.md's ``egws refine`` example (the box pinch from its reproduce pose,
+refined 0, 3 and 5 steps) and prints what MuJoCo confirms of the gain in Q.
 """
 
 from __future__ import annotations
@@ -93,7 +95,60 @@ def summary(reports: list, models: dict[str, str]) -> str:
             f"| coupled | {ff.size} | {np.median(ff):.3f} | {ff.min():.3f} to {ff.max():.3f} | "
             f"{100 * np.mean(np.abs(ff - 1.0) <= 0.05):.0f} % |",
         ]
+    lines += ["", *per_object(reports), "", *misses(reports)]
     return "\n".join(lines)
+
+
+def _share(values: np.ndarray, tolerance: float) -> str:
+    """The share of finite ``values`` within ``tolerance`` of 1, as ``"k/n"``."""
+    v = values[np.isfinite(values)]
+    return f"{int(np.sum(np.abs(v - 1.0) <= tolerance))}/{v.size}"
+
+
+def per_object(reports: list) -> list[str]:
+    """One line per object (the first word of a report's label): coupled sim/pred and feed-forward."""
+    objects: dict[str, list] = {}
+    for report in reports:
+        objects.setdefault(report.label.split()[0], []).append(report)
+    lines = []
+    for name, group in objects.items():
+        rows = [row for report in group for row in report.loads]
+        ratio = np.array([row.ratio["coupled"] for row in rows])
+        ff = np.array([row.feed_forward_ratio for row in rows])
+        ok = ratio[np.isfinite(ratio)]
+        median = f"{np.median(ok):.2f}" if ok.size else "-"
+        lines.append(
+            f"{name}: {len(group)} grasps, {len(rows)} loads, coupled median sim/pred {median}, within +-25 % "
+            f"{_share(ratio, 0.25)}, feed-forward within +-5 % {_share(ff, 0.05)}"
+        )
+    return lines
+
+
+def miss_kind(report, row) -> str:  # noqa: ANN001
+    """Why a load misses +-25 %: the feed-forward holds its statics (the squeeze-only controller), the crease
+    margin binds (the statics of the simulated contacts hold more), links egws does not count touch, or the
+    contact model itself (the feed-forward misses +-5 % of the fed statics)."""
+    if np.isfinite(row.feed_forward_ratio) and abs(row.feed_forward_ratio - 1.0) > 0.05:
+        return "contact model (feed-forward off by more than 5 %)"
+    if np.isfinite(row.full_friction_statics) and row.full_friction_statics > 1.01 * row.statics:
+        return "crease margin binds"
+    if report.unexpected:
+        return "links egws does not count near or touching"
+    return "controller (feed-forward holds, the squeeze-only servos do not)"
+
+
+def misses(reports: list) -> list[str]:
+    """The loads outside +-25 % of the coupled prediction, counted by :func:`miss_kind` and side."""
+    counts: dict[tuple[str, str], int] = {}
+    for report in reports:
+        for row in report.loads:
+            ratio = row.ratio["coupled"]
+            if np.isfinite(ratio) and abs(ratio - 1.0) > 0.25:
+                key = (miss_kind(report, row), "below" if ratio < 1.0 else "above")
+                counts[key] = counts.get(key, 0) + 1
+    return [f"misses ({sum(counts.values())}):"] + [
+        f"  {kind}, {side}: {n}" for (kind, side), n in sorted(counts.items(), key=lambda item: -item[1])
+    ]
 
 
 #: The planner mode's objects: the shipped ones (by name) and the real-like meshes of ``real_like_meshes``.
@@ -180,6 +235,41 @@ def shipped_reports(args: argparse.Namespace, settings, hand) -> list:  # noqa: 
     return reports
 
 
+#: The refine example of docs/why-weak.md: refine steps whose grasps are simulated (0 is the start pose).
+REFINE_EXAMPLE_STEPS = (0, 3, 5)
+
+
+def refine_example(settings) -> list[str]:  # noqa: ANN001
+    """docs/why-weak.md's ``egws refine`` example (box pinch, coupled): Q and MuJoCo's weakest push per step count."""
+    import egws
+    from egws.explain import refine_pose
+    from egws.objects import object_path
+    from egws.reproduce import CASES, case_pose
+    from egws.simulate import simulate
+
+    analyzer = egws.GraspAnalyzer(egws.barrett_hand(), object_path("box"), force_model="coupled")
+    pinch = next(c for c in CASES if c.object == "box" and c.grasp == "pinch")
+    pose = case_pose(analyzer, pinch)
+    lines, start = [], None
+    for steps in REFINE_EXAMPLE_STEPS:
+        evaluation = (
+            refine_pose(analyzer, "pinch", pose, steps=steps).evaluation if steps else analyzer.grasp("pinch", pose)
+        )
+        report = simulate(analyzer, evaluation.grasp, loads="weakest", feed_forward=True, settings=settings)
+        print(report.table(), file=sys.stderr)
+        weakest = min(row.force for row in report.loads)
+        start = weakest if start is None else start
+        cells = ", ".join(
+            f"{row.force:.3f} N ({row.ratio['coupled']:.2f}, feed-forward {row.feed_forward_ratio:.3f})"
+            for row in report.loads
+        )
+        lines.append(
+            f"refine {steps} steps: Q {evaluation.q:.3f} N; MuJoCo breaks the weakest pushes at {cells}; "
+            f"weakest {weakest:.3f} N, {100 * (weakest / start - 1):+.0f} % of the start's"
+        )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the validation and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -197,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--candidates", type=int, default=64, help="planner candidates per preshape (64)")
     parser.add_argument("--keep", type=int, default=3, help="force-closure grasps kept per object (3)")
     parser.add_argument("--refine-steps", type=int, default=3, help="refine steps per kept grasp (3)")
+    parser.add_argument("--refine-example", action="store_true", help="docs/why-weak.md's refine example in MuJoCo")
     parser.add_argument("--json", default=None, help="write every load's result here")
     parser.add_argument("--plot", default=None, help="PNG of simulated against predicted forces")
     args = parser.parse_args(argv)
@@ -219,6 +310,9 @@ def main(argv: list[str] | None = None) -> int:
         settings = replace(settings, feed_forward_break_angle=np.radians(args.ff_break_deg))
     if args.ff_stiffness is not None:
         settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
+    if args.refine_example:
+        print("\n".join(refine_example(settings)))
+        return 0
     hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
     start = time.perf_counter()
     skipped: list[str] = []

@@ -127,8 +127,9 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     squeeze = balancing_squeeze(statics)
     sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
     simulator = Simulator(sim, squeeze.torques, settings)
-    result = _run_load(simulator, statics, squeeze, load, True, settings)
+    result = _run_load(simulator, (statics, statics), squeeze, load, True, settings)
     assert result.statics == pytest.approx(load.predicted["coupled"], rel=1e-6)  # the SOCP is egws's s_f
+    assert result.full_friction_statics == result.statics  # no contact near a crease: no margin
     assert 0.95 <= result.feed_forward_ratio <= 1.05
     assert result.simulated.force <= 1.05 * load.predicted["coupled"]
 
@@ -176,6 +177,38 @@ def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
         ratios[load.label] = fed.force / load.predicted["coupled"]
     assert len(ratios) >= 7
     assert all(0.95 <= r <= 1.05 for r in ratios.values()), ratios
+
+
+def test_full_friction_statics_near_creases() -> None:
+    """The marginal box pinch touches near the box's edges, where the coupled model narrows the friction (the
+    crease margin): the full-friction statics the report gives beside egws's have the analyzer's friction 0.5 on
+    every contact, so they hold at least egws's s* (more friction never lowers the SOCP's maximum) and equal the
+    margin-free model's s* (the analyzer with ``crease_radius=0``) on the weakest facet."""
+    from egws.reproduce import CASES, case_pose
+    from egws.simulate.check import Predictions, _full_friction_statics
+    from egws.simulate.statics import coupled_hold, grasp_statics
+
+    case = next(c for c in CASES if c.label == "T2 box pinch (marginal)")
+    hand = egws.barrett_hand(torque_limits=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, object_path("box"), friction=0.5)
+        plain = egws.GraspAnalyzer(hand, object_path("box"), friction=0.5, crease_radius=0.0)
+    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+    predictions = Predictions(analyzer, grasp)
+    com = analyzer.object.center_of_mass
+    statics = grasp_statics(hand, grasp, predictions.contacts, 0.5, com)
+    fed = _full_friction_statics(predictions, grasp, statics)
+    assert fed is not statics and min(statics.friction) < 0.5
+    np.testing.assert_array_equal(fed.friction, 0.5)
+    evaluation = plain.evaluate(grasp)
+    facet = int(evaluation.quality.weakest_facet)
+    push = -np.asarray(analyzer.object.normals[facet])
+    arm = np.asarray(analyzer.object.centroids[facet]) - com
+    wrench = np.r_[push, np.cross(arm, push)]
+    s_margin, s_fed = coupled_hold(statics, wrench).scale, coupled_hold(fed, wrench).scale
+    assert s_fed >= s_margin * (1 - 1e-7)
+    assert s_fed == pytest.approx(evaluation.quality.facet_forces[facet], rel=1e-5)
 
 
 def test_bad_input_is_one_line() -> None:

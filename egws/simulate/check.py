@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -267,10 +268,16 @@ def simulate(
     source = predictions.object.source
     name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
     contacts = tuple((str(c.link), _triple(c.position)) for c in predictions.contacts)
+    full = _full_friction_statics(predictions, grasp, statics)
     try:
         squeeze = best_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
     except SimulationError as exn:
-        rows = tuple(LoadResult(load, None, None, coupled_hold(statics, load.wrench).scale) for load in chosen)
+        rows = tuple(
+            LoadResult(
+                load, None, None, coupled_hold(statics, load.wrench).scale, coupled_hold(full, load.wrench).scale
+            )
+            for load in chosen
+        )
         return SimulationReport.unmeasured(name, settings, contacts, rows, str(exn))
     clock.append(time.perf_counter())
     sim = build_model(predictions.hand, grasp, predictions.object, predictions.contacts, predictions.friction, settings)
@@ -283,7 +290,7 @@ def simulate(
     if progress is not None:
         progress(0, len(chosen), "settled" if status == "settled" else status)
     for k, load in enumerate(chosen):
-        results.append(_run_load(simulator, statics, squeeze, load, feed_forward, settings))
+        results.append(_run_load(simulator, (statics, full), squeeze, load, feed_forward, settings))
         if progress is not None:
             progress(k + 1, len(chosen), load.label)
     clock.append(time.perf_counter())
@@ -309,18 +316,45 @@ def _triple(point: FloatArray) -> tuple[float, float, float]:
     return x, y, z
 
 
+def _full_friction_statics(predictions: Predictions, grasp: Grasp, statics: GraspStatics) -> GraspStatics:
+    r"""The statics of egws's contacts with the analyzer's friction on every one: no crease margin.
+
+    The coupled model narrows the friction of a contact near a crease (:mod:`egws.creases`), a margin for the
+    normals the contact may have there; MuJoCo's probes have the full friction :math:`\mu`. The report gives the
+    :math:`s^\star` of these statics beside egws's (``LoadResult.full_friction_statics``), to tell the loads the
+    margin binds (``statics`` itself is returned when no contact is narrowed).
+    """
+    if all(c.friction >= predictions.friction for c in predictions.contacts):
+        return statics
+    full = [replace(c, friction=predictions.friction) for c in predictions.contacts]
+    return grasp_statics(
+        predictions.hand,
+        grasp,
+        full,
+        predictions.friction,
+        predictions.object.center_of_mass,
+        predictions.palm_max_force,
+    )
+
+
 def _run_load(
     simulator: Simulator,
-    statics: GraspStatics,
+    statics: tuple[GraspStatics, GraspStatics],
     squeeze: Squeeze,
     load: Load,
     feed_forward: bool,
     settings: SimSettings,
 ) -> LoadResult:
-    """One load: its coupled statics, and (once the grasp has settled) its breaking force, bisected."""
-    hold = coupled_hold(statics, load.wrench)
+    r"""One load: its coupled statics, and (once the grasp has settled) its breaking force, bisected.
+
+    ``statics`` are egws's (the prediction's, whose torques the feed-forward check feeds) and those with the full
+    friction (:func:`_full_friction_statics`, whose :math:`s^\star` is only reported).
+    """
+    model, full = statics
+    hold = coupled_hold(model, load.wrench)
+    full_scale = hold.scale if full is model else coupled_hold(full, load.wrench).scale
     if settling_status(simulator.settled, settings)[0] != "settled":
-        return LoadResult(load, None, None, hold.scale)
+        return LoadResult(load, None, None, hold.scale, full_scale)
     guess = load.predicted.get(PRIMARY, float("nan"))
     if not (np.isfinite(guess) and guess > 0.0):
         guess = hold.scale if np.isfinite(hold.scale) and hold.scale > 0.0 else 1.0
@@ -329,8 +363,8 @@ def _run_load(
         return simulator.holds(load.point, load.direction, force)
 
     simulated = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
-    fed = _feed_forward(simulator, hold, squeeze, load, settings) if feed_forward else None
-    return LoadResult(load, simulated, fed, hold.scale)
+    forward = _feed_forward(simulator, hold, squeeze, load, settings) if feed_forward else None
+    return LoadResult(load, simulated, forward, hold.scale, full_scale)
 
 
 def _feed_forward(

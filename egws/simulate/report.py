@@ -49,12 +49,17 @@ class LoadResult:
         The breaking force with the coupled joint torques fed forward as the load ramps [N], or ``None``.
     statics
         The coupled statics' largest force :math:`s^\star` [N] (egws's coupled :math:`s_f`, solved again here).
+    full_friction_statics
+        :math:`s^\star` [N] of the same statics with the full friction on every contact, where egws's crease
+        margin narrows it (:mod:`egws.creases`): equal to ``statics`` when no contact is near a crease, above it
+        where the margin binds.
     """
 
     load: Load
     simulated: Bisection | None
     feed_forward: Bisection | None = None
     statics: float = float("nan")
+    full_friction_statics: float = float("nan")
 
     @property
     def force(self) -> float:
@@ -88,6 +93,7 @@ class LoadResult:
             "feed_forward": None if self.feed_forward is None else self.feed_forward.to_dict(),
             "feed_forward_ratio": _number(self.feed_forward_ratio),
             "statics": _number(self.statics),
+            "full_friction_statics": _number(self.full_friction_statics),
         }
 
 
