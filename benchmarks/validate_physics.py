@@ -128,12 +128,15 @@ def miss_kind(report, row) -> str:  # noqa: ANN001
     """Why a load misses +-25 %: the feed-forward holds its statics (the squeeze-only controller), the crease
     margin binds (the statics of the simulated contacts hold more), links egws does not count touch, or the
     contact model itself (the feed-forward misses +-5 % of the fed statics)."""
-    if np.isfinite(row.feed_forward_ratio) and abs(row.feed_forward_ratio - 1.0) > 0.05:
+    fed = row.feed_forward_ratio
+    if np.isfinite(fed) and abs(fed - 1.0) > 0.05:
         return "contact model (feed-forward off by more than 5 %)"
     if np.isfinite(row.full_friction_statics) and row.full_friction_statics > 1.01 * row.statics:
         return "crease margin binds"
     if report.unexpected:
         return "links egws does not count near or touching"
+    if not np.isfinite(fed):
+        return "other (no feed-forward run)"
     return "controller (feed-forward holds, the squeeze-only servos do not)"
 
 
@@ -270,6 +273,26 @@ def refine_example(settings) -> list[str]:  # noqa: ANN001
     return lines
 
 
+def sim_settings(args: argparse.Namespace):  # noqa: ANN201 (a SimSettings)
+    """The :class:`egws.simulate.SimSettings` of the command line's options."""
+    from egws.simulate import SimSettings
+
+    settings = SimSettings(contacts=args.contacts)
+    if args.squeeze_cone_fraction is not None:
+        settings = replace(settings, squeeze_cone_fraction=args.squeeze_cone_fraction)
+    if args.break_mm is not None:
+        settings = replace(settings, break_distance=1e-3 * args.break_mm)
+    if args.break_deg is not None:
+        settings = replace(settings, break_angle=np.radians(args.break_deg))
+    if args.ff_break_mm is not None:
+        settings = replace(settings, feed_forward_break_distance=1e-3 * args.ff_break_mm)
+    if args.ff_break_deg is not None:
+        settings = replace(settings, feed_forward_break_angle=np.radians(args.ff_break_deg))
+    if args.ff_stiffness is not None:
+        settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
+    return settings
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the validation and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -294,22 +317,10 @@ def main(argv: list[str] | None = None) -> int:
 
     import egws
     from egws.reproduce import TORQUE_LIMIT
-    from egws.simulate import FORCE_MODELS, SimSettings, plot_reports
+    from egws.simulate import FORCE_MODELS, plot_reports
 
     warnings.simplefilter("ignore", egws.EgwsWarning)
-    settings = SimSettings(contacts=args.contacts)
-    if args.squeeze_cone_fraction is not None:
-        settings = replace(settings, squeeze_cone_fraction=args.squeeze_cone_fraction)
-    if args.break_mm is not None:
-        settings = replace(settings, break_distance=1e-3 * args.break_mm)
-    if args.break_deg is not None:
-        settings = replace(settings, break_angle=np.radians(args.break_deg))
-    if args.ff_break_mm is not None:
-        settings = replace(settings, feed_forward_break_distance=1e-3 * args.ff_break_mm)
-    if args.ff_break_deg is not None:
-        settings = replace(settings, feed_forward_break_angle=np.radians(args.ff_break_deg))
-    if args.ff_stiffness is not None:
-        settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
+    settings = sim_settings(args)
     if args.refine_example:
         print("\n".join(refine_example(settings)))
         return 0
