@@ -147,3 +147,27 @@ def test_a_blocked_axis_names_what_the_grasp_cannot_produce(make_box_contact) ->
     for missing in ("no force along +x", "no force along +y", "no force along -z", "no torque about +x"):
         assert missing in result.reason
     assert "no force along -x" not in result.reason  # the one thing this contact does
+
+
+@pytest.mark.parametrize("aggregation", ["l1", "linf"])
+def test_a_ray_that_leaves_at_once_has_scale_zero_not_solver_noise(aggregation: str) -> None:
+    """Two antipodal contacts on a box cannot twist it about their line: those facets' forces are exactly 0.
+
+    Clarabel renders such a ray as about 1e-18 N; below :func:`egws.backends.conic.resolution` (1e-6 of the bounds'
+    sum) the conic backend reports 0, so a ratio against the prediction is never 1e18.
+    """
+    from egws.backends.conic import resolution
+    from egws.gws import GraspWrenchSpace
+
+    box = load_object(trimesh.creation.box(extents=[0.08, 0.06, 0.05]))
+    contacts = [
+        Contact(position=[0.04, 0.0, 0.0], normal=[-1.0, 0.0, 0.0], friction=0.5, max_force=10.0),
+        Contact(position=[-0.04, 0.0, 0.0], normal=[1.0, 0.0, 0.0], friction=0.5, max_force=10.0),
+    ]
+    space = GraspWrenchSpace.build(tuple(contacts), np.zeros(3), aggregation, 8, 0.05)
+    assert resolution(space) == pytest.approx(1e-6 * 2 * 10.0 * np.sqrt(1.25))
+    result = grasp_quality(box, contacts, method="conic", gws=aggregation, metrics=False, all_facets=True)
+    forces = np.asarray(result.facet_forces)
+    assert not result.force_closure and result.q == 0.0
+    assert np.count_nonzero(forces == 0.0) == 8  # the four side faces' facets: a twist about x
+    assert np.all(forces[forces > 0.0] > 1e-3)  # the +-x faces' facets: pushes the pinch takes

@@ -27,9 +27,10 @@ from ..closure import CLOSURE_TESTS
 from ..exceptions import ProblemTooLarge
 from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
+from ..tolerances import TOL
 from .base import Backend, RayOutcome, RayProblem
 from .screening import screen_weakest
-from .socp import BATCH, ray_scales, ray_template
+from .socp import BATCH, RayTemplate, ray_scales, ray_template
 
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
 WORST_SAMPLES = 1024
@@ -45,7 +46,22 @@ def socp_variables(facets: int, contacts: int) -> int:
 
 def default_cap(space: GraspWrenchSpace) -> float:
     r"""The cap :math:`\bar s` [N]: 100 times the largest force the contacts' bounds sum to."""
-    return 100.0 * sum(c.max_force * np.sqrt(1.0 + c.friction**2) for c in space.contacts)
+    return 100.0 * _bound_sum(space)
+
+
+def resolution(space: GraspWrenchSpace) -> float:
+    r"""The smallest scale [N] the SOCPs resolve.
+
+    :attr:`~egws.tolerances.Tolerances.accuracy` times the largest force the contacts' bounds sum to,
+    :math:`\epsilon \sum_i f_{c,\max,i} \sqrt{1 + \mu_i^2}`. A scale below it is an interior-point solver's
+    rendering of a ray that leaves the set at once (a grasp on the edge of closure shows 1e-10 N), reported as 0 as
+    the hull backend does with its reach.
+    """
+    return TOL.accuracy * _bound_sum(space)
+
+
+def _bound_sum(space: GraspWrenchSpace) -> float:
+    return float(sum(c.max_force * np.sqrt(1.0 + c.friction**2) for c in space.contacts))
 
 
 class ConicBackend(Backend):
@@ -114,9 +130,16 @@ class ConicBackend(Backend):
             Clarabel did not solve a batch (status, backend and size carried).
         """
         template, D, all_facets = problem.data
+        outcome = self._shoot(template, D, all_facets, problem.space)
+        scales = np.array(outcome.scales)
+        scales[scales < resolution(problem.space)] = 0.0
+        return RayOutcome(frozen(scales), outcome.verdict, outcome.notes)
+
+    def _shoot(self, template: RayTemplate, D: FloatArray, all_facets: bool, space: GraspWrenchSpace) -> RayOutcome:
+        """:meth:`shoot` before the scales below :func:`resolution` are set to 0."""
         if all_facets:
             return RayOutcome(ray_scales(template, D))
-        verdict = CLOSURE_TESTS[self.closure](problem.space)  # one small SOCP: most candidates end here
+        verdict = CLOSURE_TESTS[self.closure](space)  # one small SOCP: most candidates end here
         if not verdict.force_closure:
             note = "facet forces not computed: not force closure (all_facets=True solves every facet)"
             return RayOutcome(np.full(len(D), np.nan), verdict, (note,))
