@@ -26,6 +26,7 @@ from egws.planning import (
     write_dataset,
 )
 from egws.planning.dataset import METADATA, DatasetMismatch
+from egws.planning.evaluate import AnalyzerSpec, analyzer_for
 from egws.planning.table import COLUMNS
 
 #: A few candidates on the box: cheap to close (about 30 ms each) and with both outcomes among them.
@@ -295,7 +296,9 @@ def test_cli_plan_json(tmp_path: Path) -> None:
     data = json.loads(text)
     assert data["candidates"] == 4 and len(data["top"]) == 2
     best = data["top"][0]
-    expected = evaluate_batch("barrett", "box", sample_candidates(4, ("spherical",), seed=3), workers=1)
+    scene = analyzer_for(AnalyzerSpec(hand="barrett", object="box")).scene  # the default sampler is the guided one
+    guided = sample_candidates(4, ("spherical",), seed=3, sampler="guided", scene=scene)
+    expected = evaluate_batch("barrett", "box", guided, workers=1)
     assert best["q"] == np.max(expected.q) and best["id"] in set(expected.candidate_id)
     assert np.asarray(best["pose"]).shape == (4, 4) and len(best["joint_positions"]) == 8
     import pyarrow.parquet as pq
@@ -305,11 +308,15 @@ def test_cli_plan_json(tmp_path: Path) -> None:
 
 
 def test_cli_plan_verify_simulates_the_best_grasp() -> None:
+    """--verify after --refine simulates the refined grasp: its Q is the refined row's, not the sampled pose's."""
     pytest.importorskip("mujoco")
     argv = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "6", "--workers", "1", "--top", "1"]
-    code, text = run_cli([*argv, "--verify", "1", "--json"])
+    code, text = run_cli([*argv, "--json"])
+    sampled = json.loads(text)["top"][0]
+    code, text = run_cli([*argv, "--verify", "1", "--refine", "1", "--refine-steps", "2", "--json"])
     data = json.loads(text)
-    assert code == 0 and data["top"][0]["force_closure"]
+    assert code == 0 and data["top"][0]["force_closure"] and data["refined_rows"] == 1
+    assert data["top"][0]["id"] == sampled["id"] and data["top"][0]["q"] > sampled["q"]  # the refinement moved it
     (verified,) = data["verified"]
     assert verified["id"] == data["top"][0]["id"] and verified["q"] == data["top"][0]["q"]
     assert verified["simulated"] > 0 and set(verified["predicted"]) >= {"coupled", "paper_l1"}

@@ -1,4 +1,4 @@
-"""``egws plan``: sample grasps over the sphere, close and evaluate them over worker processes, rank them by Q."""
+"""``egws plan``: sample grasps on the object, close and evaluate them over worker processes, rank them by Q."""
 
 from __future__ import annotations
 
@@ -35,11 +35,12 @@ from .plan_hold import (
     refined_table,
     with_hold,
 )
+from .plan_outputs import prepare_out, verify_top, view_top, write_outputs
 
 if TYPE_CHECKING:
-    from ..planning import AnalyzerSpec, Candidate, GraspTable
+    from ..planning import AnalyzerSpec, GraspTable
 
-HELP = "sample grasps over the sphere, close and evaluate them, rank them by Q"
+HELP = "sample grasps on the object (guided, or over the sphere), close and evaluate them, rank them by Q"
 
 
 def add_planning_options(parser: argparse.ArgumentParser) -> None:
@@ -161,7 +162,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     seconds = time.perf_counter() - start
     ranked = table.top(max(args.top, args.verify))
     top = ranked.top(args.top)
-    files, problems = _write_outputs(directory, spec, table, top, candidates) if directory else ([], [])
+    files, problems = write_outputs(directory, spec, table, top) if directory else ([], [])
     if args.export:
         files += export_top(spec, top, *args.export)
     summary = {
@@ -182,14 +183,14 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         "refined_rows": int(table.metadata.get("refined_rows", 0)),
     }
     if args.verify:
-        summary["verified"] = _verify(spec, ranked, candidates, args.verify)
+        summary["verified"] = verify_top(spec, ranked, args.verify)
     if args.json:
         json.dump(summary, out)
         out.write("\n")
     else:
         out.write(format_plan(summary))
     if args.view:
-        _view(spec, top, candidates, args, sys.stderr if args.json else out)
+        view_top(spec, top, args, sys.stderr if args.json else out)
     return 0
 
 
@@ -224,23 +225,6 @@ def check_plan_options(args: argparse.Namespace) -> None:
         from ..viewer.server import check_port
 
         check_port(args.port)  # a bad port or a missing viser before the batch, not after it
-
-
-def _view(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], args: Any, log: TextIO) -> None:
-    """Serve the top rows that closed in the 3-D viewer (every facet's force for the colours) until Ctrl-C."""
-    from ..planning.evaluate import analyzer_for
-    from ..viewer import show
-
-    analyzer = analyzer_for(spec)
-    ranked = list(_closed(spec, top, candidates))
-    if not ranked:
-        raise CliError("--view: none of the top candidates closed on the object; nothing to show")
-    evaluations = [analyzer.evaluate(result.grasp, all_facets=True) for _, result in ranked]
-    labels = [f"#{rank} {e.grasp.preshape}: Q = {e.q:.4g} N" for (rank, _), e in zip(ranked, evaluations, strict=True)]
-    server = show(evaluations, analyzer, labels=labels, port=args.port, host=args.host, block=False)
-    log.write(f"egws plan --view: {server.url} ({len(evaluations)} candidates), serving until Ctrl-C\n")
-    log.flush()
-    server.serve_forever()
 
 
 def row_dict(table: GraspTable, row: int, rank: int | None = None) -> dict[str, Any]:
@@ -278,154 +262,51 @@ def format_plan(summary: dict[str, Any]) -> str:
     """The text report: a summary line, the ranked top rows, and each one's pose for ``egws evaluate --pose``."""
     from ..closing.poses import format_pose
 
+    hold = "hold_force" in summary
     lines = [
         f"{summary['hand']} on {summary['object']}: {summary['candidates']} candidates "
         f"({', '.join(summary['preshapes'])}), {summary['force_closure']} force closure, {summary['failed']} failed, "
         f"{summary['seconds']:.1f} s ({summary['candidates_per_second']:.1f} candidates/s)",
         f"{'rank':>4}  {'Q [N]':>9}  {'mass [kg]':>9}  {'preshape':<11} {'approach':<24} {'roll [deg]':>10}  "
-        + ("hold  " if "hold_force" in summary else "")
+        + ("hold  " if hold else "")
         + "id",
     ]
-    if "hold_force" in summary:
+    if hold:
         lines.insert(
             1,
             f"hold test at {summary['hold_force']:.4g} N along each axis: {summary['hold_passed']} of "
             f"{summary['candidates']} predicted to pass",
         )
-    for row in summary["top"]:
-        approach = "-" if row["approach"] is None else "(" + ", ".join(f"{x:+.3f}" for x in row["approach"]) + ")"
-        q = "failed" if row["q"] is None else f"{row['q']:.4g}"
-        mass = "-" if row["allowable_mass"] is None else f"{row['allowable_mass']:.3g}"
-        lines.append(
-            f"{row['rank']:>4}  {q:>9}  {mass:>9}  {row['preshape']:<11} {approach:<24} "
-            f"{np.degrees(row['roll']):>10.1f}  " + (f"{row['hold']:<4}  " if "hold" in row else "") + f"{row['id']}"
-        )
-    for row in summary["top"]:
-        if row["pose"] is not None:
-            flat = format_pose(row["pose"])
-            lines.append(f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {flat}")
-    for row in summary.get("verified", []):
-        predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items() if v is not None)
-        if row["status"] != "settled":
-            outcome = f"{row['status']}, not simulated ({row['reason']})"
-        elif row["simulated"] is None:
-            outcome = "holds every force tried"
-        else:
-            outcome = f"breaks at {row['simulated']:.3g} N"
-        lines.append(f"simulated #{row['rank']}: {row['load']} {outcome} (predicted {predicted} N)")
+    lines += [_top_line(row) for row in summary["top"]]
+    lines += [
+        f"pose #{row['rank']} (egws evaluate --grasp {row['preshape']} --pose): {format_pose(row['pose'])}"
+        for row in summary["top"]
+        if row["pose"] is not None
+    ]
+    lines += [_verified_line(row) for row in summary.get("verified", [])]
     lines += [f"wrote {f}" for f in summary["files"]]
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines) + "\n"
 
 
-def _closed(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...]) -> Iterator[tuple[int, Any]]:
-    """(rank, GraspQuality) of the ranked rows that closed, evaluated again in this process (the same result)."""
-    from ..planning import evaluate_candidate
-    from ..planning.evaluate import analyzer_for
-
-    analyzer = analyzer_for(spec)
-    by_id = {c.id: c for c in candidates}
-    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
-        if status not in ("failed", "error"):
-            yield rank, evaluate_candidate(analyzer, by_id[str(cid)])
-
-
-def _verify(spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], count: int) -> list[dict[str, Any]]:
-    """MuJoCo's breaking force of the weakest push for the ``count`` best force-closure rows (:func:`simulate`)."""
-    from ..planning.evaluate import analyzer_for
-    from ..simulate import simulate
-
-    analyzer = analyzer_for(spec)
-    out: list[dict[str, Any]] = []
-    for rank, result in _closed(spec, top, candidates):
-        if len(out) == count:
-            break
-        if not result.force_closure:
-            continue
-        report = simulate(analyzer, result.grasp, loads="weakest").to_dict()
-        load = report["loads"][0]
-        out.append(
-            {
-                "rank": rank,
-                "id": str(top.candidate_id[rank - 1]),
-                "q": result.q,
-                "status": report["status"],
-                "reason": report["reason"],
-                "load": load["label"],
-                "predicted": load["predicted"],
-                "simulated": None if load["simulated"] is None else load["simulated"]["force"],
-            }
-        )
-    return out
+def _top_line(row: dict[str, Any]) -> str:
+    """One ranked row of the text report (rank, Q, allowable mass, preshape, approach, roll, hold, id)."""
+    approach = "-" if row["approach"] is None else "(" + ", ".join(f"{x:+.3f}" for x in row["approach"]) + ")"
+    q = "failed" if row["q"] is None else f"{row['q']:.4g}"
+    mass = "-" if row["allowable_mass"] is None else f"{row['allowable_mass']:.3g}"
+    return (
+        f"{row['rank']:>4}  {q:>9}  {mass:>9}  {row['preshape']:<11} {approach:<24} "
+        f"{np.degrees(row['roll']):>10.1f}  " + (f"{row['hold']:<4}  " if "hold" in row else "") + f"{row['id']}"
+    )
 
 
-def prepare_out(directory: Path) -> Path:
-    """Check ``--out`` before any candidate runs: pyarrow importable, the directory made (not an existing file).
-
-    Raises
-    ------
-    CliError
-        ``directory`` is an existing file, or cannot be created.
-    PyarrowMissing
-        pyarrow is not installed (needed for the Parquet table).
-    """
-    from ..planning.table import import_pyarrow
-
-    import_pyarrow()
-    if directory.exists() and not directory.is_dir():
-        raise CliError(f"--out {directory}: an existing file, not a directory; choose a directory")
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exn:
-        raise CliError(f"--out {directory}: cannot create the directory ({exn.strerror or exn})") from exn
-    return directory
-
-
-def _write_outputs(
-    directory: Path, spec: AnalyzerSpec, table: GraspTable, top: GraspTable, candidates: tuple[Candidate, ...]
-) -> tuple[list[Path], list[str]]:
-    """DIR/grasps.parquet with every row, and DIR/top-<rank>-<id>.png for the top rows that closed.
-
-    The table is written first. A picture that cannot be drawn (its every-facet evaluation fails, or the mesh is
-    too large for it) is skipped: the second list says which and why, and the plan is kept.
-    """
-    import pyarrow.parquet as pq
-
-    from ..exceptions import EgwsError
-    from ..planning.evaluate import analyzer_for
-    from ..plotting import render_grasp
-
-    parquet = directory / "grasps.parquet"
-    pq.write_table(table.to_arrow(), parquet)
-    files, problems = [parquet], list[str]()
-    analyzer = analyzer_for(spec)
-    for rank, cid, grasp in _closed_grasps(spec, top, candidates, problems):
-        path = directory / f"top-{rank:02d}-{cid}.png"
-        try:
-            result = analyzer.evaluate(grasp, all_facets=True)  # the heat map needs every facet's force
-            title = f"#{rank} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
-            files.append(
-                render_grasp(analyzer.hand, analyzer.object, result, path, friction=analyzer.friction, title=title)
-            )
-        except EgwsError as exn:  # one picture lost, never the plan
-            problems.append(f"{path.name} not drawn: {type(exn).__name__}: {exn}")
-    return files, problems
-
-
-def _closed_grasps(
-    spec: AnalyzerSpec, top: GraspTable, candidates: tuple[Candidate, ...], problems: list[str]
-) -> Iterator[tuple[int, str, Any]]:
-    """(rank, id, Grasp) of the top rows that closed; a row whose closing fails again here is a problem noted."""
-    from ..exceptions import EgwsError
-    from ..planning.evaluate import analyzer_for
-
-    analyzer = analyzer_for(spec)
-    by_id = {c.id: c for c in candidates}
-    for rank, (cid, status) in enumerate(zip(top.candidate_id, top["status"], strict=True), start=1):
-        if status in ("failed", "error"):
-            continue
-        candidate = by_id[str(cid)]
-        try:
-            yield rank, str(cid), analyzer.close(candidate.preshape, candidate.palm_pose(analyzer.scene))
-        except EgwsError as exn:
-            problems.append(f"top-{rank:02d}-{cid}.png not drawn: {type(exn).__name__}: {exn}")
+def _verified_line(row: dict[str, Any]) -> str:
+    """One ``--verify`` row: MuJoCo's outcome of the weakest push beside the predictions."""
+    predicted = ", ".join(f"{k} {v:.3g}" for k, v in row["predicted"].items() if v is not None)
+    if row["status"] != "settled":
+        outcome = f"{row['status']}, not simulated ({row['reason']})"
+    elif row["simulated"] is None:
+        outcome = "holds every force tried"
+    else:
+        outcome = f"breaks at {row['simulated']:.3g} N"
+    return f"simulated #{row['rank']}: {row['load']} {outcome} (predicted {predicted} N)"

@@ -22,9 +22,9 @@ def add_hold_plan_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--sampler",
         choices=tuple(SAMPLERS),
-        default="lattice",
-        help="lattice: even approaches over the sphere with random rolls (default); guided: approaches from the "
-        "object's normals, axes and antipodal pairs",
+        default="guided",
+        help="guided: approaches from the object's normals, axes and antipodal pairs, rolls across its width "
+        "(default); lattice: even approaches over the sphere with random rolls",
     )
     group.add_argument(
         "--mass", type=float, default=None, metavar="M", help="hold test: object mass [kg] (default 0.1 with --accel)"

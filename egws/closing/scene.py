@@ -155,6 +155,16 @@ class ClosingScene:
         """
         return self._plan(preshape).q0.copy()
 
+    def closing_plan(self, preshape: str | Preshape) -> ClosingPlan:
+        """The prepared closing of a preshape (start configuration, closing fingers, joint rates), cached.
+
+        Raises
+        ------
+        InvalidInput
+            As :meth:`start_configuration`.
+        """
+        return self._plan(preshape)
+
     def base_pose(self, pose: Pose, q: FloatArray | None = None) -> FloatArray:
         r"""Pose :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}` of the hand's root frame for a palm pose, shape (4, 4).
 

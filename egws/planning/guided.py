@@ -77,7 +77,7 @@ def preshape_guide(scene: Any, name: str) -> Guide:
     plane, between the start configuration and a small closing step (0.1 rad or m on the fastest joint).
     """
     hand = scene.hand
-    plan = scene._plan(name)  # the prepared preshape (start configuration, closing joints and their rates)
+    plan = scene.closing_plan(name)
     q0 = np.asarray(plan.q0, dtype=float)
     q1 = q0.copy()
     for finger in plan.fingers:
