@@ -126,3 +126,49 @@ def test_export_dexgraspbench_file(panda_table, tmp_path) -> None:
     )
     np.testing.assert_allclose(R, root[:3, :3], atol=1e-9)
     np.testing.assert_allclose(data["pregrasp_qpos"], analyzer.scene.start_configuration("parallel"))
+
+
+def test_shallowest_side_of_a_pair_near_the_top_of_the_box(panda_box) -> None:
+    """A pair across x at (0, 0, 4 cm) of the 6 x 6 x 10 cm box: the object reaches 1 cm past it toward a hand
+    coming down (a = -z), 3 cm toward one coming along +-y, 9 cm toward one coming up: the side chosen of the eight
+    compared is the one nearest -z (within pi/8), whatever the start angle."""
+    shape = ObjectGuide(panda_box.obj)
+    for angle in np.linspace(0.0, 2.0 * math.pi, 7):
+        a = shape.shallowest_side(np.array([0.0, 0.0, 0.04]), np.array([1.0, 0.0, 0.0]), float(angle))
+        assert abs(a[0]) < 1e-12 and -a[2] >= math.cos(math.pi / 8) - 1e-12
+
+
+def test_guided_standoffs_by_hand(panda_box) -> None:
+    """Unless given: a two-finger gripper starts 1 mm off; a hand with more fingers starts 1 mm off or backed off by
+    MULTI_FINGER_STANDOFF times its opening; a given range is used as it is."""
+    from egws.planning.candidates import DEFAULT_STANDOFF
+    from egws.planning.guided import MULTI_FINGER_STANDOFF
+
+    assert {c.standoff for c in sample_candidates(20, ("parallel",), sampler="guided", scene=panda_box)} == {
+        DEFAULT_STANDOFF
+    }
+    barrett = analyzer_for(AnalyzerSpec(hand="barrett", object="box")).scene
+    opening = preshape_guide(barrett, "spherical").opening
+    gaps = np.array([c.standoff for c in sample_candidates(40, ("spherical",), sampler="guided", scene=barrett)])
+    backed = gaps[gaps != DEFAULT_STANDOFF] / opening
+    assert 0 < backed.size < gaps.size
+    assert np.all((backed >= MULTI_FINGER_STANDOFF[0]) & (backed <= MULTI_FINGER_STANDOFF[1]))
+    given = sample_candidates(5, ("spherical",), sampler="guided", scene=barrett, standoff=(0.002, 0.003))
+    assert all(0.002 <= c.standoff <= 0.003 for c in given)
+
+
+def test_offset_line_slides_along_the_shifted_line(panda_box) -> None:
+    """With offset_line the hand slides along c + offset - s a to the standoff: its nearest geometry is then 1 mm off
+    the box and the palm lies on the shifted line; the id of a candidate without it is the hash it always had."""
+    import hashlib
+
+    from egws.planning import Candidate
+
+    offset = (0.0, 0.02, 0.0)
+    moved = Candidate("parallel", (-1.0, 0.0, 0.0), 0.3, offset, 0.001, offset_line=True)
+    pose = moved.palm_pose(panda_box)
+    assert abs(min(panda_box.link_distances(panda_box.start_configuration("parallel"), pose).values()) - 1e-3) < 1e-6
+    np.testing.assert_allclose(pose[1:3, 3], [0.02, 0.0], atol=1e-12)  # on the line y = 2 cm, z = 0 along x
+    plain = Candidate("parallel", (-1.0, 0.0, 0.0), 0.3, offset, 0.001)
+    text = repr(("parallel", (-1.0, 0.0, 0.0), 0.3, offset, 0.001, None))
+    assert plain.id == hashlib.blake2b(text.encode(), digest_size=8).hexdigest() != moved.id

@@ -40,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, out: TextIO) -> int:
     """Write (or resume) the dataset; print what was written and skipped."""
     from ..planning import DatasetSettings, write_dataset
+    from ..planning.candidates import DEFAULT_STANDOFF
 
     if args.samples_per_object < 1:
         raise CliError(f"--samples-per-object must be >= 1, got {args.samples_per_object}")
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         preshapes=settings["preshapes"],
         samples_per_object=args.samples_per_object,
         seed=args.seed,
-        standoff=settings["standoff"],
+        standoff=settings["standoff"] or (DEFAULT_STANDOFF, DEFAULT_STANDOFF),
         max_offset=args.max_offset,
         chunk_size=args.chunk_size,
     )

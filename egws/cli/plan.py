@@ -48,7 +48,12 @@ def add_planning_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("planning options")
     group.add_argument("--grasp", default=None, metavar="P1,P2,...", help="preshapes (default: the hand's closing)")
     group.add_argument("--seed", type=int, default=0, help="seed of the sampling (default 0)")
-    group.add_argument("--standoff", default="0.001,0.001", metavar="LO,HI", help="start gap range [m]")
+    group.add_argument(
+        "--standoff",
+        default=None,
+        metavar="LO,HI",
+        help="start gap range [m] (default 1 mm; guided, more than two fingers: 3.5 to 10 %% of the hand's opening)",
+    )
     group.add_argument("--max-offset", type=float, default=0.0, metavar="M", help="lateral offsets up to M [m]")
     group.add_argument(
         "--workers",
@@ -98,7 +103,7 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``preshapes`` (names), ``standoff`` (low, high) [m] and ``settings``: the
+        ``preshapes`` (names), ``standoff`` (low, high) [m] or ``None`` (the sampler's own) and ``settings``: the
         :class:`~egws.settings.Settings` of the hand, contact and quality options.
 
     Raises
@@ -113,13 +118,20 @@ def analyzer_settings(args: argparse.Namespace) -> dict[str, Any]:
         raise CliError(f"--grasp: {hand.name} has the preshapes {', '.join(hand.preshape_names)}, got {args.grasp!r}")
     if args.workers is not None and args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
-    lo, hi = numbers(args.standoff, 2, "--standoff")
-    if lo < 0 or hi < lo:
-        raise CliError(f"--standoff must be 0 <= LO <= HI [m], got {args.standoff!r}")
     if not np.isfinite(args.max_offset) or args.max_offset < 0:
         raise CliError(f"--max-offset must be finite and >= 0 [m], got {args.max_offset}")
     object_path(args.object)
-    return {"preshapes": names, "standoff": (lo, hi), "settings": settings_from_args(args)}
+    return {"preshapes": names, "standoff": standoff_range(args.standoff), "settings": settings_from_args(args)}
+
+
+def standoff_range(text: str | None) -> tuple[float, float] | None:
+    """``--standoff LO,HI`` as (LO, HI) [m], checked; ``None`` (the sampler's own range) when not given."""
+    if text is None:
+        return None
+    lo, hi = numbers(text, 2, "--standoff")
+    if lo < 0 or hi < lo:
+        raise CliError(f"--standoff must be 0 <= LO <= HI [m], got {text!r}")
+    return (lo, hi)
 
 
 @contextmanager

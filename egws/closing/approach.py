@@ -21,9 +21,17 @@ _MAX_APPROACH_ITERATIONS = 200
 
 
 def slide_to_clearance(
-    collision: HandCollision, plan: ClosingPlan, a: FloatArray, roll: float, eps: float, lazy: bool = True
+    collision: HandCollision,
+    plan: ClosingPlan,
+    a: FloatArray,
+    roll: float,
+    eps: float,
+    lazy: bool = True,
+    through: FloatArray | None = None,
 ) -> tuple[FloatArray, np.ndarray]:
     r"""Palm pose on the line :math:`p(s) = c - s\,a` where the preshaped hand is :math:`\epsilon` off the object.
+
+    :math:`c` is the object's centre of mass, or the point ``through`` [m], shape (3,), when it is given.
 
     Conservative advancement: a translation by :math:`\delta` along :math:`a` shortens every distance by at most
     :math:`\delta`, so :math:`s \leftarrow s - (m(s) - \epsilon)`, with :math:`m(s)` the smallest distance of any
@@ -42,7 +50,7 @@ def slide_to_clearance(
         The hand slides along the whole line without meeting the object, or does not settle.
     """
     obj = collision.target.obj
-    c = np.asarray(obj.center_of_mass)
+    c = np.asarray(obj.center_of_mass if through is None else through, dtype=float)
     vertices = np.asarray(obj.vertices)
     s = float(np.max((vertices - c) @ -a)) + plan.reach + eps + 0.01
     s_end = -float(np.max((vertices - c) @ a)) - plan.reach

@@ -13,7 +13,7 @@ from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
 from ..hand import Hand
 from ..mesh import MeshLike, ObjectModel, load_object
-from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
+from ..validation import as_vector, check_count, finite_scalar, positive_scalar, unit_vector
 from .approach import slide_to_clearance
 from .collision import HandCollision
 from .engagement import check_band
@@ -202,6 +202,7 @@ class ClosingScene:
         offset: FloatArray | Sequence[float] | None = None,
         *,
         clearance: float = DEFAULT_CLEARANCE,
+        line_offset: FloatArray | Sequence[float] | None = None,
     ) -> FloatArray:
         r"""Palm pose on the line through the centre of mass where the hand, preshaped, just clears the object.
 
@@ -228,6 +229,10 @@ class ClosingScene:
         clearance
             Gap :math:`\epsilon \ge 0` [m] left between the nearest hand geometry and the object. A value
             below the closing tolerance makes the nearest links touch from the start.
+        line_offset
+            Shift :math:`\delta_l` [m] of the line itself, shape (3,), or None: the hand slides along
+            :math:`p(s) = c + \delta_l - s\,a` and stops where it clears the object there (an off-centre
+            approach that never starts inside the object, as a shift after the slide can).
 
         Returns
         -------
@@ -243,7 +248,10 @@ class ClosingScene:
         a = unit_vector(approach, "approach", error=InvalidInput)
         rho = finite_scalar(roll, "roll", unit="rad")
         eps = positive_scalar(clearance, "clearance", allow_zero=True, unit="m")
-        pose, bounds = slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances)
+        through = None
+        if line_offset is not None:
+            through = np.asarray(self._obj.center_of_mass) + as_vector(line_offset, "line_offset", error=InvalidInput)
+        pose, bounds = slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances, through)
         palm = shifted(pose, offset)
         self._cleared = (plan, palm.tobytes(), bounds) if np.array_equal(palm, pose) else None
         return palm

@@ -50,6 +50,10 @@ class Candidate:
         Gap :math:`\epsilon \ge 0` [m] between the nearest hand geometry and the object at the start pose.
     pose
         Explicit palm pose in the object frame, 16 floats (the (4, 4) matrix row by row), or ``None``.
+    offset_line
+        With an approach: ``offset`` shifts the approach line, :math:`c + \delta - s\,a`, and the hand slides to
+        ``standoff`` along it (``line_offset`` of :meth:`~egws.closing.ClosingScene.approach_pose`; it never
+        starts inside the object), instead of shifting the palm after the slide through :math:`c` (``False``).
 
     Raises
     ------
@@ -64,6 +68,7 @@ class Candidate:
     offset: Vector3 = (0.0, 0.0, 0.0)
     standoff: float = DEFAULT_STANDOFF
     pose: tuple[float, ...] | None = None
+    offset_line: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.preshape, str) or not self.preshape:
@@ -89,7 +94,8 @@ class Candidate:
     @cached_property
     def id(self) -> str:
         """Stable id: the first :data:`ID_LENGTH` hex digits of a BLAKE2b hash of the exact field values."""
-        text = repr((self.preshape, self.approach, self.roll, self.offset, self.standoff, self.pose))
+        fields = (self.preshape, self.approach, self.roll, self.offset, self.standoff, self.pose)
+        text = repr((*fields, "offset_line") if self.offset_line else fields)  # earlier ids unchanged
         return hashlib.blake2b(text.encode(), digest_size=ID_LENGTH // 2).hexdigest()
 
     def palm_pose(self, scene: Any) -> np.ndarray:
@@ -101,8 +107,9 @@ class Candidate:
             The approach misses the object (see :meth:`~egws.closing.ClosingScene.approach_pose`).
         """
         if self.pose is None:
+            shifts = {"line_offset": self.offset} if self.offset_line else {"offset": self.offset}
             return np.array(
-                scene.approach_pose(self.preshape, self.approach, self.roll, self.offset, clearance=self.standoff)
+                scene.approach_pose(self.preshape, self.approach, self.roll, clearance=self.standoff, **shifts)
             )
         pose = np.array(self.pose, dtype=float).reshape(4, 4)
         pose[:3, 3] += self.offset
@@ -118,6 +125,7 @@ class Candidate:
             "offset": list(self.offset),
             "standoff": self.standoff,
             "pose": None if self.pose is None else list(self.pose),
+            "offset_line": self.offset_line,
         }
 
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..contacts import tangent_basis
 from ..mesh import ObjectModel
+from .candidates import DEFAULT_STANDOFF
 
 #: Fraction of surface, axis and antipodal candidates for a hand with more than two fingers (no antipodal).
 MULTI_FINGER_MIX = (0.7, 0.3, 0.0)
@@ -49,6 +50,12 @@ JITTER = math.radians(5.0)
 
 #: Antipodal pairs tried per candidate before it falls back to a surface approach.
 ANTIPODAL_TRIES = 8
+
+#: Sides (approach directions normal to an antipodal pair) compared by :meth:`ObjectGuide.shallowest_side`.
+SIDES = 8
+
+#: Back-off range of half the candidates of a hand with more than two fingers, as fractions of its opening.
+MULTI_FINGER_STANDOFF = (0.05, 0.15)
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,27 @@ def preshape_guide(scene: Any, name: str) -> Guide:
     return Guide(float(math.atan2(major[1], major[0])), len(tips[0]), opening)
 
 
+def guided_standoff(guide: Guide, rng: np.random.Generator) -> float:
+    r"""The start gap :math:`\epsilon` [m] of a guided candidate whose standoff is not given.
+
+    A two-finger gripper starts at :data:`~egws.planning.candidates.DEFAULT_STANDOFF`: its jaws reach across the
+    object only when its fingertips start at it. A hand with more fingers starts there for half its candidates and,
+    for the other half, backed off by :math:`\epsilon \sim U[\epsilon_0, \epsilon_1] w` (:data:`MULTI_FINGER_STANDOFF`,
+    :math:`w` the opening, the largest fingertip distance at the start configuration). Long fingers that start
+    splayed (the Barrett's) close behind the object's middle from 1 mm and only pull it toward a palm that never
+    touches (no force along the approach, no force closure); backed off they close around the middle. Fingers that
+    start curled forward (the Allegro's) do best at the object. A measurement, not a derivation: on the benchmark's
+    eight objects (``benchmarks/bench_hold.py``, 10 guided candidates per preshape, seed 1, 2026-12-23) the Barrett
+    (pinch, spherical, cylindrical) reached force closure on 38 % of the candidates from 1 mm and 62 % backed off
+    by 0.05 to 0.15 of its 0.3 m opening; the Allegro (power, tripod, flexion) on 49 % and 20 %; the Panda on 29 %
+    from 1 mm, 3 % from 1 to 3 cm.
+    """
+    if guide.fingers == 2 or rng.random() < 0.5:
+        return DEFAULT_STANDOFF
+    lo, hi = MULTI_FINGER_STANDOFF
+    return (lo + (hi - lo) * rng.random()) * guide.opening
+
+
 def _tips(hand: Any, q: np.ndarray) -> np.ndarray:
     """Fingertip positions in the hand's approach frame (the palm frame turned to its palm axis) at ``q`` [m].
 
@@ -132,6 +160,21 @@ class ObjectGuide:
         _, vectors = np.linalg.eigh(plane.T @ plane)
         chosen = vectors[:, 0 if narrow else 1]
         return chosen[0] * t1 + chosen[1] * t2
+
+    def shallowest_side(self, middle: np.ndarray, width: np.ndarray, angle: float) -> np.ndarray:
+        r"""The approach :math:`a \perp w` from which the object reaches least far toward the hand past ``middle``.
+
+        Of :data:`SIDES` directions :math:`a_j = \cos\theta_j\, t_1 + \sin\theta_j\, t_2` normal to the unit
+        ``width`` :math:`w` (:math:`\theta_j` = ``angle`` :math:`+ 2\pi j / J`), the one of least depth
+        :math:`\max_v (m - v) \cdot a_j` over the vertices :math:`v` (:math:`m` = ``middle``): the jaws then reach
+        the pair from the side where it is nearest the object's outline (the rim of a cup's wall, the edge of a
+        plate), not across the whole object.
+        """
+        t1, t2 = tangent_basis(width)
+        angles = angle + 2.0 * math.pi * np.arange(SIDES) / SIDES
+        sides = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
+        depth = np.max((middle - self.vertices) @ sides.T, axis=0)
+        return np.asarray(sides[int(np.argmin(depth))])
 
     def exit_point(self, point: np.ndarray, inward: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Where the ray from ``point`` along ``inward`` leaves the object, and the outward normal there."""
@@ -198,9 +241,8 @@ def _antipodal(
         if gap <= 0.0 or gap > 0.9 * guide.opening or float(-normal @ other_normal) < cone:
             continue
         w = (point - other) / gap
-        t1, t2 = tangent_basis(w)
-        angle = 2.0 * math.pi * rng.random()
-        a = math.cos(angle) * t1 + math.sin(angle) * t2
-        offset = lateral(0.5 * (point + other) - shape.centre, a)
+        middle = 0.5 * (point + other)
+        a = shape.shallowest_side(middle, w, 2.0 * math.pi * rng.random())
+        offset = lateral(middle - shape.centre, a)
         return a, roll_along(a, w, guide, rng), offset, "antipodal"
     return None

@@ -51,7 +51,7 @@ def sample_candidates(
     preshapes: Sequence[str] = ("spherical",),
     *,
     seed: int = 0,
-    standoff: tuple[float, float] = (DEFAULT_STANDOFF, DEFAULT_STANDOFF),
+    standoff: tuple[float, float] | None = None,
     max_offset: float = 0.0,
     start: int = 0,
     stop: int | None = None,
@@ -79,7 +79,9 @@ def sample_candidates(
     seed
         Seed (an integer >= 0); the result depends only on the arguments.
     standoff
-        Range :math:`[\epsilon_0, \epsilon_1]` [m] of the gap between hand and object at the start pose.
+        Range :math:`[\epsilon_0, \epsilon_1]` [m] of the gap between hand and object at the start pose
+        (``None``: the sampler's own, 1 mm for the lattice, :func:`~egws.planning.guided.guided_standoff` for the
+        guided sampler).
     max_offset
         Radius :math:`r_{\max}` [m] of the disc of lateral offsets (0: every approach line goes through the centre
         of mass).
@@ -108,16 +110,16 @@ def sample_candidates(
         ``count`` < 1, no preshape, a negative seed, a bad standoff range or a negative offset radius, an unknown
         sampler, or a guided sampler without a scene.
     """
-    n, names, (lo, hi), radius = _checked(count, preshapes, seed, standoff, max_offset, sampler, scene)
+    n, names, gaps, radius = _checked(count, preshapes, seed, standoff, max_offset, sampler, scene)
     total = n * len(names)
     first, last, _ = slice(start, stop).indices(total)
     out: list[Candidate] = []
     for p in range(first // n, (last - 1) // n + 1 if last > first else first // n):
         k0, k1 = max(first - p * n, 0), min(last - p * n, n)
         if sampler == "guided":
-            out += _guided(scene, names[p], p, range(k0, k1), int(seed), (lo, hi), friction, surface_offset)
+            out += _guided(scene, names[p], p, range(k0, k1), int(seed), gaps, friction, surface_offset)
             continue
-        out += _lattice(n, names[p], p, range(k0, k1), int(seed), (lo, hi), radius)
+        out += _lattice(n, names[p], p, range(k0, k1), int(seed), gaps or (DEFAULT_STANDOFF,) * 2, radius)
     return tuple(out)
 
 
@@ -125,11 +127,11 @@ def _checked(
     count: int,
     preshapes: Sequence[str],
     seed: int,
-    standoff: tuple[float, float],
+    standoff: tuple[float, float] | None,
     max_offset: float,
     sampler: str,
     scene: Any,
-) -> tuple[int, tuple[str, ...], tuple[float, float], float]:
+) -> tuple[int, tuple[str, ...], tuple[float, float] | None, float]:
     """The checked count, preshape names, standoff range [m] and offset radius [m] (see :func:`sample_candidates`)."""
     check_choice(sampler, "sampler", SAMPLERS)
     if sampler == "guided" and scene is None:
@@ -140,12 +142,14 @@ def _checked(
         raise InvalidInput("preshapes must name at least one preshape")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InvalidInput(f"seed must be an integer >= 0, got {seed!r}")
-    lo, hi = (float(x) for x in standoff)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0.0 or hi < lo:
-        raise InvalidInput(f"standoff must be a range 0 <= low <= high [m], got {standoff!r}")
     radius = float(max_offset)
     if not math.isfinite(radius) or radius < 0.0:
         raise InvalidInput(f"max_offset must be finite and >= 0 [m], got {max_offset!r}")
+    if standoff is None:
+        return n, names, None, radius
+    lo, hi = (float(x) for x in standoff)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0.0 or hi < lo:
+        raise InvalidInput(f"standoff must be a range 0 <= low <= high [m], got {standoff!r}")
     return n, names, (lo, hi), radius
 
 
@@ -174,20 +178,23 @@ def _guided(
     p: int,
     ks: range,
     seed: int,
-    standoff: tuple[float, float],
+    standoff: tuple[float, float] | None,
     friction: float,
     surface_offset: float,
 ) -> list[Candidate]:
     """Guided candidates ``ks`` of preshape ``name`` (index ``p``), each from the generator ``(seed, p, k)``."""
-    from .guided import ObjectGuide, guided_pose, preshape_guide
+    from .guided import ObjectGuide, guided_pose, guided_standoff, preshape_guide
 
     guide = preshape_guide(scene, name)
     shape = ObjectGuide(scene.obj)
-    lo, hi = standoff
     out = []
     for k in ks:
         rng = np.random.default_rng((seed, p, k))
         a, roll, offset, _ = guided_pose(shape, guide, rng, friction, surface_offset)
         gap = rng.random()
-        out.append(Candidate(name, tuple(a), roll, tuple(offset), lo + (hi - lo) * gap))
+        if standoff is None:
+            gap = guided_standoff(guide, rng)
+        else:
+            gap = standoff[0] + (standoff[1] - standoff[0]) * gap
+        out.append(Candidate(name, tuple(a), roll, tuple(offset), gap, offset_line=True))
     return out
