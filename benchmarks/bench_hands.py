@@ -2,7 +2,8 @@
 
 What ``egws plan --hand NAME --object OBJ`` samples without ``--grasp`` (the hand's default preshapes,
 :attr:`egws.hand.Hand.default_preshapes`: ones that close): ``--candidates`` candidates per hand and object (default
-300, split evenly over the preshapes; approaches over the sphere, random rolls, seed 0, the CLI's 1 mm standoff),
+300, split evenly over the preshapes; ``egws plan``'s default guided sampling, or ``--sampler lattice``, seed 0, the
+CLI's default standoff),
 evaluated in this process with the default analyzer (coupled force model, friction 0.5). Prints, per hand and
 object, the force-closure fraction and the median time per candidate (its ``t_total``); per hand, the fraction over
 every object and per preshape. Target (issue 22): at least 10 % per hand.
@@ -23,11 +24,8 @@ from egws.hand.registry import HANDS, load_hand
 from egws.objects import PAPER_OBJECTS, object_path
 from egws.planning import evaluate_candidates, sample_candidates
 
-#: The CLI's default start gap (``egws plan --standoff``) [m].
-STANDOFF = (0.001, 0.001)
 
-
-def run_hand(name: str, objects: list[str], candidates: int, sampler: str = "lattice") -> tuple[int, int]:
+def run_hand(name: str, objects: list[str], candidates: int, sampler: str = "guided") -> tuple[int, int]:
     """Print one hand's rows; return its force closures and candidates over every object."""
     hand = load_hand(name)
     preshapes = hand.default_preshapes
@@ -41,7 +39,7 @@ def run_hand(name: str, objects: list[str], candidates: int, sampler: str = "lat
     for obj in objects:
         analyzer = GraspAnalyzer(hand, object_path(obj))
         guided = {"scene": analyzer.scene, "friction": analyzer.friction} if sampler == "guided" else {}
-        batch = sample_candidates(per, preshapes, seed=0, standoff=STANDOFF, sampler=sampler, **guided)
+        batch = sample_candidates(per, preshapes, seed=0, sampler=sampler, **guided)
         columns = evaluate_candidates(analyzer, batch).columns
         median = float(np.median(np.asarray(columns["t_total"], dtype=float)))
         fc = np.asarray(columns["force_closure"], dtype=bool)
@@ -65,7 +63,7 @@ def main() -> None:
     parser.add_argument("--objects", default=",".join(PAPER_OBJECTS), help="comma-separated shipped objects")
     parser.add_argument("--candidates", type=int, default=300, help="candidates per hand and object (default 300)")
     parser.add_argument(
-        "--sampler", choices=("lattice", "guided"), default="lattice", help="egws plan --sampler (default lattice)"
+        "--sampler", choices=("lattice", "guided"), default="guided", help="egws plan --sampler (default guided)"
     )
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f}; {args.candidates} candidates per hand and object")

@@ -194,6 +194,7 @@ def main() -> None:
     parser.add_argument("--refine-steps", type=int, default=1, help="refinement steps of the best (0: none)")
     parser.add_argument("--top", type=int, default=TOP, help="best grasps simulated per object and ranking")
     parser.add_argument("--skip-closure", action="store_true", help="skip the closure part")
+    parser.add_argument("--closure-only", action="store_true", help="run the closure part alone")
     args = parser.parse_args()
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -203,7 +204,8 @@ def main() -> None:
             objects = {k: v for k, v in objects.items() if k in args.objects.split(",")}
         if not args.skip_closure:
             closure_rates(objects, args.closure)
-        run_plans(objects, args.samples, args.refine_steps, args.top)
+        if not args.closure_only:
+            run_plans(objects, args.samples, args.refine_steps, args.top)
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -95,15 +95,15 @@ class Refinement:
 class _Trials:
     """Closes and evaluates trial poses, counting the closings, the blocked poses and the failures with reasons."""
 
-    def __init__(self, analyzer: Any, preshape: str) -> None:
-        self.analyzer, self.preshape = analyzer, preshape
+    def __init__(self, analyzer: Any, preshape: str, metrics: bool = True) -> None:
+        self.analyzer, self.preshape, self.metrics = analyzer, preshape, metrics
         self.closings = self.blocked = self.evaluated = 0
         self.failures: list[str] = []
 
     def start(self, pose: FloatArray) -> Any:
         """The start pose's evaluation; any error (a pose inside the object, a failed solve) is raised as is."""
         self.closings += 1
-        return self.analyzer.evaluate(self.analyzer.close(self.preshape, pose))
+        return self.analyzer.evaluate(self.analyzer.close(self.preshape, pose), metrics=self.metrics)
 
     def __call__(self, pose: FloatArray) -> Any:
         """The evaluation at a trial pose, or None (blocked by the object, or failed: recorded)."""
@@ -114,7 +114,7 @@ class _Trials:
             self.blocked += 1
             return None
         try:
-            result = self.analyzer.evaluate(grasp)
+            result = self.analyzer.evaluate(grasp, metrics=self.metrics)
         except EgwsError as exn:  # too large, off the surface, a solver that failed...: a failure, not a score
             self.failures.append(_reason("evaluate", exn))
             return None
@@ -164,6 +164,7 @@ def refine_pose(
     step_mm: float = 2.0,
     step_deg: float = 2.0,
     progress: Progress | None = None,
+    metrics: bool = True,
 ) -> Refinement:
     r"""Ascend Q over the palm pose from ``pose`` (see the module docstring).
 
@@ -182,6 +183,9 @@ def refine_pose(
         Step lengths :math:`\ell_t` [mm] and :math:`\ell_r` [deg], finite and positive.
     progress
         Called with (step, Q [N], move) at the start and after each step taken.
+    metrics
+        Compute each trial's Ferrari-Canny epsilon and GWS volume (``False``: ``nan``, as
+        :meth:`~egws.analyzer.GraspAnalyzer.evaluate` says; the ascent reads Q and its gradient only).
 
     Raises
     ------
@@ -194,7 +198,7 @@ def refine_pose(
     """
     check_steps(steps, step_mm, step_deg)
     scales = np.array([step_mm * 1e-3] * 3 + [np.radians(step_deg)] * 3)
-    trials = _Trials(analyzer, preshape)
+    trials = _Trials(analyzer, preshape, metrics)
     T = np.asarray(pose, dtype=float)
     current = trials.start(T)
     qualities, poses = [float(current.q)], [T]
