@@ -172,6 +172,22 @@ def overlap(ranked: dict[str, np.ndarray], closures: int, top: int) -> str:
     )
 
 
+def difference(disc: dict[str, list[bool]]) -> str:
+    """Each ranking's held count against the default Q's, with Fisher's exact two-sided p-value of the difference."""
+    from scipy.stats import fisher_exact
+
+    base = disc.get("default Q", [])
+    parts = []
+    for k, outcome in disc.items():
+        if k == "default Q" or not outcome or not base:
+            continue
+        table = [[sum(base), len(base) - sum(base)], [sum(outcome), len(outcome) - sum(outcome)]]
+        parts.append(
+            f"default Q {sum(base)}/{len(base)} vs {k} {sum(outcome)}/{len(outcome)}: p = {fisher_exact(table)[1]:.2g}"
+        )
+    return "; ".join(parts) + " (Fisher's exact test; p < 0.05: a difference the counts show)"
+
+
 def confusion(pairs: list[tuple[bool, bool]]) -> str:
     """The confusion matrix of (predicted, simulated) pushes and the agreement."""
     p = np.array(pairs, dtype=bool).reshape(-1, 2)
@@ -232,6 +248,7 @@ def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> No
     print("\n== discriminating: each object at the mass where half its force-closure candidates are predicted to hold")
     for k, outcome in disc.items():
         print(f"  top {top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
+    print(f"  {difference(disc)}")
     print(f"  {confusion(tally['disc pushes'])}")
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
 
