@@ -426,6 +426,9 @@ def test_refine_improves_the_reproduce_box_pinch(model: str) -> None:
     lean = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2, metrics=False)  # as the planner runs it
     np.testing.assert_array_equal(lean.poses, result.poses)
     assert lean.qualities == result.qualities and np.isnan(lean.evaluation.quality.epsilon)
+    given = analyzer.grasp("pinch", evaluation.grasp.pose, metrics=False)  # the start evaluation, not made again
+    reused = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2, metrics=False, start=given)
+    assert reused.qualities == result.qualities and reused.closings == lean.closings - 1
 
 
 # --- command line ---------------------------------------------------------------------------------------------

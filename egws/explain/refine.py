@@ -165,6 +165,7 @@ def refine_pose(
     step_deg: float = 2.0,
     progress: Progress | None = None,
     metrics: bool = True,
+    start: Any = None,
 ) -> Refinement:
     r"""Ascend Q over the palm pose from ``pose`` (see the module docstring).
 
@@ -186,6 +187,9 @@ def refine_pose(
     metrics
         Compute each trial's Ferrari-Canny epsilon and GWS volume (``False``: ``nan``, as
         :meth:`~egws.analyzer.GraspAnalyzer.evaluate` says; the ascent reads Q and its gradient only).
+    start
+        The evaluation already made at ``pose`` with these settings (a :class:`~egws.analyzer.GraspQuality`), or
+        ``None``: the hand is closed and evaluated there first.
 
     Raises
     ------
@@ -200,7 +204,7 @@ def refine_pose(
     scales = np.array([step_mm * 1e-3] * 3 + [np.radians(step_deg)] * 3)
     trials = _Trials(analyzer, preshape, metrics)
     T = np.asarray(pose, dtype=float)
-    current = trials.start(T)
+    current = trials.start(T) if start is None else start
     qualities, poses = [float(current.q)], [T]
     moves: list[str] = []
     if progress is not None:

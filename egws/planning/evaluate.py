@@ -237,7 +237,7 @@ def _refined(
     """The pose and evaluation after ``steps`` of :func:`~egws.explain.refine.refine_pose` (never a worse Q)."""
     from ..explain.refine import refine_pose
 
-    refinement = refine_pose(analyzer, preshape, pose, steps=steps, metrics=False)  # the table has no epsilon
+    refinement = refine_pose(analyzer, preshape, pose, steps=steps, metrics=False, start=result)  # no epsilon here
     if refinement.qualities[-1] > result.q:
         return np.array(refinement.poses[-1]), refinement.evaluation
     return pose, result
