@@ -211,6 +211,13 @@ def main() -> None:
     parser.add_argument("--top", type=int, default=TOP, help="best grasps simulated per object and ranking")
     parser.add_argument("--skip-closure", action="store_true", help="skip the closure part")
     parser.add_argument("--closure-only", action="store_true", help="run the closure part alone")
+    parser.add_argument(
+        "--passing",
+        type=float,
+        default=0.5,
+        help="discriminating mass: the one at which this fraction of the force-closure candidates is predicted to hold",
+    )
+    parser.add_argument("--skip-sim", action="store_true", help="skip the 0.1 kg simulation of the top (sim part)")
     args = parser.parse_args()
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -221,14 +228,15 @@ def main() -> None:
         if not args.skip_closure:
             closure_rates(objects, args.closure)
         if not args.closure_only:
-            run_plans(objects, args.samples, args.refine_steps, args.top)
+            run_plans(objects, (args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim))
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> None:
-    """The plan, sim and discriminating parts."""
+def run_plans(objects: dict[str, str], sizes: tuple[int, int, int, float, bool]) -> None:
+    """The plan, sim and discriminating parts: sizes are (samples, refine steps, top, passing fraction, sim part)."""
     from egws.planning import make_engine
 
+    samples, steps, top, passing_fraction, _ = sizes
     print(f"\n== plan: Barrett, {samples} guided candidates per preshape, 2 workers, refine {steps} steps of the top")
     tally: dict[str, list] = {"passing": [], "seconds": [], "cpu": [], "pushes": [], "top": [], "disc pushes": []}
     disc: dict[str, list[bool]] = {}
@@ -237,15 +245,19 @@ def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> No
         run_batch(AnalyzerSpec(hand="barrett", object="box"), sample_candidates(2, BARRETT[:1]), engine=engine)
         print(f"  (worker start-up and a first batch: {time.perf_counter() - tick:.1f} s, not counted below)")
         for name, obj in objects.items():
-            one_object(engine, pool, name, obj, (samples, steps, top), tally, disc)
+            one_object(engine, pool, name, obj, sizes, tally, disc)
     passing, seconds = sum(tally["passing"]), sum(tally["seconds"])
     cpu = sum(tally["cpu"])
     print(f"  whole plan: {passing} grasps predicted to hold in {seconds:.1f} s = {passing / seconds:.2f} passing/s")
     print(f"  CPU: {cpu:.1f} s in all = {2 * passing / cpu:.1f} passing/s on two cores of their own")
-    rate = 100 * np.mean(tally["top"])
-    print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
-    print(f"  {confusion(tally['pushes'])}")
-    print("\n== discriminating: each object at the mass where half its force-closure candidates are predicted to hold")
+    if tally["top"]:
+        rate = 100 * np.mean(tally["top"])
+        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
+        print(f"  {confusion(tally['pushes'])}")
+    print(
+        f"\n== discriminating: each object at the mass where {100 * passing_fraction:.0f} % of its force-closure "
+        "candidates are predicted to hold"
+    )
     for k, outcome in disc.items():
         print(f"  top {top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
     print(f"  {difference(disc)}")
@@ -253,9 +265,9 @@ def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> No
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
 
 
-def one_object(engine, pool, name: str, obj: str, sizes: tuple[int, int, int], tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+def one_object(engine, pool, name: str, obj: str, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Plan one object, simulate its top grasps at 0.1 kg and the three rankings at its discriminating mass."""
-    samples, steps, top = sizes
+    samples, steps, top = sizes[:3]
     force = HoldSettings().force
     table, spec, dt, cpu = plan(engine, obj, samples, steps, top)
     capacity = np.asarray(table["hold_capacity"])
@@ -269,14 +281,15 @@ def one_object(engine, pool, name: str, obj: str, sizes: tuple[int, int, int], t
         f"{dt:.1f} s: {ok / dt:.2f} passing grasps/s ({cpu:.1f} CPU s: {2 * ok / cpu:.1f}/s on two cores of their own)"
     )
     if fc.size:
-        simulate_object(pool, spec, table, fc, top, tally, disc)
+        simulate_object(pool, spec, table, fc, sizes, tally, disc)
 
 
-def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
+    top, passing_fraction, sim = sizes[2:]
     capacity = np.asarray(table["hold_capacity"])
-    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass)
-    half = float(np.median(capacity[fc])) / HoldSettings().accel
+    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass) if sim else []
+    half = float(np.quantile(capacity[fc], 1.0 - passing_fraction)) / HoldSettings().accel
     ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
     unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
     print(overlap(ranked, len(fc), top))
@@ -285,7 +298,8 @@ def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) ->
     tally["pushes"] += [p for r in results for p in r]
     held = [all(s for _, s in r) for r in results]
     tally["top"] += held
-    print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+    if held:
+        print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
     runs = {r: f.result() for r, f in by_row.items()}
     tally["disc pushes"] += [p for r in runs.values() for p in r]
     for k, rows in ranked.items():
