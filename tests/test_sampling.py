@@ -172,3 +172,21 @@ def test_offset_line_slides_along_the_shifted_line(panda_box) -> None:
     plain = Candidate("parallel", (-1.0, 0.0, 0.0), 0.3, offset, 0.001)
     text = repr(("parallel", (-1.0, 0.0, 0.0), 0.3, offset, 0.001, None))
     assert plain.id == hashlib.blake2b(text.encode(), digest_size=8).hexdigest() != moved.id
+
+
+def test_analyzers_of_one_hand_share_their_prepared_closings(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A worker's analyzer for a second object takes the preshape closings the first prepared (they depend on the
+    hand alone): the same plan object, and the same closing and Q as an analyzer that prepared its own."""
+    monkeypatch.setattr("egws.planning.evaluate._CACHE", {})  # a fresh worker's cache
+    first = analyzer_for(AnalyzerSpec(hand="barrett", object="box"))
+    plan = first.scene.closing_plan("pinch")
+    spec = AnalyzerSpec(hand="barrett", object="cylinder")
+    shared = analyzer_for(spec)
+    assert shared.scene.closing_plan("pinch") is plan
+    own = spec.build()  # not through the cache: prepares its own
+    (candidate,) = sample_candidates(1, ("pinch",), seed=2, sampler="guided", scene=own.scene)
+    pose = candidate.palm_pose(own.scene)
+    np.testing.assert_array_equal(candidate.palm_pose(shared.scene), pose)
+    a, b = shared.grasp("pinch", pose, metrics=False), own.grasp("pinch", pose, metrics=False)
+    np.testing.assert_array_equal(a.grasp.q, b.grasp.q)
+    assert a.q == b.q

@@ -165,6 +165,16 @@ class ClosingScene:
         """
         return self._plan(preshape)
 
+    def adopt_plans(self, other: ClosingScene) -> None:
+        """Take the preshape closings ``other`` has prepared (:meth:`closing_plan`) instead of preparing them again.
+
+        A prepared closing depends on the hand alone (its joints, geometry, self-collision floors and palm frame),
+        never on the object: a scene of the same hand on another object can use it as it is. The caller vouches
+        that ``other``'s hand is built as this one's (same model, geometry and palm frame).
+        """
+        self._keys.update(other._keys)
+        self._plans.update(other._plans)
+
     def base_pose(self, pose: Pose, q: FloatArray | None = None) -> FloatArray:
         r"""Pose :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}` of the hand's root frame for a palm pose, shape (4, 4).
 

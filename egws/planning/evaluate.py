@@ -104,10 +104,24 @@ def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
             if _WORKER["quiet"]:
                 warnings.simplefilter("ignore")
             analyzer = key.build()
+        _share_plans(key, analyzer)
         while len(_CACHE) >= CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = analyzer
     return analyzer
+
+
+def _share_plans(key: AnalyzerSpec, analyzer: GraspAnalyzer) -> None:
+    """Give a new analyzer the preshape closings a cached one of the same hand and settings has prepared.
+
+    They depend on the hand alone (:meth:`egws.closing.ClosingScene.adopt_plans`), and preparing one takes about a
+    second (the self-collision floors of the hand's pairs): a worker that plans object after object prepares each
+    preshape once, not once per object.
+    """
+    for other_key, other in _CACHE.items():
+        if replace(other_key, object=key.object) == key:
+            analyzer.scene.adopt_plans(other.scene)
+            return
 
 
 def warm_up(spec: AnalyzerSpec | None) -> None:
