@@ -15,13 +15,17 @@ Parts, all in one run:
   the same candidates ranked by Ferrari-Canny epsilon, by the paper's per-contact Q and by the default (coupled) Q,
   each ranking's top 10 simulated.
 
-    python benchmarks/bench_hold.py --closure 10 --samples 12
-    python benchmarks/bench_hold.py --skip-closure --samples 12 --objects box,cup
+    python benchmarks/bench_hold.py --closure-only --closure 10
+    python benchmarks/bench_hold.py --skip-closure --samples 40 --objects box,cup
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --objects box,cylinder,cup
 
-Run time: the closure part about 6 minutes at ``--closure 10``; the rest about 1 to 3 minutes per object at
-``--samples 12`` on an idle machine, most of it MuJoCo (up to 40 hold tests per object, 2 to 4 s each on the
-shipped meshes, up to a minute on the bottle and the mug, whose many facets make many convex pieces); several times
-longer on a loaded one.
+``--passing F`` sets the discriminating mass where a fraction F of the force-closure candidates is predicted to hold
+(default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top.
+
+Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the rest 2 to 5 minutes per
+object at ``--samples 40`` (a loaded machine, load average 8 to 14), most of it MuJoCo (up to 40 hold tests per
+object, 2 to 4 s each on the shipped meshes when idle, up to a minute on the mug, whose many facets make many convex
+pieces).
 
 Timings depend on the machine and its load; the run prints the load average it saw.
 """
