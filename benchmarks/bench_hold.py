@@ -288,6 +288,16 @@ def one_object(engine, pool, name: str, obj: str, sizes: tuple, tally: dict, dis
         simulate_object(pool, spec, table, fc, sizes, tally, disc)
 
 
+def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
+    """Count the simulated outcomes of the top by Q at 0.1 kg (the sim part) and print their pass rate."""
+    results = [f.result() for f in futures]
+    tally["pushes"] += [p for r in results for p in r]
+    held = [all(s for _, s in r) for r in results]
+    tally["top"] += held
+    if held:
+        print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+
+
 def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
     top, passing_fraction, sim = sizes[2:]
@@ -298,12 +308,7 @@ def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict
     unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
     print(overlap(ranked, len(fc), top))
     by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
-    results = [f.result() for f in best_q]
-    tally["pushes"] += [p for r in results for p in r]
-    held = [all(s for _, s in r) for r in results]
-    tally["top"] += held
-    if held:
-        print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+    tally_top(best_q, tally)
     runs = {r: f.result() for r, f in by_row.items()}
     tally["disc pushes"] += [p for r in runs.values() for p in r]
     for k, rows in ranked.items():

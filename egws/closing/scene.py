@@ -156,21 +156,13 @@ class ClosingScene:
         return self._plan(preshape).q0.copy()
 
     def closing_plan(self, preshape: str | Preshape) -> ClosingPlan:
-        """The prepared closing of a preshape (start configuration, closing fingers, joint rates), cached.
-
-        Raises
-        ------
-        InvalidInput
-            As :meth:`start_configuration`.
-        """
+        """The prepared closing of a preshape (start configuration, fingers, joint rates), cached; errors as above."""
         return self._plan(preshape)
 
     def adopt_plans(self, other: ClosingScene) -> None:
-        """Take the preshape closings ``other`` has prepared (:meth:`closing_plan`) instead of preparing them again.
+        """Take the preshape closings ``other`` prepared: they depend on the hand alone, never on the object.
 
-        A prepared closing depends on the hand alone (its joints, geometry, self-collision floors and palm frame),
-        never on the object: a scene of the same hand on another object can use it as it is. The caller vouches
-        that ``other``'s hand is built as this one's (same model, geometry and palm frame).
+        The caller vouches that ``other``'s hand is built as this one's (same model, geometry and palm frame).
         """
         self._keys.update(other._keys)
         self._plans.update(other._plans)
@@ -240,9 +232,8 @@ class ClosingScene:
             Gap :math:`\epsilon \ge 0` [m] left between the nearest hand geometry and the object. A value
             below the closing tolerance makes the nearest links touch from the start.
         line_offset
-            Shift :math:`\delta_l` [m] of the line itself, shape (3,), or None: the hand slides along
-            :math:`p(s) = c + \delta_l - s\,a` and stops where it clears the object there (an off-centre
-            approach that never starts inside the object, as a shift after the slide can).
+            Shift :math:`\delta_l` [m] of the line, shape (3,), or None: the hand slides along
+            :math:`p(s) = c + \delta_l - s\,a` (off-centre, yet never starting inside the object).
 
         Returns
         -------
