@@ -21,7 +21,7 @@ def closed_rows(analyzer: GraspAnalyzer, top: GraspTable) -> Iterator[tuple[int,
     """(rank, GraspQuality) of the ranked rows that closed, evaluated again at the table's (refined) palm poses."""
     for row, status in enumerate(top["status"]):
         if status not in ("failed", "error"):
-            yield row + 1, analyzer.grasp(str(top["preshape"][row]), top.pose(row))
+            yield row + 1, analyzer.grasp(str(top["preshape"][row]), top.palm_pose(row))
 
 
 def view_top(spec: AnalyzerSpec, top: GraspTable, args: Any, log: TextIO) -> None:
@@ -115,7 +115,7 @@ def write_outputs(
             continue
         path = directory / f"top-{row + 1:02d}-{top.candidate_id[row]}.png"
         try:
-            grasp = analyzer.close(str(top["preshape"][row]), top.pose(row))
+            grasp = analyzer.close(str(top["preshape"][row]), top.palm_pose(row))
             result = analyzer.evaluate(grasp, all_facets=True)  # the heat map needs every facet's force
             title = f"#{row + 1} {result.grasp.preshape} on {Path(spec.object).stem}: Q = {result.q:.4g} N"
             files.append(

@@ -159,13 +159,14 @@ class ClosingScene:
         """The prepared closing of a preshape (start configuration, fingers, joint rates), cached; errors as above."""
         return self._plan(preshape)
 
-    def adopt_plans(self, other: ClosingScene) -> None:
-        """Take the preshape closings ``other`` prepared: they depend on the hand alone, never on the object.
+    def prepared_plans(self) -> tuple[ClosingPlan, ...]:
+        """The preshape closings prepared so far (:meth:`closing_plan`); they depend on the hand alone."""
+        return tuple(self._plans.values())
 
-        The caller vouches that ``other``'s hand is built as this one's (same model, geometry and palm frame).
-        """
-        self._keys.update(other._keys)
-        self._plans.update(other._plans)
+    def adopt_plans(self, plans: Sequence[ClosingPlan]) -> None:
+        """Use closings prepared by a scene of a hand built as this one (:meth:`prepared_plans`), not prepare them."""
+        for plan in plans:
+            self._plans.setdefault(plan.preshape.key(), plan)
 
     def base_pose(self, pose: Pose, q: FloatArray | None = None) -> FloatArray:
         r"""Pose :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}` of the hand's root frame for a palm pose, shape (4, 4).

@@ -114,13 +114,14 @@ def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
 def _share_plans(key: AnalyzerSpec, analyzer: GraspAnalyzer) -> None:
     """Give a new analyzer the preshape closings a cached one of the same hand and settings has prepared.
 
-    They depend on the hand alone (:meth:`egws.closing.ClosingScene.adopt_plans`), and preparing one takes about a
-    second (the self-collision floors of the hand's pairs): a worker that plans object after object prepares each
-    preshape once, not once per object.
+    They depend on the hand alone (:meth:`egws.closing.ClosingScene.adopt_plans`; the same objects, so the same
+    closings bit for bit), and preparing one takes 0.1 to 0.5 s (the self-collision floors of the hand's pairs): a
+    worker that plans object after object prepares each preshape once, not once per object. (Sent to the workers
+    pickled, the plans would change closings in the last bits: each worker prepares its own.)
     """
     for other_key, other in _CACHE.items():
         if replace(other_key, object=key.object) == key:
-            analyzer.scene.adopt_plans(other.scene)
+            analyzer.scene.adopt_plans(other.scene.prepared_plans())
             return
 
 
