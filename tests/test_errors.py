@@ -275,7 +275,8 @@ def test_plan_keeps_the_plan_when_a_picture_cannot_be_drawn(
 
     monkeypatch.setattr(GraspAnalyzer, "evaluate", failing)
     out = io.StringIO()
-    assert main([*PLAN, "--top", "2", "--json", "--out", str(tmp_path / "plan")], out=out) == 0
+    argv = [*PLAN, "--sampler", "lattice", "--top", "2", "--json", "--out", str(tmp_path / "plan")]  # closures
+    assert main(argv, out=out) == 0
     data = json.loads(out.getvalue())
     assert (
         data["files"] == [str(tmp_path / "plan" / "grasps.parquet")]
