@@ -423,11 +423,11 @@ def test_refine_improves_the_reproduce_box_pinch(model: str) -> None:
         assert np.linalg.norm(twist[3:]) <= np.radians(2.0) * (1 + 1e-9)
     assert np.all(np.diff(q) > 0.0) and result.improvement == pytest.approx(q[-1] - q[0])
     assert result.evaluation.q == pytest.approx(q[-1])
-    lean = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2, metrics=False)  # as the planner runs it
+    lean = refine_pose(analyzer, "pinch", evaluation.grasp.palm_pose, steps=2, metrics=False)  # as the planner runs it
     np.testing.assert_array_equal(lean.poses, result.poses)
     assert lean.qualities == result.qualities and np.isnan(lean.evaluation.quality.epsilon)
-    given = analyzer.grasp("pinch", evaluation.grasp.pose, metrics=False)  # the start evaluation, not made again
-    reused = refine_pose(analyzer, "pinch", evaluation.grasp.pose, steps=2, metrics=False, start=given)
+    given = analyzer.grasp("pinch", evaluation.grasp.palm_pose, metrics=False)  # the start evaluation, not made again
+    reused = refine_pose(analyzer, "pinch", evaluation.grasp.palm_pose, steps=2, metrics=False, start=given)
     assert reused.qualities == result.qualities and reused.closings == lean.closings - 1
 
 
