@@ -15,13 +15,17 @@ Parts, all in one run:
   the same candidates ranked by Ferrari-Canny epsilon, by the paper's per-contact Q and by the default (coupled) Q,
   each ranking's top 10 simulated.
 
-    python benchmarks/bench_hold.py --closure 10 --samples 12
-    python benchmarks/bench_hold.py --skip-closure --samples 12 --objects box,cup
+    python benchmarks/bench_hold.py --closure-only --closure 10
+    python benchmarks/bench_hold.py --skip-closure --samples 40 --objects box,cup
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --objects box,cylinder,cup
 
-Run time: the closure part about 6 minutes at ``--closure 10``; the rest about 1 to 3 minutes per object at
-``--samples 12`` on an idle machine, most of it MuJoCo (up to 40 hold tests per object, 2 to 4 s each on the
-shipped meshes, up to a minute on the bottle and the mug, whose many facets make many convex pieces); several times
-longer on a loaded one.
+``--passing F`` sets the discriminating mass where a fraction F of the force-closure candidates is predicted to hold
+(default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top.
+
+Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the rest 2 to 5 minutes per
+object at ``--samples 40`` (a loaded machine, load average 8 to 14), most of it MuJoCo (up to 40 hold tests per
+object, 2 to 4 s each on the shipped meshes when idle, up to a minute on the mug, whose many facets make many convex
+pieces).
 
 Timings depend on the machine and its load; the run prints the load average it saw.
 """
@@ -172,6 +176,22 @@ def overlap(ranked: dict[str, np.ndarray], closures: int, top: int) -> str:
     )
 
 
+def difference(disc: dict[str, list[bool]]) -> str:
+    """Each ranking's held count against the default Q's, with Fisher's exact two-sided p-value of the difference."""
+    from scipy.stats import fisher_exact
+
+    base = disc.get("default Q", [])
+    parts = []
+    for k, outcome in disc.items():
+        if k == "default Q" or not outcome or not base:
+            continue
+        table = [[sum(base), len(base) - sum(base)], [sum(outcome), len(outcome) - sum(outcome)]]
+        parts.append(
+            f"default Q {sum(base)}/{len(base)} vs {k} {sum(outcome)}/{len(outcome)}: p = {fisher_exact(table)[1]:.2g}"
+        )
+    return "; ".join(parts) + " (Fisher's exact test; p < 0.05: a difference the counts show)"
+
+
 def confusion(pairs: list[tuple[bool, bool]]) -> str:
     """The confusion matrix of (predicted, simulated) pushes and the agreement."""
     p = np.array(pairs, dtype=bool).reshape(-1, 2)
@@ -194,6 +214,14 @@ def main() -> None:
     parser.add_argument("--refine-steps", type=int, default=1, help="refinement steps of the best (0: none)")
     parser.add_argument("--top", type=int, default=TOP, help="best grasps simulated per object and ranking")
     parser.add_argument("--skip-closure", action="store_true", help="skip the closure part")
+    parser.add_argument("--closure-only", action="store_true", help="run the closure part alone")
+    parser.add_argument(
+        "--passing",
+        type=float,
+        default=0.5,
+        help="discriminating mass: the one at which this fraction of the force-closure candidates is predicted to hold",
+    )
+    parser.add_argument("--skip-sim", action="store_true", help="skip the 0.1 kg simulation of the top (sim part)")
     args = parser.parse_args()
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -203,14 +231,16 @@ def main() -> None:
             objects = {k: v for k, v in objects.items() if k in args.objects.split(",")}
         if not args.skip_closure:
             closure_rates(objects, args.closure)
-        run_plans(objects, args.samples, args.refine_steps, args.top)
+        if not args.closure_only:
+            run_plans(objects, (args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim))
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> None:
-    """The plan, sim and discriminating parts."""
+def run_plans(objects: dict[str, str], sizes: tuple[int, int, int, float, bool]) -> None:
+    """The plan, sim and discriminating parts: sizes are (samples, refine steps, top, passing fraction, sim part)."""
     from egws.planning import make_engine
 
+    samples, steps, top, passing_fraction, _ = sizes
     print(f"\n== plan: Barrett, {samples} guided candidates per preshape, 2 workers, refine {steps} steps of the top")
     tally: dict[str, list] = {"passing": [], "seconds": [], "cpu": [], "pushes": [], "top": [], "disc pushes": []}
     disc: dict[str, list[bool]] = {}
@@ -219,24 +249,29 @@ def run_plans(objects: dict[str, str], samples: int, steps: int, top: int) -> No
         run_batch(AnalyzerSpec(hand="barrett", object="box"), sample_candidates(2, BARRETT[:1]), engine=engine)
         print(f"  (worker start-up and a first batch: {time.perf_counter() - tick:.1f} s, not counted below)")
         for name, obj in objects.items():
-            one_object(engine, pool, name, obj, (samples, steps, top), tally, disc)
+            one_object(engine, pool, name, obj, sizes, tally, disc)
     passing, seconds = sum(tally["passing"]), sum(tally["seconds"])
     cpu = sum(tally["cpu"])
     print(f"  whole plan: {passing} grasps predicted to hold in {seconds:.1f} s = {passing / seconds:.2f} passing/s")
     print(f"  CPU: {cpu:.1f} s in all = {2 * passing / cpu:.1f} passing/s on two cores of their own")
-    rate = 100 * np.mean(tally["top"])
-    print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
-    print(f"  {confusion(tally['pushes'])}")
-    print("\n== discriminating: each object at the mass where half its force-closure candidates are predicted to hold")
+    if tally["top"]:
+        rate = 100 * np.mean(tally["top"])
+        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
+        print(f"  {confusion(tally['pushes'])}")
+    print(
+        f"\n== discriminating: each object at the mass where {100 * passing_fraction:.0f} % of its force-closure "
+        "candidates are predicted to hold"
+    )
     for k, outcome in disc.items():
         print(f"  top {top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
+    print(f"  {difference(disc)}")
     print(f"  {confusion(tally['disc pushes'])}")
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
 
 
-def one_object(engine, pool, name: str, obj: str, sizes: tuple[int, int, int], tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+def one_object(engine, pool, name: str, obj: str, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Plan one object, simulate its top grasps at 0.1 kg and the three rankings at its discriminating mass."""
-    samples, steps, top = sizes
+    samples, steps, top = sizes[:3]
     force = HoldSettings().force
     table, spec, dt, cpu = plan(engine, obj, samples, steps, top)
     capacity = np.asarray(table["hold_capacity"])
@@ -250,23 +285,30 @@ def one_object(engine, pool, name: str, obj: str, sizes: tuple[int, int, int], t
         f"{dt:.1f} s: {ok / dt:.2f} passing grasps/s ({cpu:.1f} CPU s: {2 * ok / cpu:.1f}/s on two cores of their own)"
     )
     if fc.size:
-        simulate_object(pool, spec, table, fc, top, tally, disc)
+        simulate_object(pool, spec, table, fc, sizes, tally, disc)
 
 
-def simulate_object(pool, spec, table, fc, top: int, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
+    """Count the simulated outcomes of the top by Q at 0.1 kg (the sim part) and print their pass rate."""
+    results = [f.result() for f in futures]
+    tally["pushes"] += [p for r in results for p in r]
+    held = [all(s for _, s in r) for r in results]
+    tally["top"] += held
+    if held:
+        print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+
+
+def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
+    top, passing_fraction, sim = sizes[2:]
     capacity = np.asarray(table["hold_capacity"])
-    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass)
-    half = float(np.median(capacity[fc])) / HoldSettings().accel
+    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass) if sim else []
+    half = float(np.quantile(capacity[fc], 1.0 - passing_fraction)) / HoldSettings().accel
     ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
     unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
     print(overlap(ranked, len(fc), top))
     by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
-    results = [f.result() for f in best_q]
-    tally["pushes"] += [p for r in results for p in r]
-    held = [all(s for _, s in r) for r in results]
-    tally["top"] += held
-    print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+    tally_top(best_q, tally)
     runs = {r: f.result() for r, f in by_row.items()}
     tally["disc pushes"] += [p for r in runs.values() for p in r]
     for k, rows in ranked.items():

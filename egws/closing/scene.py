@@ -13,7 +13,7 @@ from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
 from ..hand import Hand
 from ..mesh import MeshLike, ObjectModel, load_object
-from ..validation import check_count, finite_scalar, positive_scalar, unit_vector
+from ..validation import as_vector, check_count, finite_scalar, positive_scalar, unit_vector
 from .approach import slide_to_clearance
 from .collision import HandCollision
 from .engagement import check_band
@@ -155,6 +155,19 @@ class ClosingScene:
         """
         return self._plan(preshape).q0.copy()
 
+    def closing_plan(self, preshape: str | Preshape) -> ClosingPlan:
+        """The prepared closing of a preshape (start configuration, fingers, joint rates), cached; errors as above."""
+        return self._plan(preshape)
+
+    def prepared_plans(self) -> tuple[ClosingPlan, ...]:
+        """The preshape closings prepared so far (:meth:`closing_plan`); they depend on the hand alone."""
+        return tuple(self._plans.values())
+
+    def adopt_plans(self, plans: Sequence[ClosingPlan]) -> None:
+        """Use closings prepared by a scene of a hand built as this one (:meth:`prepared_plans`), not prepare them."""
+        for plan in plans:
+            self._plans.setdefault(plan.preshape.key(), plan)
+
     def base_pose(self, pose: Pose, q: FloatArray | None = None) -> FloatArray:
         r"""Pose :math:`T_{OB} = T_{OP} T_{BP}(q)^{-1}` of the hand's root frame for a palm pose, shape (4, 4).
 
@@ -192,6 +205,7 @@ class ClosingScene:
         offset: FloatArray | Sequence[float] | None = None,
         *,
         clearance: float = DEFAULT_CLEARANCE,
+        line_offset: FloatArray | Sequence[float] | None = None,
     ) -> FloatArray:
         r"""Palm pose on the line through the centre of mass where the hand, preshaped, just clears the object.
 
@@ -218,6 +232,9 @@ class ClosingScene:
         clearance
             Gap :math:`\epsilon \ge 0` [m] left between the nearest hand geometry and the object. A value
             below the closing tolerance makes the nearest links touch from the start.
+        line_offset
+            Shift :math:`\delta_l` [m] of the line, shape (3,), or None: the hand slides along
+            :math:`p(s) = c + \delta_l - s\,a` (off-centre, yet never starting inside the object).
 
         Returns
         -------
@@ -233,7 +250,10 @@ class ClosingScene:
         a = unit_vector(approach, "approach", error=InvalidInput)
         rho = finite_scalar(roll, "roll", unit="rad")
         eps = positive_scalar(clearance, "clearance", allow_zero=True, unit="m")
-        pose, bounds = slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances)
+        through = None
+        if line_offset is not None:
+            through = np.asarray(self._obj.center_of_mass) + as_vector(line_offset, "line_offset", error=InvalidInput)
+        pose, bounds = slide_to_clearance(self._collision, plan, a, rho, eps, self.lazy_distances, through)
         palm = shifted(pose, offset)
         self._cleared = (plan, palm.tobytes(), bounds) if np.array_equal(palm, pose) else None
         return palm

@@ -104,10 +104,25 @@ def analyzer_for(spec: AnalyzerSpec) -> GraspAnalyzer:
             if _WORKER["quiet"]:
                 warnings.simplefilter("ignore")
             analyzer = key.build()
+        _share_plans(key, analyzer)
         while len(_CACHE) >= CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = analyzer
     return analyzer
+
+
+def _share_plans(key: AnalyzerSpec, analyzer: GraspAnalyzer) -> None:
+    """Give a new analyzer the preshape closings a cached one of the same hand and settings has prepared.
+
+    They depend on the hand alone (:meth:`egws.closing.ClosingScene.adopt_plans`; the same objects, so the same
+    closings bit for bit), and preparing one takes 0.1 to 0.5 s (the self-collision floors of the hand's pairs): a
+    worker that plans object after object prepares each preshape once, not once per object. (Sent to the workers
+    pickled, the plans would change closings in the last bits: each worker prepares its own.)
+    """
+    for other_key, other in _CACHE.items():
+        if replace(other_key, object=key.object) == key:
+            analyzer.scene.adopt_plans(other.scene.prepared_plans())
+            return
 
 
 def warm_up(spec: AnalyzerSpec | None) -> None:
@@ -237,7 +252,7 @@ def _refined(
     """The pose and evaluation after ``steps`` of :func:`~egws.explain.refine.refine_pose` (never a worse Q)."""
     from ..explain.refine import refine_pose
 
-    refinement = refine_pose(analyzer, preshape, pose, steps=steps)
+    refinement = refine_pose(analyzer, preshape, pose, steps=steps, metrics=False, start=result)  # no epsilon here
     if refinement.qualities[-1] > result.q:
         return np.array(refinement.poses[-1]), refinement.evaluation
     return pose, result
