@@ -54,7 +54,7 @@ def quaternion(rotation: FloatArray) -> FloatArray:
 def pose7(T: FloatArray) -> FloatArray:
     """A (4, 4) pose as DexGraspBench's 7 numbers: position [m] then quaternion (w, x, y, z), shape (7,)."""
     T = np.asarray(T, dtype=float)
-    return np.r_[T[:3, 3], quaternion(T[:3, :3])]
+    return np.asarray(np.r_[T[:3, 3], quaternion(T[:3, :3])], dtype=float)
 
 
 def dexgraspbench_grasp(

@@ -31,13 +31,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..contacts import tangent_basis
 from ..mesh import ObjectModel
 from .candidates import DEFAULT_STANDOFF
+
+if TYPE_CHECKING:
+    import trimesh
 
 #: Fraction of surface, axis and antipodal candidates for a hand with more than two fingers (no antipodal).
 MULTI_FINGER_MIX = (0.7, 0.3, 0.0)
@@ -142,11 +145,11 @@ class ObjectGuide:
         centred = self.vertices - self.centre
         _, vectors = np.linalg.eigh(centred.T @ centred)
         self.axes = vectors.T  # rows: principal axes, smallest spread first
-        self._mesh = None
+        self._mesh: trimesh.Trimesh | None = None
 
     def surface_point(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """A point drawn uniformly by area and the outward normal of its facet."""
-        facet = int(min(np.searchsorted(self.cumulative, rng.random()), len(self.cumulative) - 1))
+        facet = min(int(np.searchsorted(self.cumulative, rng.random())), len(self.cumulative) - 1)
         u, v = rng.random(2)
         if u + v > 1.0:
             u, v = 1.0 - u, 1.0 - v
@@ -159,7 +162,7 @@ class ObjectGuide:
         plane = (self.vertices - self.centre) @ np.stack([t1, t2]).T
         _, vectors = np.linalg.eigh(plane.T @ plane)
         chosen = vectors[:, 0 if narrow else 1]
-        return chosen[0] * t1 + chosen[1] * t2
+        return np.asarray(chosen[0] * t1 + chosen[1] * t2, dtype=float)
 
     def shallowest_side(self, middle: np.ndarray, width: np.ndarray, angle: float) -> np.ndarray:
         r"""The approach :math:`a \perp w` from which the object reaches least far toward the hand past ``middle``.
@@ -202,7 +205,7 @@ def roll_along(approach: np.ndarray, width: np.ndarray, guide: Guide, rng: np.ra
 
 def lateral(vector: np.ndarray, approach: np.ndarray) -> np.ndarray:
     """The part of ``vector`` normal to the unit ``approach``."""
-    return vector - float(vector @ approach) * approach
+    return np.asarray(vector - float(vector @ approach) * approach, dtype=float)
 
 
 def guided_pose(

@@ -24,7 +24,7 @@ from .table import COLUMNS, GraspTable
 def best_closures(table: GraspTable, count: int) -> np.ndarray:
     """Row indices of the ``count`` force-closure rows of highest Q (the table's ranking), shape (<= count,)."""
     order = table.ranking()
-    return order[np.asarray(table["force_closure"])[order]][:count]
+    return np.asarray(order[np.asarray(table["force_closure"])[order]][:count])
 
 
 def refine_top(

@@ -69,7 +69,7 @@ class RayForces:
             p = self.problem
             outcome = CONIC.shoot(CONIC.build(p.space, p.wrenches[todo], p.limits, all_facets=True))
             self.values[todo], self._solved[todo] = outcome.scales, True
-        return self.values[facets]
+        return np.asarray(self.values[facets], dtype=float)
 
     def screen(self, facets: np.ndarray) -> None:
         """Solve the facets of ``facets`` (n,) that can be their weakest (screened, exact); the others stay unsolved.
@@ -115,7 +115,7 @@ def spread_picks(obj: ObjectModel, forces: RayForces, first: int, count: int) ->
         picks.append(index)
         distance = np.minimum(distance, np.linalg.norm(scaled - scaled[index], axis=1))
         distance[picks] = -np.inf
-    return rows[picks].tolist()
+    return [int(r) for r in rows[picks]]
 
 
 def selection_forces(
