@@ -783,16 +783,16 @@ def test_first_order_steps_land_in_the_tolerance_band(barrett: Hand, monkeypatch
     """Near the object a step aims the nearest geometry at half the tolerance to first order: over seeded cup
     closings, fewer than one step in twenty overshoots into the object and is bisected, where nominal steps
     overshot in most contacts (the reference nominal step is checked to bisect, so that the test can fail)."""
-    from egws.closing import simulation, steps
+    from egws.closing import roots, steps
 
     bisections = [0]
-    bisect = simulation._bisect
+    bisect = roots._bisect
 
     def counted(*args):
         bisections[0] += 1
         return bisect(*args)
 
-    monkeypatch.setattr(simulation, "_bisect", counted)
+    monkeypatch.setattr(roots, "_bisect", counted)
     scene = ClosingScene(barrett, object_path("cup"))
     rng = np.random.default_rng(31)
     poses = [scene.approach_pose("spherical", rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)) for _ in range(8)]
@@ -814,11 +814,11 @@ def test_first_order_steps_bracket_the_target_gap(barrett: Hand, monkeypatch: py
     the root-find with bisections), where nominal steps overshot in most contacts (the reference nominal step is
     checked to, so that the test can fail); every root-find ends within 100 TOL.gap_root of the target, in a few
     evaluations."""
-    from egws.closing import DEFAULT_ENGAGEMENT_BAND, simulation, steps
+    from egws.closing import DEFAULT_ENGAGEMENT_BAND, roots, steps
     from egws.tolerances import TOL as TOLERANCES
 
     deep, used = [0], []
-    root = simulation._root
+    root = roots._root
 
     def counted(run, f, moving, lo, hi, d_hi, d_lo, q):
         deep[0] += float(np.min(d_hi)) <= 0.0
@@ -828,7 +828,7 @@ def test_first_order_steps_bracket_the_target_gap(barrett: Hand, monkeypatch: py
         used.append(out[3])
         return out
 
-    monkeypatch.setattr(simulation, "_root", counted)
+    monkeypatch.setattr(roots, "_root", counted)
     scene = ClosingScene(barrett, object_path("cup"), engagement_band=DEFAULT_ENGAGEMENT_BAND)
     rng = np.random.default_rng(31)
     poses = [scene.approach_pose("spherical", rng.normal(size=3), rng.uniform(0.0, 2.0 * math.pi)) for _ in range(8)]

@@ -39,6 +39,31 @@ def _below_hull(d: float) -> float:
     return d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
 
 
+def _chain_entries(model: pin.Model, joint: int) -> np.ndarray:
+    """The configuration entries (n,) of the joints that support ``joint`` (its chain from the root)."""
+    chain = [j for j in model.supports[joint] if j > 0]
+    return np.array([i for j in chain for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])], dtype=int)
+
+
+def _bounding_sphere(shape: coal.CollisionGeometry) -> tuple[FloatArray, float]:
+    """Centre (3,) in the geometry frame and radius [m] of a shape's bounding sphere (its local AABB's)."""
+    clone = shape.clone()  # computeLocalAABB writes into the shape: keep the hand's untouched
+    clone.computeLocalAABB()
+    return np.asarray(clone.aabb_center, dtype=float), float(clone.aabb_radius)
+
+
+def _finger_name(hand: Hand, link: str) -> str | None:
+    """The name of the finger that moves ``link``, or None (the palm and the links fixed to it)."""
+    finger = hand.finger_of(link)
+    return None if finger is None else finger.name
+
+
+def _geometries_of(links: Sequence[str]) -> dict[str, np.ndarray]:
+    """``{link: its geometries' indices}`` of the geometries' ``links`` (K,), in the order links first appear."""
+    names = np.asarray(links, dtype=object)
+    return {link: np.flatnonzero(names == link) for link in dict.fromkeys(links)}
+
+
 class HandCollision:
     r"""The hand's collision geometries against one object: placements, distances and nearest points.
 
@@ -77,35 +102,16 @@ class HandCollision:
         self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
         self._bvh_facet = [-1] * self.count  # the input facet of each geometry's last nearest triangle
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
-        model = hand.model
         # the configuration entries that place each geometry (its chain's joints): the key of its cached query
-        self._chain_q = [
-            np.array(
-                [
-                    i
-                    for j in model.supports[int(p)]
-                    if j > 0
-                    for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
-                ],
-                dtype=int,
-            )
-            for p in self.joint
-        ]
+        self._chain_q = [_chain_entries(hand.model, int(p)) for p in self.joint]
         self.link = tuple(hand.model.frames[g.parentFrame].name for g in geoms)
-        self.finger = tuple(None if (f := hand.finger_of(link)) is None else f.name for link in self.link)
-        local, radii = [], []
-        for g in geoms:
-            shape = g.geometry.clone()  # computeLocalAABB writes into the shape: keep the hand's untouched
-            shape.computeLocalAABB()
-            local.append(np.asarray(shape.aabb_center, dtype=float))
-            radii.append(float(shape.aabb_radius))
-        self.local_centre = np.array(local)  # (K, 3) bounding-sphere centre in the geometry frame
-        self.joint_centre = np.array([g.placement.act(c) for g, c in zip(geoms, local, strict=True)])  # joint frame
-        self.radius = np.array(radii)  # (K,) bounding-sphere radius [m]
+        self.finger = tuple(_finger_name(hand, link) for link in self.link)
+        spheres = [_bounding_sphere(g.geometry) for g in geoms]
+        self.local_centre = np.array([c for c, _ in spheres])  # (K, 3) bounding-sphere centre in the geometry frame
+        self.joint_centre = np.array([g.placement.act(c) for g, (c, _) in zip(geoms, spheres, strict=True)])
+        self.radius = np.array([r for _, r in spheres])  # (K,) bounding-sphere radius [m]
         self.outline: tuple[ShapeOutline | None, ...] = tuple(shape_outline(s) for s in self.shapes)
-        self.geoms_of: dict[str, np.ndarray] = {
-            link: np.array([k for k in range(self.count) if self.link[k] == link]) for link in dict.fromkeys(self.link)
-        }
+        self.geoms_of: dict[str, np.ndarray] = _geometries_of(self.link)
 
     def use_gjk_tolerance(self, tolerance: float) -> None:
         """Set the GJK tolerance of the queries against the object's BVH (coal's default 1e-6, relative).

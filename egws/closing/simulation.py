@@ -22,6 +22,7 @@ the same as without the sweep, bit for bit. The approach slide is :mod:`egws.clo
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -33,19 +34,11 @@ from . import steps
 from .collision import HandCollision
 from .engagement import TARGET_FRACTION
 from .plan import ClosingPlan, FingerPlan
+from .roots import finger_distances, refine
 from .steps import AIM_FRACTION
 from .sweep import HandPairs
 
 __all__ = ["ClosingRun", "check_start", "close_fingers"]
-
-#: Largest number of root-finding evaluations of one contact (regula falsi converges in a few; the bisections that
-#: start it inside the object take at most about 50 to reach the bracket width :data:`_ROOT_SPAN`).
-_MAX_ROOT_ITERATIONS = 80
-
-_MAX_BISECTIONS = 60
-
-#: Width of the step fraction under which the root's bracket is closed (a distance that jumps has no root).
-_ROOT_SPAN = 1e-15
 
 
 @dataclass(frozen=True)
@@ -74,9 +67,9 @@ class ClosingRun:
         swept by :class:`_HandPairs` in both modes).
     exact_stop
         Stop each link where its gap reaches the target :math:`\tau / 2` exactly (a converged root-find,
-        :func:`_root`: the final joint values are a function of the pose), as the engaged contacts of the physical
-        model need; ``False`` (the paper model's closing) accepts any state with the gap in :math:`(0, \tau]` and
-        bisects a step that lands inside the object (:func:`_bisect`).
+        :func:`egws.closing.roots.refine`: the final joint values are a function of the pose), as the engaged
+        contacts of the physical model need; ``False`` (the paper model's closing) accepts any state with the gap
+        in :math:`(0, \tau]` and bisects a step that lands inside the object.
     """
 
     collision: HandCollision
@@ -208,7 +201,6 @@ def _close_finger(
     against the rest of the hand (:class:`~egws.closing.sweep.HandPairs`): a link coming within the tolerance of
     another finger or of the palm cuts the step there and freezes its joints (stop ``"hand"``).
     """
-    h, tol = run.step, run.tolerance
     theta = q[f.q_index].copy()
     free = np.where(f.rates > 0.0, theta < f.target, theta > f.target)
     d = dist[f.geoms]
@@ -218,180 +210,141 @@ def _close_finger(
     touching_hand = hand.touching() & free
     free &= ~f.moves[d <= run.stop_gap].any(axis=0) & ~touching_hand
     cause = "hand" if touching_hand.any() and not free.any() else "joint limits"
-    state = b""  # the free joints the quantities below were computed for: they change only with them
+    motion: _Motion | None = None  # the free joints' quantities: they change only with them
     hulled = np.zeros(len(d), dtype=bool)  # d[g] is already the hull's bound at theta
-    none = np.zeros(len(free), dtype=bool)  # no joint (never written to)
     while free.any():
         if evaluations >= run.max_steps:
             cause = "max_steps"
             break
-        if free.tobytes() != state:
-            state = free.tobytes()
-            moving = np.flatnonzero(f.moves[:, free].any(axis=1))
-            r = np.where(free, f.rates, 0.0)
-            speed = np.abs(r)
-            rate = f.lever[moving] @ speed
-            nominal = h / float(speed.max())
-            r_free = np.where(free, r, 1.0)
-        to_limit = np.where(free, (f.target - theta) / r_free, np.inf)
-        dt_ca, nearest = steps.advancement(run, f, moving, rate, nominal, theta, q, d, exact, hulled)
-        reach = nominal if nearest < 0 else steps.first_order_step(run, f, int(moving[nearest]), r, nominal, q)
-        dt = min(float(to_limit.min()), max(dt_ca, reach))
-        at_limit = free & (to_limit <= dt)
-        new = theta + r * dt
-        new[at_limit] = f.target[at_limit]
-        lower = d[moving] - dt * rate
-        probe = moving[lower <= tol] if run.lazy else moving  # the geometries that may touch or intersect
-        q[f.q_index] = new
-        if run.lazy:  # those the hull keeps beyond the tolerance hold their bound, as if not probed
-            d_probe, probed = run.screened(f.geoms[probe], q, tol)
-        else:
-            d_probe, probed = run.distances(f.geoms[probe], q), np.ones(len(probe), dtype=bool)
-        evaluations += 1
-        crossed = probe.size > 0 and float(d_probe.min()) <= run.refine_gap
-        if crossed:
-            new, d_probe, probed, used = _refine(run, f, probe, theta, new, d_probe, float(d[moving].min()), q)
-            evaluations += used
-            at_limit[:] = False
-        hit, used = hand.sweep(theta, new, speed * dt, q)
-        evaluations += used
-        if hit is not None:  # a link meets the hand first: the step ends there, distances exact at that state
-            new = theta + hit * (new - theta)
-            at_limit[:] = False
-            d_probe, probe = _finger_distances(run, f, moving, new, q), moving
-            probed = np.ones(len(probe), dtype=bool)
-        theta = new
-        d[moving], exact[moving] = lower, False
-        d[probe], exact[probe] = d_probe, probed
+        if motion is None or free.tobytes() != motion.key:
+            motion = _motion(f, free, run.step)
+        step = _step(run, f, motion, theta, q, d, exact, hulled, hand)
+        evaluations += step.evaluations
+        theta = step.new
+        d[motion.moving], exact[motion.moving] = step.lower, False
+        d[step.probe], exact[step.probe] = step.d_probe, step.probed
         hulled[:] = False
-        hulled[probe] = ~probed
-        # only a probed geometry can have reached the target gap; the others that are there froze their joints
-        near = probe[d_probe <= run.stop_gap]
-        touching = f.moves[near].any(axis=0) & free if near.size else none
-        if crossed and hit is None and not touching.any():  # the distance jumped over the target: stop there
-            d[moving], exact[moving] = _finger_distances(run, f, moving, theta, q), True
-            touching = f.moves[moving[int(np.argmin(d[moving]))]] & free
-        # only a hit makes a pair exact within the tolerance (the others were so at the start and froze their joints)
-        by_hand = hand.touching() & free & ~touching if hit is not None else none
-        free &= ~touching & ~by_hand & ~at_limit
-        if touching.any():
-            cause = "contact"
-        elif by_hand.any():
-            cause = "hand"
-        elif at_limit.any():
-            cause = "joint limits"
+        hulled[step.probe] = ~step.probed
+        touching, by_hand = _stops(run, f, motion, step, q, d, exact, hand)
+        free &= ~touching & ~by_hand & ~step.at_limit
+        cause = _cause(touching, by_hand, step.at_limit, cause)
     q[f.q_index] = theta
     dist[f.geoms], known[f.geoms] = d, exact
     return cause, evaluations
 
 
-def _refine(
+class _Motion(NamedTuple):
+    """What a finger's free joints :math:`F` set for its steps (it changes only with them)."""
+
+    key: bytes  # the free joints' mask, as bytes
+    free: np.ndarray  # (n,) the free joints
+    moving: np.ndarray  # the geometries some free joint moves
+    r: np.ndarray  # (n,) the rates r_j of the free joints, 0 elsewhere
+    speed: np.ndarray  # (n,) |r_j|
+    rate: np.ndarray  # v_g of each moving geometry [m/rad]
+    nominal: float  # the nominal step h / max |r_j| [rad]
+    r_free: np.ndarray  # (n,) r_j, 1 where not free (a divisor)
+
+
+def _motion(f: FingerPlan, free: np.ndarray, h: float) -> _Motion:
+    """The :class:`_Motion` of finger ``f`` with free joints ``free`` (n,) and nominal step ``h`` [rad]."""
+    moving = np.flatnonzero(f.moves[:, free].any(axis=1))
+    r = np.where(free, f.rates, 0.0)
+    speed = np.abs(r)
+    return _Motion(
+        free.tobytes(),
+        free.copy(),
+        moving,
+        r,
+        speed,
+        f.lever[moving] @ speed,
+        h / float(speed.max()),
+        np.where(free, r, 1.0),
+    )
+
+
+class _Step(NamedTuple):
+    """One step of a closing finger: where it ended and what it found there."""
+
+    new: np.ndarray  # (n,) the joint values at its end
+    at_limit: np.ndarray  # (n,) the joints that reached their limit
+    crossed: bool  # a probed distance reached the refinement gap (the step was refined)
+    hit: bool  # a link met the rest of the hand (the step was cut there)
+    lower: np.ndarray  # lower bounds of the moving geometries' distances at the end
+    probe: np.ndarray  # the geometries queried at the end
+    d_probe: np.ndarray  # their distances (exact where probed, the hull's bound elsewhere)
+    probed: np.ndarray  # which of them are exact
+    evaluations: int
+
+
+def _step(
     run: ClosingRun,
     f: FingerPlan,
-    moving: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    d_hi: np.ndarray,
-    d_lo: float,
+    m: _Motion,
+    theta: np.ndarray,
     q: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """The state a step ``lo -> hi`` that crossed ``run.refine_gap`` ends at: :func:`_root` or :func:`_bisect`."""
-    if run.exact_stop:
-        return _root(run, f, moving, lo, hi, d_hi, d_lo, q)
-    return _bisect(run, f, moving, lo, hi, q)
+    d: np.ndarray,
+    exact: np.ndarray,
+    hulled: np.ndarray,
+    hand: HandPairs,
+) -> _Step:
+    """Advance finger ``f`` from ``theta`` by one step of the module docstring, refined and swept (``q`` in place)."""
+    to_limit = np.where(m.free, (f.target - theta) / m.r_free, np.inf)
+    dt_ca, nearest = steps.advancement(run, f, m.moving, m.rate, m.nominal, theta, q, d, exact, hulled)
+    reach = m.nominal if nearest < 0 else steps.first_order_step(run, f, int(m.moving[nearest]), m.r, m.nominal, q)
+    dt = min(float(to_limit.min()), max(dt_ca, reach))
+    at_limit = m.free & (to_limit <= dt)
+    new = theta + m.r * dt
+    new[at_limit] = f.target[at_limit]
+    lower = d[m.moving] - dt * m.rate
+    probe = m.moving[lower <= run.tolerance] if run.lazy else m.moving  # the geometries that may touch or intersect
+    q[f.q_index] = new
+    if run.lazy:  # those the hull keeps beyond the tolerance hold their bound, as if not probed
+        d_probe, probed = run.screened(f.geoms[probe], q, run.tolerance)
+    else:
+        d_probe, probed = run.distances(f.geoms[probe], q), np.ones(len(probe), dtype=bool)
+    evaluations = 1
+    crossed = probe.size > 0 and float(d_probe.min()) <= run.refine_gap
+    if crossed:
+        new, d_probe, probed, used = refine(run, f, probe, theta, new, d_probe, float(d[m.moving].min()), q)
+        evaluations += used
+        at_limit[:] = False
+    hit, used = hand.sweep(theta, new, m.speed * dt, q)
+    evaluations += used
+    if hit is not None:  # a link meets the hand first: the step ends there, distances exact at that state
+        new = theta + hit * (new - theta)
+        at_limit[:] = False
+        d_probe, probe = finger_distances(run, f, m.moving, new, q), m.moving
+        probed = np.ones(len(probe), dtype=bool)
+    return _Step(new, at_limit, crossed, hit is not None, lower, probe, d_probe, probed, evaluations)
 
 
-def _target(run: ClosingRun) -> float:
-    """The gap [m] at which a closing link stops: :data:`~egws.closing.engagement.TARGET_FRACTION` of the tolerance."""
-    return TARGET_FRACTION * run.tolerance
-
-
-def _root(
+def _stops(
     run: ClosingRun,
     f: FingerPlan,
-    moving: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    d_hi: np.ndarray,
-    d_lo: float,
+    m: _Motion,
+    step: _Step,
     q: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    r"""The state of the step ``lo -> hi`` where the closest moving geometry's gap reaches the target, converged.
-
-    On the segment :math:`\theta(s) = \theta_{lo} + s (\theta_{hi} - \theta_{lo})`, :math:`\phi(s) = \min_g
-    d_g(\theta(s)) - d^*` (:math:`d^*` = :func:`_target`) is positive at :math:`s = 0` (a lower bound ``d_lo`` of
-    the gaps there is known) and not at :math:`s = 1` (``d_hi``, the gaps of ``moving`` at ``hi``). The root is
-    bracketed and found by regula falsi with the Illinois modification (halving a stale end's value), with a
-    bisection where the closer end is inside the object (a penetration depth is no gap to interpolate), until
-    :math:`|\phi| \le` :attr:`~egws.tolerances.Tolerances.gap_root`: the final joint values are a continuous
-    function of the pose, whatever steps led there. Returns the joint values, the distances of ``moving`` there,
-    which are exact (those the hull keeps beyond the tolerance hold their bound, :meth:`ClosingRun.screened`) and
-    the evaluations used. When the bracket closes without a root (a distance that jumps, which a continuous
-    distance cannot do), the last clear state ``lo`` is returned; the caller then freezes the closest geometry.
-    """
-    target, every = _target(run), np.ones(len(moving), dtype=bool)
-    a, fa, b, fb, side = 0.0, d_lo - target, 1.0, float(d_hi.min()) - target, 0
-    deep = fb <= -target  # the end b is inside the object
-    for used in range(1, _MAX_ROOT_ITERATIONS + 1):
-        s = 0.5 * (a + b) if deep else (a * fb - b * fa) / (fb - fa)
-        if not a < s < b:
-            s = 0.5 * (a + b)
-        mid = lo + s * (hi - lo)
-        q[f.q_index] = mid
-        if run.lazy:
-            d_mid, exact = run.screened(f.geoms[moving], q, run.tolerance)
-        else:
-            d_mid, exact = run.distances(f.geoms[moving], q), every
-        phi = float(np.min(d_mid)) - target
-        if abs(phi) <= TOL.gap_root:
-            return mid, d_mid, exact, used
-        if phi > 0.0:
-            a, fa = s, phi
-            fb = 0.5 * fb if side > 0 else fb
-            side = 1
-        else:
-            b, fb, deep = s, phi, phi <= -target
-            fa = 0.5 * fa if side < 0 else fa
-            side = -1
-        if b - a <= _ROOT_SPAN:
-            break
-    at = lo + a * (hi - lo)
-    return at, _finger_distances(run, f, moving, at, q), every, _MAX_ROOT_ITERATIONS + 1
+    d: np.ndarray,
+    exact: np.ndarray,
+    hand: HandPairs,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The free joints (n,) a step stopped: at the object (touching), and at the rest of the hand."""
+    none = np.zeros(len(m.free), dtype=bool)  # no joint
+    # only a probed geometry can have reached the target gap; the others that are there froze their joints
+    near = step.probe[step.d_probe <= run.stop_gap]
+    touching = f.moves[near].any(axis=0) & m.free if near.size else none
+    if step.crossed and not step.hit and not touching.any():  # the distance jumped over the target: stop there
+        d[m.moving], exact[m.moving] = finger_distances(run, f, m.moving, step.new, q), True
+        touching = f.moves[m.moving[int(np.argmin(d[m.moving]))]] & m.free
+    # only a hit makes a pair exact within the tolerance (the others were so at the start and froze their joints)
+    by_hand = hand.touching() & m.free & ~touching if step.hit else none
+    return touching, by_hand
 
 
-def _bisect(
-    run: ClosingRun, f: FingerPlan, moving: np.ndarray, lo: np.ndarray, hi: np.ndarray, q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Halve the step ``lo -> hi`` (clear at ``lo``, intersecting at ``hi``) until the closest link is in (0, tol].
-
-    Returns the joint values, the distances of the moving geometries there, which of them are exact, and the
-    evaluations used. With ``run.lazy`` a geometry the convex hull keeps beyond the tolerance holds that bound
-    (:meth:`ClosingRun.screened`): the closest distance is then either exact or above the tolerance, with the
-    same halvings as querying every geometry. When the distance jumps over the band (which a continuous
-    distance cannot do), the last clear state ``lo`` is returned; the caller then freezes the closest geometry
-    there as if it touched.
-    """
-    every = np.ones(len(moving), dtype=bool)
-    for used in range(1, _MAX_BISECTIONS + 1):
-        mid = 0.5 * (lo + hi)
-        q[f.q_index] = mid
-        if run.lazy:
-            d_mid, exact = run.screened(f.geoms[moving], q, run.tolerance)
-        else:
-            d_mid, exact = run.distances(f.geoms[moving], q), every
-        closest = float(np.min(d_mid))
-        if 0.0 < closest <= run.tolerance:
-            return mid, d_mid, exact, used
-        if closest > run.tolerance:
-            lo = mid
-        else:
-            hi = mid
-    return lo, _finger_distances(run, f, moving, lo, q), every, _MAX_BISECTIONS + 1
-
-
-def _finger_distances(
-    run: ClosingRun, f: FingerPlan, moving: np.ndarray, values: np.ndarray, q: np.ndarray
-) -> np.ndarray:
-    """Set the finger's closing joints to ``values`` in ``q``; distances of its moving geometries."""
-    q[f.q_index] = values
-    return run.distances(f.geoms[moving], q)
+def _cause(touching: np.ndarray, by_hand: np.ndarray, at_limit: np.ndarray, cause: str) -> str:
+    """Why a finger's joints stopped after a step: the first of contact, hand and joint limits, else ``cause``."""
+    for stopped, why in ((touching, "contact"), (by_hand, "hand"), (at_limit, "joint limits")):
+        if stopped.any():
+            return why
+    return cause

@@ -59,37 +59,57 @@ def advancement(
     """
     half = 0.5 * run.tolerance
     rows, rates = moving.tolist(), rate.tolist()  # a few geometries: plain floats cost less than array calls
-    ds, known, hull_known = d[moving].tolist(), exact[moving].tolist(), hulled[moving].tolist()
-    count = len(rows)
-    if count == 0:  # the free joints move no geometry: nothing can touch before their limits
+    ds, known = d[moving].tolist(), exact[moving].tolist()
+    if not rows:  # the free joints move no geometry: nothing can touch before their limits
         return np.inf, -1
-    least = min([(ds[i] - half) / rates[i] for i in range(count) if known[i]], default=np.inf)
+    least = min([(ds[i] - half) / rates[i] for i in range(len(rows)) if known[i]], default=np.inf)
     q[f.q_index] = theta
     if least < nominal:  # near the object: its hull ratio is lower still, rho_g is the exact ratio
         return nearest(run, f, moving, rate, q, d, exact)
-    collision, geoms = run.collision, f.geoms
-    hull = [(ds[i] - half) / rates[i] for i in range(count)]  # the hull's ratio a_g, where d holds the bound
-    for i in range(count):
-        if not hull_known[i]:
-            b = collision.hull_bound(int(geoms[rows[i]]), q, run.place)
-            hull[i] = (b - half) / rates[i]
-            if not known[i] and b > ds[i]:
-                d[rows[i]] = ds[i] = b
+    hull = _hull_ratios(run, f, moving, rate, q, d, exact, hulled)
     least = min([a for a in hull if a >= nominal], default=np.inf)
+    ds = d[moving].tolist()
     # lower bounds of the other rho_g
-    bound = [np.inf if hull[i] >= nominal else max(hull[i], (ds[i] - half) / rates[i]) for i in range(count)]
+    bound = [np.inf if a >= nominal else max(a, (ds[i] - half) / rates[i]) for i, a in enumerate(hull)]
     while True:
-        i = min(range(count), key=bound.__getitem__)
+        i = min(range(len(rows)), key=bound.__getitem__)
         if bound[i] >= least:
             return least, -1
         g = rows[i]
         if not exact[g]:
-            d[g], exact[g] = collision.distance(int(geoms[g]), q, run.place), True
+            d[g], exact[g] = run.collision.distance(int(f.geoms[g]), q, run.place), True
         ratio = (float(d[g]) - half) / rates[i]
         if ratio < nominal:
             return nearest(run, f, moving, rate, q, d, exact)
         least = min(least, ratio)
         bound[i] = np.inf
+
+
+def _hull_ratios(
+    run: ClosingRun,
+    f: FingerPlan,
+    moving: np.ndarray,
+    rate: np.ndarray,
+    q: np.ndarray,
+    d: np.ndarray,
+    exact: np.ndarray,
+    hulled: np.ndarray,
+) -> list[float]:
+    r"""The hull's ratios :math:`a_g = (b_g - \tau / 2) / v_g` of the geometries ``moving`` at ``q``, a list.
+
+    See :func:`advancement`; ``d`` holds the bound :math:`b_g` where ``hulled`` says so, and a bound above the
+    lower bound in ``d`` (where not ``exact``) is written there.
+    """
+    half = 0.5 * run.tolerance
+    hull = []
+    for g, v in zip(moving.tolist(), rate.tolist(), strict=True):
+        b = float(d[g])  # the hull's bound where hulled says so
+        if not hulled[g]:
+            b = run.collision.hull_bound(int(f.geoms[g]), q, run.place)
+            if not exact[g] and b > d[g]:
+                d[g] = b
+        hull.append((b - half) / v)
+    return hull
 
 
 def nearest(
