@@ -60,11 +60,18 @@ def force_closure_poses(analyzer: GraspAnalyzer, count: int, seed: int) -> list[
     return out
 
 
+def band_option(args: argparse.Namespace) -> dict[str, float | None]:
+    """The analyzer's engagement band from ``--engagement-band`` [m] (absent: the Settings default)."""
+    if args.engagement_band is None:
+        return {}
+    return {"engagement_band": None if args.engagement_band == "none" else float(args.engagement_band)}
+
+
 def rounding_part(args: argparse.Namespace) -> None:
     """Q at each force-closure pose and at its rounding: the largest change per object."""
     hand = barrett_hand()
     for name in args.objects.split(","):
-        analyzer = GraspAnalyzer(hand, object_path(name))
+        analyzer = GraspAnalyzer(hand, object_path(name), **band_option(args))
         start = time.perf_counter()
         grasps = force_closure_poses(analyzer, args.candidates, args.seed)
         changes, lost = [], 0
@@ -103,7 +110,7 @@ def sweep_part(args: argparse.Namespace) -> None:
     hand = barrett_hand()
     span, roll = args.span, np.radians(args.roll_span)
     for name in args.objects.split(","):
-        analyzer = GraspAnalyzer(hand, object_path(name))
+        analyzer = GraspAnalyzer(hand, object_path(name), **band_option(args))
         grasps = force_closure_poses(analyzer, args.candidates, args.seed)[: args.sweeps]
         for preshape, pose, _ in grasps:
             x, y = pose[:3, 0], pose[:3, 1]
@@ -132,6 +139,7 @@ def main() -> None:
     parser.add_argument("--span", type=float, default=1e-3)
     parser.add_argument("--roll-span", type=float, default=2.0)
     parser.add_argument("--points", type=int, default=41)
+    parser.add_argument("--engagement-band", default=None, help="[m], or 'none'; default: the Settings default")
     args = parser.parse_args()
     if args.part in ("rounding", "all"):
         rounding_part(args)

@@ -182,6 +182,12 @@ def normal_uncertainty(
 
 
 def crease_friction(friction: float, beta: FloatArray) -> FloatArray:
-    r"""The worst-case friction :math:`\mu' = \tan \max(\arctan \mu - \beta, 0)` of each contact, shape (k,)."""
-    out: FloatArray = np.tan(np.maximum(np.arctan(float(friction)) - np.asarray(beta, dtype=float), 0.0))
+    r"""The worst-case friction :math:`\mu' = \tan \max(\arctan \mu - \beta, 0)` of each contact, shape (k,).
+
+    A contact of :math:`\beta = 0` (beyond every crease's margin) keeps :math:`\mu` exactly (not its round trip
+    through :math:`\tan \arctan`, one unit in the last place off), so the margin leaves those grasps unchanged bit
+    for bit.
+    """
+    mu, b = float(friction), np.asarray(beta, dtype=float)
+    out: FloatArray = np.where(b > 0.0, np.tan(np.maximum(np.arctan(mu) - b, 0.0)), mu)
     return out

@@ -74,6 +74,11 @@ class ForceModel:
         The torque models the model admits (only the coupled model reads them).
     patches
         Whether a closed link enters as its patch contacts by default (else one closest point per link).
+    engagement_band
+        The closing's engagement band [m] by default (:mod:`egws.closing.engagement`; 0: none, contacts within the
+        0.1 mm tolerance of weight 1). The coupled model's is
+        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND` (a test keeps them equal), written out so that
+        checking a setting imports no robot library.
     limits
         ``limits(hand, kinematics, palm_max_force, torque_model)``: the shared force limits of the model's
         contacts, or None where each contact's own bound of eq. (4) is all there is.
@@ -86,6 +91,7 @@ class ForceModel:
     torque_models: tuple[str, ...]
     patches: bool
     limits: LimitsRule
+    engagement_band: float = 0.0
 
     def check_method(self, method: str) -> str:
         """Return ``method`` if this model can be solved with it, else raise :class:`InvalidInput`."""
@@ -125,6 +131,7 @@ FORCE_MODELS: dict[str, ForceModel] = {
         torque_models=TORQUE_MODEL_NAMES,
         patches=True,
         limits=_coupled_limits,
+        engagement_band=5e-4,
     ),
 }
 

@@ -176,6 +176,7 @@ def engaged_limits(limits: ForceLimits, weights: FloatArray, structural: float =
         return limits
     scale = 1.0 / w[:, None]
     fading = np.flatnonzero(w < 1.0)
+    caps = structural_caps(w[fading], structural)
     rows = np.zeros((len(w), len(fading)))
     rows[fading, np.arange(len(fading))] = 1.0
     none = np.zeros_like(rows)
@@ -184,8 +185,19 @@ def engaged_limits(limits: ForceLimits, weights: FloatArray, structural: float =
         np.hstack([limits.tangent1 * scale, none]),
         np.hstack([limits.tangent2 * scale, none]),
         np.concatenate([limits.lower, np.full(len(fading), -np.inf)]),
-        np.concatenate([limits.upper, np.minimum(structural * w[fading] / (1.0 - w[fading]), MAX_FORCE)]),
+        np.concatenate([limits.upper, caps]),
     )
+
+
+def structural_caps(weights: FloatArray, structural: float = PALM_MAX_FORCE) -> FloatArray:
+    r"""The structural normal-force caps :math:`\min(F w_i / (1 - w_i), f_{\max})` [N] of fading contacts (k,).
+
+    The row :func:`engaged_limits` gives a contact of weight :math:`w_i < 1` (``weights``, shape (k,)), with
+    :math:`F` = ``structural`` [N] and :math:`f_{\max}` = :data:`~egws.contacts.MAX_FORCE`.
+    """
+    w = np.asarray(weights, dtype=float)
+    out: FloatArray = np.minimum(structural * w / (1.0 - w), MAX_FORCE)
+    return out
 
 
 def contact_kinematics(

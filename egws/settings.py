@@ -107,9 +107,9 @@ class Settings:
     engagement_band
         The closing's engagement band [m] (docs/closing.md): every link closer than it to the object is a
         contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm tolerance, 0 at
-        the band), each finger stops at an exact gap, so that Q is continuous in the pose; ``None`` (default):
-        the links within the tolerance, of weight 1. Not yet the default: with it the physics check's
-        feed-forward test misses on one load (docs/closing.md).
+        the band), each finger stops at an exact gap, so that Q is continuous in the pose. ``None`` resolves to
+        the force model's default (:attr:`~egws.force_models.ForceModel.engagement_band`: coupled 0.5 mm, paper
+        0); 0 turns it off (the hard rule: the links within the tolerance, of weight 1).
     gravity
         Whether a planner row also computes the allowable mass against gravity along -z [kg].
     """
@@ -157,7 +157,8 @@ class Settings:
         self._set("bounds", check_choice(self.bounds, "bounds", BOUND_NAMES))
         self._set("patches", model.patches if self.patches is None else _flag(self.patches, "patches"))
         self._set("palm_max_force", positive_scalar(self.palm_max_force, "palm_max_force", unit="N"))
-        self._set("engagement_band", _band(self.engagement_band))
+        band = model.engagement_band if self.engagement_band is None else self.engagement_band
+        self._set("engagement_band", _band(band))
         self._set("crease_radius", positive_scalar(self.crease_radius, "crease_radius", unit="m", allow_zero=True))
         self._set("gravity", _flag(self.gravity, "gravity"))
 
@@ -174,6 +175,7 @@ class Settings:
         if "force_model" in changes:  # a new force model brings its own defaults unless they are given
             changes.setdefault("method", None)
             changes.setdefault("patches", None)
+            changes.setdefault("engagement_band", None)
         return replace(self, **changes)
 
     @classmethod
@@ -341,14 +343,15 @@ def _scale(units: Any, value: Any) -> tuple[float, float, float]:
     return (x, y, z)
 
 
-def _band(value: Any) -> float | None:
-    """The engagement band [m], beyond the contact tolerance, or None (no engagement)."""
-    if value is None:
-        return None
+def _band(value: Any) -> float:
+    """The engagement band [m], beyond the contact tolerance, or 0 (no engagement)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value == 0:
+        return 0.0
     from .closing.engagement import check_band
     from .closing.scene import DEFAULT_TOLERANCE
 
-    return check_band(value, DEFAULT_TOLERANCE)
+    band = check_band(value, DEFAULT_TOLERANCE)
+    return 0.0 if band is None else band
 
 
 def _friction(value: Any) -> float:

@@ -46,12 +46,29 @@ def test_weight_slope_matches_differences_and_vanishes_at_both_ends() -> None:
 
 
 def test_band_is_validated() -> None:
-    assert check_band(None, FULL) is None and check_band(1e-3, FULL) == 1e-3
-    for bad in (FULL, 0.0, -1.0, float("nan"), "wide"):
+    """None and 0 mean no engagement; a band must otherwise exceed the tolerance."""
+    assert check_band(None, FULL) is None and check_band(0.0, FULL) is None and check_band(1e-3, FULL) == 1e-3
+    for bad in (FULL, 5e-5, -1.0, float("nan"), "wide"):
         with pytest.raises(InvalidInput, match="engagement_band"):
             check_band(bad, FULL)
     with pytest.raises(InvalidInput, match="engagement_band"):
         GraspAnalyzer(barrett_hand(), object_path("box"), engagement_band=5e-5)
+
+
+def test_engagement_is_the_coupled_models_default() -> None:
+    """Settings resolve the band to the force model's: 0.5 mm for the coupled model (the registry's literal equals
+    the closing's constant), 0 (off) for the paper's, also after replacing the force model; 0 turns it off."""
+    from egws.force_models import FORCE_MODELS
+    from egws.settings import Settings
+
+    assert FORCE_MODELS["coupled"].engagement_band == DEFAULT_ENGAGEMENT_BAND
+    assert Settings().engagement_band == DEFAULT_ENGAGEMENT_BAND
+    assert Settings(force_model="paper").engagement_band == 0.0
+    assert Settings().replace(force_model="paper").engagement_band == 0.0
+    assert Settings(engagement_band=0).engagement_band == 0.0
+    analyzer = GraspAnalyzer(barrett_hand(), object_path("box"))
+    assert analyzer.scene.engagement_band == DEFAULT_ENGAGEMENT_BAND
+    assert GraspAnalyzer(barrett_hand(), object_path("box"), engagement_band=0).scene.engagement_band is None
 
 
 def test_engaged_limits_divide_each_contacts_rows_by_its_weight() -> None:
@@ -164,3 +181,36 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
     assert len(changes) >= 20
     assert float(np.median(changes)) <= 1e-6 and max(changes) <= 1e-2
     assert TOL.gap_root <= 1e-12
+
+
+def test_statics_hold_what_the_evaluation_predicts_with_fading_contacts(hand) -> None:  # type: ignore[no-untyped-def]
+    """The box pinch approached to a 0.3 mm clearance has knuckle contacts of weight w(0.3 mm) = 0.5: the coupled
+    statics (:func:`egws.simulate.statics.coupled_hold`, the feed-forward torques' SOCP) weigh them as the
+    evaluation does (torque rows over w, the structural cap F w / (1 - w)), so the largest force it holds on each
+    chosen facet equals egws's coupled facet force; with the weights left out it holds more."""
+    from dataclasses import replace
+
+    from egws.simulate.check import Predictions, _loads
+    from egws.simulate.statics import coupled_hold, grasp_statics
+
+    analyzer = GraspAnalyzer(hand, object_path("box"))
+    grasp = analyzer.close("pinch", analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=3e-4))
+    predictions = Predictions(analyzer, grasp)
+    weights = [c.engagement for c in predictions.contacts]
+    assert min(weights) == pytest.approx(0.5, abs=1e-6) and max(weights) == 1.0
+    statics = grasp_statics(analyzer.hand, grasp, predictions.contacts, 0.5, analyzer.object.center_of_mass)
+    unweighted = grasp_statics(
+        analyzer.hand,
+        grasp,
+        [replace(c, engagement=1.0) for c in predictions.contacts],
+        0.5,
+        analyzer.object.center_of_mass,
+    )
+    loads = _loads(predictions, "weakest+faces", None)
+    assert len(loads) >= 5
+    more = 0
+    for load in loads:
+        held = coupled_hold(statics, load.wrench).scale
+        assert held == pytest.approx(load.predicted["coupled"], rel=1e-4)
+        more += coupled_hold(unweighted, load.wrench).scale > 1.01 * held
+    assert more >= 1

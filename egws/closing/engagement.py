@@ -42,12 +42,19 @@ TARGET_FRACTION = 0.5
 
 
 def check_band(band: float | None, tolerance: float) -> float | None:
-    """``band`` [m] validated against the contact ``tolerance`` [m] (None: no engagement, contacts within it only)."""
+    """``band`` [m] validated against the contact ``tolerance`` [m]; None for None or 0 (no engagement).
+
+    Without engagement a link is a contact when within ``tolerance``, of weight 1 (the hard rule).
+    """
     if band is None:
         return None
     value = finite_scalar(band, "engagement_band", unit="m")
+    if value == 0.0:
+        return None
     if value <= tolerance:
-        raise InvalidInput(f"engagement_band must exceed the contact tolerance {tolerance:g} m, got {value!r} [m]")
+        raise InvalidInput(
+            f"engagement_band must be 0 (off) or exceed the contact tolerance {tolerance:g} m, got {value!r} [m]"
+        )
     return value
 
 

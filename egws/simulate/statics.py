@@ -3,8 +3,10 @@ r"""The statics of a closed grasp: the balancing squeeze and the coupled joint t
 Contact :math:`i` pushes on the object with :math:`f_i = f_{n,i} n_i + f_{1,i} t_{1,i} + f_{2,i} t_{2,i}` [N]
 (inward normal, egws's contact frame); about the centre of mass the contacts exert
 :math:`\sum_i G_i f_i` with :math:`G_i = [I_3;\ [p_i - c]_\times]`, and the fingers need the joint torques
-:math:`\tau = \sum_i J_i^T f_i` [N*m] (the coupled model of :func:`egws.bounds.coupled_limits`: contacts of a finger
-share its joints).
+:math:`\tau = \sum_i J_i^T f_i / w_i` [N*m] (the coupled model of :func:`egws.bounds.coupled_limits`: contacts of a
+finger share its joints; a contact of engagement :math:`w_i < 1`, :mod:`egws.closing.engagement`, delivers its force
+at the torque cost :math:`f_i / w_i` and its normal force is capped by its structural row, as in the evaluation,
+:func:`egws.limits.engaged_limits`, so that the statics hold the load egws predicts).
 
 Balancing squeeze (no load). The preload the servos hold while nothing pushes is the second-order cone program
 
@@ -41,7 +43,7 @@ import numpy as np
 from ..arrays import FloatArray, frozen
 from ..contacts import Contact, contact_wrench_maps
 from ..exceptions import SolverFailed
-from ..limits import PALM_MAX_FORCE, contact_kinematics, coupled_limits
+from ..limits import PALM_MAX_FORCE, contact_kinematics, coupled_limits, structural_caps
 from ..solvers import solve
 from ._mujoco import SimulationError
 
@@ -68,7 +70,8 @@ class GraspStatics:
     maps
         Wrench of a unit force along each contact-frame axis, :math:`G_i [n_i\ t_{1,i}\ t_{2,i}]`, shape (k, 6, 3).
     torque_maps
-        Joint torque of each contact-frame force component, shape (k, 3, nv) [N*m/N = m].
+        Joint torque of each contact-frame force component, shape (k, 3, nv) [N*m/N = m]; an engaged contact's
+        rows are divided by its weight :math:`w_i` (:func:`egws.limits.engaged_limits`).
     tau_min, tau_max
         Torque limits of the hand [N*m], shape (nv,).
     palm
@@ -79,6 +82,10 @@ class GraspStatics:
         The hand's joints, in torque order.
     reference
         Centre of mass the wrenches are taken about [m], shape (3,).
+    caps
+        Further normal-force caps ``(contact, cap [N])``: a fading contact's structural row
+        :math:`f_{n,i} \le F w_i / (1 - w_i)` (:func:`egws.limits.structural_caps`) and a fading palm contact's
+        :math:`w_i F`; none without engagement.
     """
 
     contacts: tuple[Contact, ...]
@@ -90,6 +97,15 @@ class GraspStatics:
     palm_max_force: float
     joint_names: tuple[str, ...]
     reference: FloatArray
+    caps: tuple[tuple[int, float], ...] = ()
+
+    @property
+    def normal_caps(self) -> dict[int, float]:
+        """``{contact: cap [N]}`` of every capped normal force: the palm's ``palm_max_force`` and :attr:`caps`."""
+        out = dict.fromkeys(self.palm, self.palm_max_force)
+        for i, cap in self.caps:
+            out[i] = min(out.get(i, np.inf), cap)
+        return out
 
     @property
     def friction(self) -> FloatArray:
@@ -97,7 +113,7 @@ class GraspStatics:
         return np.array([c.friction for c in self.contacts])
 
     def torques(self, forces: FloatArray) -> FloatArray:
-        r"""Joint torques :math:`\tau = \sum_i J_i^T f_i` [N*m], shape (nv,), of contact-frame forces (k, 3) [N]."""
+        r"""Joint torques :math:`\tau = \sum_i J_i^T f_i / w_i` [N*m] (nv,) of contact-frame forces (k, 3) [N]."""
         return np.asarray(np.einsum("kc,kcj->j", np.asarray(forces), self.torque_maps), dtype=float)
 
     def wrench(self, forces: FloatArray) -> FloatArray:
@@ -127,7 +143,7 @@ def grasp_statics(
     grasp
         The :class:`egws.Grasp` (configuration ``q`` and ``base_pose``).
     contacts
-        The contacts that entered the GWS (``GraspQuality.contacts``: link, position, normal).
+        The contacts that entered the GWS (``GraspQuality.contacts``: link, position, normal, engagement).
     friction
         Coulomb coefficient of the contacts, capped by each contact's own (``Contact.friction``, which the
         coupled model narrows near creases of the mesh, :mod:`egws.creases`).
@@ -159,6 +175,8 @@ def grasp_statics(
     torque_maps = np.zeros((k, 3, nv))
     for c, rows in enumerate((limits.normal, limits.tangent1, limits.tangent2)):
         torque_maps[:, c, joints] = np.asarray(rows)[:, : len(joints)]
+    weights = np.array([float(raw.engagement) for raw in contacts])
+    torque_maps /= weights[:, None, None]
     frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in egws_contacts])
     maps = np.einsum("kwx,kxc->kwc", contact_wrench_maps(egws_contacts, np.asarray(reference)), frames)
     return GraspStatics(
@@ -171,6 +189,23 @@ def grasp_statics(
         palm_max_force=float(palm_max_force),
         joint_names=tuple(hand.joint_names),
         reference=frozen(np.asarray(reference, dtype=float)),
+        caps=_engagement_caps(weights, palm, float(palm_max_force)),
+    )
+
+
+def _engagement_caps(weights: FloatArray, palm: Sequence[int], structural: float) -> tuple[tuple[int, float], ...]:
+    r"""The normal-force caps of fading contacts (weights :math:`w_i < 1`, shape (k,)), as in the evaluation.
+
+    As :func:`~egws.limits.engaged_limits` has them: a finger contact gets its structural row
+    :math:`F w_i / (1 - w_i)`; a palm contact's row :math:`f_{n,i} / w_i \le F` is the cap :math:`w_i F`, the
+    lower of its two (:math:`F` = ``structural`` [N]).
+    """
+    fading = np.flatnonzero(np.asarray(weights) < 1.0)
+    caps = structural_caps(np.asarray(weights)[fading], structural)
+    on_palm = set(palm)
+    return tuple(
+        (int(i), float(weights[i] * structural if i in on_palm else cap))
+        for i, cap in zip(fading.tolist(), caps.tolist(), strict=True)
     )
 
 
@@ -234,12 +269,12 @@ def _used_joints(statics: GraspStatics) -> np.ndarray:
 
 
 def _torque_constraints(statics: GraspStatics, forces: cp.Variable, fraction: float) -> list[cp.Constraint]:
-    r"""Joint limits on :math:`\sum_i J_i^T f_i` and the palm's normal-force cap."""
+    r"""Joint limits on :math:`\sum_i J_i^T f_i / w_i` and the normal-force caps (:attr:`GraspStatics.normal_caps`)."""
     tau, used = _joint_torques(statics, forces), _used_joints(statics)
     constraints: list[cp.Constraint] = []
     if used.size:
         constraints += [tau[used] >= fraction * statics.tau_min[used], tau[used] <= fraction * statics.tau_max[used]]
-    constraints += [forces[i, 0] <= statics.palm_max_force for i in statics.palm]
+    constraints += [forces[i, 0] <= cap for i, cap in statics.normal_caps.items()]
     return constraints
 
 
@@ -340,7 +375,7 @@ def least_violation_squeeze(statics: GraspStatics, cone_fraction: float = 0.7, t
         for j in used.tolist()
         if abs(torques[j]) > 1e-12
     ]
-    room += [statics.palm_max_force / unit[i, 0] for i in statics.palm]
+    room += [cap / unit[i, 0] for i, cap in statics.normal_caps.items()]
     if not room:
         raise SimulationError("no squeeze: no joint torque and no palm cap bounds the contact forces")
     return _squeeze(statics, min(room) * unit, "least violation")
