@@ -34,6 +34,14 @@ HULL_SLACK_RELATIVE = 1e-3
 HULL_GJK_TOLERANCE = 1e-9
 
 
+#: A distance [m] at or below this (or NaN) from coal's BVH query is a failed GJK (coal returns -DBL_MAX), not a
+#: penetration: the query is asked again at :data:`RETRY_FACTOR` times the GJK tolerance.
+FAILED_DISTANCE = -1e300
+
+#: Factor of the GJK tolerance of the retried query (1e-10 for the engaged closing's 1e-12).
+RETRY_FACTOR = 100.0
+
+
 def _below_hull(d: float) -> float:
     """A distance to the convex hull [m] less the margin that keeps it below the distance to the facets."""
     return d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
@@ -89,6 +97,8 @@ class HandCollision:
             (s.q.tobytes(), s, s.geometry_placements) for s in states
         ]
         self._request = coal.DistanceRequest()
+        self._retry = coal.DistanceRequest()  # a failed query (coal's -DBL_MAX) is asked again with this one
+        self._retry.gjk_tolerance = RETRY_FACTOR * self._request.gjk_tolerance
         self._hull_request = coal.DistanceRequest()
         self._hull_request.gjk_tolerance = HULL_GJK_TOLERANCE
         self._result = coal.DistanceResult()
@@ -119,6 +129,7 @@ class HandCollision:
         Call it before the first query: the kept results (:meth:`distance`) are not recomputed.
         """
         self._request.gjk_tolerance = float(tolerance)
+        self._retry.gjk_tolerance = RETRY_FACTOR * float(tolerance)
 
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
         """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K.
@@ -173,6 +184,10 @@ class HandCollision:
         d, self._bvh_results[k], self._bvh_facet[k] = self.target.distance(
             place, self.shapes[k], oMg[k], self._request, self._bvh_results[k], sphere
         )
+        if not d > FAILED_DISTANCE:  # GJK failed (-DBL_MAX or NaN): asked again at a looser tolerance
+            d, self._bvh_results[k], self._bvh_facet[k] = self.target.distance(
+                place, self.shapes[k], oMg[k], self._retry, self._bvh_results[k], sphere
+            )
         self._bvh_at[k] = (key, place, d)
         return d
 

@@ -46,9 +46,10 @@ DEFAULT_TOLERANCE = 1e-4
 #: (a root-find to 1e-12 m), and coal's default 1e-6 leaves errors of about 2e-8 m at a 50 um gap, and jumps of that
 #: size between neighbouring poses. At 1e-10 a link face lying nearly flat on a facet still had its gap wrong by up to
 #: 5e-11 m and its witness point off by up to 1e-6 m along the face (the root-find then met a jump and stopped
-#: off the target): 9-digit rounding moved Q by up to 7e-3 relative on the shipped cylinder; at 1e-13 by 3e-5, at
-#: the same cost (benchmarks/bench_continuity.py, run on 2026-12-23).
-PRECISE_GJK_TOLERANCE = 1e-13
+#: off the target); at 1e-12 both are gone at the same cost. At 1e-13 coal's GJK fails now and then (a distance of
+#: -DBL_MAX for a link 50 um away), which :class:`~egws.closing.collision.HandCollision` retries at 100 times the
+#: tolerance (benchmarks/bench_continuity.py; run on 2026-12-23).
+PRECISE_GJK_TOLERANCE = 1e-12
 
 #: Largest number of distance evaluations (steps and bisection halvings) per finger.
 DEFAULT_MAX_STEPS = 2000
