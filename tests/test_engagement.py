@@ -161,12 +161,15 @@ def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type
 
 
 def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[no-untyped-def]
-    """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding:
-    none loses force closure and the median change is below 1e-6 relative, the largest below 1e-2 (measured
-    today: benchmarks/bench_continuity.py; facet edges of coarse meshes are the rest, docs/closing.md)."""
+    """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding,
+    with the default analyzer (engaged): none loses force closure, the median change is below 1e-7 relative and the
+    largest below 1e-3 (measured on 2026-12-23: medians 2e-9 to 1.5e-8, largest 1.2e-4 on the cylinder, where a
+    closest-point normal over a facet edge turns by dx / gap; benchmarks/bench_continuity.py has the 1000-candidate
+    figures; the issue's 1e-6 is not met everywhere, docs/closing.md)."""
     changes = []
     for name in ("box", "cylinder", "cup", "arbitrary"):
-        analyzer = GraspAnalyzer(hand, object_path(name), engagement_band=BAND)
+        analyzer = GraspAnalyzer(hand, object_path(name))
+        assert analyzer.scene.engagement_band == BAND
         for candidate in sample_candidates(60, ("spherical",), seed=0):
             try:
                 pose = np.asarray(candidate.palm_pose(analyzer.scene))
@@ -178,8 +181,8 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
             r2 = analyzer.grasp(candidate.preshape, rounded(pose, 9), metrics=False)
             assert r2.force_closure
             changes.append(abs(r2.q - r1.q) / r1.q)
-    assert len(changes) >= 20
-    assert float(np.median(changes)) <= 1e-6 and max(changes) <= 1e-2
+    assert len(changes) >= 40
+    assert float(np.median(changes)) <= 1e-7 and max(changes) <= 1e-3
     assert TOL.gap_root <= 1e-12
 
 
