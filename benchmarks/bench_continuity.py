@@ -15,7 +15,10 @@ to 0.25 mm and to 0.5 deg. Target (issue 20): at most 5 %.
     python benchmarks/bench_continuity.py --part sweep --sweeps 3
 
 The closing of the physical model stops each finger where its first link's gap reaches half the tolerance (a
-converged root-find) and weighs every link within the engagement band (docs/closing.md).
+converged root-find) and weighs every link within the engagement band (docs/closing.md), the default;
+``--engagement-band 0`` measures the hard rule (contacts within the 0.1 mm tolerance, of weight 1).
+The default run (1000 candidates, 4 objects, sweeps) used about 4 minutes of CPU on 2026-12-23 (29 minutes of wall
+time on the shared machine): estimate before running more.
 """
 
 from __future__ import annotations
@@ -60,11 +63,11 @@ def force_closure_poses(analyzer: GraspAnalyzer, count: int, seed: int) -> list[
     return out
 
 
-def band_option(args: argparse.Namespace) -> dict[str, float | None]:
-    """The analyzer's engagement band from ``--engagement-band`` [m] (absent: the Settings default)."""
+def band_option(args: argparse.Namespace) -> dict[str, float]:
+    """The analyzer's engagement band from ``--engagement-band`` [m] (absent: the Settings default; 0: off)."""
     if args.engagement_band is None:
         return {}
-    return {"engagement_band": None if args.engagement_band == "none" else float(args.engagement_band)}
+    return {"engagement_band": float(args.engagement_band)}
 
 
 def rounding_part(args: argparse.Namespace) -> None:
@@ -139,7 +142,7 @@ def main() -> None:
     parser.add_argument("--span", type=float, default=1e-3)
     parser.add_argument("--roll-span", type=float, default=2.0)
     parser.add_argument("--points", type=int, default=41)
-    parser.add_argument("--engagement-band", default=None, help="[m], or 'none'; default: the Settings default")
+    parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the Settings default (0.5 mm)")
     args = parser.parse_args()
     if args.part in ("rounding", "all"):
         rounding_part(args)
