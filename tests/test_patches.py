@@ -209,8 +209,9 @@ def test_the_coupled_model_evaluates_patches_the_paper_model_points(
 
 def test_box_pinch_sweep_is_continuous(hand: Hand, box: GraspAnalyzer) -> None:
     """The palm of the box pinch moved in 0.25 mm steps over +-3 mm along x and along y: the coupled Q changes
-    by at most 5 % per step with patches (it was 56 % per step with one closest point per link, which this
-    test also checks, so that it can fail)."""
+    by at most 5 % per step with patches; with one closest point per link it changes by more than twice that
+    (23 % per step measured on 2026-12-23 with the engaged closing, 56 % with the hard one), which this test also
+    checks, so that it can fail."""
     pose = case_pose(box, BOX_PINCH)
     points = GraspAnalyzer(hand, box.object, friction=FRICTION, force_model="coupled", patches=False)
     for axis in (0, 1):
@@ -225,7 +226,7 @@ def test_box_pinch_sweep_is_continuous(hand: Hand, box: GraspAnalyzer) -> None:
         steps = np.abs(np.diff(q)) / np.minimum(q[:-1], q[1:])
         assert min(q) > 0.0 and float(np.max(steps)) <= 0.05, (axis, np.round(q, 4))
         if axis == 0:
-            assert float(np.max(np.abs(np.diff(q_points)) / np.minimum(q_points[:-1], q_points[1:]))) > 0.5
+            assert float(np.max(np.abs(np.diff(q_points)) / np.minimum(q_points[:-1], q_points[1:]))) > 0.1
 
 
 def test_links_near_the_object_are_kept_clear_and_listed(box: GraspAnalyzer, pinch: Grasp) -> None:
