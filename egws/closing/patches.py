@@ -53,11 +53,6 @@ PRISM_SIDES = 48
 #: crossed 9.5 mm and 35 mm radii: about 2 x 3 mm at 0.05 mm), which this keeps one point or nearly.
 SINGLE_POINT = 2e-3
 
-#: Relative weight added along :math:`t_1` to a region's covariance in :func:`extreme_points`: far above the
-#: rounding of the covariance (1e-16), far below the anisotropy of any elongated region, so that a square or round
-#: region (undetermined principal axes) takes :math:`t_1`, which the closing takes from the link's own axes.
-AXIS_BIAS = 1e-9
-
 #: Length [m] from which a touching region is represented by its full corners or ends.
 FULL_PATCH = 6e-3
 
@@ -155,9 +150,7 @@ def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatA
     hull = _hull(flat)
     h = flat[hull]
     mean = h.mean(axis=0)
-    spread = _covariance(h - mean) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0])
-    spread[0, 0] += AXIS_BIAS * (spread[0, 0] + spread[1, 1])  # an isotropic region takes t1 as its long axis
-    _, vectors = np.linalg.eigh(spread)
+    _, vectors = np.linalg.eigh(_covariance(h - mean) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0]))
     u, v = vectors[:, 1], vectors[:, 0]
     pu, pv = h @ u, h @ v
     lo_u, hi_u, lo_v, hi_v = float(pu.min()), float(pu.max()), float(pv.min()), float(pv.max())

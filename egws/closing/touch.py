@@ -166,7 +166,7 @@ def _link_patch(
     if not regions:
         return None
     region = np.vstack(regions)
-    t1, t2 = tangent_basis(n, _link_axis(collision, k0, q, T_OB, n))
+    t1, t2 = tangent_basis(n)
     basis = np.column_stack([t1, t2])
     flat = (region - p0) @ basis
     subject = hull(flat)
@@ -187,18 +187,6 @@ def _link_patch(
     if len(on_surface) < 2:
         return None
     return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
-
-
-def _link_axis(collision: HandCollision, k: int, q: np.ndarray, T_OB: FloatArray, n: FloatArray) -> FloatArray:
-    """The axis (3,) of geometry ``k``'s frame least aligned with the unit direction ``n`` (3,), object frame.
-
-    The patch's tangent basis starts from it, so that the patch moves with the link: a square or round region,
-    whose principal axes are undetermined, takes its axes from the link (:func:`~egws.closing.patches.extreme_points`)
-    and not from the object's coordinate axes, which a rigid motion of the object and the hand would change.
-    """
-    R = np.asarray(T_OB)[:3, :3] @ collision.forward(q)[k].rotation
-    axis: FloatArray = R[:, int(np.argmin(np.abs(R.T @ n)))]
-    return axis
 
 
 def _slab_regions(
