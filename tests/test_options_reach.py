@@ -56,7 +56,7 @@ SETTING_VALUES: dict[str, tuple[str, object] | tuple[str, object, tuple[str, ...
     "--patches": ("off", False),
     "--palm-max-force": ("4", 4.0),
     "--crease-radius": ("0", 0.0),
-    "--engagement-band": ("0.0005", 0.0005),
+    "--engagement-band": ("0.001", 0.001),
     "--method": ("lp", "lp", ("--force-model", "paper")),
     "--gws": ("linf", "linf"),
     "--cone-edges": ("6", 6),

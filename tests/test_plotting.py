@@ -117,7 +117,7 @@ def test_render_grasp_without_friction_and_as_svg(tmp_path: Path, cup_grasp) -> 
     root = ElementTree.parse(out).getroot()
     assert root.tag == f"{SVG}svg" and (root.get("width"), root.get("height")) == ("576pt", "432pt")
     texts = [" ".join(text.split()) for text in re.findall(r"<!-- (.*?) -->", out.read_text(encoding="utf-8"))]
-    assert "cup" in texts and f"Q {result.q:.3g} N" in texts
+    assert "cup" in texts and f"Q {result.q:.4g} N" in texts  # the caption's format (drawing.py)
     assert f"weakest facet {result.quality.weakest_facet}" in texts
     assert "#e60000" in svg_colours(root) and cone_faces(root) == 0
     with_cones = render_grasp(hand, obj, result, tmp_path / "cones.svg", view=(30.0, 45.0), friction=0.5)
