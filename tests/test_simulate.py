@@ -137,15 +137,7 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
 @pytest.mark.parametrize(
     "label",
     [
-        pytest.param(
-            "T1 box pinch (stable)",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="a known miss, not of the engagement: the push on facet 219 (along -x, the paper model's "
-                "weakest once the fingers stop at an exact gap) breaks at 0.947 of s_f, and at 0.941 with the hard "
-                "closing (engagement_band=0), where it was not among the loads (facet 399's tie)",
-            ),
-        ),
+        "T1 box pinch (stable)",
         "T2 box spherical (stable)",
         "T1 cup spherical (stable)",
         "T1 cylinder spherical (stable)",
