@@ -34,9 +34,42 @@ HULL_SLACK_RELATIVE = 1e-3
 HULL_GJK_TOLERANCE = 1e-9
 
 
+#: A distance [m] at or below this (or NaN) from coal's BVH query is a failed GJK (coal returns -DBL_MAX), not a
+#: penetration: the query is asked again at :data:`RETRY_FACTOR` times the GJK tolerance.
+FAILED_DISTANCE = -1e300
+
+#: Factor of the GJK tolerance of the retried query (1e-10 for the engaged closing's 1e-12).
+RETRY_FACTOR = 100.0
+
+
 def _below_hull(d: float) -> float:
     """A distance to the convex hull [m] less the margin that keeps it below the distance to the facets."""
     return d - HULL_SLACK - HULL_SLACK_RELATIVE * abs(d)
+
+
+def _chain_entries(model: pin.Model, joint: int) -> np.ndarray:
+    """The configuration entries (n,) of the joints that support ``joint`` (its chain from the root)."""
+    chain = [j for j in model.supports[joint] if j > 0]
+    return np.array([i for j in chain for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])], dtype=int)
+
+
+def _bounding_sphere(shape: coal.CollisionGeometry) -> tuple[FloatArray, float]:
+    """Centre (3,) in the geometry frame and radius [m] of a shape's bounding sphere (its local AABB's)."""
+    clone = shape.clone()  # computeLocalAABB writes into the shape: keep the hand's untouched
+    clone.computeLocalAABB()
+    return np.asarray(clone.aabb_center, dtype=float), float(clone.aabb_radius)
+
+
+def _finger_name(hand: Hand, link: str) -> str | None:
+    """The name of the finger that moves ``link``, or None (the palm and the links fixed to it)."""
+    finger = hand.finger_of(link)
+    return None if finger is None else finger.name
+
+
+def _geometries_of(links: Sequence[str]) -> dict[str, np.ndarray]:
+    """``{link: its geometries' indices}`` of the geometries' ``links`` (K,), in the order links first appear."""
+    names = np.asarray(links, dtype=object)
+    return {link: np.flatnonzero(names == link) for link in dict.fromkeys(links)}
 
 
 class HandCollision:
@@ -64,6 +97,8 @@ class HandCollision:
             (s.q.tobytes(), s, s.geometry_placements) for s in states
         ]
         self._request = coal.DistanceRequest()
+        self._retry = coal.DistanceRequest()  # a failed query (coal's -DBL_MAX) is asked again with this one
+        self._retry.gjk_tolerance = RETRY_FACTOR * self._request.gjk_tolerance
         self._hull_request = coal.DistanceRequest()
         self._hull_request.gjk_tolerance = HULL_GJK_TOLERANCE
         self._result = coal.DistanceResult()
@@ -77,35 +112,16 @@ class HandCollision:
         self._bvh_at: list[tuple[bytes, pin.SE3, float] | None] = [None] * self.count
         self._bvh_facet = [-1] * self.count  # the input facet of each geometry's last nearest triangle
         self.joint = np.array([g.parentJoint for g in geoms], dtype=int)
-        model = hand.model
         # the configuration entries that place each geometry (its chain's joints): the key of its cached query
-        self._chain_q = [
-            np.array(
-                [
-                    i
-                    for j in model.supports[int(p)]
-                    if j > 0
-                    for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
-                ],
-                dtype=int,
-            )
-            for p in self.joint
-        ]
+        self._chain_q = [_chain_entries(hand.model, int(p)) for p in self.joint]
         self.link = tuple(hand.model.frames[g.parentFrame].name for g in geoms)
-        self.finger = tuple(None if (f := hand.finger_of(link)) is None else f.name for link in self.link)
-        local, radii = [], []
-        for g in geoms:
-            shape = g.geometry.clone()  # computeLocalAABB writes into the shape: keep the hand's untouched
-            shape.computeLocalAABB()
-            local.append(np.asarray(shape.aabb_center, dtype=float))
-            radii.append(float(shape.aabb_radius))
-        self.local_centre = np.array(local)  # (K, 3) bounding-sphere centre in the geometry frame
-        self.joint_centre = np.array([g.placement.act(c) for g, c in zip(geoms, local, strict=True)])  # joint frame
-        self.radius = np.array(radii)  # (K,) bounding-sphere radius [m]
+        self.finger = tuple(_finger_name(hand, link) for link in self.link)
+        spheres = [_bounding_sphere(g.geometry) for g in geoms]
+        self.local_centre = np.array([c for c, _ in spheres])  # (K, 3) bounding-sphere centre in the geometry frame
+        self.joint_centre = np.array([g.placement.act(c) for g, (c, _) in zip(geoms, spheres, strict=True)])
+        self.radius = np.array([r for _, r in spheres])  # (K,) bounding-sphere radius [m]
         self.outline: tuple[ShapeOutline | None, ...] = tuple(shape_outline(s) for s in self.shapes)
-        self.geoms_of: dict[str, np.ndarray] = {
-            link: np.array([k for k in range(self.count) if self.link[k] == link]) for link in dict.fromkeys(self.link)
-        }
+        self.geoms_of: dict[str, np.ndarray] = _geometries_of(self.link)
 
     def use_gjk_tolerance(self, tolerance: float) -> None:
         """Set the GJK tolerance of the queries against the object's BVH (coal's default 1e-6, relative).
@@ -113,6 +129,7 @@ class HandCollision:
         Call it before the first query: the kept results (:meth:`distance`) are not recomputed.
         """
         self._request.gjk_tolerance = float(tolerance)
+        self._retry.gjk_tolerance = RETRY_FACTOR * float(tolerance)
 
     def forward(self, q: np.ndarray) -> Sequence[pin.SE3]:
         """Placements :math:`T_{Bk}` of every collision geometry in the hand's root frame for ``q``, length K.
@@ -167,6 +184,10 @@ class HandCollision:
         d, self._bvh_results[k], self._bvh_facet[k] = self.target.distance(
             place, self.shapes[k], oMg[k], self._request, self._bvh_results[k], sphere
         )
+        if not d > FAILED_DISTANCE:  # GJK failed (-DBL_MAX or NaN): asked again at a looser tolerance
+            d, self._bvh_results[k], self._bvh_facet[k] = self.target.distance(
+                place, self.shapes[k], oMg[k], self._retry, self._bvh_results[k], sphere
+            )
         self._bvh_at[k] = (key, place, d)
         return d
 
