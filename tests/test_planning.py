@@ -27,7 +27,7 @@ from egws.planning import (
 )
 from egws.planning.dataset import METADATA, DatasetMismatch
 from egws.planning.evaluate import AnalyzerSpec, analyzer_for
-from egws.planning.table import COLUMNS
+from egws.planning.table import COLUMNS, egws_version
 
 #: A few candidates on the box: cheap to close (about 30 ms each) and with both outcomes among them.
 BOX_CANDIDATES = sample_candidates(4, ("spherical", "pinch"), seed=3)
@@ -246,6 +246,13 @@ def test_dataset_of_other_version_or_settings_is_refused(tmp_path: Path) -> None
     meta["egws_version"] = "0.0.1"
     (out / METADATA).write_text(json.dumps(meta))
     with pytest.raises(DatasetMismatch, match="written by egws 0.0.1"):
+        write_dataset(["box"], out, DatasetSettings(preshapes=("pinch",), samples_per_object=1), workers=1)
+    # format 2 stored engagement_band null for the hard rule, which now means the engaged default: refused
+    meta = json.loads((out / METADATA).read_text())
+    meta["egws_version"] = egws_version()
+    meta["format"] = 2
+    (out / METADATA).write_text(json.dumps(meta))
+    with pytest.raises(DatasetMismatch, match=r"\(format 2\), this is egws .* \(format 3\)"):
         write_dataset(["box"], out, DatasetSettings(preshapes=("pinch",), samples_per_object=1), workers=1)
     (tmp_path / "file.parquet").write_bytes(b"x")
     with pytest.raises(DatasetMismatch, match="is a file"):

@@ -35,8 +35,10 @@ from .table import GraspTable, egws_version, import_pyarrow
 #: Name of the file holding the version and settings of a dataset.
 METADATA = "_egws_dataset.json"
 
-#: Layout version of the dataset directory.
-FORMAT = 2
+#: Layout version of the dataset directory. 3: contact engagement is the coupled model's default, so a dataset's
+#: ``engagement_band: null`` no longer means the hard rule; datasets of format 2 are refused, not resumed with mixed
+#: models.
+FORMAT = 3
 
 
 class DatasetMismatch(InvalidInput):
