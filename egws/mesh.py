@@ -10,6 +10,7 @@ report says so: a mesh of several touching or overlapping bodies becomes their u
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field, replace
@@ -231,11 +232,10 @@ def _warn(message: str, notes: list[str]) -> None:
 
 def _read(mesh: Any, package_dirs: tuple[Path, ...]) -> _Loaded:
     """The mesh or description file as read (no units, no union)."""
-    import trimesh  # here, not at import: it costs most of egws's import time
-
     from .object_files import DESCRIPTION_SUFFIXES, read_description, read_mesh_file
 
-    if isinstance(mesh, trimesh.Trimesh):
+    trimesh = sys.modules.get("trimesh")  # not imported here: a Trimesh exists only once something imported trimesh
+    if trimesh is not None and isinstance(mesh, trimesh.Trimesh):
         return _Loaded(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces), None, "mesh", 1, None)
     if not isinstance(mesh, str | Path):
         raise InvalidMesh(f"mesh must be a path, a trimesh.Trimesh or an ObjectModel, got {type(mesh).__name__}")

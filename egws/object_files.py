@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 
 from .arrays import FloatArray
 from .exceptions import InvalidMesh
+from .plain_obj import read_plain_obj
 
 #: Sections of the cylinders and subdivisions of the spheres made for primitive collision geometry.
 PRIMITIVE_SECTIONS = 32
@@ -93,7 +94,14 @@ def resolve(uri: str, folder: Path, package_dirs: Sequence[Path]) -> Path:
 
 
 def read_mesh_file(path: Path, scale: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    """Vertices (scaled per axis by ``scale``) and faces of a mesh file, nothing merged or reordered."""
+    """Vertices (scaled per axis by ``scale``) and faces of a mesh file, nothing merged or reordered.
+
+    A plain OBJ file is read without importing trimesh (:func:`~egws.plain_obj.read_plain_obj`, the same arrays).
+    """
+    if path.suffix.lower() == ".obj":
+        plain = read_plain_obj(path)
+        if plain is not None:
+            return plain[0] * scale, plain[1]
     import trimesh
 
     try:
