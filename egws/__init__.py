@@ -10,11 +10,10 @@ Pinocchio, coal nor cvxpy until a hand, the closing simulation or a solver backe
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ._version import __version__
+from .lazy import lazy_exports
 
 #: Public name -> module that defines it.
 _EXPORTS: dict[str, str] = {
@@ -90,20 +89,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Import a public name from its module on first access and keep it in the package namespace."""
-    module = _EXPORTS.get(name)
-    if module is None:
-        if name.startswith("_") or importlib.util.find_spec(f"{__name__}.{name}") is None:
-            raise AttributeError(f"module 'egws' has no attribute {name!r}")
-        return importlib.import_module(f"{__name__}.{name}")  # a submodule: egws.objects.object_path(...)
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)  # egws.objects.object_path(...) works after import egws
 
 
 if TYPE_CHECKING:  # the names as a type checker and an IDE see them

@@ -107,3 +107,36 @@ def test_command_help_loads_no_mesh_library_and_no_hand() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == [0, []]
+
+
+def modules_after(code: str, names: tuple[str, ...]) -> list[str]:
+    """Which of ``names`` are in ``sys.modules`` after ``code`` runs in a fresh interpreter."""
+    probe = f"{code}\nimport json, sys\nprint(json.dumps([m for m in {names!r} if m in sys.modules]))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_planning_package_imports_its_modules_on_first_use() -> None:
+    """``import egws.planning`` loads no engine, table or dataset module (nor multiprocessing); a name asked for
+    loads its module (and no other), and a submodule is reachable as an attribute."""
+    engines = ("egws.planning.engines", "egws.planning.table", "egws.planning.dataset", "multiprocessing")
+    assert modules_after("import egws.planning", engines) == []
+    code = (
+        "import egws.planning as planning\n"
+        "assert planning.GraspTable.__module__ == 'egws.planning.table'\n"
+        "assert planning.engines.LocalEngine is planning.LocalEngine\n"
+        "assert set(planning.__all__) <= set(dir(planning))"
+    )
+    assert modules_after(code, engines) == ["egws.planning.engines", "egws.planning.table", "multiprocessing"]
+
+
+def test_plan_help_loads_no_engine_and_no_package_metadata() -> None:
+    """``egws plan --help`` reads the samplers' names without the engines (multiprocessing) and lists the hands
+    without reading installed distributions' metadata (importlib.metadata, which loads the email package)."""
+    code = (
+        "import contextlib, io\n"
+        "from egws.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['plan', '--help'])"
+    )
+    assert modules_after(code, ("multiprocessing", "concurrent.futures", "importlib.metadata", "email")) == []

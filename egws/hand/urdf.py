@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import importlib.metadata
 import os
 import sys
 import tempfile
@@ -73,6 +72,8 @@ def example_robot_data_dir() -> Path:
     FileNotFoundError
         When example-robot-data is not installed or holds no ``example-robot-data`` data directory.
     """
+    import importlib.metadata  # here: it loads the email package, which only the Allegro and Panda hands need
+
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exn:
