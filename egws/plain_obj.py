@@ -20,9 +20,16 @@ from .arrays import FloatArray
 
 __all__ = ["read_plain_obj"]
 
-#: The words a plain record takes, by its first two characters: three decimal numbers (no ``inf``, ``nan``,
-#: underscores or hexadecimal, which the two readers might parse apart) or three 1-based vertex indices.
-_WORDS = {"v ": re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"), "f ": re.compile(r"[0-9]+")}
+#: A decimal number (no ``inf``, ``nan``, underscores or hexadecimal, which the two readers might parse apart) and a
+#: 1-based vertex index.
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_INDEX = r"[0-9]+"
+
+#: One line of a plain file: a comment, a vertex record, a triangle record or nothing (spaces and tabs between words).
+_LINE = rf"(?:#[^\n]*|v [ \t]*{_NUMBER}(?:[ \t]+{_NUMBER}){{2}}[ \t]*|f [ \t]*{_INDEX}(?:[ \t]+{_INDEX}){{2}}[ \t]*|)"
+
+#: A whole plain file.
+_PLAIN = re.compile(rf"(?:{_LINE}\n)*{_LINE}")
 
 #: Words that make trimesh split a file into meshes or load materials, even inside a comment.
 _DIRECTIVES = ("usemtl", "mtllib")
@@ -38,12 +45,12 @@ def read_plain_obj(path: Path) -> tuple[FloatArray, np.ndarray] | None:
         text = path.read_bytes().decode("ascii").replace("\r\n", "\n")
     except (OSError, UnicodeDecodeError):
         return None
-    rows = None if "\\" in text or "\r" in text else _records(text)
-    if rows is None or not rows["v "] or not rows["f "]:
+    if any(word in text for word in _DIRECTIVES) or _PLAIN.fullmatch(text) is None:
         return None
-    vertices = np.array([[float(x) for x in row] for row in rows["v "]], dtype=np.float64)
-    faces = np.array([[int(i) for i in row] for row in rows["f "]], dtype=np.int64) - 1
-    if faces.min() < 0 or faces.max() >= len(vertices):
+    lines = text.split("\n")
+    vertices = np.array(_words(lines, "v "), dtype=np.float64).reshape(-1, 3)
+    faces = np.array(_words(lines, "f "), dtype=np.int64).reshape(-1, 3) - 1
+    if len(faces) == 0 or faces.min() < 0 or faces.max() >= len(vertices):
         return None
     used = np.zeros(len(vertices), dtype=bool)
     used[faces] = True
@@ -51,17 +58,7 @@ def read_plain_obj(path: Path) -> tuple[FloatArray, np.ndarray] | None:
     return vertices[used], renumber[faces]
 
 
-def _records(text: str) -> dict[str, list[list[str]]] | None:
-    """The words of the vertex (``"v "``) and face (``"f "``) records, or None at the first line a plain file lacks."""
-    rows: dict[str, list[list[str]]] = {kind: [] for kind in _WORDS}
-    for line in text.split("\n"):
-        if not line or line.startswith("#"):
-            if any(word in line for word in _DIRECTIVES):
-                return None
-            continue
-        pattern = _WORDS.get(line[:2])
-        words = line[2:].split()
-        if pattern is None or len(words) != 3 or not all(pattern.fullmatch(w) for w in words):
-            return None
-        rows[line[:2]].append(words)
-    return rows
+def _words(lines: list[str], head: str) -> list[float] | list[int]:
+    """The numbers of the records that start with ``head`` (``"v "``: floats, ``"f "``: integers), in file order."""
+    words = " ".join(line[2:] for line in lines if line.startswith(head)).split()
+    return [float(w) for w in words] if head == "v " else [int(w) for w in words]

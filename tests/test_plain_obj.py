@@ -32,9 +32,9 @@ def test_shipped_objects_read_as_trimesh_reads_them(name: str) -> None:
 
 def test_unused_vertices_are_dropped_and_faces_renumbered(tmp_path: Path) -> None:
     """Five vertices, the second unused: the faces (1,3,4) and (1,4,5) become (0,1,2) and (0,2,3) on the other four,
-    as trimesh's reader gives them; comments, blank lines, CRLF and exponents are read."""
+    as trimesh's reader gives them; comments, blank lines, CRLF, tabs and exponents are read."""
     text = (
-        "# a comment\r\n\r\nv 0 0 0\r\nv 9 9 9\r\nv 1.5e-1 0 0\r\n"
+        "# a comment\r\n\r\nv 0\t0  0\r\nv 9 9 9\r\nv 1.5e-1 0 0\r\n"
         "v +0.15 .2 -0\r\nv 0 2E-1 0\r\n# faces\r\nf 1 3 4\r\nf 1 4 5\r\n"
     )
     path = tmp_path / "quad.obj"
@@ -60,6 +60,7 @@ def test_unused_vertices_are_dropped_and_faces_renumbered(tmp_path: Path) -> Non
         "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # not a plain number
         "v 0 0 0\nv 1 0 0\nv 0 1 0\n",  # no face
         "  v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # indented
+        "v\t0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # trimesh reads a vertex record only after 'v '
     ],
 )
 def test_other_files_are_left_to_trimesh(tmp_path: Path, records: str) -> None:
