@@ -85,18 +85,39 @@ def summary(reports: list, models: dict[str, str]) -> str:
     ok = np.isfinite(coupled) & np.isfinite(statics)
     gap = float(np.max(np.abs(statics[ok] - coupled[ok]) / coupled[ok])) if ok.any() else float("nan")
     lines += ["", f"coupled statics SOCP (feed-forward torques) against egws's coupled s_f: max relative gap {gap:.1e}"]
-    ff = np.array([row.feed_forward_ratio for row in rows])
-    ff = ff[np.isfinite(ff)]
-    if ff.size:
-        lines += [
-            "",
-            "| feed-forward (coupled torques fed to the hand) | loads | median sim/coupled | range | within +-5 % |",
-            "|---|---|---|---|---|",
-            f"| coupled | {ff.size} | {np.median(ff):.3f} | {ff.min():.3f} to {ff.max():.3f} | "
-            f"{100 * np.mean(np.abs(ff - 1.0) <= 0.05):.0f} % |",
-        ]
+    lines += feed_forward_table(rows)
     lines += ["", *per_object(reports), "", *misses(reports)]
     return "\n".join(lines)
+
+
+def feed_forward_table(rows: list) -> list[str]:
+    """The feed-forward check: MuJoCo's breaking force with the fed torques (egws's statics, every contact fully
+    engaged) against their own s*, against the coupled Q and against the s* of the contacts as simulated (full
+    friction too)."""
+    lines = []
+    for name, values in (
+        ("s* of the fed statics (egws's, contacts engaged)", [row.feed_forward_ratio for row in rows]),
+        ("coupled Q", [row.feed_forward_q_ratio for row in rows]),
+        ("s* with the full friction", [_ratio(row.feed_forward, row.simulated_statics) for row in rows]),
+    ):
+        ff = np.array(values)
+        ff = ff[np.isfinite(ff)]
+        if ff.size:
+            lines.append(
+                f"| {name} | {ff.size} | {np.median(ff):.3f} | {ff.min():.3f} to {ff.max():.3f} | "
+                f"{100 * np.mean(np.abs(ff - 1.0) <= 0.05):.0f} % |"
+            )
+    if not lines:
+        return []
+    head = "| feed-forward (coupled torques fed to the hand) against | loads | median sim/s* | range | within +-5 % |"
+    return ["", head, "|---|---|---|---|---|", *lines]
+
+
+def _ratio(bisection, scale: float) -> float:  # noqa: ANN001 (a Bisection or None)
+    """A bisected breaking force over ``scale`` [N] (``nan`` without either)."""
+    if bisection is None or not (np.isfinite(scale) and scale > 0.0) or not np.isfinite(bisection.force):
+        return float("nan")
+    return float(bisection.force / scale)
 
 
 def _share(values: np.ndarray, tolerance: float) -> str:
@@ -126,13 +147,13 @@ def per_object(reports: list) -> list[str]:
 
 def miss_kind(report, row) -> str:  # noqa: ANN001
     """Why a load misses +-25 %: the feed-forward holds its statics (the squeeze-only controller), the crease
-    margin binds (the statics of the simulated contacts hold more), links egws does not count touch, or the
-    contact model itself (the feed-forward misses +-5 % of the fed statics)."""
+    margin or the engagement binds (the statics of the simulated contacts hold more), links egws does not count
+    touch, or the contact model itself (the feed-forward misses +-5 % of the fed statics)."""
     fed = row.feed_forward_ratio
     if np.isfinite(fed) and abs(fed - 1.0) > 0.05:
         return "contact model (feed-forward off by more than 5 %)"
-    if np.isfinite(row.full_friction_statics) and row.full_friction_statics > 1.01 * row.statics:
-        return "crease margin binds"
+    if np.isfinite(row.simulated_statics) and row.simulated_statics > 1.01 * row.statics:
+        return "crease margin or engagement binds"
     if report.unexpected:
         return "links egws does not count near or touching"
     if not np.isfinite(fed):

@@ -127,9 +127,10 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     squeeze = balancing_squeeze(statics)
     sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
     simulator = Simulator(sim, squeeze.torques, settings)
-    result = _run_load(simulator, (statics, statics), squeeze, load, True, settings)
+    result = _run_load(simulator, (statics, statics, statics), squeeze, load, True, settings)
     assert result.statics == pytest.approx(load.predicted["coupled"], rel=1e-6)  # the SOCP is egws's s_f
-    assert result.full_friction_statics == result.statics  # no contact near a crease: no margin
+    assert result.simulated_statics == result.statics == result.fed_statics  # no crease, nothing fading
+    assert result.feed_forward_ratio == pytest.approx(result.feed_forward_q_ratio)
     assert 0.95 <= result.feed_forward_ratio <= 1.05
     assert result.simulated.force <= 1.05 * load.predicted["coupled"]
 
@@ -179,13 +180,14 @@ def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
     assert all(0.95 <= r <= 1.05 for r in ratios.values()), ratios
 
 
-def test_full_friction_statics_near_creases() -> None:
+def test_simulated_statics_near_creases() -> None:
     """The marginal box pinch touches near the box's edges, where the coupled model narrows the friction (the
-    crease margin): the full-friction statics the report gives beside egws's have the analyzer's friction 0.5 on
-    every contact, so they hold at least egws's s* (more friction never lowers the SOCP's maximum) and equal the
-    margin-free model's s* (the analyzer with ``crease_radius=0``) on the weakest facet."""
+    crease margin): the statics of the contacts as simulated have the analyzer's friction 0.5 and engagement 1 on
+    every contact, so they hold at least egws's s* (more friction never lowers the
+    SOCP's maximum) and equal the margin-free model's s* (the analyzer with ``crease_radius=0``) on the weakest
+    facet."""
     from egws.reproduce import CASES, case_pose
-    from egws.simulate.check import Predictions, _full_friction_statics
+    from egws.simulate.check import Predictions, _simulated_statics
     from egws.simulate.statics import coupled_hold, grasp_statics
 
     case = next(c for c in CASES if c.label == "T2 box pinch (marginal)")
@@ -198,9 +200,10 @@ def test_full_friction_statics_near_creases() -> None:
     predictions = Predictions(analyzer, grasp)
     com = analyzer.object.center_of_mass
     statics = grasp_statics(hand, grasp, predictions.contacts, 0.5, com)
-    fed = _full_friction_statics(predictions, grasp, statics)
+    fed = _simulated_statics(predictions, grasp, statics)
     assert fed is not statics and min(statics.friction) < 0.5
     np.testing.assert_array_equal(fed.friction, 0.5)
+    assert all(c.engagement == 1.0 for c in fed.contacts)
     evaluation = plain.evaluate(grasp)
     facet = int(evaluation.quality.weakest_facet)
     push = -np.asarray(analyzer.object.normals[facet])
@@ -208,7 +211,39 @@ def test_full_friction_statics_near_creases() -> None:
     wrench = np.r_[push, np.cross(arm, push)]
     s_margin, s_fed = coupled_hold(statics, wrench).scale, coupled_hold(fed, wrench).scale
     assert s_fed >= s_margin * (1 - 1e-7)
-    assert s_fed == pytest.approx(evaluation.quality.facet_forces[facet], rel=1e-5)
+    if all(c.engagement == 1.0 for c in evaluation.contacts):
+        assert s_fed == pytest.approx(evaluation.quality.facet_forces[facet], rel=1e-5)
+
+
+def test_simulated_statics_engage_every_contact(pinch) -> None:
+    """A probe touches whatever its contact's engagement: the squeeze and the fed statics take every contact at
+    weight 1. With one contact made to fade to w = 0.5, egws's statics pay 2 f for its force (its torque rows
+    doubled, its normal force capped at F w / (1 - w) = F); the fed and the simulated statics are those of the
+    contacts before the fading, row for row, and the squeeze solved on them is the squeeze of the unfaded grasp."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from egws.simulate.check import _simulated_statics, _touching_statics
+    from egws.simulate.statics import balancing_squeeze, grasp_statics
+
+    analyzer, grasp, predictions, statics = pinch
+    faded = tuple(replace(c, engagement=0.5) if i == 0 else c for i, c in enumerate(predictions.contacts))
+    fading = SimpleNamespace(
+        contacts=faded,
+        hand=predictions.hand,
+        friction=predictions.friction,
+        object=predictions.object,
+        palm_max_force=predictions.palm_max_force,
+    )
+    egws_statics = grasp_statics(analyzer.hand, grasp, faded, 0.5, analyzer.object.center_of_mass)
+    np.testing.assert_allclose(egws_statics.torque_maps[0], 2.0 * statics.torque_maps[0])
+    assert egws_statics.caps
+    for restated in (_simulated_statics(fading, grasp, egws_statics), _touching_statics(fading, grasp, egws_statics)):
+        assert restated is not egws_statics and restated.caps == ()
+        np.testing.assert_allclose(restated.torque_maps, statics.torque_maps)
+    expected = balancing_squeeze(statics)
+    got = balancing_squeeze(_touching_statics(fading, grasp, egws_statics))
+    np.testing.assert_allclose(got.torques, expected.torques, atol=1e-6)
 
 
 def test_bad_input_is_one_line() -> None:

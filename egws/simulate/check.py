@@ -10,7 +10,7 @@ Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -136,9 +136,10 @@ def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, t
     r"""The squeeze of a closed grasp: joint torques [N*m] that hold it when nothing pushes.
 
     Needs no physics engine: :func:`~egws.simulate.statics.best_squeeze` on the analyzer's contacts of ``grasp``
-    (its friction and palm bound), within ``cone_fraction`` of the friction cones and ``torque_fraction`` of the
-    torque limits: the balancing SOCP, or the least-violation squeeze when no internal force presses every contact
-    (``Squeeze.kind`` says which). ``squeeze(...).joint_torques`` is a command for the hand.
+    (its friction and palm bound; every contact fully engaged, as a pressed link touches), within
+    ``cone_fraction`` of the friction cones and ``torque_fraction`` of the torque limits: the balancing SOCP, or
+    the least-violation squeeze when no internal force presses every contact (``Squeeze.kind`` says which).
+    ``squeeze(...).joint_torques`` is a command for the hand.
 
     Raises
     ------
@@ -151,7 +152,7 @@ def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, t
     statics = grasp_statics(
         analyzer.hand,
         grasp,
-        evaluation.contacts,
+        _touching(evaluation.contacts),
         float(analyzer.friction),
         analyzer.object.center_of_mass,
         float(analyzer.palm_max_force),
@@ -268,16 +269,12 @@ def simulate(
     source = predictions.object.source
     name = label or f"{source.stem if source is not None else 'object'} {grasp.preshape}"
     contacts = tuple((str(c.link), _triple(c.position)) for c in predictions.contacts)
-    full = _full_friction_statics(predictions, grasp, statics)
+    touching = _touching_statics(predictions, grasp, statics)
+    every = (statics, touching, _simulated_statics(predictions, grasp, statics))
     try:
-        squeeze = best_squeeze(statics, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
+        squeeze = best_squeeze(touching, settings.squeeze_cone_fraction, settings.squeeze_torque_fraction)
     except SimulationError as exn:
-        rows = tuple(
-            LoadResult(
-                load, None, None, coupled_hold(statics, load.wrench).scale, coupled_hold(full, load.wrench).scale
-            )
-            for load in chosen
-        )
+        rows = tuple(LoadResult(load, None, None, *_scales(every, load)) for load in chosen)
         return SimulationReport.unmeasured(name, settings, contacts, rows, str(exn))
     clock.append(time.perf_counter())
     sim = build_model(predictions.hand, grasp, predictions.object, predictions.contacts, predictions.friction, settings)
@@ -290,7 +287,7 @@ def simulate(
     if progress is not None:
         progress(0, len(chosen), "settled" if status == "settled" else status)
     for k, load in enumerate(chosen):
-        results.append(_run_load(simulator, (statics, full), squeeze, load, feed_forward, settings))
+        results.append(_run_load(simulator, every, squeeze, load, feed_forward, settings))
         if progress is not None:
             progress(k + 1, len(chosen), load.label)
     clock.append(time.perf_counter())
@@ -316,30 +313,70 @@ def _triple(point: FloatArray) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _full_friction_statics(predictions: Predictions, grasp: Grasp, statics: GraspStatics) -> GraspStatics:
-    r"""The statics of egws's contacts with the analyzer's friction on every one: no crease margin.
+def _touching(contacts: Sequence[Contact], friction: float | None = None) -> list[Contact]:
+    """The contacts as MuJoCo has them: every one fully engaged, with ``friction`` when given (else its own)."""
+    return [replace(c, engagement=1.0, friction=c.friction if friction is None else friction) for c in contacts]
 
-    The coupled model narrows the friction of a contact near a crease (:mod:`egws.creases`), a margin for the
-    normals the contact may have there; MuJoCo's probes have the full friction :math:`\mu`. The report gives the
-    :math:`s^\star` of these statics beside egws's (``LoadResult.full_friction_statics``), to tell the loads the
-    margin binds (``statics`` itself is returned when no contact is narrowed).
-    """
-    if all(c.friction >= predictions.friction for c in predictions.contacts):
-        return statics
-    full = [replace(c, friction=predictions.friction) for c in predictions.contacts]
+
+def _restated(predictions: Predictions, grasp: Grasp, contacts: list[Contact]) -> GraspStatics:
+    """:func:`~egws.simulate.statics.grasp_statics` of ``contacts`` with the predictions' hand, object and palm."""
     return grasp_statics(
         predictions.hand,
         grasp,
-        full,
+        contacts,
         predictions.friction,
         predictions.object.center_of_mass,
         predictions.palm_max_force,
     )
 
 
+def _touching_statics(predictions: Predictions, grasp: Grasp, statics: GraspStatics) -> GraspStatics:
+    r"""The statics of egws's contacts, every one fully engaged: the squeeze's and the feed-forward's.
+
+    A probe touches the object at its contact whatever the contact's engagement :math:`w_i`
+    (:mod:`egws.closing.engagement`), so torques solved with egws's cost :math:`f_i / w_i` of a fading contact
+    would press it :math:`1 / w_i` times harder in MuJoCo than solved for: the squeeze would not balance, and the
+    fed torques would not make the forces whose :math:`s^\star` they are compared with. Everything else is egws's
+    (the crease margin's narrower friction included): the feed-forward check tests egws's statics on the contacts
+    as they touch (``LoadResult.fed_statics``; ``statics`` itself when no contact fades).
+    """
+    if all(c.engagement == 1.0 for c in predictions.contacts):
+        return statics
+    return _restated(predictions, grasp, _touching(predictions.contacts))
+
+
+def _simulated_statics(predictions: Predictions, grasp: Grasp, statics: GraspStatics) -> GraspStatics:
+    r"""The statics of egws's contacts as MuJoCo simulates them: full friction and full engagement on every one.
+
+    The coupled model narrows the friction of a contact near a crease (:mod:`egws.creases`), a margin for the
+    normals the contact may have there; MuJoCo's probes have the full friction :math:`\mu` and touch. The report
+    gives these statics' :math:`s^\star` (``LoadResult.simulated_statics``) beside egws's, to tell the loads the
+    margin binds (``statics`` itself is returned when no contact is narrowed or fading).
+    """
+    if all(c.friction >= predictions.friction and c.engagement == 1.0 for c in predictions.contacts):
+        return statics
+    return _restated(predictions, grasp, _touching(predictions.contacts, predictions.friction))
+
+
+def _holds(every: tuple[GraspStatics, GraspStatics, GraspStatics], load: Load) -> tuple[Hold, Hold, Hold]:
+    """The :class:`Hold` of ``load`` under egws's, the fed and the simulated statics (one solve per distinct one)."""
+    solved: dict[int, Hold] = {}
+    for statics in every:
+        if id(statics) not in solved:
+            solved[id(statics)] = coupled_hold(statics, load.wrench)
+    model, fed, simulated = (solved[id(statics)] for statics in every)
+    return model, fed, simulated
+
+
+def _scales(every: tuple[GraspStatics, GraspStatics, GraspStatics], load: Load) -> tuple[float, float, float]:
+    """``(statics, simulated_statics, fed_statics)`` [N] of :class:`LoadResult`: the scales of :func:`_holds`."""
+    model, fed, simulated = _holds(every, load)
+    return model.scale, simulated.scale, fed.scale
+
+
 def _run_load(
     simulator: Simulator,
-    statics: tuple[GraspStatics, GraspStatics],
+    statics: tuple[GraspStatics, GraspStatics, GraspStatics],
     squeeze: Squeeze,
     load: Load,
     feed_forward: bool,
@@ -347,24 +384,24 @@ def _run_load(
 ) -> LoadResult:
     r"""One load: its coupled statics, and (once the grasp has settled) its breaking force, bisected.
 
-    ``statics`` are egws's (the prediction's, whose torques the feed-forward check feeds) and those with the full
-    friction (:func:`_full_friction_statics`, whose :math:`s^\star` is only reported).
+    ``statics`` are egws's (the prediction's), those of its contacts fully engaged (:func:`_touching_statics`,
+    whose torques the feed-forward check feeds) and those with the full friction too (:func:`_simulated_statics`,
+    whose :math:`s^\star` is only reported).
     """
-    model, full = statics
-    hold = coupled_hold(model, load.wrench)
-    full_scale = hold.scale if full is model else coupled_hold(full, load.wrench).scale
+    model, fed, simulated = _holds(statics, load)
+    scales = (model.scale, simulated.scale, fed.scale)
     if settling_status(simulator.settled, settings)[0] != "settled":
-        return LoadResult(load, None, None, hold.scale, full_scale)
+        return LoadResult(load, None, None, *scales)
     guess = load.predicted.get(PRIMARY, float("nan"))
     if not (np.isfinite(guess) and guess > 0.0):
-        guess = hold.scale if np.isfinite(hold.scale) and hold.scale > 0.0 else 1.0
+        guess = model.scale if np.isfinite(model.scale) and model.scale > 0.0 else 1.0
 
     def plain(force: float) -> bool:
         return simulator.holds(load.point, load.direction, force)
 
-    simulated = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
-    forward = _feed_forward(simulator, hold, squeeze, load, settings) if feed_forward else None
-    return LoadResult(load, simulated, forward, hold.scale, full_scale)
+    measured = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
+    forward = _feed_forward(simulator, fed, squeeze, load, settings) if feed_forward else None
+    return LoadResult(load, measured, forward, *scales)
 
 
 def _feed_forward(

@@ -46,20 +46,26 @@ class LoadResult:
         The breaking force under the squeeze (servos hold their targets) [N], bracketed; ``None`` when the grasp
         was not simulated (its report's status is not ``"settled"``).
     feed_forward
-        The breaking force with the coupled joint torques fed forward as the load ramps [N], or ``None``.
+        The breaking force with the coupled joint torques of ``fed_statics`` fed forward as the load ramps [N], or
+        ``None``.
     statics
         The coupled statics' largest force :math:`s^\star` [N] (egws's coupled :math:`s_f`, solved again here).
-    full_friction_statics
-        :math:`s^\star` [N] of the same statics with the full friction on every contact, where egws's crease
-        margin narrows it (:mod:`egws.creases`): equal to ``statics`` when no contact is near a crease, above it
-        where the margin binds.
+    simulated_statics
+        :math:`s^\star` [N] of the same statics with the contacts as MuJoCo simulates them: the full friction on
+        every contact (where egws's crease margin narrows it, :mod:`egws.creases`) and every contact fully engaged
+        (where egws discounts a contact in its engagement band, :mod:`egws.closing.engagement`). Equal to
+        ``statics`` when no contact is narrowed or fading, above it where the margin or the engagement binds.
+    fed_statics
+        :math:`s^\star` [N] of egws's statics with every contact fully engaged (a probe touches whatever its
+        contact's engagement), whose torques are fed forward: ``statics`` when no contact fades.
     """
 
     load: Load
     simulated: Bisection | None
     feed_forward: Bisection | None = None
     statics: float = float("nan")
-    full_friction_statics: float = float("nan")
+    simulated_statics: float = float("nan")
+    fed_statics: float = float("nan")
 
     @property
     def force(self) -> float:
@@ -79,7 +85,17 @@ class LoadResult:
 
     @property
     def feed_forward_ratio(self) -> float:
-        """Feed-forward breaking force / the coupled prediction (``nan`` without feed-forward)."""
+        r"""Feed-forward breaking force / ``fed_statics`` (``nan`` without feed-forward).
+
+        The :math:`s^\star` of the torques fed: the check of the rigid statics against MuJoCo.
+        """
+        if self.feed_forward is None:
+            return float("nan")
+        return ratios({"fed": self.fed_statics}, self.feed_forward.force)["fed"]
+
+    @property
+    def feed_forward_q_ratio(self) -> float:
+        """Feed-forward breaking force / the coupled prediction Q (``nan`` without feed-forward)."""
         if self.feed_forward is None:
             return float("nan")
         return ratios({"coupled": self.load.predicted["coupled"]}, self.feed_forward.force)["coupled"]
@@ -92,8 +108,10 @@ class LoadResult:
             "ratio": {k: _number(v) for k, v in self.ratio.items()},
             "feed_forward": None if self.feed_forward is None else self.feed_forward.to_dict(),
             "feed_forward_ratio": _number(self.feed_forward_ratio),
+            "feed_forward_q_ratio": _number(self.feed_forward_q_ratio),
             "statics": _number(self.statics),
-            "full_friction_statics": _number(self.full_friction_statics),
+            "simulated_statics": _number(self.simulated_statics),
+            "fed_statics": _number(self.fed_statics),
         }
 
 
@@ -193,7 +211,7 @@ class SimulationReport:
         models = list(FORCE_MODELS)
         ff = any(row.feed_forward is not None for row in self.loads)
         head = ["load", *[f"{m} [N]" for m in models], "simulated [N]", *[f"/{m}" for m in models]]
-        head += ["feed-forward /coupled"] if ff else []
+        head += ["feed-forward /fed s*"] if ff else []
         rows = [row.cells(models, ff) for row in self.loads]
         widths = [max(len(str(c)) for c in col) for col in zip(head, *rows, strict=True)]
         lines = [self._headline(), "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
