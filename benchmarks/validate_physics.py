@@ -284,7 +284,7 @@ def refine_example(settings) -> list[str]:  # noqa: ANN001
         weakest = min(row.force for row in report.loads)
         start = weakest if start is None else start
         cells = ", ".join(
-            f"{row.force:.3f} N ({row.ratio['coupled']:.2f}, feed-forward {row.feed_forward_ratio:.3f})"
+            f"{row.force:.3f} N ({row.ratio['coupled']:.2f}, feed-forward {row.feed_forward_q_ratio:.3f})"
             for row in report.loads
         )
         lines.append(
