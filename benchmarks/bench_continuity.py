@@ -4,9 +4,12 @@ Part ``rounding``: on each shipped object, the force-closure grasps of a ``--can
 :func:`egws.planning.sample_candidates`, the default coupled analyzer) are evaluated again at their palm pose
 rounded to ``--digits`` significant digits (a change of at most 5e-10 of each entry at 9 digits). Prints, per
 object, the force-closure count, the largest relative change of Q, how many grasps move by more than 1e-6 and by
-more than 10 %, and how many lose force closure. Target (issue 20): every change within 1e-6.
+more than 10 %, how many lose force closure, and the ``--worst`` grasps (candidate index, both Q: where to
+bisect). Target (issue 20): every change within 1e-6.
 
-Part ``sweep``: from the first ``--sweeps`` force-closure candidates of each object, the palm is translated along
+Part ``sweep``: from the first ``--sweeps`` force-closure candidates of each object (``--sweep-pick top``: those
+of the highest Q, a planner's picks; the first ones are often marginal grasps whose Q reaches 0 within the sweep,
+where a relative step is 100 %), the palm is translated along
 the two tangents of its approach (``--span`` [m] each way, ``--points`` poses) and rolled about it (``--roll-span``
 [deg] each way). The largest relative change of Q between neighbours (relative to the larger of the two) is scaled
 to 0.25 mm and to 0.5 deg. Target (issue 20): at most 5 %.
@@ -49,18 +52,24 @@ def quality(analyzer: GraspAnalyzer, preshape: str, pose: np.ndarray) -> tuple[f
     return result.q, result.force_closure
 
 
-def force_closure_poses(analyzer: GraspAnalyzer, count: int, seed: int) -> list[tuple[str, np.ndarray, float]]:
-    """Preshape, palm pose and Q of the force-closure grasps of ``count`` sampled candidates."""
+def force_closure_poses(analyzer: GraspAnalyzer, count: int, seed: int) -> list[tuple[int, str, np.ndarray, float]]:
+    """Candidate index, preshape, palm pose and Q of the force-closure grasps of ``count`` sampled candidates."""
     out = []
-    for candidate in sample_candidates(count, ("spherical",), seed=seed):
+    for index, candidate in enumerate(sample_candidates(count, ("spherical",), seed=seed)):
         try:
             pose = np.asarray(candidate.palm_pose(analyzer.scene))
         except EgwsError:
             continue
         q, closure = quality(analyzer, candidate.preshape, pose)
         if closure:
-            out.append((candidate.preshape, pose, q))
+            out.append((index, candidate.preshape, pose, q))
     return out
+
+
+def relative_change(a: float, b: float) -> float:
+    r""":math:`|b - a| / \max(|a|, |b|)`, 0 when both are 0 (a force-closure grasp can have Q = 0)."""
+    top = max(abs(a), abs(b))
+    return abs(b - a) / top if top > 0.0 else 0.0
 
 
 def band_option(args: argparse.Namespace) -> dict[str, float]:
@@ -77,17 +86,20 @@ def rounding_part(args: argparse.Namespace) -> None:
         analyzer = GraspAnalyzer(hand, object_path(name), **band_option(args))
         start = time.perf_counter()
         grasps = force_closure_poses(analyzer, args.candidates, args.seed)
-        changes, lost = [], 0
-        for preshape, pose, q in grasps:
+        changes, lost, rows = [], 0, []
+        for index, preshape, pose, q in grasps:
             q_r, closure = quality(analyzer, preshape, rounded(pose, args.digits))
             lost += not closure
-            changes.append(abs(q_r - q) / q)
+            changes.append(relative_change(q, q_r))
+            rows.append((changes[-1], index, q, q_r))
         c = np.array(changes) if changes else np.zeros(1)
         print(
             f"{name}: {len(grasps)} force-closure grasps of {args.candidates}; rounded to {args.digits} digits: "
             f"largest |dQ|/Q {c.max():.2e}, {int(np.sum(c > 1e-6))} above 1e-6, {int(np.sum(c > 0.1))} above 10 %, "
             f"{lost} lose force closure ({time.perf_counter() - start:.0f} s)"
         )
+        for change, index, q, q_r in sorted(rows, reverse=True)[: args.worst]:
+            print(f"  candidate {index}: Q {q!r} N, rounded {q_r!r} N, |dQ|/Q {change:.2e}")
 
 
 def swept(pose: np.ndarray, axis: np.ndarray, amount: float, turn: bool) -> np.ndarray:
@@ -114,8 +126,11 @@ def sweep_part(args: argparse.Namespace) -> None:
     span, roll = args.span, np.radians(args.roll_span)
     for name in args.objects.split(","):
         analyzer = GraspAnalyzer(hand, object_path(name), **band_option(args))
-        grasps = force_closure_poses(analyzer, args.candidates, args.seed)[: args.sweeps]
-        for preshape, pose, _ in grasps:
+        grasps = force_closure_poses(analyzer, args.candidates, args.seed)
+        if args.sweep_pick == "top":  # a planner's picks: the highest Q
+            grasps = sorted(grasps, key=lambda g: -g[3])
+        grasps = grasps[: args.sweeps]
+        for index, preshape, pose, _ in grasps:
             x, y = pose[:3, 0], pose[:3, 1]
             line = []
             for label, axis, amount, turn, unit in (
@@ -127,7 +142,7 @@ def sweep_part(args: argparse.Namespace) -> None:
                 values = np.array([quality(analyzer, preshape, swept(pose, axis, s, turn))[0] for s in steps])
                 per = largest_step(values) * unit / (steps[1] - steps[0])
                 line.append(f"{label} Q {values.min():.3f}..{values.max():.3f} N, {100 * per:.1f} %")
-            print(f"{name} sweep ({args.points} poses): " + "; ".join(line))
+            print(f"{name} sweep of candidate {index} ({args.points} poses): " + "; ".join(line))
 
 
 def main() -> None:
@@ -139,9 +154,11 @@ def main() -> None:
     parser.add_argument("--objects", default=",".join(PAPER_OBJECTS))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sweeps", type=int, default=2)
+    parser.add_argument("--sweep-pick", choices=("first", "top"), default="first", help="first or highest-Q grasps")
     parser.add_argument("--span", type=float, default=1e-3)
     parser.add_argument("--roll-span", type=float, default=2.0)
     parser.add_argument("--points", type=int, default=41)
+    parser.add_argument("--worst", type=int, default=3, help="grasps listed per object, largest change first")
     parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the Settings default (0.5 mm)")
     args = parser.parse_args()
     if args.part in ("rounding", "all"):

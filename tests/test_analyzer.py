@@ -281,12 +281,6 @@ def test_cli_reproduce_out(tmp_path, capsys):
     assert "table2_box_pinch_marginal.png" in written
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known, with the engaged closing (the default): F2's patch on the cup is a nearly square region whose "
-    "principal axes are undetermined, and its corners move by 88 um under the rigid motion (Q by 5e-4); "
-    "docs/closing.md",
-)
 def test_rigid_motion_of_object_and_hand_leaves_bounds_and_q_unchanged(hand, cup_grasp):
     """Moving the object and the palm by the same rigid motion T changes no Jacobian product n . f: every
     f_c,max and Q must stay the same (a frame mistake between the object and the hand root would show here)."""

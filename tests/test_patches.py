@@ -68,13 +68,15 @@ def test_extreme_points_of_a_face_a_strip_and_a_dot() -> None:
     t1, t2 = np.eye(3)[0], np.eye(3)[1]
     corners = np.array([[x, y, 0.0] for x in (0.0, 0.02) for y in (0.0, 0.01)])
     grid = np.vstack([corners, corners.mean(axis=0, keepdims=True)])
-    face = extreme_points(grid, t1, t2)
+    face, phi = extreme_points(grid, t1, t2)
+    assert phi == 1.0
     assert sorted(map(tuple, face.round(12) + 0.0)) == sorted(map(tuple, corners))
-    ends = extreme_points(corners * [1.0, 0.3, 1.0], t1, t2)
+    ends, _ = extreme_points(corners * [1.0, 0.3, 1.0], t1, t2)
     np.testing.assert_allclose(sorted(ends[:, 0]), [0.0, 0.02], atol=1e-12)
     np.testing.assert_allclose(ends[:, 1], 0.0015, atol=1e-12)
-    assert len(extreme_points(corners * 0.075, t1, t2)) == 1
-    short = extreme_points(np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.0]]), t1, t2)
+    assert len(extreme_points(corners * 0.075, t1, t2)[0]) == 1
+    short, phi = extreme_points(np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.0]]), t1, t2)
+    assert phi == pytest.approx(0.5)
     np.testing.assert_allclose(sorted(short[:, 0]), [0.001, 0.003], atol=1e-12)
     assert SINGLE_POINT == 2e-3 and FULL_PATCH == 6e-3
 

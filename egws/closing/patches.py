@@ -19,7 +19,9 @@ exactly. The patch of the link is the 2-D convex hull of :math:`\bigcup_g R_g` i
 t_2) \perp n`, clipped by the hull of the object's surface within :math:`\tau / 2` below that plane
 (:func:`convex_intersection`: a link reaching beyond an edge touches only over the object), reduced to at most four
 points (:func:`extreme_points`: a segment gives its two ends, a polygon its corners); each point is then moved onto
-the object's surface (its closest point) and takes the inward normal of the facet there. Spheres touch at a point.
+the object's surface (its closest point) and takes the inward normal of the facet there (blended with the link's
+closest point's by the fraction :math:`\phi` its offsets have of their full size, :func:`extreme_points`, so that a
+patch shrinking onto that point takes its normal too). Spheres touch at a point.
 """
 
 from __future__ import annotations
@@ -133,44 +135,79 @@ def slab_region(vertices: FloatArray, edges: np.ndarray, normal: FloatArray, wid
     return np.concatenate([inside, vertices[i] + t * (vertices[j] - vertices[i])])
 
 
-def extreme_points(region: FloatArray, t1: FloatArray, t2: FloatArray) -> FloatArray:
+def extreme_points(
+    region: FloatArray, t1: FloatArray, t2: FloatArray, centre: FloatArray | None = None
+) -> tuple[FloatArray, float]:
     r"""At most four points standing for a touching region (P, 3) [m] seen in the tangent plane :math:`(t_1, t_2)`.
 
-    In the plane, the hull of the region has principal axes :math:`u, v` (of its vertices' covariance), a length
-    :math:`L` along :math:`u`, a width :math:`W` across and the centre :math:`c` of that box. Its corners are the
-    hull vertices extreme along :math:`\pm u / L \pm v / W` (four for a rectangle, three for a triangle), with
-    their offsets across :math:`u` scaled by :math:`\psi = \mathrm{clip}(W / (a L) - 1, 0, 1)`, :math:`a` =
-    :data:`SEGMENT_ASPECT`: a strip narrower than :math:`a L` gives its two ends on the centre line. All offsets
-    from :math:`c` are then scaled by :math:`\phi = \mathrm{clip}((L - L_0) / (L_1 - L_0), 0, 1)`,
-    :math:`L_0` = :data:`SINGLE_POINT`, :math:`L_1` = :data:`FULL_PATCH`; :math:`\phi = 0` gives one point (the
-    region's first hull vertex, shape (1, 3)). The points are in the plane of the region's mean height.
+    In the plane, the hull of the region has axes :math:`u, v` from its own edges: :math:`u` makes the angle
+    :math:`\theta_0 = \tfrac14 \arg \sum_e |e| e^{4 i \varphi_e}` with :math:`t_1`, over the hull's edges
+    :math:`e` of direction :math:`\varphi_e` (every edge of a rectangle gives the same :math:`4 \varphi_e`, so a
+    square's axes are its sides' directions: a rule that turns with the region, and moves continuously with it,
+    where the principal axes of a square's covariance are undetermined). The extents along :math:`u` and
+    :math:`v` are the length :math:`L` (the larger) and the width :math:`W`; :math:`c` is the centre of that box.
+    Its corners are the hull vertices extreme along :math:`\pm u / L_u \pm v / L_v` (four for a rectangle,
+    three for a triangle), with their offsets along the narrower axis scaled by :math:`\psi = \mathrm{clip}(W /
+    (a L) - 1, 0, 1)`, :math:`a` = :data:`SEGMENT_ASPECT`: a strip narrower than :math:`a L` gives its two ends
+    on the centre line. All offsets from ``centre`` :math:`p_0` (the link's closest point; :math:`c` by default)
+    are then scaled by :math:`\phi = \mathrm{clip}((L - L_0) / (L_1 - L_0), 0, 1)`, :math:`L_0` =
+    :data:`SINGLE_POINT`, :math:`L_1` = :data:`FULL_PATCH`, so that the corners shrink continuously onto the one
+    point a smaller region is. Returns the points, shape (k, 3) (``centre`` alone, or the region's first hull
+    vertex, for :math:`\phi = 0`), in the plane of the region's mean height, and :math:`\phi`.
     """
     basis = np.column_stack([t1, t2])
     flat = region @ basis
     hull = _hull(flat)
     h = flat[hull]
-    mean = h.mean(axis=0)
-    _, vectors = np.linalg.eigh(_covariance(h - mean) if len(h) > 2 else np.outer(h[-1] - h[0], h[-1] - h[0]))
-    u, v = vectors[:, 1], vectors[:, 0]
+    u = _edge_axis(h)
+    v = np.array([-u[1], u[0]])
     pu, pv = h @ u, h @ v
     lo_u, hi_u, lo_v, hi_v = float(pu.min()), float(pu.max()), float(pv.min()), float(pv.max())
-    length, width = hi_u - lo_u, hi_v - lo_v
+    length_u, length_v = hi_u - lo_u, hi_v - lo_v
+    length, width = max(length_u, length_v), min(length_u, length_v)
     phi = _unit_clip((length - SINGLE_POINT) / (FULL_PATCH - SINGLE_POINT))
+    height = region[hull].mean(axis=0) - basis @ h.mean(axis=0)
     if phi == 0.0:
-        return region[hull[:1]]
+        return (region[hull[:1]] if centre is None else np.asarray(centre, dtype=float)[None, :]), 0.0
     cu, cv = 0.5 * (lo_u + hi_u), 0.5 * (lo_v + hi_v)
     psi = _unit_clip(width / (SEGMENT_ASPECT * length) - 1.0)
     if psi == 0.0:
-        corners = np.array([[lo_u, cv], [hi_u, cv]])
+        corners = np.array([[lo_u, cv], [hi_u, cv]]) if length_u >= length_v else np.array([[cu, lo_v], [cu, hi_v]])
     else:
-        scores = np.column_stack([(pu - cu) / length, (pv - cv) / width])
+        scores = np.column_stack([(pu - cu) / length_u, (pv - cv) / length_v])
         picks = [int(np.argmax(scores @ np.array(d))) for d in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
         chosen = list(dict.fromkeys(picks))
-        corners = np.column_stack([pu[chosen], cv + psi * (pv[chosen] - cv)])
-    corners = np.array([cu, cv]) + phi * (corners - np.array([cu, cv]))
+        shrink = np.array([1.0, psi]) if length_u >= length_v else np.array([psi, 1.0])
+        corners = np.array([cu, cv]) + shrink * (np.column_stack([pu[chosen], pv[chosen]]) - np.array([cu, cv]))
+    middle = (
+        np.array([cu, cv]) if centre is None else (np.asarray(centre, dtype=float) @ basis) @ np.column_stack([u, v])
+    )
+    corners = middle + phi * (corners - middle)
     plane = corners @ np.vstack([u, v])  # back to (t1, t2) coordinates
-    height = region[hull].mean(axis=0) - basis @ mean
-    return height + plane @ basis.T
+    return height + plane @ basis.T, phi
+
+
+def _edge_axis(h: FloatArray) -> FloatArray:
+    r"""The unit axis (2,) of a convex polygon (h, 2) from its edges' fourth harmonic (:func:`extreme_points`).
+
+    For one or two vertices, the direction of their segment (:math:`t_1` for a point). A polygon whose edges
+    cancel (a regular polygon of more than four sides) falls back to the principal axis of its vertices'
+    covariance.
+    """
+    if len(h) < 2:
+        return np.array([1.0, 0.0])
+    edges = np.roll(h, -1, axis=0) - h if len(h) > 2 else (h[1] - h[0])[None, :]
+    z = edges[:, 0] + 1j * edges[:, 1]
+    size = np.abs(z)
+    keep = size > 0.0
+    if not keep.any():
+        return np.array([1.0, 0.0])
+    harmonic = complex(np.sum(z[keep] ** 4 / size[keep] ** 3))
+    if abs(harmonic) <= 1e-3 * float(np.sum(size)) and len(h) > 2:
+        _, vectors = np.linalg.eigh(_covariance(h - h.mean(axis=0)))
+        return np.asarray(vectors[:, 1], dtype=float)
+    angle = 0.25 * np.angle(harmonic)
+    return np.array([np.cos(angle), np.sin(angle)])
 
 
 def _covariance(centred: FloatArray) -> FloatArray:

@@ -19,6 +19,7 @@ from .collision import HandCollision
 from .engagement import engagement
 from .grasp import GraspContact
 from .patches import SINGLE_POINT, convex_intersection, diameter, extreme_points, hull, slab_region
+from .separation import EDGE_RADIUS, LocalProjection, core_direction, exact_separation, project_onto
 
 __all__ = ["NORMAL_BLEND", "exact_within", "find_contacts", "near_links", "separation_direction", "surface_normals"]
 
@@ -56,7 +57,10 @@ def find_contacts(
     [m], every link closer than :math:`b`, weighted by :func:`~egws.closing.engagement.engagement` of its gap
     (:attr:`GraspContact.engagement`, shared by its patch contacts). ``d`` holds the distances (K,) of every
     collision geometry at ``q`` (exact up to the reach, ``band`` or ``tolerance``, lower bounds above:
-    :func:`exact_within`); each contact's normal is the inward normal :math:`-n_f` of the facet it lies on.
+    :func:`exact_within`). Without ``band`` each contact's normal is the inward normal :math:`-n_f` of the facet it
+    lies on; with one, the closest point and its normal are those of the link with its edges rounded, polished
+    (:func:`~egws.closing.separation.exact_separation`), and a patch corner's normal is its facet's blended with
+    the closest point's by the patch's size fraction :math:`\phi` (:func:`_link_patch`).
     Returns the closest-point contacts (one per link, in geometry order) and the patch contacts (one or more per
     link, in the same order; none when ``patches`` is False).
     """
@@ -67,16 +71,16 @@ def find_contacts(
     separations = [collision.separation(k, q, place, T_OB) for k in best.values()]
     if not separations:
         return (), ()
+    if band is not None:  # polished, toward the rounded link's point: coal's normal can be reversed
+        separations = [
+            _exact_separation(collision, k, q, place, T_OB, s) for k, s in zip(best.values(), separations, strict=True)
+        ]
     facets, on_facets = collision.target.contact_facets(
         [s[0] for s in separations], np.array([s[1] for s in separations]), np.array([s[2] for s in separations])
     )
     for (link, k), separation, facet, point in zip(best.items(), separations, facets.tolist(), on_facets, strict=True):
         finger = collision.finger[k]
-        outward = separation[2]
-        if band is not None:  # from the object's nearest point to the link's: coal's normal can be reversed
-            _, on_link, _ = collision.witness(k, q, place)
-            outward = np.asarray(T_OB)[:3, :3] @ on_link + np.asarray(T_OB)[:3, 3] - separation[1]
-        weight, inward = _engaged(float(d[k]), outward, normals[facet], tolerance, band)
+        weight, inward = _engaged(float(d[k]), separation[2], normals[facet], tolerance, band)
         closest = GraspContact(link, frozen(point), frozen(inward), facet, finger, float(d[k]), weight)
         points.append(closest)
         if not patches:
@@ -89,9 +93,63 @@ def find_contacts(
         if patch is None:
             corners.append(closest)
             continue
-        for f, x, gap in patch:
-            corners.append(GraspContact(link, frozen(x), frozen(-normals[f]), f, finger, gap, weight))
+        corner_points, phi = patch
+        for f, x, gap in corner_points:
+            normal = -normals[f] if band is None else _corner_normal(collision, k, q, T_OB, x, -normals[f], phi, inward)
+            corners.append(GraspContact(link, frozen(x), frozen(normal), f, finger, gap, weight))
     return tuple(points), tuple(corners)
+
+
+def _corner_normal(
+    collision: HandCollision,
+    k: int,
+    q: np.ndarray,
+    T_OB: FloatArray,
+    x: FloatArray,
+    facet_inward: FloatArray,
+    phi: float,
+    closest_inward: FloatArray,
+) -> FloatArray:
+    r"""The inward normal (3,) of a patch corner at ``x`` (3,) [m] on the object, for the engaged model.
+
+    Read from the smooth side, as the closest point's (:func:`~egws.closing.separation.exact_separation`): the
+    facet's inward normal ``facet_inward`` where the corner lies inside a face of the object, and at an edge or a
+    corner of the object the rounded link's normal seen from ``x`` (geometry ``k``'s core,
+    :func:`~egws.closing.separation.core_direction`; a tilted face of the link lying on a rim pushes along its own
+    normal). Then blended with the closest point's ``closest_inward`` by the patch's size fraction
+    :math:`\phi`: :math:`\phi n_c + (1 - \phi) n_0`, normalised, so that a patch shrinking onto its point takes that
+    point's normal.
+    """
+    _, edge = project_onto(collision.target, x, -facet_inward, 1e-9)
+    normal = facet_inward
+    if edge is not None:
+        M = np.asarray(T_OB) @ collision.forward(q)[k].homogeneous
+        toward = core_direction(collision.shapes[k], M, np.asarray(x, dtype=float))
+        if toward is not None and float(np.dot(toward, facet_inward)) < 0.0:
+            normal = -toward
+    blend = phi * normal + (1.0 - phi) * closest_inward
+    out: FloatArray = blend / np.linalg.norm(blend)
+    return out
+
+
+def _exact_separation(
+    collision: HandCollision, k: int, q: np.ndarray, place: pin.SE3, T_OB: FloatArray, separation: Separation
+) -> Separation:
+    """Geometry ``k``'s separation with the object's point and the direction toward the link's point, polished.
+
+    The direction is the difference of the two closest points (coal's own normal can come out reversed), polished
+    by :func:`~egws.closing.separation.polish_witnesses` where the link's shape has a closed-form projection; the
+    gap stays coal's.
+    """
+    facet, point, outward, gap = separation
+    T = np.asarray(T_OB)
+    M = T @ collision.forward(q)[k].homogeneous
+    project = LocalProjection(collision.target, point, 2.0 * max(gap, 0.0) + 4.0 * EDGE_RADIUS)
+    exact = exact_separation(collision.shapes[k], M, np.asarray(point, dtype=float), outward, project)
+    if exact is None:
+        _, on_link, _ = collision.witness(k, q, place)
+        return facet, point, T[:3, :3] @ on_link + T[:3, 3] - point, gap
+    return facet, exact[0], exact[1], gap
 
 
 def _closest_geometries(collision: HandCollision, d: np.ndarray, reach: float, inclusive: bool) -> dict[str, int]:
@@ -143,8 +201,12 @@ def _link_patch(
     place: pin.SE3,
     T_OB: FloatArray,
     tolerance: float,
-) -> list[tuple[int, FloatArray, float]] | None:
-    r"""Facet, point on the object [m] and gap [m] of each corner of a link's patch; None for a point touch.
+) -> tuple[list[tuple[int, FloatArray, float]], float] | None:
+    r"""Facet, point on the object [m] and gap [m] of each corner of a link's patch, and its size fraction :math:`\phi`.
+
+    None for a point touch. :math:`\phi \in (0, 1]` (:func:`~egws.closing.patches.extreme_points`) scales the
+    corners' offsets from the closest point :math:`p_0`; the caller blends each corner's facet normal with the
+    closest point's by it, so that a patch shrinking onto its point takes that point's normal too.
 
     ``closest`` is the link's closest geometry, its separation (point :math:`p_0` on the object, gap
     :math:`d_{\min}`) and the outward normal of the object's facet there; :math:`n` is the unit separation direction
@@ -177,7 +239,7 @@ def _link_patch(
     patch = convex_intersection(subject, hull((below - p0) @ basis) if len(below) else np.zeros((0, 2)))
     if len(patch) < 2 or diameter(patch) < POINT_REGION:
         return None
-    chosen = extreme_points(p0 + patch @ basis.T, t1, t2)
+    chosen, phi = extreme_points(p0 + patch @ basis.T, t1, t2, p0)
     if len(chosen) < 2:
         return None
     limit = np.full(len(chosen), 4.0 * tolerance)
@@ -186,7 +248,7 @@ def _link_patch(
     facets, on_surface = facets[keep], on_surface[keep]
     if len(on_surface) < 2:
         return None
-    return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)]
+    return [(int(f), x, d_min) for f, x in zip(facets, on_surface, strict=True)], phi
 
 
 def _slab_regions(

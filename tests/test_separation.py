@@ -1,0 +1,88 @@
+"""The exact separation of a link and the object: closed-form projections, polished witnesses, rounded edges."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pytest
+
+from egws.closing.separation import EDGE_RADIUS, closest_on_shape, edge_inset, exact_separation
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v, dtype=float) / np.linalg.norm(v)
+
+
+def test_closest_points_of_the_shapes_in_closed_form() -> None:
+    """Box of half sides (1, 2, 3) and (5, 0, 0): (1, 0, 0); shrunk by 0.5: (0.5, 0, 0). Cylinder r = 1, half length
+    2, and (3, 4, 5): radial (3, 4) scaled to 1 -> (0.6, 0.8), z clipped to 2. Capsule r = 1 half length 2 and
+    (0, 3, 5): the segment's end (0, 0, 2) moved by 1 toward the point -> (0, 1/sqrt(2), 2 + 1/sqrt(2)). Sphere
+    r = 2 and (0, 0, 4): (0, 0, 2). A convex mesh has no closed form (None)."""
+    box = coal.Box(2.0, 4.0, 6.0)
+    np.testing.assert_allclose(closest_on_shape(box, np.array([5.0, 0.0, 0.0])), [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(closest_on_shape(box, np.array([5.0, 0.0, 0.0]), 0.5), [0.5, 0.0, 0.0])
+    cylinder = coal.Cylinder(1.0, 4.0)
+    np.testing.assert_allclose(closest_on_shape(cylinder, np.array([3.0, 4.0, 5.0])), [0.6, 0.8, 2.0])
+    h = 1.0 / np.sqrt(2.0)
+    capsule = coal.Capsule(1.0, 4.0)
+    np.testing.assert_allclose(closest_on_shape(capsule, np.array([0.0, 3.0, 5.0])), [0.0, h, 2.0 + h])
+    np.testing.assert_allclose(closest_on_shape(coal.Sphere(2.0), np.array([0.0, 0.0, 4.0])), [0.0, 0.0, 2.0])
+    assert closest_on_shape(coal.Sphere(2.0), np.zeros(3)) is None
+    assert edge_inset(box) == EDGE_RADIUS and edge_inset(coal.Cylinder(0.001, 0.01)) == pytest.approx(5e-4)
+    assert edge_inset(capsule) == 0.0
+
+
+def _edge_projector(x: np.ndarray, _direction: np.ndarray, _bound: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """The closest point of the wedge y <= 0, z <= 0 (a box's edge along x, from -1 to 1 m) and its edge."""
+    y, z = x[1], x[2]
+    if y > 0.0 and z > 0.0:
+        return np.array([x[0], 0.0, 0.0]), np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    if y > 0.0:
+        return np.array([x[0], 0.0, z]), None
+    return np.array([x[0], y, 0.0]), None
+
+
+def _cylinder_pose(axis_angle: float, centre: np.ndarray) -> np.ndarray:
+    """A cylinder's pose (4, 4): its axis turned from z toward x by ``axis_angle`` [rad], its centre at ``centre``."""
+    c, s = np.cos(axis_angle), np.sin(axis_angle)
+    M = np.eye(4)
+    M[:3, :3] = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    M[:3, 3] = centre
+    return M
+
+
+def test_a_cylinder_over_an_edge_takes_its_own_radial_normal_from_a_wrong_witness() -> None:
+    """A cylinder of radius 9.5 mm along the edge x (axis turned by 90 deg from z), its axis at 9.55 mm from the
+    edge in the direction (0, 0.6, 0.8): the exact separation direction is (0, 0.6, 0.8), whatever point of the
+    edge coal's witness gives (here 3 mm beside the true one, as a witness along a flat direction can be) and
+    with the 1 mm rounding (the core is concentric)."""
+    r, gap = 9.5e-3, 5e-5
+    direction = np.array([0.0, 0.6, 0.8])
+    M = _cylinder_pose(np.pi / 2, (r + gap) * direction)
+    for witness in (np.zeros(3), np.array([3e-3, 0.0, 0.0])):
+        point, out = exact_separation(coal.Cylinder(r, 0.023), M, witness, direction, _edge_projector)
+        np.testing.assert_allclose(_unit(out), direction, atol=1e-12)
+        assert abs(point[1]) + abs(point[2]) == 0.0
+
+
+def test_a_rim_over_an_edge_turns_its_normal_over_the_rounding_not_over_the_gap() -> None:
+    """A cylinder standing on its rim over the edge x: moved by dx = 1 um along y, its rounded rim's normal turns
+    by at most dx / (gap + rho) (rho = 1 mm), where the sharp rim's would turn by up to dx / gap, 20 times more."""
+    r, gap = 9.5e-3, 5e-5
+    tilt = np.radians(30.0)
+    shape = coal.Cylinder(r, 0.023)
+
+    def normal(dy: float) -> np.ndarray:
+        # the rim's lowest point sits above the edge: the cylinder tilted about x, its rim point at (0, dy, gap')
+        M = np.eye(4)
+        c, s = np.cos(tilt), np.sin(tilt)
+        M[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        rim = M[:3, :3] @ np.array([0.0, -r, -0.0115])
+        M[:3, 3] = np.array([0.0, dy, gap]) - rim
+        out = exact_separation(shape, M, np.zeros(3), np.array([0.0, 0.0, 1.0]), _edge_projector)
+        assert out is not None
+        return _unit(out[1])
+
+    dx = 1e-6
+    turn = float(np.linalg.norm(normal(dx) - normal(0.0)))
+    assert 0.0 < turn <= dx / (gap + EDGE_RADIUS)
