@@ -40,9 +40,9 @@ def _sweep(analyzer: egws.GraspAnalyzer, preshape: str, pose: np.ndarray, turn: 
 def test_q_changes_little_along_offset_and_roll_sweeps(label: str) -> None:
     """The reproduce grasps on the shipped objects, the palm moved by +-1 mm along its x and y axes in 0.25 mm
     steps and rolled by +-2 deg in 0.5 deg steps: Q stays positive and neighbours differ by at most 5 % (relative
-    to the larger; measured on 2026-12-23: at most 3.1 % offset, 3.6 % roll). The box pinch's roll is left out:
+    to the larger; measured on 2026-12-23: at most 0.6 % offset, 1.8 % roll). The box pinch's roll is left out:
     its fingertips lie flat on the face at the pose and a tilt of 0.25 deg lifts a tip's edge by the 50 um slab
-    of its patch, so Q halves per 0.25 deg (2.39 N to 1.17 N; docs/closing.md)."""
+    of its patch, so Q halves per 0.25 deg (2.38 N to 1.18 N; docs/closing.md)."""
     (case,) = [c for c in CASES if c.label == label]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", egws.EgwsWarning)

@@ -20,7 +20,7 @@ from egws.planning import sample_candidates
 from egws.tolerances import TOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from bench_continuity import rounded  # noqa: E402
+from bench_continuity import relative_change, rounded  # noqa: E402
 
 FULL, BAND = DEFAULT_TOLERANCE, DEFAULT_ENGAGEMENT_BAND
 
@@ -162,10 +162,11 @@ def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type
 
 def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[no-untyped-def]
     """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding,
-    with the default analyzer (engaged): none loses force closure, the median change is below 1e-7 relative and the
-    largest below 1e-3 (measured on 2026-12-23: medians 2e-9 to 1.5e-8, largest 1.2e-4 on the cylinder, where a
-    closest-point normal over a facet edge turns by dx / gap; benchmarks/bench_continuity.py has the 1000-candidate
-    figures; the issue's 1e-6 is not met everywhere, docs/closing.md)."""
+    with the default analyzer (engaged): none loses force closure, the median change is below 1e-8 relative and the
+    largest below 1e-5 (measured on 2026-12-23: 51 grasps, median 4e-9, largest 1.4e-6 on a cup grasp of
+    Q = 1.2e-4 N at the edge of force closure, 3e-7 on the next; before the exact separation of egws.closing.separation
+    the largest was 1.2e-4, a normal over a facet edge turning by a witness error / gap; benchmarks/bench_continuity.py
+    has the 1000-candidate figures, docs/closing.md what remains above 1e-6)."""
     changes = []
     for name in ("box", "cylinder", "cup", "arbitrary"):
         analyzer = GraspAnalyzer(hand, object_path(name))
@@ -180,9 +181,9 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
                 continue
             r2 = analyzer.grasp(candidate.preshape, rounded(pose, 9), metrics=False)
             assert r2.force_closure
-            changes.append(abs(r2.q - r1.q) / r1.q)
+            changes.append(relative_change(r1.q, r2.q))  # relative to the larger: a force-closure Q can be 0
     assert len(changes) >= 40
-    assert float(np.median(changes)) <= 1e-7 and max(changes) <= 1e-3
+    assert float(np.median(changes)) <= 1e-8 and max(changes) <= 1e-5
     assert TOL.gap_root <= 1e-12
 
 

@@ -212,8 +212,9 @@ def test_the_coupled_model_evaluates_patches_the_paper_model_points(
 def test_box_pinch_sweep_is_continuous(hand: Hand, box: GraspAnalyzer) -> None:
     """The palm of the box pinch moved in 0.25 mm steps over +-3 mm along x and along y: the coupled Q changes
     by at most 5 % per step with patches; with one closest point per link it changes by more than twice that
-    (23 % per step measured on 2026-12-23 with the engaged closing, 56 % with the hard one), which this test also
-    checks, so that it can fail."""
+    (124 % per step measured on 2026-12-23 with the exact separation of the rounded links, 23 % before it, 56 %
+    with the hard closing: a flat fingertip's one point sits at the middle of its line or at an end), which this
+    test also checks, so that it can fail; the patch steps measured: 0.6 % along x, 0.3 % along y."""
     pose = case_pose(box, BOX_PINCH)
     points = GraspAnalyzer(hand, box.object, friction=FRICTION, force_model="coupled", patches=False)
     for axis in (0, 1):
