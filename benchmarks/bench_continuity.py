@@ -9,10 +9,10 @@ bisect). Target (issue 20): every change within 1e-6.
 
 Part ``sweep``: from the first ``--sweeps`` force-closure candidates of each object (``--sweep-pick top``: those
 of the highest Q, a planner's picks; the first ones are often marginal grasps whose Q reaches 0 within the sweep,
-where a relative step is 100 %), the palm is translated along
-the two tangents of its approach (``--span`` [m] each way, ``--points`` poses) and rolled about it (``--roll-span``
-[deg] each way). The largest relative change of Q between neighbours (relative to the larger of the two) is scaled
-to 0.25 mm and to 0.5 deg. Target (issue 20): at most 5 %.
+where a relative step is 100 %), the palm is translated along the two tangents of its approach (``--span`` [m]
+each way, ``--points`` poses) and rolled about it (``--roll-span`` [deg] each way). The largest relative change
+of Q between neighbours (relative to the larger of the two) is scaled to 0.25 mm and to 0.5 deg. Target (issue 20):
+at most 5 %.
 
     python benchmarks/bench_continuity.py --part rounding --candidates 1000
     python benchmarks/bench_continuity.py --part sweep --sweeps 3
@@ -20,8 +20,9 @@ to 0.25 mm and to 0.5 deg. Target (issue 20): at most 5 %.
 The closing of the physical model stops each finger where its first link's gap reaches half the tolerance (a
 converged root-find) and weighs every link within the engagement band (docs/closing.md), the default;
 ``--engagement-band 0`` measures the hard rule (contacts within the 0.1 mm tolerance, of weight 1).
-The default run (1000 candidates, 4 objects, sweeps) used about 4 minutes of CPU on 2026-12-23 (29 minutes of wall
-time on the shared machine): estimate before running more.
+The default run (1000 candidates, 4 objects, sweeps) took about 4 minutes of CPU on 2026-12-23, and 16 minutes of
+wall time for the rounding part on the shared 2-core machine at a load average of 5 to 9: estimate before running
+more.
 """
 
 from __future__ import annotations
