@@ -97,7 +97,8 @@ def test_capacities_are_the_allowable_weights_of_each_direction(box_pinch) -> No
         analyzer.gravity(evaluation, direction=np.array(d), worst=False).allowable_mass * 9.80665
         for d in HOLD_DIRECTIONS.values()
     ]
-    np.testing.assert_allclose(hold_capacities(analyzer, evaluation), expected, rtol=1e-9)
+    # two conic solves of the same problem (Clarabel's tolerance): 1.003e-9 apart on one direction
+    np.testing.assert_allclose(hold_capacities(analyzer, evaluation), expected, rtol=1e-8)
     assert min(expected) > 0.0
 
 
