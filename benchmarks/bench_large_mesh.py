@@ -18,7 +18,9 @@ stage is printed, which other processes' load changes far less.
 Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and < 2 min, picture < 10 s, plan CPU
 per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
 
-Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate]
+Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate] [--only plan]
+
+``--only plan`` writes the two blobs and measures the plans only (the other stages are skipped).
 """
 
 from __future__ import annotations
@@ -120,6 +122,7 @@ def main() -> None:
     parser.add_argument("--samples", default="5,15", help="two plan sample counts (default 5,15)")
     parser.add_argument("--medium", type=int, default=50_000, help="facets of the blob simulated too (default 50000)")
     parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
+    parser.add_argument("--only", choices=("plan",), help="measure only this stage (plan: the plans' CPU ratio)")
     args = parser.parse_args()
     samples = tuple(int(x) for x in args.samples.split(","))
     folder = Path(tempfile.mkdtemp(prefix="egws_bench_large_"))
@@ -129,8 +132,19 @@ def main() -> None:
         paths[label] = folder / f"blob_{label}.obj"
         paths[label].write_text(obj_text(mesh), encoding="ascii")
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
-    hand = barrett_hand(torque_limits=1.0)
+    if args.only != "plan":
+        _stages(args, paths, folder)
+    per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
+    print(
+        f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
+        f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
+    )
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
+
+def _stages(args: argparse.Namespace, paths: dict[str, Path], folder: Path) -> None:
+    """Load, evaluate, picture and (unless ``--no-simulate``) simulate, each timed and printed."""
+    hand = barrett_hand(torque_limits=1.0)
     (load, load_cpu), obj = median_times(lambda: load_object(paths["large"]), args.repeats)
     print(
         f"load_object: {load:.2f} s (CPU {load_cpu:.2f} s; median of {args.repeats}; target < 3 s); "
@@ -162,12 +176,6 @@ def main() -> None:
                 f"egws simulate ({label}): peak {peak:.2f} GiB, {seconds:.1f} s wall, CPU {cpu:.1f} s ({targets}); "
                 f"{status}"
             )
-    per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
-    print(
-        f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
-        f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
-    )
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

@@ -17,16 +17,42 @@ the minimum of coal's per-triangle distances as with one BVH (only between trian
 closest point on a shared edge, may another one be reported). An intersecting shape gets the negative distance of
 the first chunk found to intersect it, as one BVH gives that of the first node it finds (its bounding volumes'
 distances, never negative, then rule out every other): a depth of some intersecting triangle, not the deepest.
+
+coal's query of a shape against a BVH tests every triangle whose bounding volume meets the shape's (its box in
+the mesh frame): a finger link over a fine scan meets hundreds, each a GJK run (about 5 ms a query at 200k
+facets). For a shape with a distance field (:mod:`egws.closing.fields`: a box, cylinder, capsule or sphere) the
+forest sieves instead: each chunk's triangles are cut into leaves of at most :data:`LEAF_TRIANGLES` (on the
+chunk's first query), each within a sphere :math:`(c_j, r_j)`; with :math:`f` the shape's field, a chunk is
+visited while :math:`\max(|x_S - B_c| - \rho_S, f(m_c) - h_c)` (:math:`m_c, h_c` its box's centre and half
+diagonal) is below the best distance so far, its leaves with :math:`f(c_j) - r_j` at most the upper bound
+:math:`u = \min(\text{best}, \min_j f(c_j) + r_j, \min_v f(v))` are opened, and their triangles of corner bound
+(:func:`~egws.closing.fields.corner_bounds`) at most :math:`u` are asked of coal one by one, in the order of
+their bounds, while the bound is below the best distance; every comparison with a coal distance keeps the margin of
+:data:`BOX_SLACK`. Each triangle is asked as a one-triangle BVH of its corners (kept for the next query), which
+is coal's own leaf test of the chunk's BVH: the same distance, witness points and normal, the nearest of the same
+triangles (ties as above). A shape that intersects the mesh is asked of the chunks' BVHs as above.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import coal
 import numpy as np
+import pinocchio as pin
 
 from ..arrays import FloatArray
+from .fields import Field, corner_bounds, field_of, gradients
 
-__all__ = ["BOX_SLACK", "BOX_SLACK_RELATIVE", "CHUNK_TRIANGLES", "BVHForest", "chunk_triangles"]
+__all__ = [
+    "BOX_SLACK",
+    "BOX_SLACK_RELATIVE",
+    "CHUNK_TRIANGLES",
+    "LEAF_TRIANGLES",
+    "SINGLE_TRIANGLES",
+    "BVHForest",
+    "chunk_triangles",
+]
 
 #: Most triangles of one chunk: a 200k-facet scan is cut into 64 chunks, of which a closing builds about ten.
 CHUNK_TRIANGLES = 4096
@@ -36,6 +62,17 @@ BOX_SLACK = 1e-5
 
 #: Relative part of the margin of :data:`BOX_SLACK`.
 BOX_SLACK_RELATIVE = 1e-3
+
+#: Most triangles of a leaf of a chunk's sieve (:class:`BVHForest`): about 2 mm across at 200k facets.
+LEAF_TRIANGLES = 32
+
+#: Most one-triangle BVHs kept for the sieve's next queries (about 0.4 KB each); past it they are dropped.
+SINGLE_TRIANGLES = 1 << 16
+
+
+def _slack(d: float) -> float:
+    """The margin [m] of :data:`BOX_SLACK` at a distance ``d`` [m]."""
+    return BOX_SLACK + BOX_SLACK_RELATIVE * abs(d)
 
 
 def chunk_triangles(centroids: FloatArray, size: int | None = None) -> list[np.ndarray]:
@@ -66,6 +103,15 @@ def chunk_triangles(centroids: FloatArray, size: int | None = None) -> list[np.n
     return chunks
 
 
+class _Leaves(NamedTuple):
+    """A chunk's triangles cut into leaves (:data:`LEAF_TRIANGLES`), each within a sphere."""
+
+    rows: np.ndarray  # (n,) the chunk's rows of ``triangles``, leaf by leaf
+    leaf: np.ndarray  # (n,) the leaf of each
+    centres: FloatArray  # (m, 3) [m] the centre of each leaf's corner box
+    radii: FloatArray  # (m,) [m] the largest distance of a leaf's corner from its centre
+
+
 class BVHForest:
     r"""Triangles in spatial chunks, each with its bounding box and a coal BVH built on first need.
 
@@ -83,7 +129,9 @@ class BVHForest:
         self.vertices = np.asarray(vertices, dtype=float)
         self.triangles = np.asarray(triangles)
         corners = self.vertices[self.triangles]  # (T, 3, 3)
-        self.chunks = chunk_triangles(corners.mean(axis=1), size)
+        self._centroid = corners.mean(axis=1)  # (T, 3): a point of each triangle
+        self._reach = np.sqrt(np.max(np.sum((corners - self._centroid[:, None, :]) ** 2, axis=2), axis=1))  # (T,)
+        self.chunks = chunk_triangles(self._centroid, size)
         a, b, c = corners[:, 0].T, corners[:, 1].T, corners[:, 2].T  # (3, T) each
         low, high = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
         self.lower = np.array([low[:, c].min(axis=1) for c in self.chunks])  # (C, 3)
@@ -92,7 +140,11 @@ class BVHForest:
         self._box_at = [
             coal.Transform3s(np.eye(3), 0.5 * (lo + u)) for lo, u in zip(self.lower, self.upper, strict=True)
         ]
+        self._middle = 0.5 * (self.lower + self.upper)  # (C, 3) box centres
+        self._half_diagonal = 0.5 * np.linalg.norm(self.upper - self.lower, axis=1)  # (C,)
         self._bvh: list[coal.BVHModelOBBRSS | None] = [None] * len(self.chunks)
+        self._leaves: list[_Leaves | None] = [None] * len(self.chunks)
+        self._singles: dict[int, coal.BVHModelOBBRSS] = {}  # row -> its one-triangle BVH
         self._box_result = coal.DistanceResult()
 
     @property
@@ -113,11 +165,40 @@ class BVHForest:
             self._bvh[c] = model
         return model
 
+    def leaves(self, c: int) -> _Leaves:
+        """Chunk ``c``'s leaves (median cuts of its centroids, as :func:`chunk_triangles`), built on the first call."""
+        found = self._leaves[c]
+        if found is None:
+            chunk = self.chunks[c]
+            corners = self.vertices[self.triangles[chunk]]  # (n, 3, 3)
+            parts = chunk_triangles(corners.mean(axis=1), LEAF_TRIANGLES)
+            order = np.concatenate(parts)
+            leaf = np.repeat(np.arange(len(parts)), [len(p) for p in parts])
+            boxes = [corners[p].reshape(-1, 3) for p in parts]
+            centres = np.array([0.5 * (b.min(axis=0) + b.max(axis=0)) for b in boxes])
+            radii = np.array([np.linalg.norm(b - m, axis=1).max() for b, m in zip(boxes, centres, strict=True)])
+            found = self._leaves[c] = _Leaves(chunk[order], leaf, centres, radii)
+        return found
+
+    def single(self, row: int) -> coal.BVHModelOBBRSS:
+        """A BVH of triangle ``row`` alone (its corners at the mesh's coordinates), kept for the next queries."""
+        model = self._singles.get(row)
+        if model is None:
+            if len(self._singles) >= SINGLE_TRIANGLES:
+                self._singles.clear()
+            model = coal.BVHModelOBBRSS()
+            model.beginModel(1, 3)
+            model.addVertices(self.vertices[self.triangles[row]])
+            model.addTriangles(np.array([[0, 1, 2]]))
+            model.endModel()
+            self._singles[row] = model
+        return model
+
     def distance(
         self,
-        place: coal.Transform3s,
+        place: pin.SE3,
         shape: coal.ShapeBase,
-        placement: coal.Transform3s,
+        placement: pin.SE3,
         request: coal.DistanceRequest,
         centre: FloatArray,
         radius: float,
@@ -125,10 +206,84 @@ class BVHForest:
         r"""Distance [m] of ``shape`` to the triangles (negative: intersecting), coal's result and the triangle.
 
         ``place`` places the object and ``placement`` the shape, as in ``coal.distance``; ``centre`` (3,) [m] (object
-        frame) and ``radius`` [m] bound the shape. Returns the distance, the result of the chunk holding the nearest
-        triangle (its witness points and normal) and that triangle's row of ``triangles``.
+        frame) and ``radius`` [m] bound the shape. Returns the distance, the result of the query that found the
+        nearest triangle (its witness points and normal) and that triangle's row of ``triangles``. A shape with a
+        distance field is sieved (module docstring), unless it intersects the mesh.
         """
         gap = np.linalg.norm(np.maximum(np.maximum(self.lower - centre, centre - self.upper), 0.0), axis=1) - radius
+        field = field_of(shape)
+        if field is not None:
+            found = self._sieve(place, shape, placement, request, field, gap)
+            if found is not None:
+                return found
+        return self._descend(place, shape, placement, request, gap)
+
+    def _sieve(
+        self,
+        place: pin.SE3,
+        shape: coal.ShapeBase,
+        placement: pin.SE3,
+        request: coal.DistanceRequest,
+        field: Field,
+        gap: FloatArray,
+    ) -> tuple[float, coal.DistanceResult | None, int] | None:
+        """The sieved distance of :meth:`distance` (module docstring); None when the shape intersects a triangle."""
+        local = placement.actInv(place)  # the object frame in the shape's
+        R, t = np.asarray(local.rotation), np.asarray(local.translation)
+        rows, lower = self._candidates(R, t, field, gap)
+        best, found, triangle = np.inf, None, -1
+        spare = coal.DistanceResult()
+        for i in np.argsort(lower, kind="stable").tolist():
+            if lower[i] - _slack(lower[i]) >= best:
+                break
+            row = int(rows[i])
+            spare.clear()
+            d = float(coal.distance(self.single(row), place, shape, placement, request, spare))
+            if not d >= 0.0:  # intersecting (or a failed GJK): as the chunks' BVHs do
+                return None
+            if d < best:
+                best, triangle = d, row
+                found, spare = spare, (coal.DistanceResult() if found is None else found)
+        return best, found, triangle
+
+    def _candidates(self, R: FloatArray, t: FloatArray, field: Field, gap: FloatArray) -> tuple[np.ndarray, FloatArray]:
+        r"""The rows (n,) that may hold the nearest triangle, and their corner bounds [m] (n,) (module docstring).
+
+        ``R`` (3, 3) and ``t`` (3,) take the object frame to the shape's, whose distance field is ``field``; ``gap``
+        (C,) holds the chunks' bounding-sphere bounds [m]. The upper bound :math:`u` starts from the centroids of
+        the leaf of least bound in the chunk of least bound (a centroid is a point of its triangle), and the
+        triangles' bounding spheres (centroid, farthest corner) screen the leaves' before their corners are read.
+        """
+        bound = np.maximum(gap, field.distance(self._middle @ R.T + t) - self._half_diagonal)
+        first = self.leaves(int(np.argmin(bound)))
+        least = int(np.argmin(field.distance(first.centres @ R.T + t) - first.radii))
+        upper = float(np.min(field.distance(self._centroid[first.rows[first.leaf == least]] @ R.T + t)))
+        chunks = [self.leaves(c) for c in np.flatnonzero(bound <= upper + _slack(upper)).tolist()]
+        f = field.distance(np.concatenate([leaves.centres for leaves in chunks]) @ R.T + t)
+        f -= np.concatenate([leaves.radii for leaves in chunks])
+        near = np.split(f <= upper + _slack(upper), np.cumsum([len(leaves.radii) for leaves in chunks])[:-1])
+        rows = np.concatenate([leaves.rows[n[leaves.leaf]] for leaves, n in zip(chunks, near, strict=True)])
+        f = field.distance(self._centroid[rows] @ R.T + t)
+        upper = float(f.min(initial=upper))
+        rows = rows[f - self._reach[rows] <= upper + _slack(upper)]
+        corners = (self.vertices[self.triangles[rows]] @ R.T + t).reshape(-1, 3)  # (3n, 3) in the shape's frame
+        f = field.distance(corners)
+        lower = corner_bounds(
+            corners.reshape(-1, 3, 3), f.reshape(-1, 3), gradients(field, corners, f).reshape(-1, 3, 3)
+        )
+        upper = float(f.min(initial=upper))
+        keep = lower <= upper + _slack(upper)
+        return rows[keep], lower[keep]
+
+    def _descend(
+        self,
+        place: pin.SE3,
+        shape: coal.ShapeBase,
+        placement: pin.SE3,
+        request: coal.DistanceRequest,
+        gap: FloatArray,
+    ) -> tuple[float, coal.DistanceResult | None, int]:
+        """The distance of :meth:`distance` from the chunks' BVHs, nearest box first (module docstring)."""
         best, found, triangle = np.inf, None, -1
         for c in np.argsort(gap, kind="stable").tolist():
             if gap[c] >= best:
