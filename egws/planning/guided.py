@@ -143,7 +143,8 @@ class ObjectGuide:
         self.cumulative = np.cumsum(areas) / areas.sum()
         self.faces = np.asarray(obj.faces)
         centred = self.vertices - self.centre
-        _, vectors = np.linalg.eigh(centred.T @ centred)
+        self._moment = centred.T @ centred  # (3, 3) second moment of the vertices about the centre of mass
+        _, vectors = np.linalg.eigh(self._moment)
         self.axes = vectors.T  # rows: principal axes, smallest spread first
         self._mesh: trimesh.Trimesh | None = None
 
@@ -157,10 +158,14 @@ class ObjectGuide:
         return a + u * (b - a) + v * (c - a), np.asarray(self.obj.normals[facet], dtype=float)
 
     def width_direction(self, approach: np.ndarray, narrow: bool) -> np.ndarray:
-        """The direction normal to ``approach`` across which the object's projection is narrowest (or widest)."""
+        r"""The direction normal to ``approach`` across which the object's projection is narrowest (or widest).
+
+        The projection's second moment :math:`B^T M B` (:math:`B = [t_1\ t_2]`, :math:`M` the vertices' second
+        moment about the centre of mass), not a pass over the vertices.
+        """
         t1, t2 = tangent_basis(approach)
-        plane = (self.vertices - self.centre) @ np.stack([t1, t2]).T
-        _, vectors = np.linalg.eigh(plane.T @ plane)
+        basis = np.stack([t1, t2])
+        _, vectors = np.linalg.eigh(basis @ self._moment @ basis.T)
         chosen = vectors[:, 0 if narrow else 1]
         return np.asarray(chosen[0] * t1 + chosen[1] * t2, dtype=float)
 
