@@ -20,17 +20,21 @@ distances, never negative, then rule out every other): a depth of some intersect
 
 coal's query of a shape against a BVH tests every triangle whose bounding volume meets the shape's (its box in
 the mesh frame): a finger link over a fine scan meets hundreds, each a GJK run (about 5 ms a query at 200k
-facets). For a shape with a distance field (:mod:`egws.closing.fields`: a box, cylinder, capsule or sphere) the
-forest sieves instead: each chunk's triangles are cut into leaves of at most :data:`LEAF_TRIANGLES` (on the
-chunk's first query), each within a sphere :math:`(c_j, r_j)`; with :math:`f` the shape's field, a chunk is
-visited while :math:`\max(|x_S - B_c| - \rho_S, f(m_c) - h_c)` (:math:`m_c, h_c` its box's centre and half
-diagonal) is below the best distance so far, its leaves with :math:`f(c_j) - r_j` at most the upper bound
-:math:`u = \min(\text{best}, \min_j f(c_j) + r_j, \min_v f(v))` are opened, and their triangles of corner bound
-(:func:`~egws.closing.fields.corner_bounds`) at most :math:`u` are asked of coal one by one, in the order of
-their bounds, while the bound is below the best distance; every comparison with a coal distance keeps the margin of
-:data:`BOX_SLACK`. Each triangle is asked as a one-triangle BVH of its corners (kept for the next query), which
-is coal's own leaf test of the chunk's BVH: the same distance, witness points and normal, the nearest of the same
-triangles (ties as above). A shape that intersects the mesh is asked of the chunks' BVHs as above.
+facets). A shape with a distance field :math:`f` (:mod:`egws.closing.fields`: a box, cylinder, capsule or sphere)
+is sieved instead. Each chunk's triangles are cut into leaves of at most :data:`LEAF_TRIANGLES` (on the chunk's
+first query), each inside a sphere :math:`(c_j, r_j)`, and each triangle lies in the sphere of its centroid
+:math:`g_t` and farthest corner :math:`\rho_t`. The field at a point of the surface (a centroid, a corner) is an
+upper bound :math:`u` of the distance, first read at the centroids of the leaf of least :math:`f(c_j) - r_j` in the
+chunk of least bound :math:`\max(|x_S - B_c| - \rho_S,\ f(m_c) - h_c)` (:math:`m_c, h_c` the centre and half
+diagonal of its box). Then, each set kept when its lower bound is at most :math:`u` plus :data:`BOX_SLACK` (and
+:data:`BOX_SLACK_RELATIVE` of it), :math:`u` lowered at every stage: the chunks by their bound, their leaves by
+:math:`f(c_j) - r_j`, the triangles by :math:`f(g_t) - \rho_t`, then by their corner bound
+(:func:`~egws.closing.fields.corner_bounds`, within second order of the distance). coal is asked the kept
+triangles one by one in the order of their corner bounds, while the bound less the margin is below the best
+distance. Each is asked as a one-triangle BVH of its corners (kept for the next queries), which is coal's own
+leaf test of the chunk's BVH: the same distance, witness points and normal, the nearest of the same triangles
+(ties as above). A shape found to intersect a triangle is asked of the chunks' BVHs as above, for their negative
+distance.
 """
 
 from __future__ import annotations
@@ -66,8 +70,9 @@ BOX_SLACK_RELATIVE = 1e-3
 #: Most triangles of a leaf of a chunk's sieve (:class:`BVHForest`): about 2 mm across at 200k facets.
 LEAF_TRIANGLES = 32
 
-#: Most one-triangle BVHs kept for the sieve's next queries (about 0.4 KB each); past it they are dropped.
-SINGLE_TRIANGLES = 1 << 16
+#: Most one-triangle BVHs kept for the sieve's next queries (about 1.7 KB each: at most 14 MB); past it they are
+#: dropped and built again as asked (7 us each).
+SINGLE_TRIANGLES = 8192
 
 
 def _slack(d: float) -> float:
