@@ -5,8 +5,10 @@ object (0.067, 0.053, 0.043 m), deformed by a smooth egg-like factor and by 0.2 
 scan would be; the 2k-facet blob is the same shape at a coarser grid. Both are written as OBJ files into a temporary
 folder. Each stage is timed in this process (medians of ``--repeats``) except ``egws simulate``, run as a
 subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time, and the plans, whose CPU per
-candidate is the difference of the CPU time (user + system, of a child ``egws plan``) at two sample counts divided
-by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel.
+sample is the difference of the CPU time (user + system, of a child ``egws plan --workers 1``) at two sample counts
+divided by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel; a sample
+is one candidate of each of the hand's preshapes (four for the Barrett), the same on both meshes, so the ratio is
+that of the CPU per candidate.
 
 ``egws simulate`` runs on the large blob and on a 50k-facet one: up to 60,000 facets it solves every facet's exact
 cone force (its loads may sit on any facet); above, only the forces its load selection reads
@@ -87,7 +89,8 @@ def child_cpu(command: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def plan_cpu_per_candidate(path: Path, samples: tuple[int, int]) -> float:
+def plan_cpu_per_sample(path: Path, samples: tuple[int, int]) -> float:
+    """CPU [s] of one more ``--samples`` of ``egws plan`` (one candidate per preshape), one worker."""
     cpu = [child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"]) for n in samples]
     return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
 
@@ -134,9 +137,10 @@ def main() -> None:
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
     if args.only != "plan":
         _stages(args, paths, folder)
-    per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
+    per = {label: plan_cpu_per_sample(path, samples) for label, path in paths.items()}
     print(
-        f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
+        f"egws plan CPU per sample (a candidate per preshape; samples {samples[0]} -> {samples[1]}): "
+        f"large {per['large']:.3f} s, "
         f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
     )
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
