@@ -12,7 +12,7 @@ import trimesh
 
 import egws
 import egws.closing.forest as forest_module
-from egws.closing.fields import corner_bounds, field_of, gradients
+from egws.closing.fields import field_of, gradients, plane_bounds
 from egws.closing.target import FOREST_FACETS, ObjectCollision
 
 SHAPES = (coal.Box(0.02, 0.012, 0.03), coal.Cylinder(0.0095, 0.023), coal.Capsule(0.006, 0.02), coal.Sphere(0.008))
@@ -180,10 +180,10 @@ def test_fields_are_coals_point_distances(shape) -> None:
 
 
 @pytest.mark.parametrize("shape", SHAPES, ids=lambda s: type(s).__name__)
-def test_corner_bounds_never_exceed_coals_triangle_distance(shape) -> None:
-    """Random small and large triangles around each shape: the corner bound is at most coal's distance to the
-    triangle (to coal's accuracy, 1e-9 m), and within 1e-7 m of it for a triangle of 0.5 mm sides 1 mm off a box
-    face (flat on flat).
+def test_plane_bounds_never_exceed_coals_triangle_distance(shape) -> None:
+    """Random small and large triangles around each shape, some meeting it: the tangent-plane bound at the centroid
+    is at most coal's distance to the triangle (to coal's accuracy, 1e-9 m), at most 0 where they meet, within
+    1e-4 m of it for the 0.5 mm triangles apart, and exact (1e-12 m) for a facet parallel to a box face 1 mm above.
 
     Oracle: ``coal.distance`` of the shape to a one-triangle BVH.
     """
@@ -192,21 +192,27 @@ def test_corner_bounds_never_exceed_coals_triangle_distance(shape) -> None:
     request = coal.DistanceRequest()
     request.gjk_tolerance = 1e-12
     identity = pin.SE3.Identity()
+    meeting = 0
     for size in (5e-4, 5e-3, 3e-2):
-        centres = rng.normal(size=(60, 3)) * 0.02
-        corners = centres[:, None, :] + rng.normal(size=(60, 3, 3)) * size
-        points = corners.reshape(-1, 3)
-        f = field.distance(points)
-        bounds = corner_bounds(corners, f.reshape(-1, 3), gradients(field, points, f).reshape(-1, 3, 3))
+        corners = rng.normal(size=(60, 1, 3)) * 0.02 + rng.normal(size=(60, 3, 3)) * size
+        centroids = corners.mean(axis=1)
+        f = field.distance(centroids)
+        bounds = plane_bounds(f, gradients(field, centroids, f), corners - centroids[:, None, :])
         for triangle, bound in zip(corners, bounds, strict=True):
             d = coal.distance(_single(triangle), identity, shape, identity, request, coal.DistanceResult())
-            assert bound <= d + 1e-9
+            assert bound <= max(d, 0.0) + 1e-9  # a bound of the distance, 0 where they meet (coal: the depth)
+            meeting += d < 0.0
+            if size == 5e-4 and d > 0.0:
+                assert bound >= d - 1e-4
+    assert meeting >= 5
     if isinstance(shape, coal.Box):  # a facet parallel to the +z face, 1 mm above it
         top = float(np.asarray(shape.halfSide)[2]) + 1e-3
         flat = np.array([[[0.0, 0.0, top], [5e-4, 0.0, top], [0.0, 5e-4, top]]])
-        f = field.distance(flat[0])
-        bound = corner_bounds(flat, f[None, :], gradients(field, flat[0], f)[None])[0]
-        assert bound == pytest.approx(1e-3, abs=1e-7)
+        centroid = flat.mean(axis=1)
+        f = field.distance(centroid)
+        assert plane_bounds(f, gradients(field, centroid, f), flat - centroid[:, None, :])[0] == pytest.approx(
+            1e-3, abs=1e-12
+        )
 
 
 def _single(corners: np.ndarray) -> coal.BVHModelOBBRSS:

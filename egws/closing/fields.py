@@ -4,16 +4,18 @@ A convex shape :math:`S` (a box, cylinder, capsule or sphere, in its own frame) 
 :math:`f(x) = \min_{y \in S} |x - y|` [m]: convex, 1-Lipschitz, and where :math:`f(x) > 0` differentiable with the
 unit gradient :math:`g(x) = (x - \pi_S(x)) / f(x)`, :math:`\pi_S` the nearest point of :math:`S`. Lying above its
 tangent planes, :math:`f(y) \ge f(v) + g(v) \cdot (y - v)`, and an affine function's minimum over a triangle
-:math:`T` being at a corner,
+:math:`T` being at a corner, for any point :math:`v` of :math:`T` (its centroid)
 
 .. math::
 
-    d(T, S) = \min_{y \in T} f(y) \ge \max_{v:\, f(v) > 0}\ \bigl(f(v) + \min_{w} g(v) \cdot (w - v)\bigr)
+    d(T, S) = \min_{y \in T} f(y) \ge f(v) + \min_{w} g(v) \cdot (w - v)
 
-over the corners :math:`v, w` of :math:`T` (:func:`corner_bounds`): within second order of the distance for a
-small triangle, where the triangle's bounding sphere gives only :math:`f(c) - \rho`. A set of triangles inside a
-sphere :math:`(c, r)` is at least :math:`f(c) - r` and, holding a point within :math:`r` of :math:`c`, at most
-:math:`f(c) + r` away. :data:`FIELDS` registers a field per coal shape type.
+over the corners :math:`w` of :math:`T` (:func:`plane_bounds`): within second order of the distance for a small
+triangle (exact for a facet parallel to a box face above it), where the triangle's bounding sphere gives only
+:math:`f(v) - \rho`. Where :math:`f(v) = 0` the bound is 0 with :math:`g = 0` (:math:`f \ge 0`); a triangle that
+meets :math:`S` has a bound of at most 0. A set of triangles inside a sphere :math:`(c, r)` is at least
+:math:`f(c) - r` and, holding a point within :math:`r` of :math:`c`, at most :math:`f(c) + r` away. :data:`FIELDS`
+registers a field per coal shape type.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from ..arrays import FloatArray
 
-__all__ = ["FIELDS", "Field", "corner_bounds", "field_of", "gradients"]
+__all__ = ["FIELDS", "Field", "field_of", "gradients", "plane_bounds"]
 
 
 class Field(Protocol):
@@ -114,26 +116,23 @@ def gradients(field: Field, p: FloatArray, f: FloatArray) -> FloatArray:
     return out
 
 
-def corner_bounds(corners: FloatArray, f: FloatArray, g: FloatArray) -> FloatArray:
-    r"""Lower bounds [m] (n,) of triangles' distances to a shape from its field at their corners (module docstring).
+def plane_bounds(f: FloatArray, g: FloatArray, offsets: FloatArray) -> FloatArray:
+    r"""Lower bounds [m] (n,) of triangles' distances to a shape from its field at one point of each (module docstring).
 
     Parameters
     ----------
-    corners
-        Triangle corners [m] in the shape's frame, shape (n, 3, 3).
     f
-        The field at the corners [m], shape (n, 3).
+        The field at a point :math:`v` of each triangle (its centroid) [m], shape (n,).
     g
-        Its unit gradients there, shape (n, 3, 3).
+        The unit gradients there, in the frame of ``offsets``, shape (n, 3) (zero rows where ``f`` is 0).
+    offsets
+        The corners less :math:`v` [m], shape (n, 3, 3).
 
     Returns
     -------
     numpy.ndarray
-        :math:`\max_v (f(v) + \min_w g(v) \cdot (w - v))` over the corners with :math:`f(v) > 0`; ``-inf`` for a
-        triangle with every corner on the shape.
+        :math:`f(v) + \min_w g(v) \cdot (w - v)` over the corners :math:`w`: at most the triangle's distance, and
+        at most 0 for a triangle that meets the shape.
     """
-    reach = np.matmul(g, np.swapaxes(corners, 1, 2))  # (n, 3, 3): g(v) . w, v by row, w by column
-    own = np.einsum("nvk,nvk->nv", g, corners)
-    planes = f + reach.min(axis=2) - own
-    out: FloatArray = np.where(f > 0.0, planes, -np.inf).max(axis=1)
+    out: FloatArray = f + np.einsum("njk,nk->nj", offsets, g).min(axis=1)
     return out

@@ -28,9 +28,9 @@ upper bound :math:`u` of the distance, first read at the centroids of the leaf o
 chunk of least bound :math:`\max(|x_S - B_c| - \rho_S,\ f(m_c) - h_c)` (:math:`m_c, h_c` the centre and half
 diagonal of its box). Then, each set kept when its lower bound is at most :math:`u` plus :data:`BOX_SLACK` (and
 :data:`BOX_SLACK_RELATIVE` of it), :math:`u` lowered at every stage: the chunks by their bound, their leaves by
-:math:`f(c_j) - r_j`, the triangles by :math:`f(g_t) - \rho_t`, then by their corner bound
-(:func:`~egws.closing.fields.corner_bounds`, within second order of the distance). coal is asked the kept
-triangles one by one in the order of their corner bounds, while the bound less the margin is below the best
+:math:`f(c_j) - r_j`, the triangles by the tangent plane of :math:`f` at their centroid
+(:func:`~egws.closing.fields.plane_bounds`, within second order of the distance). coal is asked the kept
+triangles one by one in the order of their bounds, while the bound less the margin is below the best
 distance. Each is asked as a one-triangle BVH of its corners (kept for the next queries), which is coal's own
 leaf test of the chunk's BVH: the same distance, witness points and normal, the nearest of the same triangles
 (ties as above). A shape found to intersect a triangle is asked of the chunks' BVHs as above, for their negative
@@ -46,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import FloatArray
-from .fields import Field, corner_bounds, field_of, gradients
+from .fields import Field, field_of, gradients, plane_bounds
 
 __all__ = [
     "BOX_SLACK",
@@ -135,7 +135,8 @@ class BVHForest:
         self.triangles = np.asarray(triangles)
         corners = self.vertices[self.triangles]  # (T, 3, 3)
         self._centroid = corners.mean(axis=1)  # (T, 3): a point of each triangle
-        self._reach = np.sqrt(np.max(np.sum((corners - self._centroid[:, None, :]) ** 2, axis=2), axis=1))  # (T,)
+        self._offsets = corners - self._centroid[:, None, :]  # (T, 3, 3): its corners less its centroid
+        self._reach = np.sqrt(np.max(np.sum(self._offsets**2, axis=2), axis=1))  # (T,) farthest corner
         self.chunks = chunk_triangles(self._centroid, size)
         a, b, c = corners[:, 0].T, corners[:, 1].T, corners[:, 2].T  # (3, T) each
         low, high = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
@@ -252,12 +253,11 @@ class BVHForest:
         return best, found, triangle
 
     def _candidates(self, R: FloatArray, t: FloatArray, field: Field, gap: FloatArray) -> tuple[np.ndarray, FloatArray]:
-        r"""The rows (n,) that may hold the nearest triangle, and their corner bounds [m] (n,) (module docstring).
+        r"""The rows (n,) that may hold the nearest triangle, and their plane bounds [m] (n,) (module docstring).
 
         ``R`` (3, 3) and ``t`` (3,) take the object frame to the shape's, whose distance field is ``field``; ``gap``
         (C,) holds the chunks' bounding-sphere bounds [m]. The upper bound :math:`u` starts from the centroids of
-        the leaf of least bound in the chunk of least bound (a centroid is a point of its triangle), and the
-        triangles' bounding spheres (centroid, farthest corner) screen the leaves' before their corners are read.
+        the leaf of least bound in the chunk of least bound (a centroid is a point of its triangle).
         """
         bound = np.maximum(gap, field.distance(self._middle @ R.T + t) - self._half_diagonal)
         first = self.leaves(int(np.argmin(bound)))
@@ -268,15 +268,10 @@ class BVHForest:
         f -= np.concatenate([leaves.radii for leaves in chunks])
         near = np.split(f <= upper + _slack(upper), np.cumsum([len(leaves.radii) for leaves in chunks])[:-1])
         rows = np.concatenate([leaves.rows[n[leaves.leaf]] for leaves, n in zip(chunks, near, strict=True)])
-        f = field.distance(self._centroid[rows] @ R.T + t)
+        local = self._centroid[rows] @ R.T + t
+        f = field.distance(local)
         upper = float(f.min(initial=upper))
-        rows = rows[f - self._reach[rows] <= upper + _slack(upper)]
-        corners = (self.vertices[self.triangles[rows]] @ R.T + t).reshape(-1, 3)  # (3n, 3) in the shape's frame
-        f = field.distance(corners)
-        lower = corner_bounds(
-            corners.reshape(-1, 3, 3), f.reshape(-1, 3), gradients(field, corners, f).reshape(-1, 3, 3)
-        )
-        upper = float(f.min(initial=upper))
+        lower = plane_bounds(f, gradients(field, local, f) @ R, self._offsets[rows])  # gradients in the object frame
         keep = lower <= upper + _slack(upper)
         return rows[keep], lower[keep]
 
