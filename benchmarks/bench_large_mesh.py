@@ -21,8 +21,11 @@ Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and <
 per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
 
 Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate] [--only plan]
+[--plan-repeats K]
 
-``--only plan`` writes the two blobs and measures the plans only (the other stages are skipped).
+``--only plan`` writes the two blobs and measures the plans only (the other stages are skipped); ``--plan-repeats K``
+measures both meshes' plans K times in turn and prints the medians (and each round's ratio: on a shared machine the
+small mesh's difference of two CPU times moves by tens of percent).
 """
 
 from __future__ import annotations
@@ -95,6 +98,13 @@ def plan_cpu_per_sample(path: Path, samples: tuple[int, int]) -> float:
     return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
 
 
+def plan_ratio(paths: dict[str, Path], samples: tuple[int, int], repeats: int) -> tuple[dict[str, float], list[float]]:
+    """Median CPU per sample [s] of each mesh's plans over ``repeats`` rounds (meshes in turn), each round's ratio."""
+    rounds = [{label: plan_cpu_per_sample(path, samples) for label, path in paths.items()} for _ in range(repeats)]
+    per = {label: statistics.median(r[label] for r in rounds) for label in paths}
+    return per, [r["large"] / r["small"] for r in rounds]
+
+
 def simulate(path: Path) -> tuple[float, float, float, str]:
     """Peak resident memory [GiB], wall and CPU (user + system) times [s], last output line of ``egws simulate``."""
     grasp = ["--grasp", PRESHAPE, "--approach", ",".join(f"{a:g}" for a in APPROACH), "--roll", f"{np.degrees(ROLL):g}"]
@@ -126,6 +136,7 @@ def main() -> None:
     parser.add_argument("--medium", type=int, default=50_000, help="facets of the blob simulated too (default 50000)")
     parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
     parser.add_argument("--only", choices=("plan",), help="measure only this stage (plan: the plans' CPU ratio)")
+    parser.add_argument("--plan-repeats", type=int, default=1, help="rounds of the two meshes' plans (default 1)")
     args = parser.parse_args()
     samples = tuple(int(x) for x in args.samples.split(","))
     folder = Path(tempfile.mkdtemp(prefix="egws_bench_large_"))
@@ -137,11 +148,16 @@ def main() -> None:
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
     if args.only != "plan":
         _stages(args, paths, folder)
-    per = {label: plan_cpu_per_sample(path, samples) for label, path in paths.items()}
+    per, ratios = plan_ratio(paths, samples, args.plan_repeats)
+    rounds = (
+        ""
+        if len(ratios) == 1
+        else f"; medians of {len(ratios)} rounds, whose ratios {', '.join(f'{r:.2f}' for r in ratios)}"
+    )
     print(
         f"egws plan CPU per sample (a candidate per preshape; samples {samples[0]} -> {samples[1]}): "
-        f"large {per['large']:.3f} s, "
-        f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
+        f"large {per['large']:.3f} s, small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} "
+        f"(target <= 3){rounds}"
     )
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
