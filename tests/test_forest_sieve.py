@@ -64,6 +64,18 @@ def _placements(obj, shape: coal.ShapeBase, rng: np.random.Generator, count: int
     return out
 
 
+def _moved(placements: list[pin.SE3], rng: np.random.Generator) -> list[pin.SE3]:
+    """Each placement followed by two small motions of it (up to 0.05 mm and 1e-3 rad: the sieve's last triangles
+    are reused, :data:`~egws.closing.forest.MOTION_MARGIN`) and one of 0.3 mm (sieved afresh)."""
+    out = []
+    for placement in placements:
+        out.append(placement)
+        for size in (1e-5, 5e-5, 3e-4):
+            step = pin.exp6(np.r_[rng.normal(size=3) * size / np.sqrt(3.0), rng.normal(size=3) * size * 20.0 / 3.0])
+            out.append(placement * step)
+    return out
+
+
 def _bounding_sphere(shape: coal.ShapeBase) -> tuple[np.ndarray, float]:
     """Centre (3,) in the shape's frame and radius [m] of its local box's sphere, as the hand's collision uses."""
     clone = shape.clone()
@@ -71,10 +83,11 @@ def _bounding_sphere(shape: coal.ShapeBase) -> tuple[np.ndarray, float]:
     return np.asarray(clone.aabb_center), float(clone.aabb_radius)
 
 
-def test_sieved_distances_are_the_chunk_bvhs(large) -> None:
-    """Random placements of a box, cylinder, capsule and sphere over the blob (touching, within 1 mm and up to 6 mm off,
-    and intersecting): the sieved distance, witness points and normal are those of the chunks' BVHs (1e-12 m,
-    1e-9), and those of one BVH of every facet; an intersecting shape gets the BVHs' own negative distance.
+def test_sieved_distances_are_the_chunk_bvhs(large, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random placements of a box, cylinder, capsule and sphere over the blob (touching, within 1 mm and up to 6 mm
+    off, and intersecting), each moved a little three times (the last triangles reused, and not): the sieved
+    distance, witness points and normal are those of the chunks' BVHs (1e-12 m, 1e-9), and those of one BVH of
+    every facet; an intersecting shape gets the BVHs' own negative distance.
 
     Oracle: ``coal.distance`` against one BVH of every facet, and :meth:`BVHForest._descend` (the chunks' BVHs).
     """
@@ -91,9 +104,12 @@ def test_sieved_distances_are_the_chunk_bvhs(large) -> None:
     request.gjk_tolerance = 1e-12
     place = pin.SE3.Identity()
     apart = inside = near = 0
+    fresh = []  # the sieves that searched the leaves (the others reused the shape's last triangles)
+    search = forest_module.BVHForest._near_leaves
+    monkeypatch.setattr(forest_module.BVHForest, "_near_leaves", lambda *a: fresh.append(1) or search(*a))
     for shape in SHAPES:
         local, radius = _bounding_sphere(shape)
-        for placement in _placements(obj, shape, rng, 25):
+        for placement in _moved(_placements(obj, shape, rng, 25), rng):
             centre = placement.act(local)
             d, result, row = forest.distance(place, shape, placement, request, centre, radius)
             gap = np.linalg.norm(np.maximum(np.maximum(forest.lower - centre, centre - forest.upper), 0.0), axis=1)
@@ -114,7 +130,8 @@ def test_sieved_distances_are_the_chunk_bvhs(large) -> None:
             # the reported triangle holds the nearest point (a tie on a shared edge may name the neighbour)
             on_plane = (np.asarray(result.getNearestPoint1()) - corners[0]) @ np.asarray(obj.normals)[valid[row]]
             assert abs(on_plane) < 1e-9
-    assert apart >= 40 and near >= 10 and inside >= 5
+    assert apart >= 160 and near >= 40 and inside >= 20
+    assert 100 <= len(fresh) <= 300  # of 400 queries: the small motions reused, the larger ones searched
 
 
 def test_a_large_mesh_grasp_is_the_same_sieved_or_not(large, monkeypatch: pytest.MonkeyPatch) -> None:

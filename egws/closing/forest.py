@@ -53,6 +53,7 @@ __all__ = [
     "BOX_SLACK_RELATIVE",
     "CHUNK_TRIANGLES",
     "LEAF_TRIANGLES",
+    "MOTION_MARGIN",
     "SINGLE_TRIANGLES",
     "BVHForest",
     "chunk_triangles",
@@ -73,6 +74,11 @@ LEAF_TRIANGLES = 32
 #: Most one-triangle BVHs kept for the sieve's next queries (about 1.7 KB each: at most 14 MB); past it they are
 #: dropped and built again as asked (7 us each).
 SINGLE_TRIANGLES = 8192
+
+
+#: Margin [m] beyond a sieved query's bound within which its triangles are kept for the same shape's next queries:
+#: while the shape has moved by at most half of it relative to the object, only those can hold its nearest.
+MOTION_MARGIN = 2e-4
 
 
 def _slack(d: float) -> float:
@@ -117,6 +123,15 @@ class _Leaves(NamedTuple):
     radii: FloatArray  # (m,) [m] the largest distance of a leaf's corner from its centre
 
 
+class _Recent(NamedTuple):
+    """A shape's last full sieve: where it was and the triangles within :data:`MOTION_MARGIN` of its bound."""
+
+    shape: coal.ShapeBase  # held, so that its id names it
+    rotation: FloatArray  # (3, 3) the object frame's rotation in the shape's then
+    centre: FloatArray  # (3,) [m] the shape's bounding-sphere centre then, object frame
+    rows: np.ndarray  # the rows kept
+
+
 class BVHForest:
     r"""Triangles in spatial chunks, each with its bounding box and a coal BVH built on first need.
 
@@ -136,7 +151,6 @@ class BVHForest:
         corners = self.vertices[self.triangles]  # (T, 3, 3)
         self._centroid = corners.mean(axis=1)  # (T, 3): a point of each triangle
         self._offsets = corners - self._centroid[:, None, :]  # (T, 3, 3): its corners less its centroid
-        self._reach = np.sqrt(np.max(np.sum(self._offsets**2, axis=2), axis=1))  # (T,) farthest corner
         self.chunks = chunk_triangles(self._centroid, size)
         a, b, c = corners[:, 0].T, corners[:, 1].T, corners[:, 2].T  # (3, T) each
         low, high = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
@@ -151,6 +165,7 @@ class BVHForest:
         self._bvh: list[coal.BVHModelOBBRSS | None] = [None] * len(self.chunks)
         self._leaves: list[_Leaves | None] = [None] * len(self.chunks)
         self._singles: dict[int, coal.BVHModelOBBRSS] = {}  # row -> its one-triangle BVH
+        self._recent: dict[int, _Recent] = {}  # id of a shape -> its last full sieve
         self._box_result = coal.DistanceResult()
 
     @property
@@ -219,7 +234,7 @@ class BVHForest:
         gap = np.linalg.norm(np.maximum(np.maximum(self.lower - centre, centre - self.upper), 0.0), axis=1) - radius
         field = field_of(shape)
         if field is not None:
-            found = self._sieve(place, shape, placement, request, field, gap)
+            found = self._sieve(place, shape, placement, request, field, (gap, centre, radius))
             if found is not None:
                 return found
         return self._descend(place, shape, placement, request, gap)
@@ -231,12 +246,15 @@ class BVHForest:
         placement: pin.SE3,
         request: coal.DistanceRequest,
         field: Field,
-        gap: FloatArray,
+        sphere: tuple[FloatArray, FloatArray, float],
     ) -> tuple[float, coal.DistanceResult | None, int] | None:
-        """The sieved distance of :meth:`distance` (module docstring); None when the shape intersects a triangle."""
+        """The sieved distance of :meth:`distance` (module docstring); None when the shape intersects a triangle.
+
+        ``sphere`` holds the chunks' bounding-sphere bounds (C,) [m], the shape's sphere centre (3,) [m] and radius.
+        """
         local = placement.actInv(place)  # the object frame in the shape's
         R, t = np.asarray(local.rotation), np.asarray(local.translation)
-        rows, lower = self._candidates(R, t, field, gap)
+        rows, lower = self._candidates(shape, R, t, field, sphere)
         best, found, triangle = np.inf, None, -1
         spare = coal.DistanceResult()
         for i in np.argsort(lower, kind="stable").tolist():
@@ -252,28 +270,60 @@ class BVHForest:
                 found, spare = spare, (coal.DistanceResult() if found is None else found)
         return best, found, triangle
 
-    def _candidates(self, R: FloatArray, t: FloatArray, field: Field, gap: FloatArray) -> tuple[np.ndarray, FloatArray]:
+    def _candidates(
+        self,
+        shape: coal.ShapeBase,
+        R: FloatArray,
+        t: FloatArray,
+        field: Field,
+        sphere: tuple[FloatArray, FloatArray, float],
+    ) -> tuple[np.ndarray, FloatArray]:
         r"""The rows (n,) that may hold the nearest triangle, and their plane bounds [m] (n,) (module docstring).
 
-        ``R`` (3, 3) and ``t`` (3,) take the object frame to the shape's, whose distance field is ``field``; ``gap``
-        (C,) holds the chunks' bounding-sphere bounds [m]. The upper bound :math:`u` starts from the centroids of
-        the leaf of least bound in the chunk of least bound (a centroid is a point of its triangle).
+        ``R`` (3, 3) and ``t`` (3,) take the object frame to the shape's, whose distance field is ``field``. The
+        shape's last full sieve is reused while it has moved by at most :math:`\delta = \|R - R_0\|_F \rho +
+        |x - x_0| \le` :data:`MOTION_MARGIN` / 2 since (:math:`x, \rho` its bounding sphere): each triangle's
+        distance has moved by at most :math:`\delta`, and those left out were more than the margin beyond its bound.
+        """
+        gap, centre, radius = sphere
+        recent = self._recent.get(id(shape))
+        if recent is not None and recent.shape is shape:
+            moved = float(np.linalg.norm(R - recent.rotation)) * radius + float(np.linalg.norm(centre - recent.centre))
+            if moved <= 0.5 * MOTION_MARGIN:
+                rows, lower, upper = self._plane_bounds(recent.rows, R, t, field)
+                keep = lower <= upper + _slack(upper)
+                return rows[keep], lower[keep]
+        rows, lower, upper = self._plane_bounds(self._near_leaves(R, t, field, gap), R, t, field)
+        kept = lower <= upper + _slack(upper) + MOTION_MARGIN
+        self._recent[id(shape)] = _Recent(shape, R, np.array(centre, dtype=float), rows[kept])
+        keep = lower <= upper + _slack(upper)
+        return rows[keep], lower[keep]
+
+    def _near_leaves(self, R: FloatArray, t: FloatArray, field: Field, gap: FloatArray) -> np.ndarray:
+        r"""The rows of the leaves of bound at most the upper bound :math:`u` plus its slack and :data:`MOTION_MARGIN`.
+
+        :math:`u` starts from the centroids of the leaf of least bound in the chunk of least bound (a centroid is a
+        point of its triangle); ``gap`` (C,) holds the chunks' bounding-sphere bounds [m].
         """
         bound = np.maximum(gap, field.distance(self._middle @ R.T + t) - self._half_diagonal)
         first = self.leaves(int(np.argmin(bound)))
         least = int(np.argmin(field.distance(first.centres @ R.T + t) - first.radii))
         upper = float(np.min(field.distance(self._centroid[first.rows[first.leaf == least]] @ R.T + t)))
-        chunks = [self.leaves(c) for c in np.flatnonzero(bound <= upper + _slack(upper)).tolist()]
+        reach = upper + _slack(upper) + MOTION_MARGIN
+        chunks = [self.leaves(c) for c in np.flatnonzero(bound <= reach).tolist()]
         f = field.distance(np.concatenate([leaves.centres for leaves in chunks]) @ R.T + t)
         f -= np.concatenate([leaves.radii for leaves in chunks])
-        near = np.split(f <= upper + _slack(upper), np.cumsum([len(leaves.radii) for leaves in chunks])[:-1])
-        rows = np.concatenate([leaves.rows[n[leaves.leaf]] for leaves, n in zip(chunks, near, strict=True)])
+        near = np.split(f <= reach, np.cumsum([len(leaves.radii) for leaves in chunks])[:-1])
+        return np.concatenate([leaves.rows[n[leaves.leaf]] for leaves, n in zip(chunks, near, strict=True)])
+
+    def _plane_bounds(
+        self, rows: np.ndarray, R: FloatArray, t: FloatArray, field: Field
+    ) -> tuple[np.ndarray, FloatArray, float]:
+        """The rows, their plane bounds [m] and the least field value at their centroids [m] (an upper bound)."""
         local = self._centroid[rows] @ R.T + t
         f = field.distance(local)
-        upper = float(f.min(initial=upper))
         lower = plane_bounds(f, gradients(field, local, f) @ R, self._offsets[rows])  # gradients in the object frame
-        keep = lower <= upper + _slack(upper)
-        return rows[keep], lower[keep]
+        return rows, lower, float(f.min(initial=np.inf))
 
     def _descend(
         self,
