@@ -5,8 +5,10 @@ object (0.067, 0.053, 0.043 m), deformed by a smooth egg-like factor and by 0.2 
 scan would be; the 2k-facet blob is the same shape at a coarser grid. Both are written as OBJ files into a temporary
 folder. Each stage is timed in this process (medians of ``--repeats``) except ``egws simulate``, run as a
 subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time, and the plans, whose CPU per
-candidate is the difference of the CPU time (user + system, of a child ``egws plan``) at two sample counts divided
-by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel.
+sample is the difference of the CPU time (user + system, of a child ``egws plan --workers 1``) at two sample counts
+divided by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel; a sample
+is one candidate of each of the hand's preshapes (four for the Barrett), the same on both meshes, so the ratio is
+that of the CPU per candidate.
 
 ``egws simulate`` runs on the large blob and on a 50k-facet one: up to 60,000 facets it solves every facet's exact
 cone force (its loads may sit on any facet); above, only the forces its load selection reads
@@ -18,7 +20,12 @@ stage is printed, which other processes' load changes far less.
 Targets (issue 19): load < 3 s, one evaluate < 1.5 s, simulate < 2 GB peak and < 2 min, picture < 10 s, plan CPU
 per candidate within 3x of the 2k-facet mesh. It prints the numbers and asserts nothing about time.
 
-Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate]
+Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples A,B] [--no-simulate] [--only plan]
+[--plan-repeats K]
+
+``--only plan`` writes the two blobs and measures the plans only (the other stages are skipped); ``--plan-repeats K``
+measures both meshes' plans K times in turn and prints the medians (and each round's ratio: on a shared machine the
+small mesh's difference of two CPU times moves by tens of percent).
 """
 
 from __future__ import annotations
@@ -85,9 +92,17 @@ def child_cpu(command: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def plan_cpu_per_candidate(path: Path, samples: tuple[int, int]) -> float:
+def plan_cpu_per_sample(path: Path, samples: tuple[int, int]) -> float:
+    """CPU [s] of one more ``--samples`` of ``egws plan`` (one candidate per preshape), one worker."""
     cpu = [child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"]) for n in samples]
     return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
+
+
+def plan_ratio(paths: dict[str, Path], samples: tuple[int, int], repeats: int) -> tuple[dict[str, float], list[float]]:
+    """Median CPU per sample [s] of each mesh's plans over ``repeats`` rounds (meshes in turn), each round's ratio."""
+    rounds = [{label: plan_cpu_per_sample(path, samples) for label, path in paths.items()} for _ in range(repeats)]
+    per = {label: statistics.median(r[label] for r in rounds) for label in paths}
+    return per, [r["large"] / r["small"] for r in rounds]
 
 
 def simulate(path: Path) -> tuple[float, float, float, str]:
@@ -120,6 +135,8 @@ def main() -> None:
     parser.add_argument("--samples", default="5,15", help="two plan sample counts (default 5,15)")
     parser.add_argument("--medium", type=int, default=50_000, help="facets of the blob simulated too (default 50000)")
     parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
+    parser.add_argument("--only", choices=("plan",), help="measure only this stage (plan: the plans' CPU ratio)")
+    parser.add_argument("--plan-repeats", type=int, default=1, help="rounds of the two meshes' plans (default 1)")
     args = parser.parse_args()
     samples = tuple(int(x) for x in args.samples.split(","))
     folder = Path(tempfile.mkdtemp(prefix="egws_bench_large_"))
@@ -129,8 +146,25 @@ def main() -> None:
         paths[label] = folder / f"blob_{label}.obj"
         paths[label].write_text(obj_text(mesh), encoding="ascii")
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
-    hand = barrett_hand(torque_limits=1.0)
+    if args.only != "plan":
+        _stages(args, paths, folder)
+    per, ratios = plan_ratio(paths, samples, args.plan_repeats)
+    rounds = (
+        ""
+        if len(ratios) == 1
+        else f"; medians of {len(ratios)} rounds, whose ratios {', '.join(f'{r:.2f}' for r in ratios)}"
+    )
+    print(
+        f"egws plan CPU per sample (a candidate per preshape; samples {samples[0]} -> {samples[1]}): "
+        f"large {per['large']:.3f} s, small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} "
+        f"(target <= 3){rounds}"
+    )
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
+
+def _stages(args: argparse.Namespace, paths: dict[str, Path], folder: Path) -> None:
+    """Load, evaluate, picture and (unless ``--no-simulate``) simulate, each timed and printed."""
+    hand = barrett_hand(torque_limits=1.0)
     (load, load_cpu), obj = median_times(lambda: load_object(paths["large"]), args.repeats)
     print(
         f"load_object: {load:.2f} s (CPU {load_cpu:.2f} s; median of {args.repeats}; target < 3 s); "
@@ -162,12 +196,6 @@ def main() -> None:
                 f"egws simulate ({label}): peak {peak:.2f} GiB, {seconds:.1f} s wall, CPU {cpu:.1f} s ({targets}); "
                 f"{status}"
             )
-    per = {label: plan_cpu_per_candidate(path, samples) for label, path in paths.items()}
-    print(
-        f"egws plan CPU per candidate (samples {samples[0]} -> {samples[1]}): large {per['large']:.3f} s, "
-        f"small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} (target <= 3)"
-    )
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":
