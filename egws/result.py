@@ -60,6 +60,10 @@ class QualityResult:
     space
         The linearised grasp wrench space the result was computed on (its hull cached), for follow-up queries
         such as the gravity load.
+    axis_scales
+        Scales [N] of the twelve unit rays :math:`+e_1 \dots +e_6, -e_1 \dots -e_6` of the torque-scaled wrench
+        coordinates (``inf`` at the cap), shape (12,), when the backend solved them on the way (the exact cones
+        of a force-closure grasp); else ``None``. The hold test reads its six pushes from them.
     """
 
     q: float
@@ -81,6 +85,7 @@ class QualityResult:
     timings: Mapping[str, float] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     space: GraspWrenchSpace | None = field(default=None, repr=False)
+    axis_scales: FloatArray | None = field(default=None, repr=False)
 
     @property
     def facet_count(self) -> int:

@@ -193,25 +193,32 @@ def solve_quality_problem(
         polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     clock.append(time.perf_counter())
     forces = np.full(problem.tws.facet_count, np.nan)
-    verdict = _shoot(problem, forces, verdict, skip, polytope is not None or not backend.uses_hull, all_facets, notes)
+    axes: list[FloatArray | None] = [None]
+    verdict = _shoot(
+        problem, (forces, axes), verdict, skip, polytope is not None or not backend.uses_hull, all_facets, notes
+    )
     if metrics and polytope is None and not backend.uses_hull and (verdict.force_closure or all_facets):
         polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     clock.append(time.perf_counter())
     if verdict.force_closure and backend.uses_hull and polytope is None:  # a failure, never Q = 0 of a closed grasp
         raise DegenerateHull(f"Q unknown: Qhull could not build the grasp wrench space ({hull_problem})")
-    return _result(problem, verdict, forces, _classic_metrics(polytope, metrics, verdict, notes), notes, clock)
+    classic = _classic_metrics(polytope, metrics, verdict, notes)
+    return _result(problem, verdict, forces, classic, notes, clock, axes[0])
 
 
 def _shoot(
     problem: QualityProblem,
-    forces: FloatArray,
+    found: tuple[FloatArray, list[FloatArray | None]],
     verdict: ClosureVerdict | None,
     skip: bool,
     ready: bool,
     all_facets: bool,
     notes: list[str],
 ) -> ClosureVerdict:
-    """Shoot the rays of ``problem.rows`` into ``forces`` (in place) unless ``skip`` or not ``ready``; the verdict.
+    """Shoot the rays of ``problem.rows`` into ``found`` unless ``skip`` or not ``ready``; the verdict.
+
+    ``found`` is the facet forces (F,), filled in place, and a one-item list that receives the backend's unit
+    axis scales (:attr:`~egws.backends.base.RayOutcome.axes`), when it has them.
 
     ``ready``: there is a set to shoot at (a hull backend without its hull has none; the reason says why). The
     verdict is the one given, else the rays' own (a backend that decides closure), else the backend's test.
@@ -223,7 +230,8 @@ def _shoot(
         outcome = backend.shoot(
             backend.build(problem.space, problem.wrenches[rows], problem.limits, all_facets=all_facets)
         )
-        forces[rows] = outcome.scales
+        found[0][rows] = outcome.scales
+        found[1][0] = outcome.axes
         notes.extend(outcome.notes)
         verdict = outcome.verdict if verdict is None else verdict
     return CLOSURE_TESTS[backend.closure](problem.space) if verdict is None else verdict
@@ -272,8 +280,12 @@ def _result(
     classic: tuple[float, float],
     notes: list[str],
     clock: list[float],
+    axes: FloatArray | None = None,
 ) -> QualityResult:
-    """The :class:`QualityResult` of a solved problem; ``clock`` holds the start and the ends of the GWS and rays."""
+    """The :class:`QualityResult` of a solved problem; ``clock`` holds the start and the ends of the GWS and rays.
+
+    ``axes``: the backend's unit axis scales (:attr:`QualityResult.axis_scales`), when it solved them.
+    """
     obj, space, tws = problem.obj, problem.space, problem.tws
     weakest_facet, ties = _weakest(problem.rows, forces, verdict)
     end = time.perf_counter()
@@ -297,6 +309,7 @@ def _result(
         skipped_facets=obj.skipped_facets,
         notes=tuple(notes),
         space=space,
+        axis_scales=axes,
         timings={
             "tws": problem.built,
             "gws": after_gws - (start + problem.built),

@@ -90,14 +90,18 @@ def box_pinch():
 
 
 def test_capacities_are_the_allowable_weights_of_each_direction(box_pinch) -> None:
-    """The six capacities are g m_max(d) of egws.gravity along each axis, the same model as Q."""
+    """The six capacities are g m_max(d) of egws.gravity along each axis, the same model as Q.
+
+    They are read from Q's own axis rays (another Clarabel program than gravity's one-ray SOCPs): equal to the
+    solver's tolerance (gaps of 1e-8), not to the last bits.
+    """
     analyzer, grasp = box_pinch
     evaluation = analyzer.evaluate(grasp)
     expected = [
         analyzer.gravity(evaluation, direction=np.array(d), worst=False).allowable_mass * 9.80665
         for d in HOLD_DIRECTIONS.values()
     ]
-    np.testing.assert_allclose(hold_capacities(analyzer, evaluation), expected, rtol=1e-9)
+    np.testing.assert_allclose(hold_capacities(analyzer, evaluation), expected, rtol=1e-7)
     assert min(expected) > 0.0
 
 

@@ -56,7 +56,7 @@ class RayProblem:
 
 @dataclass(frozen=True, eq=False)
 class RayOutcome:
-    """What shooting the rays of a :class:`RayProblem` found.
+    r"""What shooting the rays of a :class:`RayProblem` found.
 
     Attributes
     ----------
@@ -68,11 +68,16 @@ class RayOutcome:
         axis rays), else ``None`` and the backend's :data:`~egws.closure.CLOSURE_TESTS` entry decides.
     notes
         What the caller should know about how the scales were found.
+    axes
+        Scales [N] of the twelve unit rays :math:`+e_1 \dots +e_6, -e_1 \dots -e_6` of the torque-scaled wrench
+        coordinates when the backend solved them on the way (the exact-cone screening), ``inf`` at the cap, shape
+        (12,); else ``None``. The hold test's six pushes are among them (:func:`egws.simulate.hold.hold_capacities`).
     """
 
     scales: FloatArray
     verdict: ClosureVerdict | None = None
     notes: tuple[str, ...] = ()
+    axes: FloatArray | None = None
 
 
 class Backend(ABC):

@@ -29,7 +29,7 @@ from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..tolerances import TOL
 from .base import Backend, RayOutcome, RayProblem
-from .screening import screen_weakest
+from .screening import screen_weakest, unit_axis_scales
 from .socp import BATCH, RayTemplate, ray_scales, ray_template
 
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
@@ -132,8 +132,10 @@ class ConicBackend(Backend):
         template, D, all_facets = problem.data
         outcome = self._shoot(template, D, all_facets, problem.space)
         scales = np.array(outcome.scales)
-        scales[scales < resolution(problem.space)] = 0.0
-        return RayOutcome(frozen(scales), outcome.verdict, outcome.notes)
+        floor = resolution(problem.space)
+        scales[scales < floor] = 0.0
+        axes = None if outcome.axes is None else np.where(outcome.axes < floor, 0.0, outcome.axes)
+        return RayOutcome(frozen(scales), outcome.verdict, outcome.notes, None if axes is None else frozen(axes))
 
     def _shoot(self, template: RayTemplate, D: FloatArray, all_facets: bool, space: GraspWrenchSpace) -> RayOutcome:
         """:meth:`shoot` before the scales below :func:`resolution` are set to 0."""
@@ -146,7 +148,7 @@ class ConicBackend(Backend):
         screening = screen_weakest(template, D, floor=0.0)  # closure is established: any positive axis bounds
         if screening.certified:
             note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
-            return RayOutcome(screening.scales, verdict, (note,))
+            return RayOutcome(screening.scales, verdict, (note,), unit_axis_scales(screening, D, template.cap))
         if len(D) > MAX_EXACT_FACETS:  # closed by the test, yet an axis ray is zero: only every facet can tell
             raise ProblemTooLarge(
                 f"this grasp is only just force closure (an axis ray holds nothing) and its {len(D)} facets would all "

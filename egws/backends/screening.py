@@ -87,6 +87,21 @@ def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: Float
         return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
 
 
+def unit_axis_scales(screening: Screening, directions: FloatArray, cap: float) -> FloatArray | None:
+    r"""The scales [N] of the twelve unit axis rays :math:`\pm e_i` from a certified screening's axis rays, or None.
+
+    The screening solved the rays :math:`\pm a e_i` (:func:`axis_rays`); the unit ray's scale is :math:`a s_i`,
+    ``inf`` where it reaches the cap :math:`\bar s` (as :func:`~egws.backends.socp.solve_rays` reports it). None
+    when the screening did not certify closure or an axis ray was cut at the cap (its unit scale is then unknown).
+    """
+    axis = np.asarray(screening.axis_scales, dtype=float)
+    if not screening.certified or bool(np.any(axis >= cap)):
+        return None
+    unit = axis * float(np.linalg.norm(axis_rays(np.asarray(directions, dtype=float))[0]))
+    unit[unit >= cap * (1.0 - TOL.cap)] = np.inf
+    return unit
+
+
 def screen_weakest(
     template: RayTemplate, directions: FloatArray, *, tie: float = TOL.tie, floor: float = AXIS_FLOOR
 ) -> Screening:

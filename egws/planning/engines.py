@@ -30,6 +30,11 @@ from .table import GraspTable
 #: Chunks kept in flight per worker (enough to hide the hand-off, few enough to keep memory flat).
 IN_FLIGHT_PER_WORKER = 2
 
+#: Modules the forkserver imports before it forks any worker, so the workers start with them (copy-on-write)
+#: instead of each importing them again: the batch task, the analyzer, the mesh reader (trimesh, about 0.9 s of CPU
+#: per process) and the exact-cone backend. A module that is missing is skipped by the forkserver.
+FORKSERVER_PRELOAD = ("egws.planning.evaluate", "egws.analyzer", "trimesh", "egws.backends.conic")
+
 #: Seconds to wait for a Ray address to accept a connection.
 DEFAULT_TIMEOUT = 10.0
 
@@ -218,10 +223,11 @@ def process_pool(
     folder first on its ``sys.path``, and it imports egws before it forks any worker, so a folder named ``egws``
     in the current folder (the parent of a clone) would shadow the installed package in every worker (Python
     3.11 and 3.12 ignore the parent's ``sys.path`` there). Each worker then restores the parent's environment.
+    The forkserver imports :data:`FORKSERVER_PRELOAD` once for every worker.
     """
     ctx = multiprocessing.get_context(check_context(context))
     if ctx.get_start_method() == "forkserver":
-        ctx.set_forkserver_preload(["egws.planning.evaluate"])
+        ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
         with _safe_path():
             multiprocessing.forkserver.ensure_running()
     start = (os.environ.get("PYTHONSAFEPATH"), initializer, initargs)

@@ -42,6 +42,7 @@ __all__ = [
     "HoldDirection",
     "HoldReport",
     "HoldSettings",
+    "axis_capacities",
     "direction_capacities",
     "hold_capacities",
     "hold_test",
@@ -208,15 +209,34 @@ def direction_capacities(
     return out
 
 
+def axis_capacities(axis_scales: FloatArray) -> FloatArray:
+    r"""The capacities [N] along :data:`HOLD_DIRECTIONS` (6,) from the unit axis scales (12,) of the grasp's set.
+
+    The push :math:`d = \pm e_j` is held up to the scale of the ray :math:`-[d; 0] = \mp e_j` (the force part is
+    not torque-scaled): ``axis_scales[6 + j]`` for :math:`+e_j`, ``axis_scales[j]`` for :math:`-e_j`.
+    """
+    scales = np.asarray(axis_scales, dtype=float)
+    out = np.empty(len(HOLD_DIRECTIONS))
+    for k, d in enumerate(HOLD_DIRECTIONS.values()):
+        j = int(np.flatnonzero(d)[0])
+        out[k] = scales[6 + j] if d[j] > 0.0 else scales[j]
+    return out
+
+
 def hold_capacities(analyzer: Any, evaluation: Any) -> FloatArray:
     """:func:`direction_capacities` of an evaluated grasp (its GWS, the analyzer's backend, its force limits) [N].
 
-    A grasp without contacts that can push holds nothing: zeros.
+    A grasp without contacts that can push holds nothing: zeros. When Q's own solve found the unit axis rays
+    (:attr:`~egws.result.QualityResult.axis_scales`: the exact cones of a force-closure grasp, the same set and
+    force limits), the six pushes are read from them (:func:`axis_capacities`) instead of solved again.
     """
     from ..analyzer import grasp_wrench_space
 
     if not evaluation.contacts:
         return np.zeros(len(HOLD_DIRECTIONS))
+    quality = evaluation.quality
+    if quality.axis_scales is not None and quality.method == analyzer.method:
+        return axis_capacities(quality.axis_scales)
     space = grasp_wrench_space(analyzer, evaluation)
     return direction_capacities(space, analyzer.method, evaluation.limits)
 
