@@ -35,22 +35,32 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from egws.planning import sample_candidates
 from egws.planning.batch import run_batch
 from egws.planning.evaluate import AnalyzerSpec, analyzer_for
-from egws.planning.refining import refine_top
 from egws.simulate.hold import HoldSettings
 
 BARRETT = ("pinch", "spherical", "cylindrical")
 #: Best grasps simulated per object and ranking (``--top``).
 TOP = 10
+
+
+class Sizes(NamedTuple):
+    """The plan and simulation sizes of a run (the command line's)."""
+
+    samples: int  # guided candidates per preshape
+    steps: int  # refinement steps of the top
+    top: int  # best grasps by Q simulated per object at 0.1 kg
+    passing: float  # discriminating mass: this fraction of the force-closure candidates is predicted to hold
+    sim: bool  # the 0.1 kg simulation of the top
+    disc_top: int  # best grasps per ranking simulated at the discriminating mass (0: no discriminating part)
 
 
 def real_like_meshes(directory: Path) -> dict[str, Path]:
@@ -105,27 +115,6 @@ def closure_rates(objects: dict[str, str], count: int) -> None:
         print(f"  mean {hand} {sampler}: {100 * np.mean(rates):.0f} % (min {100 * min(rates):.0f} %)")
 
 
-def plan(engine, obj: str, samples: int, steps: int, top: int) -> tuple[object, AnalyzerSpec, float, float]:  # type: ignore[no-untyped-def]
-    """The whole plan of one object on the running 2-worker engine: (table, spec, wall seconds, CPU seconds).
-
-    The CPU seconds are the sampling's in this process and every row's in the workers (the first pass, then the
-    refined rows again): what two cores of their own would need.
-    """
-    from egws.planning.refining import best_closures
-
-    spec = AnalyzerSpec(hand="barrett", object=obj, gravity=False, hold=True)
-    start, cpu = time.perf_counter(), time.process_time()
-    candidates = sample_candidates(samples, BARRETT, seed=0, sampler="guided", scene=analyzer_for(spec).scene)
-    cpu = time.process_time() - cpu
-    table = run_batch(spec, candidates, engine=engine)
-    cpu += float(np.nansum(table["t_cpu"]))
-    if steps:
-        rows = best_closures(table, top)
-        table = refine_top(spec, table, candidates, top, steps, engine=engine)
-        cpu += float(np.nansum(table["t_cpu"][rows]))
-    return table, spec, time.perf_counter() - start, cpu
-
-
 def simulate_one(spec: AnalyzerSpec, preshape: str, pose: np.ndarray, mass: float) -> list[tuple[bool, bool]]:
     """(predicted, simulated) of each push of the hold test of one grasp (run in a worker process)."""
     from egws.simulate import SimulationError
@@ -152,18 +141,29 @@ def best(table, key: np.ndarray, count: int) -> np.ndarray:  # type: ignore[no-u
     return rows[np.argsort(-key[rows], kind="stable")][:count]
 
 
-def rankings(spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
-    """Ferrari-Canny epsilon and the paper's per-contact Q of the given rows (NaN elsewhere), and the default Q."""
+def rank_rows(spec: AnalyzerSpec, grasps: list[tuple[str, np.ndarray]]) -> list[tuple[float, float]]:
+    """(Ferrari-Canny epsilon, the paper's per-contact Q) of each (preshape, pose) (run in a worker process)."""
     from dataclasses import replace
 
     coupled = analyzer_for(spec)
     paper = analyzer_for(replace(spec, force_model="paper", hold=False))
+    return [(coupled.grasp(p, pose).quality.epsilon, paper.grasp(p, pose).q) for p, pose in grasps]
+
+
+def rankings(pool: ProcessPoolExecutor, spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Ferrari-Canny epsilon and the paper's per-contact Q of the given rows (NaN elsewhere), and the default Q.
+
+    Computed in ``pool``'s processes, in chunks of 16 rows.
+    """
     epsilon = np.full(len(table), np.nan)
     paper_q = np.full(len(table), np.nan)
-    for r in rows:
-        preshape, pose = str(table["preshape"][r]), table.palm_pose(r)
-        epsilon[r] = coupled.grasp(preshape, pose).quality.epsilon
-        paper_q[r] = paper.grasp(preshape, pose).q
+    chunks = [rows[i : i + 16] for i in range(0, len(rows), 16)]
+    futures = [
+        pool.submit(rank_rows, spec, [(str(table["preshape"][r]), table.palm_pose(r)) for r in c]) for c in chunks
+    ]
+    for chunk, future in zip(chunks, futures, strict=True):
+        values = np.array(future.result(), dtype=float).reshape(-1, 2)
+        epsilon[chunk], paper_q[chunk] = values[:, 0], values[:, 1]
     return {"epsilon": epsilon, "paper Q": paper_q, "default Q": np.asarray(table.q)}
 
 
@@ -210,9 +210,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", default=None, help="comma-separated subset of the object names")
     parser.add_argument("--closure", type=int, default=30, help="candidates per preshape of the closure part")
-    parser.add_argument("--samples", type=int, default=40, help="Barrett candidates per preshape of the plan")
+    parser.add_argument(
+        "--samples", type=int, default=334, help="Barrett candidates per preshape of the plan (334: 1002 per object)"
+    )
     parser.add_argument("--refine-steps", type=int, default=1, help="refinement steps of the best (0: none)")
-    parser.add_argument("--top", type=int, default=TOP, help="best grasps simulated per object and ranking")
+    parser.add_argument("--top", type=int, default=TOP, help="best grasps by Q simulated per object at 0.1 kg")
+    parser.add_argument(
+        "--disc-top",
+        type=int,
+        default=TOP,
+        help="best grasps per ranking simulated per object at the discriminating mass (0: no discriminating part)",
+    )
     parser.add_argument("--skip-closure", action="store_true", help="skip the closure part")
     parser.add_argument("--closure-only", action="store_true", help="run the closure part alone")
     parser.add_argument(
@@ -232,60 +240,45 @@ def main() -> None:
         if not args.skip_closure:
             closure_rates(objects, args.closure)
         if not args.closure_only:
-            run_plans(objects, (args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim))
+            sizes = Sizes(args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim, args.disc_top)
+            run_plans(objects, sizes)
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-def run_plans(objects: dict[str, str], sizes: tuple[int, int, int, float, bool]) -> None:
-    """The plan, sim and discriminating parts: sizes are (samples, refine steps, top, passing fraction, sim part)."""
-    from egws.planning import make_engine
+def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
+    """The plan, sim and discriminating parts."""
+    from _hold_rate import RateTally, measure_object, report
 
-    samples, steps, top, passing_fraction, _ = sizes
-    print(f"\n== plan: Barrett, {samples} guided candidates per preshape, 2 workers, refine {steps} steps of the top")
-    tally: dict[str, list] = {"passing": [], "seconds": [], "cpu": [], "pushes": [], "top": [], "disc pushes": []}
-    disc: dict[str, list[bool]] = {}
-    tick = time.perf_counter()
-    with make_engine("local", 2) as engine, ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
-        run_batch(AnalyzerSpec(hand="barrett", object="box"), sample_candidates(2, BARRETT[:1]), engine=engine)
-        print(f"  (worker start-up and a first batch: {time.perf_counter() - tick:.1f} s, not counted below)")
-        for name, obj in objects.items():
-            one_object(engine, pool, name, obj, sizes, tally, disc)
-    passing, seconds = sum(tally["passing"]), sum(tally["seconds"])
-    cpu = sum(tally["cpu"])
-    print(f"  whole plan: {passing} grasps predicted to hold in {seconds:.1f} s = {passing / seconds:.2f} passing/s")
-    print(f"  CPU: {cpu:.1f} s in all = {2 * passing / cpu:.1f} passing/s on two cores of their own")
-    if tally["top"]:
-        rate = 100 * np.mean(tally["top"])
-        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
-        print(f"  {confusion(tally['pushes'])}")
+    samples, steps, top = sizes.samples, sizes.steps, sizes.top
     print(
-        f"\n== discriminating: each object at the mass where {100 * passing_fraction:.0f} % of its force-closure "
+        f"\n== plan: Barrett, {samples} guided candidates per preshape ({3 * samples} per object), a fresh 2-worker "
+        f"plan per object as `egws plan --workers 2` runs it, refine {steps} steps of the top {top}"
+    )
+    tally: dict[str, list] = {"pushes": [], "top": [], "disc pushes": []}
+    disc: dict[str, list[bool]] = {}
+    rate = RateTally()
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
+        for name, obj in objects.items():
+            run = measure_object(name, obj, (samples, steps, top), rate)
+            fc = np.flatnonzero(run.table["force_closure"])
+            if fc.size and (sizes.sim or sizes.disc_top):
+                simulate_object(pool, run.spec, run.table, fc, sizes, tally, disc)
+    report(rate)
+    if tally["top"]:
+        held = 100 * np.mean(tally["top"])
+        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {held:.0f} % of {len(tally['top'])} hold")
+        print(f"  {confusion(tally['pushes'])}")
+    if not sizes.disc_top:
+        return
+    print(
+        f"\n== discriminating: each object at the mass where {100 * sizes.passing:.0f} % of its force-closure "
         "candidates are predicted to hold"
     )
     for k, outcome in disc.items():
-        print(f"  top {top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
+        print(f"  top {sizes.disc_top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
     print(f"  {difference(disc)}")
     print(f"  {confusion(tally['disc pushes'])}")
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
-
-
-def one_object(engine, pool, name: str, obj: str, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
-    """Plan one object, simulate its top grasps at 0.1 kg and the three rankings at its discriminating mass."""
-    samples, steps, top = sizes[:3]
-    force = HoldSettings().force
-    table, spec, dt, cpu = plan(engine, obj, samples, steps, top)
-    capacity = np.asarray(table["hold_capacity"])
-    ok = int(np.sum(capacity >= force))
-    tally["passing"].append(ok)
-    tally["seconds"].append(dt)
-    tally["cpu"].append(cpu)
-    fc = np.flatnonzero(table["force_closure"])
-    print(
-        f"  {name:<10} {len(table)} candidates, {len(fc)} force closure, {ok} predicted to hold {force:g} N, "
-        f"{dt:.1f} s: {ok / dt:.2f} passing grasps/s ({cpu:.1f} CPU s: {2 * ok / cpu:.1f}/s on two cores of their own)"
-    )
-    if fc.size:
-        simulate_object(pool, spec, table, fc, sizes, tally, disc)
 
 
 def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
@@ -298,17 +291,23 @@ def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
         print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
 
 
-def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
+def simulate_object(pool, spec, table, fc, sizes: Sizes, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
     """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
-    top, passing_fraction, sim = sizes[2:]
-    capacity = np.asarray(table["hold_capacity"])
-    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass) if sim else []
-    half = float(np.quantile(capacity[fc], 1.0 - passing_fraction)) / HoldSettings().accel
-    ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
-    unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
-    print(overlap(ranked, len(fc), top))
-    by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
-    tally_top(best_q, tally)
+    force = HoldSettings()
+    best_q = best(table, np.asarray(table.q), sizes.top)
+    futures = simulate_rows(pool, spec, table, best_q, force.mass) if sizes.sim else []
+    if sizes.disc_top:
+        half = float(np.quantile(np.asarray(table["hold_capacity"])[fc], 1.0 - sizes.passing)) / force.accel
+        ranked = {
+            k: best(table, np.nan_to_num(v, nan=-np.inf), sizes.disc_top)
+            for k, v in rankings(pool, spec, table, fc).items()
+        }
+        unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
+        print(overlap(ranked, len(fc), sizes.disc_top))
+        by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
+    tally_top(futures, tally)
+    if not sizes.disc_top:
+        return
     runs = {r: f.result() for r, f in by_row.items()}
     tally["disc pushes"] += [p for r in runs.values() for p in r]
     for k, rows in ranked.items():
