@@ -6,26 +6,31 @@ Parts, all in one run:
 
 - ``closure``: force-closure rate of guided and lattice candidates, Barrett (pinch, spherical, cylindrical) and
   Panda (parallel), ``--closure`` candidates per preshape. Targets: guided >= 40 % (Barrett), >= 25 % (Panda).
-- ``plan``: the whole plan on 2 workers (guided sampling, closing, evaluation with the hold capacity, refinement of
-  the 10 best with ``--refine-steps``): grasps per second predicted to pass the hold test at 0.1 kg x 10 m/s^2.
-  Target >= 50/s.
+- ``plan``: per object a user's whole plan as ``egws plan --workers 2 --refine 10`` runs it (fresh worker
+  processes, guided sampling, closing, evaluation with the hold capacity, refinement of the 10 best with
+  ``--refine-steps``), ``--samples`` candidates per preshape (334: 1002 per object): grasps per second predicted to
+  pass the hold test at 0.1 kg x 10 m/s^2, per wall second and per two CPU cores of their own (the CPU of every
+  process: this one, the workers, the forkserver), the fixed costs of a plan (its start-up, measured as the same
+  plan on 3 candidates, and the refinement), each further candidate's CPU by stage, and by how much the target
+  is missed (:mod:`_hold_rate`). Target >= 50/s.
 - ``sim``: the hold test in MuJoCo (2 processes) of each object's 10 best (by Q) force-closure grasps at 0.1 kg:
   the simulated pass rate (target >= 90 %), and predicted vs simulated per push (confusion matrix; target >= 90 %).
 - ``discriminating``: per object the mass at which half the force-closure candidates are predicted to pass; there
   the same candidates ranked by Ferrari-Canny epsilon, by the paper's per-contact Q and by the default (coupled) Q,
-  each ranking's top 10 simulated.
+  each ranking's top ``--disc-top`` (default 10) simulated, the rankings computed in the simulation processes.
 
     python benchmarks/bench_hold.py --closure-only --closure 10
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --disc-top 0 --objects box,cup,blob,tee
     python benchmarks/bench_hold.py --skip-closure --samples 40 --objects box,cup
-    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --objects box,cylinder,cup
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --samples 40 --objects box,cylinder,cup
 
 ``--passing F`` sets the discriminating mass where a fraction F of the force-closure candidates is predicted to hold
 (default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top.
 
-Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the rest 2 to 5 minutes per
-object at ``--samples 40`` (a loaded machine, load average 8 to 14), most of it MuJoCo (up to 40 hold tests per
-object, 2 to 4 s each on the shipped meshes when idle, up to a minute on the mug, whose many facets make many convex
-pieces).
+Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the plan part about 50 CPU s
+per object at 1002 candidates (2 to 3 minutes of wall at a load average of 7 to 10), ``--disc-top 0 --skip-sim``
+for the rate alone; the simulations 2 to 4 s per hold test on the shipped meshes when idle (up to ``--top`` plus
+about 1.5 ``--disc-top`` tests per object), up to a minute on the mug, whose many facets make many convex pieces.
 
 Timings depend on the machine and its load; the run prints the load average it saw.
 """
