@@ -165,6 +165,9 @@ def report(tally: RateTally) -> None:
         return
     plans = tally.plans
     marginal = (tally.cpu - tally.start_cpu - tally.refine_cpu) / n
+    if marginal <= 0.0:  # a plan of a few candidates: its fixed costs' noise exceeds the candidates' CPU
+        print(f"  {n} candidates in {plans} plans: too few to tell the candidates' CPU from the fixed costs")
+        return
     fraction = p / n
     rate = 2 * p / tally.cpu
     print(f"  whole plans ({n / plans:.0f} candidates each, {plans} objects): {p} of {n} candidates pass")

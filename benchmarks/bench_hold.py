@@ -267,7 +267,7 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
             run = measure_object(name, obj, (samples, steps, top), rate)
             fc = np.flatnonzero(run.table["force_closure"])
             if fc.size and (sizes.sim or sizes.disc_top):
-                simulate_object(pool, run.spec, run.table, fc, sizes, tally, disc)
+                simulate_object(pool, (name, run.spec), run.table, fc, sizes, (tally, disc))
     report(rate)
     if tally["top"]:
         held = 100 * np.mean(tally["top"])
@@ -282,6 +282,7 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
     for k, outcome in disc.items():
         print(f"  top {sizes.disc_top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
     print(f"  {difference(disc)}")
+    print(f"  {exclusive(tally.get('disc rows', {}))}")
     print(f"  {confusion(tally['disc pushes'])}")
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
 
@@ -296,17 +297,20 @@ def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
         print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
 
 
-def simulate_object(pool, spec, table, fc, sizes: Sizes, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
-    """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
+def simulate_object(pool, named, table, fc, sizes: Sizes, tallies: tuple[dict, dict]) -> None:  # type: ignore[no-untyped-def]
+    """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass.
+
+    ``named`` is (object name, spec); ``tallies`` (the tally, the rankings' outcomes): each ranking's outcomes are
+    also kept by (object, row) in ``tally["disc rows"]``, for :func:`exclusive`.
+    """
+    (name, spec), (tally, disc) = named, tallies
     force = HoldSettings()
     best_q = best(table, np.asarray(table.q), sizes.top)
     futures = simulate_rows(pool, spec, table, best_q, force.mass) if sizes.sim else []
     if sizes.disc_top:
         half = float(np.quantile(np.asarray(table["hold_capacity"])[fc], 1.0 - sizes.passing)) / force.accel
-        ranked = {
-            k: best(table, np.nan_to_num(v, nan=-np.inf), sizes.disc_top)
-            for k, v in rankings(pool, spec, table, fc).items()
-        }
+        scores = rankings(pool, spec, table, fc)
+        ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), sizes.disc_top) for k, v in scores.items()}
         unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
         print(overlap(ranked, len(fc), sizes.disc_top))
         by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
@@ -318,7 +322,35 @@ def simulate_object(pool, spec, table, fc, sizes: Sizes, tally: dict, disc: dict
     for k, rows in ranked.items():
         outcome = [all(s for _, s in runs[int(r)]) for r in rows]
         disc.setdefault(k, []).extend(outcome)
+        tally.setdefault("disc rows", {}).setdefault(k, {}).update(
+            {(name, int(r)): held for r, held in zip(rows, outcome, strict=True)}
+        )
         print(f"    at {half:.3g} kg, top {len(outcome)} by {k}: {100 * np.mean(outcome):.0f} % hold in MuJoCo")
+
+
+def exclusive(by_key: dict[str, dict[tuple[str, int], bool]]) -> str:
+    """The default Q's top grasps that another ranking's top leaves out, against that ranking's own such grasps.
+
+    The grasps both tops hold count the same for both; only the rest can show a difference: Fisher's exact test of
+    how many of the default-only grasps hold against how many of the other-only ones do.
+    """
+    from scipy.stats import fisher_exact
+
+    base = by_key.get("default Q", {})
+    parts = []
+    for k, other in by_key.items():
+        if k == "default Q" or not base:
+            continue
+        mine = [held for key, held in base.items() if key not in other]
+        theirs = [held for key, held in other.items() if key not in base]
+        if not mine or not theirs:
+            continue
+        counts = [[sum(mine), len(mine) - sum(mine)], [sum(theirs), len(theirs) - sum(theirs)]]
+        parts.append(
+            f"default Q only {sum(mine)}/{len(mine)} vs {k} only {sum(theirs)}/{len(theirs)}: "
+            f"p = {fisher_exact(counts)[1]:.2g}"
+        )
+    return "; ".join(parts) + " (the grasps in one top and not the other; Fisher's exact test)"
 
 
 if __name__ == "__main__":
