@@ -97,7 +97,7 @@ def unit_axis_scales(screening: Screening, directions: FloatArray, cap: float) -
     axis = np.asarray(screening.axis_scales, dtype=float)
     if not screening.certified or bool(np.any(axis >= cap)):
         return None
-    unit = axis * float(np.linalg.norm(axis_rays(np.asarray(directions, dtype=float))[0]))
+    unit: FloatArray = axis * float(np.linalg.norm(axis_rays(np.asarray(directions, dtype=float))[0]))
     unit[unit >= cap * (1.0 - TOL.cap)] = np.inf
     return unit
 
