@@ -31,9 +31,10 @@ from .table import GraspTable
 IN_FLIGHT_PER_WORKER = 2
 
 #: Modules the forkserver imports before it forks any worker, so the workers start with them (copy-on-write)
-#: instead of each importing them again: the batch task, the analyzer, the mesh reader (trimesh, about 0.9 s of CPU
-#: per process) and the exact-cone backend. A module that is missing is skipped by the forkserver.
-FORKSERVER_PRELOAD = ("egws.planning.evaluate", "egws.analyzer", "trimesh", "egws.backends.conic")
+#: instead of each importing them again: the batch task, the analyzer (pinocchio, coal) and the exact-cone backend
+#: (Clarabel, scipy.sparse). Not trimesh: plain OBJ objects (the shipped ones) are read without it. A module that is
+#: missing is skipped by the forkserver.
+FORKSERVER_PRELOAD = ("egws.planning.evaluate", "egws.analyzer", "egws.backends.conic")
 
 #: Seconds to wait for a Ray address to accept a connection.
 DEFAULT_TIMEOUT = 10.0
