@@ -6,26 +6,31 @@ Parts, all in one run:
 
 - ``closure``: force-closure rate of guided and lattice candidates, Barrett (pinch, spherical, cylindrical) and
   Panda (parallel), ``--closure`` candidates per preshape. Targets: guided >= 40 % (Barrett), >= 25 % (Panda).
-- ``plan``: the whole plan on 2 workers (guided sampling, closing, evaluation with the hold capacity, refinement of
-  the 10 best with ``--refine-steps``): grasps per second predicted to pass the hold test at 0.1 kg x 10 m/s^2.
-  Target >= 50/s.
+- ``plan``: per object a user's whole plan as ``egws plan --workers 2 --refine 10`` runs it (fresh worker
+  processes, guided sampling, closing, evaluation with the hold capacity, refinement of the 10 best with
+  ``--refine-steps``), ``--samples`` candidates per preshape (334: 1002 per object): grasps per second predicted to
+  pass the hold test at 0.1 kg x 10 m/s^2, per wall second and per two CPU cores of their own (the CPU of every
+  process: this one, the workers, the forkserver), the fixed costs of a plan (its start-up, measured as the same
+  plan on 3 candidates, and the refinement), each further candidate's CPU by stage, and by how much the target
+  is missed (:mod:`_hold_rate`). Target >= 50/s.
 - ``sim``: the hold test in MuJoCo (2 processes) of each object's 10 best (by Q) force-closure grasps at 0.1 kg:
   the simulated pass rate (target >= 90 %), and predicted vs simulated per push (confusion matrix; target >= 90 %).
 - ``discriminating``: per object the mass at which half the force-closure candidates are predicted to pass; there
   the same candidates ranked by Ferrari-Canny epsilon, by the paper's per-contact Q and by the default (coupled) Q,
-  each ranking's top 10 simulated.
+  each ranking's top ``--disc-top`` (default 10) simulated, the rankings computed in the simulation processes.
 
     python benchmarks/bench_hold.py --closure-only --closure 10
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --disc-top 0 --objects box,cup,blob,tee
     python benchmarks/bench_hold.py --skip-closure --samples 40 --objects box,cup
-    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --objects box,cylinder,cup
+    python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --samples 40 --objects box,cylinder,cup
 
 ``--passing F`` sets the discriminating mass where a fraction F of the force-closure candidates is predicted to hold
 (default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top.
 
-Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the rest 2 to 5 minutes per
-object at ``--samples 40`` (a loaded machine, load average 8 to 14), most of it MuJoCo (up to 40 hold tests per
-object, 2 to 4 s each on the shipped meshes when idle, up to a minute on the mug, whose many facets make many convex
-pieces).
+Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the plan part about 50 CPU s
+per object at 1002 candidates (2 to 3 minutes of wall at a load average of 7 to 10), ``--disc-top 0 --skip-sim``
+for the rate alone; the simulations 2 to 4 s per hold test on the shipped meshes when idle (up to ``--top`` plus
+about 1.5 ``--disc-top`` tests per object), up to a minute on the mug, whose many facets make many convex pieces.
 
 Timings depend on the machine and its load; the run prints the load average it saw.
 """
@@ -35,22 +40,32 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from egws.planning import sample_candidates
 from egws.planning.batch import run_batch
 from egws.planning.evaluate import AnalyzerSpec, analyzer_for
-from egws.planning.refining import refine_top
 from egws.simulate.hold import HoldSettings
 
 BARRETT = ("pinch", "spherical", "cylindrical")
 #: Best grasps simulated per object and ranking (``--top``).
 TOP = 10
+
+
+class Sizes(NamedTuple):
+    """The plan and simulation sizes of a run (the command line's)."""
+
+    samples: int  # guided candidates per preshape
+    steps: int  # refinement steps of the top
+    top: int  # best grasps by Q simulated per object at 0.1 kg
+    passing: float  # discriminating mass: this fraction of the force-closure candidates is predicted to hold
+    sim: bool  # the 0.1 kg simulation of the top
+    disc_top: int  # best grasps per ranking simulated at the discriminating mass (0: no discriminating part)
 
 
 def real_like_meshes(directory: Path) -> dict[str, Path]:
@@ -105,27 +120,6 @@ def closure_rates(objects: dict[str, str], count: int) -> None:
         print(f"  mean {hand} {sampler}: {100 * np.mean(rates):.0f} % (min {100 * min(rates):.0f} %)")
 
 
-def plan(engine, obj: str, samples: int, steps: int, top: int) -> tuple[object, AnalyzerSpec, float, float]:  # type: ignore[no-untyped-def]
-    """The whole plan of one object on the running 2-worker engine: (table, spec, wall seconds, CPU seconds).
-
-    The CPU seconds are the sampling's in this process and every row's in the workers (the first pass, then the
-    refined rows again): what two cores of their own would need.
-    """
-    from egws.planning.refining import best_closures
-
-    spec = AnalyzerSpec(hand="barrett", object=obj, gravity=False, hold=True)
-    start, cpu = time.perf_counter(), time.process_time()
-    candidates = sample_candidates(samples, BARRETT, seed=0, sampler="guided", scene=analyzer_for(spec).scene)
-    cpu = time.process_time() - cpu
-    table = run_batch(spec, candidates, engine=engine)
-    cpu += float(np.nansum(table["t_cpu"]))
-    if steps:
-        rows = best_closures(table, top)
-        table = refine_top(spec, table, candidates, top, steps, engine=engine)
-        cpu += float(np.nansum(table["t_cpu"][rows]))
-    return table, spec, time.perf_counter() - start, cpu
-
-
 def simulate_one(spec: AnalyzerSpec, preshape: str, pose: np.ndarray, mass: float) -> list[tuple[bool, bool]]:
     """(predicted, simulated) of each push of the hold test of one grasp (run in a worker process)."""
     from egws.simulate import SimulationError
@@ -152,18 +146,29 @@ def best(table, key: np.ndarray, count: int) -> np.ndarray:  # type: ignore[no-u
     return rows[np.argsort(-key[rows], kind="stable")][:count]
 
 
-def rankings(spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
-    """Ferrari-Canny epsilon and the paper's per-contact Q of the given rows (NaN elsewhere), and the default Q."""
+def rank_rows(spec: AnalyzerSpec, grasps: list[tuple[str, np.ndarray]]) -> list[tuple[float, float]]:
+    """(Ferrari-Canny epsilon, the paper's per-contact Q) of each (preshape, pose) (run in a worker process)."""
     from dataclasses import replace
 
     coupled = analyzer_for(spec)
     paper = analyzer_for(replace(spec, force_model="paper", hold=False))
+    return [(coupled.grasp(p, pose).quality.epsilon, paper.grasp(p, pose).q) for p, pose in grasps]
+
+
+def rankings(pool: ProcessPoolExecutor, spec: AnalyzerSpec, table, rows: np.ndarray) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Ferrari-Canny epsilon and the paper's per-contact Q of the given rows (NaN elsewhere), and the default Q.
+
+    Computed in ``pool``'s processes, in chunks of 16 rows.
+    """
     epsilon = np.full(len(table), np.nan)
     paper_q = np.full(len(table), np.nan)
-    for r in rows:
-        preshape, pose = str(table["preshape"][r]), table.palm_pose(r)
-        epsilon[r] = coupled.grasp(preshape, pose).quality.epsilon
-        paper_q[r] = paper.grasp(preshape, pose).q
+    chunks = [rows[i : i + 16] for i in range(0, len(rows), 16)]
+    futures = [
+        pool.submit(rank_rows, spec, [(str(table["preshape"][r]), table.palm_pose(r)) for r in c]) for c in chunks
+    ]
+    for chunk, future in zip(chunks, futures, strict=True):
+        values = np.array(future.result(), dtype=float).reshape(-1, 2)
+        epsilon[chunk], paper_q[chunk] = values[:, 0], values[:, 1]
     return {"epsilon": epsilon, "paper Q": paper_q, "default Q": np.asarray(table.q)}
 
 
@@ -210,9 +215,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", default=None, help="comma-separated subset of the object names")
     parser.add_argument("--closure", type=int, default=30, help="candidates per preshape of the closure part")
-    parser.add_argument("--samples", type=int, default=40, help="Barrett candidates per preshape of the plan")
+    parser.add_argument(
+        "--samples", type=int, default=334, help="Barrett candidates per preshape of the plan (334: 1002 per object)"
+    )
     parser.add_argument("--refine-steps", type=int, default=1, help="refinement steps of the best (0: none)")
-    parser.add_argument("--top", type=int, default=TOP, help="best grasps simulated per object and ranking")
+    parser.add_argument("--top", type=int, default=TOP, help="best grasps by Q simulated per object at 0.1 kg")
+    parser.add_argument(
+        "--disc-top",
+        type=int,
+        default=TOP,
+        help="best grasps per ranking simulated per object at the discriminating mass (0: no discriminating part)",
+    )
     parser.add_argument("--skip-closure", action="store_true", help="skip the closure part")
     parser.add_argument("--closure-only", action="store_true", help="run the closure part alone")
     parser.add_argument(
@@ -232,60 +245,46 @@ def main() -> None:
         if not args.skip_closure:
             closure_rates(objects, args.closure)
         if not args.closure_only:
-            run_plans(objects, (args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim))
+            sizes = Sizes(args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim, args.disc_top)
+            run_plans(objects, sizes)
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-def run_plans(objects: dict[str, str], sizes: tuple[int, int, int, float, bool]) -> None:
-    """The plan, sim and discriminating parts: sizes are (samples, refine steps, top, passing fraction, sim part)."""
-    from egws.planning import make_engine
+def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
+    """The plan, sim and discriminating parts."""
+    from _hold_rate import RateTally, measure_object, report
 
-    samples, steps, top, passing_fraction, _ = sizes
-    print(f"\n== plan: Barrett, {samples} guided candidates per preshape, 2 workers, refine {steps} steps of the top")
-    tally: dict[str, list] = {"passing": [], "seconds": [], "cpu": [], "pushes": [], "top": [], "disc pushes": []}
-    disc: dict[str, list[bool]] = {}
-    tick = time.perf_counter()
-    with make_engine("local", 2) as engine, ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
-        run_batch(AnalyzerSpec(hand="barrett", object="box"), sample_candidates(2, BARRETT[:1]), engine=engine)
-        print(f"  (worker start-up and a first batch: {time.perf_counter() - tick:.1f} s, not counted below)")
-        for name, obj in objects.items():
-            one_object(engine, pool, name, obj, sizes, tally, disc)
-    passing, seconds = sum(tally["passing"]), sum(tally["seconds"])
-    cpu = sum(tally["cpu"])
-    print(f"  whole plan: {passing} grasps predicted to hold in {seconds:.1f} s = {passing / seconds:.2f} passing/s")
-    print(f"  CPU: {cpu:.1f} s in all = {2 * passing / cpu:.1f} passing/s on two cores of their own")
-    if tally["top"]:
-        rate = 100 * np.mean(tally["top"])
-        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {rate:.0f} % of {len(tally['top'])} hold")
-        print(f"  {confusion(tally['pushes'])}")
+    samples, steps, top = sizes.samples, sizes.steps, sizes.top
     print(
-        f"\n== discriminating: each object at the mass where {100 * passing_fraction:.0f} % of its force-closure "
+        f"\n== plan: Barrett, {samples} guided candidates per preshape ({3 * samples} per object), a fresh 2-worker "
+        f"plan per object as `egws plan --workers 2` runs it, refine {steps} steps of the top {top}"
+    )
+    tally: dict[str, list] = {"pushes": [], "top": [], "disc pushes": []}
+    disc: dict[str, list[bool]] = {}
+    rate = RateTally()
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
+        for name, obj in objects.items():
+            run = measure_object(name, obj, (samples, steps, top), rate)
+            fc = np.flatnonzero(run.table["force_closure"])
+            if fc.size and (sizes.sim or sizes.disc_top):
+                simulate_object(pool, (name, run.spec), run.table, fc, sizes, (tally, disc))
+    report(rate)
+    if tally["top"]:
+        held = 100 * np.mean(tally["top"])
+        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {held:.0f} % of {len(tally['top'])} hold")
+        print(f"  {confusion(tally['pushes'])}")
+    if not sizes.disc_top:
+        return
+    print(
+        f"\n== discriminating: each object at the mass where {100 * sizes.passing:.0f} % of its force-closure "
         "candidates are predicted to hold"
     )
     for k, outcome in disc.items():
-        print(f"  top {top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
+        print(f"  top {sizes.disc_top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
     print(f"  {difference(disc)}")
+    print(f"  {exclusive(tally.get('disc rows', {}))}")
     print(f"  {confusion(tally['disc pushes'])}")
     print(f"  both parts: {confusion(tally['pushes'] + tally['disc pushes'])}")
-
-
-def one_object(engine, pool, name: str, obj: str, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
-    """Plan one object, simulate its top grasps at 0.1 kg and the three rankings at its discriminating mass."""
-    samples, steps, top = sizes[:3]
-    force = HoldSettings().force
-    table, spec, dt, cpu = plan(engine, obj, samples, steps, top)
-    capacity = np.asarray(table["hold_capacity"])
-    ok = int(np.sum(capacity >= force))
-    tally["passing"].append(ok)
-    tally["seconds"].append(dt)
-    tally["cpu"].append(cpu)
-    fc = np.flatnonzero(table["force_closure"])
-    print(
-        f"  {name:<10} {len(table)} candidates, {len(fc)} force closure, {ok} predicted to hold {force:g} N, "
-        f"{dt:.1f} s: {ok / dt:.2f} passing grasps/s ({cpu:.1f} CPU s: {2 * ok / cpu:.1f}/s on two cores of their own)"
-    )
-    if fc.size:
-        simulate_object(pool, spec, table, fc, sizes, tally, disc)
 
 
 def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
@@ -298,23 +297,60 @@ def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
         print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
 
 
-def simulate_object(pool, spec, table, fc, sizes: tuple, tally: dict, disc: dict) -> None:  # type: ignore[no-untyped-def]
-    """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass."""
-    top, passing_fraction, sim = sizes[2:]
-    capacity = np.asarray(table["hold_capacity"])
-    best_q = simulate_rows(pool, spec, table, best(table, np.asarray(table.q), top), HoldSettings().mass) if sim else []
-    half = float(np.quantile(capacity[fc], 1.0 - passing_fraction)) / HoldSettings().accel
-    ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), top) for k, v in rankings(spec, table, fc).items()}
-    unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
-    print(overlap(ranked, len(fc), top))
-    by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
-    tally_top(best_q, tally)
+def simulate_object(pool, named, table, fc, sizes: Sizes, tallies: tuple[dict, dict]) -> None:  # type: ignore[no-untyped-def]
+    """Simulate an object's top grasps at 0.1 kg and the three rankings' at its discriminating mass.
+
+    ``named`` is (object name, spec); ``tallies`` (the tally, the rankings' outcomes): each ranking's outcomes are
+    also kept by (object, row) in ``tally["disc rows"]``, for :func:`exclusive`.
+    """
+    (name, spec), (tally, disc) = named, tallies
+    force = HoldSettings()
+    best_q = best(table, np.asarray(table.q), sizes.top)
+    futures = simulate_rows(pool, spec, table, best_q, force.mass) if sizes.sim else []
+    if sizes.disc_top:
+        half = float(np.quantile(np.asarray(table["hold_capacity"])[fc], 1.0 - sizes.passing)) / force.accel
+        scores = rankings(pool, spec, table, fc)
+        ranked = {k: best(table, np.nan_to_num(v, nan=-np.inf), sizes.disc_top) for k, v in scores.items()}
+        unique = sorted({int(r) for rows in ranked.values() for r in rows})  # each row simulated once
+        print(overlap(ranked, len(fc), sizes.disc_top))
+        by_row = dict(zip(unique, simulate_rows(pool, spec, table, unique, half), strict=True))
+    tally_top(futures, tally)
+    if not sizes.disc_top:
+        return
     runs = {r: f.result() for r, f in by_row.items()}
     tally["disc pushes"] += [p for r in runs.values() for p in r]
     for k, rows in ranked.items():
         outcome = [all(s for _, s in runs[int(r)]) for r in rows]
         disc.setdefault(k, []).extend(outcome)
+        tally.setdefault("disc rows", {}).setdefault(k, {}).update(
+            {(name, int(r)): held for r, held in zip(rows, outcome, strict=True)}
+        )
         print(f"    at {half:.3g} kg, top {len(outcome)} by {k}: {100 * np.mean(outcome):.0f} % hold in MuJoCo")
+
+
+def exclusive(by_key: dict[str, dict[tuple[str, int], bool]]) -> str:
+    """The default Q's top grasps that another ranking's top leaves out, against that ranking's own such grasps.
+
+    The grasps both tops hold count the same for both; only the rest can show a difference: Fisher's exact test of
+    how many of the default-only grasps hold against how many of the other-only ones do.
+    """
+    from scipy.stats import fisher_exact
+
+    base = by_key.get("default Q", {})
+    parts = []
+    for k, other in by_key.items():
+        if k == "default Q" or not base:
+            continue
+        mine = [held for key, held in base.items() if key not in other]
+        theirs = [held for key, held in other.items() if key not in base]
+        if not mine or not theirs:
+            continue
+        counts = [[sum(mine), len(mine) - sum(mine)], [sum(theirs), len(theirs) - sum(theirs)]]
+        parts.append(
+            f"default Q only {sum(mine)}/{len(mine)} vs {k} only {sum(theirs)}/{len(theirs)}: "
+            f"p = {fisher_exact(counts)[1]:.2g}"
+        )
+    return "; ".join(parts) + " (the grasps in one top and not the other; Fisher's exact test)"
 
 
 if __name__ == "__main__":
