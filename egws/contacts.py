@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
 
@@ -283,6 +283,17 @@ def check_contacts(contacts: Sequence[Contact]) -> tuple[Contact, ...]:
         if not isinstance(item, Contact):
             raise InvalidContact(f"contact {k} must be an egws.Contact, got {type(item).__name__}")
     return items
+
+
+def fully_engaged(contacts: Sequence[Contact], friction: float | None = None) -> list[Contact]:
+    r"""The contacts as a physics engine touches them: every engagement :math:`w_i = 1`.
+
+    The friction coefficient is ``friction`` when given, else each contact's own. A simulated probe presses the
+    object at its contact whatever the contact's engagement weight (:mod:`egws.closing.engagement`): torques solved
+    with egws's cost :math:`f_i / w_i` of a fading contact would press it :math:`1 / w_i` times harder in the engine
+    than solved for.
+    """
+    return [replace(c, engagement=1.0, friction=c.friction if friction is None else friction) for c in contacts]
 
 
 def contact_wrench_maps(contacts: Sequence[Contact], reference: FloatArray) -> FloatArray:

@@ -122,6 +122,40 @@ def test_mujoco_agrees_on_both_sides_of_the_capacities(box_pinch) -> None:
     assert report.simulated is False and report.predicted is False
 
 
+def test_simulated_squeeze_presses_every_contact_fully_engaged(box_pinch, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A MuJoCo probe touches whatever its contact's engagement: with one contact faded to w = 0.5 (egws's statics
+    would pay 2 f for its force), the hold test's squeeze is solved on the contacts at weight 1, row for row the
+    statics of the unfaded grasp."""
+    pytest.importorskip("mujoco")
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    import egws.simulate.statics as statics_module
+    from egws.simulate.hold import simulate_hold
+    from egws.simulate.statics import grasp_statics
+
+    analyzer, grasp = box_pinch
+    contacts = analyzer.evaluate(grasp, metrics=False).contacts
+    faded = SimpleNamespace(contacts=tuple(replace(c, engagement=0.5) if i == 0 else c for i, c in enumerate(contacts)))
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(statics, *args, **kwargs):
+        seen.append(statics)
+        raise Stop
+
+    monkeypatch.setattr(statics_module, "balancing_squeeze", capture)
+    with pytest.raises(Stop):
+        simulate_hold(analyzer, grasp, faded, HoldSettings())
+    unfaded = grasp_statics(
+        analyzer.hand, grasp, contacts, analyzer.friction, analyzer.object.center_of_mass, analyzer.palm_max_force
+    )
+    np.testing.assert_allclose(seen[0].torque_maps, unfaded.torque_maps)
+    assert seen[0].caps == ()
+
+
 def test_cli_hold_json_has_six_entries(capsys: pytest.CaptureFixture[str]) -> None:
     pytest.importorskip("mujoco")
     from egws.cli import main

@@ -10,14 +10,14 @@ Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..arrays import FloatArray, frozen
 from ..backends.conic import MAX_EXACT_FACETS
+from ..contacts import fully_engaged
 from ..exceptions import InvalidInput
 from ..mesh import ObjectModel
 from ._mujoco import SimulationError, require_mujoco
@@ -152,7 +152,7 @@ def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, t
     statics = grasp_statics(
         analyzer.hand,
         grasp,
-        _touching(evaluation.contacts),
+        fully_engaged(evaluation.contacts),
         float(analyzer.friction),
         analyzer.object.center_of_mass,
         float(analyzer.palm_max_force),
@@ -313,11 +313,6 @@ def _triple(point: FloatArray) -> tuple[float, float, float]:
     return x, y, z
 
 
-def _touching(contacts: Sequence[Contact], friction: float | None = None) -> list[Contact]:
-    """The contacts as MuJoCo has them: every one fully engaged, with ``friction`` when given (else its own)."""
-    return [replace(c, engagement=1.0, friction=c.friction if friction is None else friction) for c in contacts]
-
-
 def _restated(predictions: Predictions, grasp: Grasp, contacts: list[Contact]) -> GraspStatics:
     """:func:`~egws.simulate.statics.grasp_statics` of ``contacts`` with the predictions' hand, object and palm."""
     return grasp_statics(
@@ -342,7 +337,7 @@ def _touching_statics(predictions: Predictions, grasp: Grasp, statics: GraspStat
     """
     if all(c.engagement == 1.0 for c in predictions.contacts):
         return statics
-    return _restated(predictions, grasp, _touching(predictions.contacts))
+    return _restated(predictions, grasp, fully_engaged(predictions.contacts))
 
 
 def _simulated_statics(predictions: Predictions, grasp: Grasp, statics: GraspStatics) -> GraspStatics:
@@ -355,7 +350,7 @@ def _simulated_statics(predictions: Predictions, grasp: Grasp, statics: GraspSta
     """
     if all(c.friction >= predictions.friction and c.engagement == 1.0 for c in predictions.contacts):
         return statics
-    return _restated(predictions, grasp, _touching(predictions.contacts, predictions.friction))
+    return _restated(predictions, grasp, fully_engaged(predictions.contacts, predictions.friction))
 
 
 def _holds(every: tuple[GraspStatics, GraspStatics, GraspStatics], load: Load) -> tuple[Hold, Hold, Hold]:

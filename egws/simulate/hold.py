@@ -296,6 +296,7 @@ def simulate_hold(
 
     The grasp settles once under its balancing squeeze; every push restarts from that state.
     """
+    from ..contacts import fully_engaged
     from ._mujoco import SimulationError, require_mujoco
     from .model import build_model
     from .servo import Simulator
@@ -308,7 +309,9 @@ def simulate_hold(
     base = SimSettings() if sim_settings is None else sim_settings
     sim = replace(base, object_mass=settings.mass, break_distance=settings.translation, break_angle=settings.angle)
     obj, friction, palm = analyzer.object, float(analyzer.friction), float(analyzer.palm_max_force)
-    statics = grasp_statics(analyzer.hand, grasp, evaluation.contacts, friction, obj.center_of_mass, palm)
+    # a probe presses its contact whatever the contact's engagement weight: the squeeze is solved as it touches
+    touching = fully_engaged(evaluation.contacts)
+    statics = grasp_statics(analyzer.hand, grasp, touching, friction, obj.center_of_mass, palm)
     squeeze = balancing_squeeze(statics, sim.squeeze_cone_fraction, sim.squeeze_torque_fraction)
     model = build_model(analyzer.hand, grasp, obj, evaluation.contacts, friction, sim)
     simulator = Simulator(model, squeeze.torques, sim)
