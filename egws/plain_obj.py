@@ -6,7 +6,8 @@ meshes are plain OBJ text: vertex records of three numbers and triangle records 
 with comments and blank lines. :func:`read_plain_obj` reads such a file and gives exactly what
 ``trimesh.load(path, force="mesh", process=False)`` gives (the vertices the faces use, in file order, the faces
 renumbered onto them); for any other file (normals, texture coordinates, groups, materials, polygons, negative or
-out-of-range indices, another encoding) it returns None and the caller reads the file with trimesh.
+out-of-range indices, another encoding) or a file over :data:`MAX_PLAIN_BYTES` it returns None and the caller
+reads the file with trimesh.
 """
 
 from __future__ import annotations
@@ -31,6 +32,11 @@ _LINE = rf"(?:#[^\n]*|v [ \t]*{_NUMBER}(?:[ \t]+{_NUMBER}){{2}}[ \t]*|f [ \t]*{_
 #: A whole plain file.
 _PLAIN = re.compile(rf"(?:{_LINE}\n)*{_LINE}")
 
+#: Files larger than this [bytes] go to trimesh: checking a file's every line costs about 45 ms per MB here, and
+#: beside reading a mesh of that size trimesh's import (about 0.5 s) no longer dominates (an 8.7 MB, 200k-facet
+#: OBJ: 0.85 s plain, 0.38 s by trimesh once imported).
+MAX_PLAIN_BYTES = 1_000_000
+
 #: Words that make trimesh split a file into meshes or load materials, even inside a comment.
 _DIRECTIVES = ("usemtl", "mtllib")
 
@@ -42,6 +48,8 @@ def read_plain_obj(path: Path) -> tuple[FloatArray, np.ndarray] | None:
     (0-based), as trimesh's OBJ reader does.
     """
     try:
+        if path.stat().st_size > MAX_PLAIN_BYTES:
+            return None
         text = path.read_bytes().decode("ascii").replace("\r\n", "\n")
     except (OSError, UnicodeDecodeError):
         return None

@@ -69,6 +69,20 @@ def test_other_files_are_left_to_trimesh(tmp_path: Path, records: str) -> None:
     assert read_plain_obj(path) is None
 
 
+def test_a_large_plain_file_is_left_to_trimesh(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A plain file over MAX_PLAIN_BYTES goes to trimesh (checking every line would cost more than its import) and
+    loads as before; at the limit it is read here."""
+    import egws.plain_obj as plain_obj
+
+    path = tmp_path / "tet.obj"
+    path.write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    monkeypatch.setattr(plain_obj, "MAX_PLAIN_BYTES", path.stat().st_size)
+    assert read_plain_obj(path) is not None
+    monkeypatch.setattr(plain_obj, "MAX_PLAIN_BYTES", path.stat().st_size - 1)
+    assert read_plain_obj(path) is None
+    assert np.isclose(load_object(path).volume, 0.1**3 / 6)
+
+
 def test_a_file_that_is_not_plain_still_loads_through_trimesh(tmp_path: Path) -> None:
     """A closed tetrahedron written with a quad-free but normal-carrying syntax loads as before (4 facets)."""
     path = tmp_path / "tet.obj"
