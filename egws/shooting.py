@@ -193,9 +193,8 @@ def solve_quality_problem(
         polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
     clock.append(time.perf_counter())
     forces = np.full(problem.tws.facet_count, np.nan)
-    axes: list[FloatArray | None] = [None]
-    verdict = _shoot(
-        problem, (forces, axes), verdict, skip, polytope is not None or not backend.uses_hull, all_facets, notes
+    verdict, axes = _shoot(
+        problem, forces, verdict, skip, polytope is not None or not backend.uses_hull, all_facets, notes
     )
     if metrics and polytope is None and not backend.uses_hull and (verdict.force_closure or all_facets):
         polytope, hull_problem = _metrics_polytope(space, backend, metrics, notes)
@@ -203,38 +202,39 @@ def solve_quality_problem(
     if verdict.force_closure and backend.uses_hull and polytope is None:  # a failure, never Q = 0 of a closed grasp
         raise DegenerateHull(f"Q unknown: Qhull could not build the grasp wrench space ({hull_problem})")
     classic = _classic_metrics(polytope, metrics, verdict, notes)
-    return _result(problem, verdict, forces, classic, notes, clock, axes[0])
+    return _result(problem, verdict, forces, classic, notes, clock, axes)
 
 
 def _shoot(
     problem: QualityProblem,
-    found: tuple[FloatArray, list[FloatArray | None]],
+    forces: FloatArray,
     verdict: ClosureVerdict | None,
     skip: bool,
     ready: bool,
     all_facets: bool,
     notes: list[str],
-) -> ClosureVerdict:
-    """Shoot the rays of ``problem.rows`` into ``found`` unless ``skip`` or not ``ready``; the verdict.
+) -> tuple[ClosureVerdict, FloatArray | None]:
+    """Shoot the rays of ``problem.rows`` into ``forces`` (in place) unless ``skip`` or not ``ready``.
 
-    ``found`` is the facet forces (F,), filled in place, and a one-item list that receives the backend's unit
-    axis scales (:attr:`~egws.backends.base.RayOutcome.axes`), when it has them.
+    Returns the verdict and the backend's unit axis scales (:attr:`~egws.backends.base.RayOutcome.axes`, None
+    when it has none).
 
     ``ready``: there is a set to shoot at (a hull backend without its hull has none; the reason says why). The
     verdict is the one given, else the rays' own (a backend that decides closure), else the backend's test.
     """
     rows, backend = problem.rows, problem.backend
+    axes = None
     if skip:
         notes.append("facet forces not computed: not force closure (all_facets=True computes them)")
     elif ready:
         outcome = backend.shoot(
             backend.build(problem.space, problem.wrenches[rows], problem.limits, all_facets=all_facets)
         )
-        found[0][rows] = outcome.scales
-        found[1][0] = outcome.axes
+        forces[rows] = outcome.scales
+        axes = outcome.axes
         notes.extend(outcome.notes)
         verdict = outcome.verdict if verdict is None else verdict
-    return CLOSURE_TESTS[backend.closure](problem.space) if verdict is None else verdict
+    return (CLOSURE_TESTS[backend.closure](problem.space) if verdict is None else verdict), axes
 
 
 def _screen(space: GraspWrenchSpace, backend: Backend, all_facets: bool) -> ClosureVerdict | None:
