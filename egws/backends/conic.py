@@ -148,7 +148,7 @@ class ConicBackend(Backend):
         screening = screen_weakest(template, D, floor=0.0)  # closure is established: any positive axis bounds
         if screening.certified:
             note = f"exact cone forces of {screening.solved - 12} of {len(D)} facets (the others proven stronger)"
-            return RayOutcome(screening.scales, verdict, (note,), unit_axis_scales(screening, D, template.cap))
+            return RayOutcome(screening.scales, verdict, (note,), unit_axis_scales(screening, template.cap))
         if len(D) > MAX_EXACT_FACETS:  # closed by the test, yet an axis ray is zero: only every facet can tell
             raise ProblemTooLarge(
                 f"this grasp is only just force closure (an axis ray holds nothing) and its {len(D)} facets would all "

@@ -56,6 +56,8 @@ class Screening:
         Whether the axis rays certified force closure (all twelve scales positive).
     axis_scales
         Scales [N] of the twelve axis rays :math:`+e_1 \dots +e_6, -e_1 \dots -e_6` (capped), shape (12,).
+    axis_length
+        Length :math:`a` of those rays (:func:`axis_rays`).
     """
 
     scales: FloatArray
@@ -63,6 +65,7 @@ class Screening:
     rounds: int
     certified: bool
     axis_scales: FloatArray
+    axis_length: float
 
 
 def axis_rays(directions: FloatArray) -> FloatArray:
@@ -87,7 +90,7 @@ def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: Float
         return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
 
 
-def unit_axis_scales(screening: Screening, directions: FloatArray, cap: float) -> FloatArray | None:
+def unit_axis_scales(screening: Screening, cap: float) -> FloatArray | None:
     r"""The scales [N] of the twelve unit axis rays :math:`\pm e_i` from a certified screening's axis rays, or None.
 
     The screening solved the rays :math:`\pm a e_i` (:func:`axis_rays`); the unit ray's scale is :math:`a s_i`,
@@ -97,7 +100,7 @@ def unit_axis_scales(screening: Screening, directions: FloatArray, cap: float) -
     axis = np.asarray(screening.axis_scales, dtype=float)
     if not screening.certified or bool(np.any(axis >= cap)):
         return None
-    unit: FloatArray = axis * float(np.linalg.norm(axis_rays(np.asarray(directions, dtype=float))[0]))
+    unit: FloatArray = axis * screening.axis_length
     unit[unit >= cap * (1.0 - TOL.cap)] = np.inf
     return unit
 
@@ -133,11 +136,12 @@ def screen_weakest(
     D = np.asarray(directions, dtype=float)
     scales = np.full(len(D), np.nan)
     axes = axis_rays(D)
+    length = float(np.linalg.norm(axes[0]))
     axis = np.minimum(solve_scales(template, axes), template.cap)
     if len(D) == 0 or float(axis.min()) <= floor * template.cap or float(axis.min()) <= 0.0:
-        return Screening(scales, 12, 0, False, axis)
+        return Screening(scales, 12, 0, False, axis, length)
     points = [axes * axis[:, None]]
-    extent = axis * np.linalg.norm(axes[0])
+    extent = axis * length
     lower = cross_polytope_scales(D, extent[:6], extent[6:])
     alive = np.arange(len(D))
     best, solved, rounds, take = np.inf, 12, 0, FIRST_ROUND
@@ -161,4 +165,4 @@ def screen_weakest(
             lower = np.maximum(lower, compute_polytope(np.vstack(points)).scales(D[alive]))
         except DegenerateHull:
             pass  # keep the previous bounds; every round still solves new facets, so the search ends
-    return Screening(scales, solved, rounds, True, axis)
+    return Screening(scales, solved, rounds, True, axis, length)
