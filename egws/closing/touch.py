@@ -138,7 +138,7 @@ def _exact_separation(
     """Geometry ``k``'s separation with the object's point and the direction toward the link's point, polished.
 
     The direction is the difference of the two closest points (coal's own normal can come out reversed), polished
-    by :func:`~egws.closing.separation.polish_witnesses` where the link's shape has a closed-form projection; the
+    by :func:`~egws.closing.separation.exact_separation` where the link's shape has a closed-form projection; the
     gap stays coal's.
     """
     facet, point, outward, gap = separation
