@@ -4,9 +4,9 @@ The package re-exports everything the former module ``egws.hand`` exported, so `
 keeps working.  Modules: :mod:`~egws.hand.model` (:class:`Hand`), :mod:`~egws.hand.state` (:class:`HandState`),
 :mod:`~egws.hand.fingers`, :mod:`~egws.hand.joints`, :mod:`~egws.hand.torque`, :mod:`~egws.hand.urdf`,
 :mod:`~egws.hand.preshape`, :mod:`~egws.hand.close` (the generic ``close``), :mod:`~egws.hand.axis` (palm axes),
-:mod:`~egws.hand.files` (URDF meshes and subtrees), :mod:`~egws.hand.mjcf` (MJCF hands),
-:mod:`~egws.hand.registry` (``HANDS``, :func:`load_hand`), and one module per shipped
-hand: :mod:`~egws.hand.barrett`, :mod:`~egws.hand.allegro`.
+:mod:`~egws.hand.files` (URDF meshes and subtrees), :mod:`~egws.hand.mjcf` (MJCF hands) with
+:mod:`~egws.hand.mjcf_xml` (the file flattened), :mod:`~egws.hand.registry` (``HANDS``, :func:`load_hand`), and one
+module per shipped hand: :mod:`~egws.hand.barrett`, :mod:`~egws.hand.allegro`.
 """
 
 from __future__ import annotations
