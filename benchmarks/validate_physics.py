@@ -16,7 +16,8 @@ listed with its reason and left out.
 
 Usage: ``python benchmarks/validate_physics.py [--contacts probe|geometry] [--json out.json] [--plot out.png]``;
 ``--break-mm``/``--break-deg`` set the squeeze runs' break criterion, ``--ff-break-mm``/``--ff-break-deg`` and
-``--ff-stiffness`` the feed-forward check's (see :class:`egws.simulate.SimSettings`);
+``--ff-stiffness`` and ``--ff-friction`` (the probes' friction in the feed-forward trials: the fed statics'
+``model`` or the analyzer's ``full``) the feed-forward check's (see :class:`egws.simulate.SimSettings`);
 ``--planner [--objects ...] [--candidates N] [--keep K] [--refine-steps S]`` the planner mode;
 ``--refine-example`` simulates docs/why-weak.md's ``egws refine`` example (the box pinch from its reproduce pose,
 refined 0, 3 and 5 steps) and prints what MuJoCo confirms of the gain in Q.
@@ -32,6 +33,7 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+from _physics_planner import PLANNER_OBJECTS, PLANNER_PRESHAPES, feed_forward_kinds, planner_reports
 
 #: The grasps: labels of :data:`egws.reproduce.CASES`.
 CASE_LABELS = (
@@ -86,6 +88,7 @@ def summary(reports: list, models: dict[str, str]) -> str:
     gap = float(np.max(np.abs(statics[ok] - coupled[ok]) / coupled[ok])) if ok.any() else float("nan")
     lines += ["", f"coupled statics SOCP (feed-forward torques) against egws's coupled s_f: max relative gap {gap:.1e}"]
     lines += feed_forward_table(rows)
+    lines += feed_forward_kinds(rows)
     lines += ["", *per_object(reports), "", *misses(reports)]
     return "\n".join(lines)
 
@@ -175,63 +178,6 @@ def misses(reports: list) -> list[str]:
     ]
 
 
-#: The planner mode's objects: the shipped ones (by name) and the real-like meshes of ``real_like_meshes``.
-PLANNER_OBJECTS = ("box", "cylinder", "cup", "arbitrary", "blocks", "scan", "can")
-
-#: The preshapes the planner samples.
-PLANNER_PRESHAPES = ("pinch", "spherical", "cylindrical")
-
-
-def planner_mesh(name: str):  # noqa: ANN201 (a path or a trimesh)
-    """A shipped object's path, or a real-like mesh built in memory."""
-    from real_like_meshes import REAL_LIKE
-
-    from egws.objects import object_path
-
-    return REAL_LIKE[name]() if name in REAL_LIKE else object_path(name)
-
-
-def planned_grasps(analyzer, candidates: int, keep: int) -> list[tuple[str, np.ndarray, float]]:
-    """The ``keep`` force-closure grasps of highest Q among ``candidates`` per preshape: (preshape, pose, Q)."""
-    from egws.planning import evaluate_candidates, sample_candidates
-
-    table = evaluate_candidates(analyzer, sample_candidates(candidates, PLANNER_PRESHAPES, seed=0))
-    top = table.top(len(table))
-    rows = [r for r in range(len(top)) if top["force_closure"][r] and np.isfinite(top["q"][r])][:keep]
-    return [(str(top["preshape"][r]), top.palm_pose(r), float(top["q"][r])) for r in rows]
-
-
-def planner_reports(args: argparse.Namespace, settings, hand) -> tuple[list, list[str]]:  # noqa: ANN001
-    """Plan, keep, refine and simulate on every object of ``args.objects``; the reports and the skipped grasps."""
-    import egws
-    from egws.explain import refine_pose
-    from egws.reproduce import FRICTION
-    from egws.simulate import SimulationError, simulate
-
-    reports, skipped = [], []
-    for name in args.objects:
-        analyzer = egws.GraspAnalyzer(hand, planner_mesh(name), friction=FRICTION)
-        for rank, (preshape, pose, q) in enumerate(planned_grasps(analyzer, args.candidates, args.keep)):
-            refined = refine_pose(analyzer, preshape, pose, steps=args.refine_steps)
-            label = f"{name} {preshape} #{rank + 1} (Q {q:.3f} -> {refined.qualities[-1]:.3f} N)"
-            try:
-                report = simulate(
-                    analyzer,
-                    refined.evaluation.grasp,
-                    loads="weakest",
-                    feed_forward=not args.no_feed_forward,
-                    settings=settings,
-                    label=label,
-                )
-            except SimulationError as exn:
-                skipped.append(f"{label}: {exn}")
-                continue
-            reports.append(report)
-            print(report.table(), file=sys.stderr)
-            print(file=sys.stderr)
-    return reports, skipped
-
-
 def shipped_reports(args: argparse.Namespace, settings, hand) -> list:  # noqa: ANN001
     """The reproduce poses of :data:`CASE_LABELS`: every model's weakest facet, each side's and gravity."""
     import egws
@@ -311,6 +257,8 @@ def sim_settings(args: argparse.Namespace):  # noqa: ANN201 (a SimSettings)
         settings = replace(settings, feed_forward_break_angle=np.radians(args.ff_break_deg))
     if args.ff_stiffness is not None:
         settings = replace(settings, feed_forward_stiffness=args.ff_stiffness)
+    if args.ff_friction is not None:
+        settings = replace(settings, feed_forward_friction=args.ff_friction)
     return settings
 
 
@@ -325,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ff-break-mm", type=float, default=None, help="feed-forward break distance [mm] (0.5)")
     parser.add_argument("--ff-break-deg", type=float, default=None, help="feed-forward break angle [deg] (0.5)")
     parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (10)")
+    parser.add_argument(
+        "--ff-friction", choices=("model", "full"), default=None, help="feed-forward probes' friction (model)"
+    )
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
     parser.add_argument("--planner", action="store_true", help="validate on planned, refined grasps (issue 20)")
     parser.add_argument("--objects", nargs="*", default=list(PLANNER_OBJECTS), help="planner mode's objects")
@@ -362,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.no_feed_forward
             else f" (feed-forward: {1e3 * settings.feed_forward_break_distance:g} mm or "
             f"{np.degrees(settings.feed_forward_break_angle):g} deg, stiffness {settings.feed_forward_stiffness:g} "
-            "N*m/rad)"
+            f"N*m/rad, {settings.feed_forward_friction} friction)"
         )
         + f": {len(reports)} grasps ({', '.join(r.label for r in reports)}), {loads} loads, {elapsed:.0f} s"
     )

@@ -173,7 +173,7 @@ def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
     simulator = Simulator(sim, squeeze.torques, settings)
     ratios = {}
     for load in _loads(predictions, "weakest+faces", np.array([0.0, 0.0, -1.0])):
-        fed = _feed_forward(simulator, coupled_hold(statics, load.wrench), squeeze, load, settings)
+        fed = _feed_forward(simulator, coupled_hold(statics, load.wrench), squeeze, load, settings, statics)
         assert fed is not None
         ratios[load.label] = fed.force / load.predicted["coupled"]
     assert len(ratios) >= 7

@@ -16,14 +16,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..arrays import FloatArray, frozen
-from ..backends.conic import MAX_EXACT_FACETS
 from ..contacts import fully_engaged
-from ..exceptions import InvalidInput
-from ..mesh import ObjectModel
+from ..exceptions import InvalidInput, SolverFailed
 from ._mujoco import SimulationError, require_mujoco
 from .loads import PRIMARY, Load, check_selection, facet_load, gravity_load, select_facets
 from .model import build_model
+from .predictions import Predictions
 from .report import LoadResult, SimulationReport
+from .schedule import schedule_limit
 from .servo import Bisection, Settled, Simulator, bisect
 from .settings import SimSettings
 from .statics import GraspStatics, Hold, Squeeze, best_squeeze, coupled_hold, grasp_statics
@@ -32,104 +32,8 @@ if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
     from ..closing import Grasp
     from ..contacts import Contact
-    from ..quality import QualityResult
 
 Progress = Callable[[int, int, str], None]
-
-
-class Predictions:
-    """egws's evaluations of one grasp under every force model (analyzers built once per object).
-
-    Parameters
-    ----------
-    analyzer
-        A :class:`egws.GraspAnalyzer` of the hand and object. Its settings (:class:`~egws.settings.Settings`)
-        give the coupled prediction (as the coupled model) and the paper's (its l1 hull and linf cones, one
-        bound of eq. (4) per contact, on the joints).
-    grasp
-        The closed :class:`egws.Grasp`.
-    """
-
-    def __init__(self, analyzer: GraspAnalyzer, grasp: Grasp) -> None:
-        from ..analyzer import GraspAnalyzer
-        from ..quality import grasp_quality
-
-        self.grasp = grasp
-        self.hand = analyzer.hand
-        self.object: ObjectModel = analyzer.object
-        self.friction = float(analyzer.friction)
-        self.palm_max_force = float(analyzer.palm_max_force)
-        settings = analyzer.settings
-        coupled = settings if settings.force_model == "coupled" else settings.replace(force_model="coupled")
-        paper = settings.replace(force_model="paper", gws="l1", torque_model="joints")
-        self.coupled = GraspAnalyzer(self.hand, self.object, coupled)
-        self.paper = GraspAnalyzer(self.hand, self.object, paper)
-        self.coupled_evaluation = self.coupled.evaluate(grasp)
-        self.paper_evaluation = self.paper.evaluate(grasp)
-        # every facet's exact force (the conic backend screens facets by default): the loads may be any facet; a
-        # mesh too large for that gets the forces its load selection reads (egws.simulate.facet_forces)
-        self.complete = self.object.facet_count <= MAX_EXACT_FACETS
-        paper_contacts = self.paper_evaluation.contacts
-        coupled_contacts = self.coupled_evaluation.contacts
-        self.linf: QualityResult | None = None
-        if paper_contacts and self.complete:
-            self.linf = grasp_quality(
-                self.object, paper_contacts, gws="linf", method="conic", metrics=False, all_facets=True
-            )
-        self.coupled_all: QualityResult | None = None
-        if coupled_contacts and self.coupled_evaluation.limits is not None and self.complete:
-            self.coupled_all = grasp_quality(
-                self.object,
-                coupled_contacts,
-                method="conic",
-                limits=self.coupled_evaluation.limits,
-                metrics=False,
-                all_facets=True,
-            )
-
-    @property
-    def contacts(self) -> tuple[Contact, ...]:
-        """The contacts that entered the GWS (link, position, normal, finger)."""
-        return tuple(self.coupled_evaluation.contacts)
-
-    def selection_forces(self, loads: str | int) -> dict[str, FloatArray]:
-        """Force model -> :math:`s_f` [N] (F,): :attr:`facet_forces`, or on a large mesh the values ``loads`` reads."""
-        if self.complete:
-            return self.facet_forces
-        from .facet_forces import RayForces, selection_forces
-
-        coupled, paper = self.coupled_evaluation, self.paper_evaluation
-        if not coupled.contacts or coupled.limits is None:
-            return self.facet_forces
-        models = {"coupled": RayForces(self.object, coupled.contacts, "l1", coupled.limits)}
-        if paper.contacts:
-            models["paper_linf"] = RayForces(self.object, paper.contacts, "linf", None)
-        forces = selection_forces(self.object, models, {"paper_l1": np.asarray(paper.quality.facet_forces)}, loads)
-        return {name: forces.get(name, values) for name, values in self.facet_forces.items()}
-
-    @property
-    def facet_forces(self) -> dict[str, FloatArray]:
-        """Force model -> :math:`s_f` of every facet [N], shape (F,)."""
-        nan = np.full(self.object.facet_count, np.nan)
-        return {
-            "coupled": np.asarray(
-                (self.coupled_evaluation.quality if self.coupled_all is None else self.coupled_all).facet_forces
-            ),
-            "paper_l1": np.asarray(self.paper_evaluation.quality.facet_forces),
-            "paper_linf": nan if self.linf is None else np.asarray(self.linf.facet_forces),
-        }
-
-    def gravity(self, direction: FloatArray) -> dict[str, float]:
-        r"""Force model -> :math:`g\, m_{\max}(\hat g)` [N] (``nan`` for linf: its worst-direction hull explodes)."""
-        out = {}
-        for name, analyzer, evaluation in (
-            ("coupled", self.coupled, self.coupled_evaluation),
-            ("paper_l1", self.paper, self.paper_evaluation),
-        ):
-            result = analyzer.gravity(evaluation, direction=np.asarray(direction, dtype=float))
-            out[name] = float(result.allowable_mass * result.gravity)
-        out["paper_linf"] = float("nan")
-        return out
 
 
 def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
@@ -395,15 +299,44 @@ def _run_load(
         return simulator.holds(load.point, load.direction, force)
 
     measured = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
-    forward = _feed_forward(simulator, fed, squeeze, load, settings) if feed_forward else None
-    return LoadResult(load, measured, forward, *scales)
+    if not feed_forward:
+        return LoadResult(load, measured, None, *scales)
+    forward = _feed_forward(simulator, fed, squeeze, load, settings, statics[1])
+    trial = statics[1] if settings.feed_forward_friction == "model" and simulator.sim.probes else statics[2]
+    return LoadResult(load, measured, forward, *scales, *fed_schedule(trial, fed, squeeze, load, settings))
+
+
+def fed_schedule(
+    simulated: GraspStatics, hold: Hold, squeeze: Squeeze, load: Load, settings: SimSettings
+) -> tuple[float, float]:
+    r"""What rigid statics says the contacts as simulated hold under the fed torques (:mod:`~egws.simulate.schedule`).
+
+    :func:`~egws.simulate.schedule.schedule_limit` of the schedule from the squeeze to ``hold``'s torques on the
+    ``simulated`` statics (the contacts of the feed-forward trials, every one engaged: the fed statics' friction
+    with ``feed_forward_friction="model"``, the full friction with ``"full"``): exactly, and with the slack
+    :math:`\varepsilon = K \theta_b` [N*m] the check's impedance adds at a joint deflected by the feed-forward break
+    angle (:math:`K` = ``feed_forward_stiffness``, :math:`\theta_b` = ``feed_forward_break_angle``; the joints
+    move about as much as the object turns before the break, 1 to 8 mrad on the planner's grasps). ``nan`` when
+    ``hold`` has no positive finite scale or the solver fails.
+    """
+    if not (np.isfinite(hold.scale) and hold.scale > 0.0):
+        return float("nan"), float("nan")
+    slack = settings.feed_forward_stiffness * settings.feed_forward_break_angle
+    try:
+        exact = schedule_limit(simulated, squeeze.torques, hold.torques, hold.scale, load.wrench)
+        loose = schedule_limit(simulated, squeeze.torques, hold.torques, hold.scale, load.wrench, slack=slack)
+    except SolverFailed:
+        return float("nan"), float("nan")
+    return exact, loose
 
 
 def _feed_forward(
-    simulator: Simulator, hold: Hold, squeeze: Squeeze, load: Load, settings: SimSettings
+    simulator: Simulator, hold: Hold, squeeze: Squeeze, load: Load, settings: SimSettings, fed: GraspStatics
 ) -> Bisection | None:
     r"""The breaking force with the coupled torques :math:`\tau(s)` fed forward, bracketed from :math:`s^\star`.
 
+    ``hold`` is the statics ``fed``'s; with ``settings.feed_forward_friction == "model"`` each probe has its
+    contact's friction in ``fed`` during these trials (:meth:`~egws.simulate.servo.Simulator.set_probe_friction`).
     ``None`` when :math:`s^\star` is not a positive finite force.
     """
     if not (np.isfinite(hold.scale) and hold.scale > 0.0):
@@ -412,6 +345,11 @@ def _feed_forward(
     def forward(force: float) -> bool:
         return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
 
-    return bisect(
-        forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
-    )
+    if settings.feed_forward_friction == "model":
+        simulator.set_probe_friction(fed.friction)
+    try:
+        return bisect(
+            forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
+        )
+    finally:
+        simulator.set_probe_friction(None)

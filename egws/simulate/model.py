@@ -42,6 +42,10 @@ HAND_BITS = (2, 1)
 #: make MuJoCo's ``discardvisual`` drop them as visual geoms).
 INERT_BITS = (4, 0)
 
+#: MuJoCo's contact priority of the probes: above the object's (0), so that a probe's own friction is its contact's
+#: (:meth:`egws.simulate.servo.Simulator.set_probe_friction`); with equal friction the contact is the same.
+PROBE_PRIORITY = 1
+
 
 @dataclass(frozen=True)
 class SimModel:
@@ -157,7 +161,8 @@ def _add_probes(
 ) -> None:
     r"""Add a probe per contact: a sphere of radius :math:`r` on its link, centred at :math:`p_i - r\, n_i`.
 
-    The link's frame is MuJoCo's own kinematics at the grasp configuration ``q``.
+    The link's frame is MuJoCo's own kinematics at the grasp configuration ``q``. A probe has priority over the
+    object (:data:`PROBE_PRIORITY`), so its contact takes the probe's friction.
     """
     mujoco = require_mujoco()
     model = _compile(spec)
@@ -174,6 +179,7 @@ def _add_probes(
         geom = body.add_geom(name=f"egws_probe{i}", pos=local, size=[settings.probe_radius, 0, 0])
         geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
         geom.mass = 0.0
+        geom.priority = PROBE_PRIORITY
         _contact_geom(geom, friction, settings, HAND_BITS)
 
 

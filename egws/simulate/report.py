@@ -58,6 +58,13 @@ class LoadResult:
     fed_statics
         :math:`s^\star` [N] of egws's statics with every contact fully engaged (a probe touches whatever its
         contact's engagement), whose torques are fed forward: ``statics`` when no contact fades.
+    fed_schedule, fed_schedule_slack
+        What rigid statics says the contacts of the feed-forward trials hold under the fed torque schedule [N]
+        (:func:`egws.simulate.check.fed_schedule`): exactly (``fed_statics`` itself when the probes have the fed
+        statics' friction, ``SimSettings.feed_forward_friction == "model"``; more where they have more friction),
+        and with the impedance's torque at a joint deflected by the break angle. A feed-forward force between
+        ``fed_statics`` and ``fed_schedule_slack`` is rigid statics with the controller's slack; one below
+        ``fed_statics`` where ``fed_schedule`` holds it is not rigid statics. ``nan`` without feed-forward.
     """
 
     load: Load
@@ -66,6 +73,8 @@ class LoadResult:
     statics: float = float("nan")
     simulated_statics: float = float("nan")
     fed_statics: float = float("nan")
+    fed_schedule: float = float("nan")
+    fed_schedule_slack: float = float("nan")
 
     @property
     def force(self) -> float:
@@ -112,6 +121,8 @@ class LoadResult:
             "statics": _number(self.statics),
             "simulated_statics": _number(self.simulated_statics),
             "fed_statics": _number(self.fed_statics),
+            "fed_schedule": _number(self.fed_schedule),
+            "fed_schedule_slack": _number(self.fed_schedule_slack),
         }
 
 

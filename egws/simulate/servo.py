@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..arrays import FloatArray
+from ..exceptions import InvalidInput
 from ._mujoco import require_mujoco
 from .model import SimModel
 from .settings import SimSettings
@@ -96,6 +97,7 @@ class Simulator:
         self.data = self._mj.MjData(sim.model)
         self._spec = self._mj.mjtState.mjSTATE_INTEGRATION
         self._settled: Settled | None = None
+        self._probe_friction: FloatArray | None = None
 
     @property
     def settled(self) -> Settled:
@@ -103,6 +105,29 @@ class Simulator:
         if self._settled is None:
             self._settled = self._settle()
         return self._settled
+
+    def set_probe_friction(self, friction: FloatArray | None) -> None:
+        """Give each probe the friction coefficient ``friction[i]`` for the trials from now on.
+
+        ``friction`` has the contacts' order, shape (k,); ``None`` restores the analyzer's. Probe mode only (a no-op
+        without probes; the probes take priority over the object, :data:`~egws.simulate.model.PROBE_PRIORITY`).
+        The grasp settles under the analyzer's friction first; a probe's friction acts in the trials only.
+
+        Raises
+        ------
+        InvalidInput
+            ``friction`` is not one coefficient per probe.
+        """
+        probes = np.asarray(self.sim.probes, dtype=int)
+        if not probes.size:
+            return
+        if self._probe_friction is None:
+            self._probe_friction = np.asarray(self.sim.model.geom_friction[probes, 0], dtype=float).copy()
+        self.settled  # noqa: B018 (settle under the analyzer's friction first)
+        values = self._probe_friction if friction is None else np.asarray(friction, dtype=float)
+        if values.shape != probes.shape:
+            raise InvalidInput(f"friction must have shape {probes.shape}, got {values.shape}")
+        self.sim.model.geom_friction[probes, 0] = values
 
     def _servo_torques(self) -> FloatArray:
         return np.asarray(self.data.actuator_force[self.sim.actuators], dtype=float).copy()

@@ -40,12 +40,20 @@ from ..exceptions import InvalidInput
 ContactMode = Literal["probe", "geometry"]
 CONTACT_MODES: tuple[str, ...] = ("probe", "geometry")
 
+#: What friction the probes have during the feed-forward check: name -> what it is (``feed_forward_friction``).
+FEED_FORWARD_FRICTIONS: dict[str, str] = {
+    "model": "each probe has its contact's friction in the statics whose torques are fed (the crease margin's "
+    "narrower cone near a crease), so that the check tests that statics and nothing else",
+    "full": "every probe keeps the analyzer's friction, as in the squeeze runs",
+}
+
 
 #: Settings that take one of a few values: name -> (the values, how the error names them).
 _CHOICES: dict[str, tuple[tuple[Any, ...], str]] = {
     "contacts": (CONTACT_MODES, "one of " + ", ".join(CONTACT_MODES)),
     "cone": (("elliptic", "pyramidal"), "'elliptic' or 'pyramidal'"),
     "condim": ((1, 3, 4, 6), "1, 3, 4 or 6"),
+    "feed_forward_friction": (tuple(FEED_FORWARD_FRICTIONS), "one of " + ", ".join(FEED_FORWARD_FRICTIONS)),
 }
 
 #: Integer settings that may be 0.
@@ -113,6 +121,13 @@ class SimSettings:
         more bias the torques (down to 0.93, and 0.88 at the servo's 300); 10 is the middle of that range.
     feed_forward_break_distance, feed_forward_break_angle
         The break criterion of the feed-forward check [m], [rad] (see the module docstring).
+    feed_forward_friction
+        A key of :data:`FEED_FORWARD_FRICTIONS`: ``"model"`` (default) gives each probe, during the feed-forward
+        trials only, the friction its contact has in the statics fed (probe mode; the squeeze runs keep the
+        analyzer's friction everywhere). The torques fed are a solution of that statics: probes with more friction
+        than it (near a crease, where egws narrows the cone) hold the extrapolated torques past its
+        :math:`s^\star`, which tests the margin, not the statics (docs/physics.md). ``"full"`` keeps the
+        analyzer's friction.
     bisection_tolerance
         Bisection stops when the bracket of the breaking force is within this fraction of its upper end.
     bracket_factor, max_bracket_steps
@@ -148,6 +163,7 @@ class SimSettings:
     feed_forward_stiffness: float = 10.0
     feed_forward_break_distance: float = 5e-4
     feed_forward_break_angle: float = math.radians(0.5)
+    feed_forward_friction: str = "model"
     bisection_tolerance: float = 0.01
     bracket_factor: float = 1.25
     max_bracket_steps: int = 16

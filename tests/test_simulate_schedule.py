@@ -1,0 +1,122 @@
+r"""The rigid statics of a fed torque schedule (:func:`egws.simulate.schedule.schedule_limit`), on a pinch whose
+answer is a closed form.
+
+Two contacts at :math:`(\pm a, 0, 0)` push along :math:`\mp x`, each on its own joint at lever :math:`r = 0.05` m
+(:math:`\tau_j = r f_{n,j}`), friction :math:`\mu`; the load pushes along +y at the centre. The x balance makes the
+normal forces equal, the moment about z makes the tangential forces equal, so with the torques :math:`\tau`
+exerted the pinch holds :math:`s \le 2 \mu \tau / r` (20 N per N*m at :math:`\mu = 0.5`). Along the schedule
+:math:`\tau(s) = t_0 + (s / S)(t_1 - t_0)` that is the fixed point
+:math:`s = c\, t_0 / (1 - c (t_1 - t_0) / S)` with :math:`c = 2 \mu / r`, as long as no joint clamps.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import egws
+from egws.arrays import frozen
+from egws.contacts import Contact, contact_wrench_maps
+from egws.exceptions import InvalidInput
+from egws.simulate.schedule import REACH, schedule_limit
+from egws.simulate.statics import GraspStatics, balancing_squeeze, coupled_hold
+
+LEVER = 0.05
+PUSH = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def pinch(friction: float = 0.5, tau_max: float = 1.0, a: float = 0.03) -> GraspStatics:
+    """The pinch of the module docstring."""
+    contacts = tuple(
+        Contact((x, 0.0, 0.0), (-np.sign(x), 0.0, 0.0), friction, 1.0, link=f"l{j}") for j, x in enumerate((a, -a))
+    )
+    frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in contacts])
+    maps = np.einsum("kwx,kxc->kwc", contact_wrench_maps(contacts, np.zeros(3)), frames)
+    torque_maps = np.zeros((2, 3, 2))
+    torque_maps[0, 0, 0] = torque_maps[1, 0, 1] = LEVER
+    return GraspStatics(
+        contacts=contacts,
+        maps=frozen(maps),
+        torque_maps=frozen(torque_maps),
+        tau_min=frozen(np.zeros(2)),
+        tau_max=frozen(np.full(2, tau_max)),
+        palm=(),
+        palm_max_force=10.0,
+        joint_names=("j0", "j1"),
+        reference=frozen(np.zeros(3)),
+    )
+
+
+def both(t: float) -> np.ndarray:
+    return np.array([t, t])
+
+
+def test_schedule_ending_at_the_statics_solution_stops_there() -> None:
+    """From 0.2 to 0.5 N*m at S = 10 N: s = 20 (0.2 + 0.03 s) gives s = 10 N, the torques' own statics."""
+    assert schedule_limit(pinch(), both(0.2), both(0.5), 10.0, PUSH) == pytest.approx(10.0, rel=1e-6)
+
+
+def test_more_friction_holds_the_extrapolated_schedule_further() -> None:
+    r"""Torques of a narrower cone (from 0.2 to 0.4 N*m at S = 6.32 N, what :math:`\mu' = 0.395` holds) on contacts
+    with the full :math:`\mu = 0.5`: :math:`s = 4 / (1 - 20 \cdot 0.2 / 6.32) = 10.898` N, 1.72 S; on contacts with
+    :math:`\mu' = 0.395` (c = 15.8) the schedule stops at its own S."""
+    expected = 4.0 / (1.0 - 20.0 * 0.2 / 6.32)
+    assert schedule_limit(pinch(), both(0.2), both(0.4), 6.32, PUSH) == pytest.approx(expected, rel=1e-6)
+    assert schedule_limit(pinch(0.395), both(0.2), both(0.4), 6.32, PUSH) == pytest.approx(6.32, rel=1e-6)
+
+
+def test_a_clamped_joint_bends_the_schedule() -> None:
+    """From 0.5 to 0.8 N*m at S = 10 N the unclamped fixed point is 25 N, but both joints reach 1 N*m at 16.67 N;
+    from there the torques stay at 1 N*m and the pinch holds 20 N."""
+    assert schedule_limit(pinch(), both(0.5), both(0.8), 10.0, PUSH) == pytest.approx(20.0, rel=1e-6)
+
+
+def test_slack_adds_its_torque_and_an_unbalanced_start_holds_nothing() -> None:
+    """Constant 0.4 N*m with 0.05 N*m of slack: 20 x 0.45 = 9 N. Unequal torques 0.2 and 0.3 N*m press unequal
+    normal forces that cannot balance in x: nothing holds (0) without slack; 0.05 N*m lets both meet at 0.25."""
+    assert schedule_limit(pinch(), both(0.4), both(0.4), 5.0, PUSH, slack=0.05) == pytest.approx(9.0, rel=1e-6)
+    unequal = np.array([0.2, 0.3])
+    assert schedule_limit(pinch(), unequal, unequal, 5.0, PUSH) == 0.0
+    assert schedule_limit(pinch(), unequal, unequal, 5.0, PUSH, slack=0.05) == pytest.approx(5.0, rel=1e-6)
+
+
+def test_a_schedule_that_outgrows_the_load_is_unbounded() -> None:
+    """With limits of 1000 N*m the torques 0.2 + 0.05 s always hold 20 (0.2 + 0.05 s) > s: ``inf`` past REACH."""
+    assert schedule_limit(pinch(tau_max=1000.0), both(0.2), both(0.7), 10.0, PUSH) == np.inf
+    assert REACH > 1.0
+
+
+def test_bad_schedule_is_one_line() -> None:
+    with pytest.raises(InvalidInput, match="shape"):
+        schedule_limit(pinch(), np.zeros(3), both(0.5), 10.0, PUSH)
+    with pytest.raises(InvalidInput, match="positive"):
+        schedule_limit(pinch(), both(0.2), both(0.5), 0.0, PUSH)
+    with pytest.raises(InvalidInput, match="slack"):
+        schedule_limit(pinch(), both(0.2), both(0.5), 10.0, PUSH, slack=-1.0)
+
+
+def test_the_coupled_schedule_of_a_real_grasp_stops_at_its_own_scale() -> None:
+    """The box pinch of the paper (Barrett, +-1 N*m): the squeeze to the coupled statics' torques, on the contacts
+    they were solved for, holds exactly their s* on the weakest facet (no MuJoCo needed)."""
+    from egws.objects import object_path
+    from egws.reproduce import CASES, FRICTION, case_pose
+    from egws.simulate.statics import grasp_statics
+
+    case = CASES[0]
+    hand = egws.barrett_hand(torque_limits=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
+    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+    evaluation = analyzer.evaluate(grasp)
+    com = analyzer.object.center_of_mass
+    statics = grasp_statics(hand, grasp, evaluation.contacts, FRICTION, com)
+    facet = int(evaluation.quality.weakest_facet)
+    push = -np.asarray(analyzer.object.normals[facet])
+    wrench = np.r_[push, np.cross(np.asarray(analyzer.object.centroids[facet]) - com, push)]
+    hold = coupled_hold(statics, wrench)
+    squeeze = balancing_squeeze(statics)
+    got = schedule_limit(statics, squeeze.torques, hold.torques, hold.scale, wrench)
+    assert got == pytest.approx(hold.scale, rel=1e-4)
