@@ -372,3 +372,41 @@ def test_simulate_refuses_bad_gravity_and_empty_grasps(pinch) -> None:
     with pytest.raises(SimulationError) as info:
         simulate(analyzer, empty, loads="none")
     assert "no contact" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_probe_friction_is_the_contacts_friction(pinch) -> None:
+    """The probes take priority over the object, so a probe's friction is its contact's in MuJoCo (without the
+    priority MuJoCo takes the larger of the two geoms', 0.5); ``None`` restores the analyzer's, and the settled
+    state (settled under 0.5) is the same either way."""
+    from egws.simulate.model import build_model
+    from egws.simulate.servo import Simulator
+    from egws.simulate.statics import balancing_squeeze
+
+    analyzer, grasp, predictions, statics = pinch
+    settings = SimSettings()
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
+    simulator = Simulator(sim, balancing_squeeze(statics).torques, settings)
+    rest = simulator.settled.state.copy()
+    wanted = np.linspace(0.2, 0.4, len(sim.probes))
+    simulator.set_probe_friction(wanted)
+    touching = {g: i for i, g in enumerate(sim.probes)}
+
+    def contact_friction() -> dict[int, float]:
+        simulator.holds(np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.0)
+        data = simulator.data
+        return {
+            touching[g]: float(c.friction[0])
+            for c in data.contact[: data.ncon]
+            for g in (c.geom1, c.geom2)
+            if g in touching
+        }
+
+    got = contact_friction()
+    assert got and all(value == pytest.approx(wanted[i]) for i, value in got.items())
+    simulator.set_probe_friction(None)
+    assert all(value == pytest.approx(0.5) for value in contact_friction().values())
+    np.testing.assert_array_equal(simulator.settled.state, rest)
+    with pytest.raises(InvalidInput, match="shape"):
+        simulator.set_probe_friction(np.ones(len(sim.probes) + 1))
+    with pytest.raises(InvalidInput, match="feed_forward_friction"):
+        SimSettings(feed_forward_friction="half")
