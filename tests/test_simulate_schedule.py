@@ -120,3 +120,16 @@ def test_the_coupled_schedule_of_a_real_grasp_stops_at_its_own_scale() -> None:
     squeeze = balancing_squeeze(statics)
     got = schedule_limit(statics, squeeze.torques, hold.torques, hold.scale, wrench)
     assert got == pytest.approx(hold.scale, rel=1e-4)
+
+
+def test_a_rigid_palm_drops_the_structural_cap() -> None:
+    """Make the second contact a palm contact (no joint, structural cap 5 N): the finger's constant 0.4 N*m presses
+    8 N, which the capped palm cannot return (nothing holds, 0); a rigid palm (``caps=False``, as MuJoCo's welded
+    palm) returns it and the pinch holds 2 x 0.5 x 8 = 8 N."""
+    statics = pinch()
+    maps = np.array(statics.torque_maps)
+    maps[1] = 0.0
+    palm = GraspStatics(**{**statics.__dict__, "torque_maps": frozen(maps), "palm": (1,), "palm_max_force": 5.0})
+    torques = np.array([0.4, 0.0])
+    assert schedule_limit(palm, torques, torques, 5.0, PUSH) == 0.0
+    assert schedule_limit(palm, torques, torques, 5.0, PUSH, caps=False) == pytest.approx(8.0, rel=1e-6)

@@ -316,15 +316,18 @@ def fed_schedule(
     with ``feed_forward_friction="model"``, the full friction with ``"full"``): exactly, and with the slack
     :math:`\varepsilon = K \theta_b` [N*m] the check's impedance adds at a joint deflected by the feed-forward break
     angle (:math:`K` = ``feed_forward_stiffness``, :math:`\theta_b` = ``feed_forward_break_angle``; the joints
-    move about as much as the object turns before the break, 1 to 8 mrad on the planner's grasps). ``nan`` when
+    move about as much as the object turns before the break, 1 to 8 mrad on the planner's grasps). Without the
+    palm's structural cap: the simulated palm is welded to the world and takes any force. ``nan`` when
     ``hold`` has no positive finite scale or the solver fails.
     """
     if not (np.isfinite(hold.scale) and hold.scale > 0.0):
         return float("nan"), float("nan")
     slack = settings.feed_forward_stiffness * settings.feed_forward_break_angle
     try:
-        exact = schedule_limit(simulated, squeeze.torques, hold.torques, hold.scale, load.wrench)
-        loose = schedule_limit(simulated, squeeze.torques, hold.torques, hold.scale, load.wrench, slack=slack)
+        exact = schedule_limit(simulated, squeeze.torques, hold.torques, hold.scale, load.wrench, caps=False)
+        loose = schedule_limit(
+            simulated, squeeze.torques, hold.torques, hold.scale, load.wrench, slack=slack, caps=False
+        )
     except SolverFailed:
         return float("nan"), float("nan")
     return exact, loose

@@ -38,6 +38,10 @@ from .statics import GraspStatics, _cones, _joint_torques, _net_wrench, _used_jo
 #: How far past :math:`s^\star` the schedule is followed before :func:`schedule_limit` calls it unbounded.
 REACH = 4.0
 
+#: A segment whose largest feasible load is within this fraction of its end is followed into the next (the
+#: solver's optimum stops short of a segment's end by its tolerance, about 1e-8).
+SEGMENT_TOLERANCE = 1e-6
+
 
 def _breakpoints(start: FloatArray, slope: FloatArray, statics: GraspStatics, used: np.ndarray, top: float) -> list:
     """Loads [N] in (0, ``top``) where a used joint's affine schedule reaches a limit, sorted, then ``top``."""
@@ -58,6 +62,7 @@ def _segment_max(
     slope: FloatArray,
     bounds: tuple[float, float],
     slack: float,
+    caps: bool,
 ) -> float | None:
     """The largest feasible load on ``bounds`` = (lo, hi) [N] with the clamping of its middle; None if infeasible."""
     lo, hi = bounds
@@ -68,7 +73,7 @@ def _segment_max(
     tau = _joint_torques(statics, forces)
     constraints = [_net_wrench(statics, forces) == -s * np.asarray(wrench, dtype=float), s >= lo, s <= hi]
     constraints += _cones(statics, forces, 1.0)
-    constraints += [forces[i, 0] <= cap for i, cap in statics.normal_caps.items()]
+    constraints += [forces[i, 0] <= cap for i, cap in statics.normal_caps.items()] if caps else []
     for j in used.tolist():
         t_min, t_max = float(statics.tau_min[j]), float(statics.tau_max[j])
         if middle[j] >= t_max:
@@ -95,6 +100,7 @@ def schedule_limit(
     scale: float,
     wrench: FloatArray,
     slack: float = 0.0,
+    caps: bool = True,
 ) -> float:
     r"""The largest load [N] the contacts of ``statics`` balance under the fed torque schedule (module docstring).
 
@@ -112,6 +118,9 @@ def schedule_limit(
         The unit load wrench about the centre of mass [N; N*m], shape (6,).
     slack
         :math:`\varepsilon` [N*m] >= 0 by which each joint torque may differ from the schedule.
+    caps
+        Keep the normal-force caps of ``statics`` (:attr:`~egws.simulate.statics.GraspStatics.normal_caps`: the
+        palm's structural bound, a fading contact's row); ``False`` for a simulated hand whose palm is rigid.
 
     Returns
     -------
@@ -133,10 +142,10 @@ def schedule_limit(
     slope = (end - start) / scale
     lo = 0.0
     for hi in _breakpoints(start, slope, statics, _used_joints(statics), REACH * scale):
-        best = _segment_max(statics, wrench, start, slope, (lo, hi), slack)
+        best = _segment_max(statics, wrench, start, slope, (lo, hi), slack, caps)
         if best is None:
             return lo
-        if best < hi * (1.0 - 1e-9):
+        if best < hi * (1.0 - SEGMENT_TOLERANCE):
             return best
         lo = hi
     return float("inf")
