@@ -16,6 +16,7 @@ def cases():
     """The reproduce box pinch and cup grasp (Barrett, +-1 N*m, friction 0.5): the object, and egws's predictions
     with every facet solved and with the every-facet threshold lowered below the meshes' facet counts."""
     import egws.simulate.check as check
+    import egws.simulate.predictions as predictions
     from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
 
     out = []
@@ -28,7 +29,7 @@ def cases():
             grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
         full = check.Predictions(analyzer, grasp)
         with pytest.MonkeyPatch.context() as patch:
-            patch.setattr(check, "MAX_EXACT_FACETS", 50)
+            patch.setattr(predictions, "MAX_EXACT_FACETS", 50)
             partial = check.Predictions(analyzer, grasp)
         out.append((analyzer.object, full, partial))
     return out
