@@ -111,16 +111,16 @@ def feed_forward_kinds(rows: list) -> list[str]:
     kinds = [(kind, crease) for kind, crease in kinds if kind != "-"]
     if not kinds:
         return []
+    counts = {(kind, crease): 0 for kind in FF_KINDS for crease in (True, False)}
+    for key in kinds:
+        counts[key] += 1
     lines = ["", "feed-forward against rigid statics (loads: margin binds / does not):"]
-    for kind, meaning in FF_KINDS.items():
-        bound = sum(1 for k, c in kinds if k == kind and c)
-        free = sum(1 for k, c in kinds if k == kind and not c)
-        lines.append(f"  {meaning}: {bound} / {free}")
-    consistent = sum(1 for k, _ in kinds if k in ("within", "slack"))
-    free = [k for k, c in kinds if not c]
+    lines += [f"  {meaning}: {counts[kind, True]} / {counts[kind, False]}" for kind, meaning in FF_KINDS.items()]
+    consistent = sum(counts[kind, crease] for kind in ("within", "slack") for crease in (True, False))
+    free = counts["within", False], sum(counts[kind, False] for kind in FF_KINDS)
     lines.append(
         f"consistent with rigid statics (within +-5 % of s*, or above it up to the fed schedule with slack): "
         f"{consistent}/{len(kinds)} ({100 * consistent / len(kinds):.0f} %); loads no margin binds within +-5 %: "
-        f"{free.count('within')}/{len(free)}"
+        f"{free[0]}/{free[1]}"
     )
     return lines

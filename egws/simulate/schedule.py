@@ -43,7 +43,9 @@ REACH = 4.0
 SEGMENT_TOLERANCE = 1e-6
 
 
-def _breakpoints(start: FloatArray, slope: FloatArray, statics: GraspStatics, used: np.ndarray, top: float) -> list:
+def _breakpoints(
+    start: FloatArray, slope: FloatArray, statics: GraspStatics, used: np.ndarray, top: float
+) -> list[float]:
     """Loads [N] in (0, ``top``) where a used joint's affine schedule reaches a limit, sorted, then ``top``."""
     points = []
     for j in used.tolist():
