@@ -133,3 +133,32 @@ def test_a_rigid_palm_drops_the_structural_cap() -> None:
     torques = np.array([0.4, 0.0])
     assert schedule_limit(palm, torques, torques, 5.0, PUSH) == 0.0
     assert schedule_limit(palm, torques, torques, 5.0, PUSH, caps=False) == pytest.approx(8.0, rel=1e-6)
+
+
+def test_feed_forward_kinds_read_the_result_against_rigid_statics() -> None:
+    """The planner benchmark's reading of a feed-forward result (s* = 10 N): 10.2 N is within 5 %; 12 N above it
+    but under 1.05 x the slack schedule's 11.8 N is the controller's slack; 13 N above 1.05 x 11 N is beyond rigid
+    statics; 5 N with the exact schedule at 10 N is below rigid statics' limit, with it at 5 N agrees with it."""
+    import sys
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from _physics_planner import feed_forward_kind, feed_forward_kinds
+
+    def row(ratio: float, exact: float = 10.0, slack: float = 10.0, full: float = 10.0) -> SimpleNamespace:
+        return SimpleNamespace(
+            feed_forward_ratio=ratio,
+            fed_statics=10.0,
+            fed_schedule=exact,
+            fed_schedule_slack=slack,
+            simulated_statics=full,
+        )
+
+    rows = [row(1.02), row(1.2, slack=11.8, full=12.0), row(1.3, slack=11.0), row(0.5), row(0.5, exact=5.0)]
+    kinds = [feed_forward_kind(r) for r in rows]
+    assert kinds == ["within", "slack", "above statics", "below", "below statics"]
+    assert feed_forward_kind(row(float("nan"))) == "-"
+    lines = feed_forward_kinds([*rows, row(float("nan"))])
+    assert lines[-1].startswith("consistent with rigid statics") and "2/5 (40 %)" in lines[-1]
+    assert "1 / 0" in lines[3]  # the slack row: its load's margin binds (full friction 12 N > 1.01 x 10 N)
