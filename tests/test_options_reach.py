@@ -376,6 +376,7 @@ PASSED_ON: dict[tuple[str, str], tuple[str, str, object]] = {
     ("simulate", "--gravity"): ("1,0,0", "gravity", (1.0, 0.0, 0.0)),
     ("simulate", "--feed-forward"): ("", "feed_forward", True),
     ("simulate", "--contacts"): ("geometry", "contacts", "geometry"),
+    ("simulate", "--feed-forward-friction"): ("full", "feed_forward_friction", "full"),
     ("view", "--object"): ("box", "object", "box"),
     ("view", "--grasp"): ("spherical", "preshape", "spherical"),
     ("view", "--approach"): ("-1,0,0", "approach", (-1.0, 0.0, 0.0)),
@@ -513,6 +514,7 @@ def stopped_work(monkeypatch):
     def simulate(analyzer, grasp, *, loads, gravity, feed_forward, settings, **_):
         found = grasp_of(grasp, analyzer)
         found.update(loads=loads, feed_forward=feed_forward, contacts=settings.contacts)
+        found.update(feed_forward_friction=settings.feed_forward_friction)
         found.update(gravity=None if gravity is None else tuple(float(g) for g in gravity))
         seen.append(found)
         raise Reached
@@ -544,6 +546,8 @@ def test_simulate_and_view_options_reach_the_work(command, option, stopped_work,
     value, what, expected = PASSED_ON[command, option]
     own = {"simulate": ["--no-progress"], "render": ["--out", str(tmp_path / "r.png")]}.get(command, [])
     base = [command, "--object", "cup", "--grasp", "flexion", *own]
+    if option == "--feed-forward-friction":  # refused without the check it changes (test below)
+        base.append("--feed-forward")
     if value == "{pose}":
         value = _shifted_pose_json(tmp_path, "cup", "flexion")
     argv = _with_option(base, option, value) if value else [*base, option]
@@ -558,6 +562,14 @@ def test_simulate_and_view_options_reach_the_work(command, option, stopped_work,
         assert min(turn, 360.0 - turn) == pytest.approx(expected)
     else:
         assert found[what] == expected and default[what] != expected, (command, option, found[what], default[what])
+
+
+def test_feed_forward_friction_without_the_check_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--feed-forward-friction`` changes only the ``--feed-forward`` check: alone it is one line and exit 2."""
+    argv = ["simulate", "--object", "cup", "--grasp", "flexion", "--feed-forward-friction", "full"]
+    assert main(argv, out=io.StringIO()) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "add --feed-forward" in err
 
 
 @pytest.mark.slow

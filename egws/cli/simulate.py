@@ -23,11 +23,16 @@ from .options import (
 if TYPE_CHECKING:
     from ..simulate.hold import HoldSettings
 
+#: Options of ``--test loads`` only (argparse destinations).
+LOADS_ONLY = ("loads", "gravity", "feed_forward", "feed_forward_friction", "plot")
+
 HELP = "check a grasp's predicted forces in the MuJoCo physics engine (needs egws[sim])"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Object, grasp and hand as in ``egws evaluate``, then the loads and the simulation's contacts."""
+    from ..simulate.settings import FEED_FORWARD_FRICTIONS
+
     add_object_options(parser)
     add_grasp_options(parser)
     add_hand_options(parser)
@@ -49,6 +54,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("probe", "geometry"),
         default="probe",
         help="5 mm probe spheres at egws's contacts (default), or the URDF's link geometry",
+    )
+    group.add_argument(
+        "--feed-forward-friction",
+        choices=tuple(FEED_FORWARD_FRICTIONS),
+        default="model",
+        help="with --feed-forward: each probe takes its contact's friction in the statics fed (model, default), "
+        "or the analyzer's friction everywhere (full)",
     )
     group.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_hold_options(parser)
@@ -132,7 +144,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             loads=loads,
             gravity=gravity,
             feed_forward=args.feed_forward,
-            settings=SimSettings(contacts=args.contacts),
+            settings=SimSettings(contacts=args.contacts, feed_forward_friction=args.feed_forward_friction),
             label=f"{hand.name} {args.grasp} grasp of {path.name}",
             progress=progress,
         )
@@ -154,16 +166,18 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
 def _check_test_options(args: argparse.Namespace) -> None:
     """Refuse the options of one test given to the other (each would change nothing)."""
     hold_only = [f"--{n}" for n in ("preset", "mass", "accel", "translation", "angle") if _given(args, n)]
-    loads_only = [f"--{n.replace('_', '-')}" for n in ("loads", "gravity", "feed_forward", "plot") if _given(args, n)]
+    loads_only = [f"--{n.replace('_', '-')}" for n in LOADS_ONLY if _given(args, n)]
     if args.test == "loads" and hold_only:
         raise CliError(f"{', '.join(hold_only)} apply to --test hold")
     if args.test == "hold" and loads_only:
         raise CliError(f"{', '.join(loads_only)} apply to --test loads (the hold test makes its own six pushes)")
+    if _given(args, "feed_forward_friction") and not args.feed_forward:
+        raise CliError("--feed-forward-friction applies to the --feed-forward check; add --feed-forward")
 
 
 def _given(args: argparse.Namespace, name: str) -> bool:
     """Whether an option of ``egws simulate`` was given a value other than its default."""
-    defaults = {"preset": "egws", "loads": "weakest", "feed_forward": False}
+    defaults = {"preset": "egws", "loads": "weakest", "feed_forward": False, "feed_forward_friction": "model"}
     return vars(args)[name] != defaults.get(name)
 
 
