@@ -4,8 +4,10 @@ Part ``rounding``: on each shipped object, the force-closure grasps of a ``--can
 :func:`egws.planning.sample_candidates`, the default coupled analyzer) are evaluated again at their palm pose
 rounded to ``--digits`` significant digits (a change of at most 5e-10 of each entry at 9 digits). Prints, per
 object, the force-closure count, the largest relative change of Q, how many grasps move by more than 1e-6 and by
-more than 10 %, how many lose force closure, and the ``--worst`` grasps (candidate index, both Q: where to
-bisect). Target (issue 20): every change within 1e-6.
+more than 10 %, how many lose force closure, the largest absolute change [N] and how many exceed 1e-6 N, and the
+``--worst`` grasps (candidate index, both Q: where to bisect) with what moved (:func:`what_moved`: the largest
+relative change of an engagement weight, turn of a normal and move of a point, and the solver's own noise on the
+same grasp). Target (issue 20): every relative change within 1e-6.
 
 Part ``sweep``: from the first ``--sweeps`` force-closure candidates of each object (``--sweep-pick top``: those
 of the highest Q, a planner's picks; the first ones are often marginal grasps whose Q reaches 0 within the sweep,
@@ -28,11 +30,12 @@ more.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
 
-from egws import GraspAnalyzer
+from egws import Contact, GraspAnalyzer
 from egws.exceptions import EgwsError
 from egws.hand import barrett_hand
 from egws.objects import PAPER_OBJECTS, object_path
@@ -87,20 +90,61 @@ def rounding_part(args: argparse.Namespace) -> None:
         analyzer = GraspAnalyzer(hand, object_path(name), **band_option(args))
         start = time.perf_counter()
         grasps = force_closure_poses(analyzer, args.candidates, args.seed)
-        changes, lost, rows = [], 0, []
+        changes, lost, rows, moves = [], 0, [], []
         for index, preshape, pose, q in grasps:
             q_r, closure = quality(analyzer, preshape, rounded(pose, args.digits))
             lost += not closure
             changes.append(relative_change(q, q_r))
+            moves.append(abs(q_r - q))
             rows.append((changes[-1], index, q, q_r))
         c = np.array(changes) if changes else np.zeros(1)
         print(
             f"{name}: {len(grasps)} force-closure grasps of {args.candidates}; rounded to {args.digits} digits: "
             f"largest |dQ|/Q {c.max():.2e}, {int(np.sum(c > 1e-6))} above 1e-6, {int(np.sum(c > 0.1))} above 10 %, "
-            f"{lost} lose force closure ({time.perf_counter() - start:.0f} s)"
+            f"{lost} lose force closure; largest |dQ| {max(moves, default=0.0):.1e} N, "
+            f"{int(np.sum(np.array(moves) > 1e-6))} above 1e-6 N ({time.perf_counter() - start:.0f} s)"
         )
         for change, index, q, q_r in sorted(rows, reverse=True)[: args.worst]:
-            print(f"  candidate {index}: Q {q!r} N, rounded {q_r!r} N, |dQ|/Q {change:.2e}")
+            _, preshape, pose, _ = next(g for g in grasps if g[0] == index)
+            print(f"  candidate {index}: Q {q!r} N, rounded {q_r!r} N, |dQ|/Q {change:.2e}, |dQ| {abs(q_r - q):.1e} N")
+            print(f"    {what_moved(analyzer, preshape, pose, rounded(pose, args.digits))}")
+
+
+def what_moved(analyzer: GraspAnalyzer, preshape: str, pose: np.ndarray, other: np.ndarray) -> str:
+    r"""What differs between the grasps closed at ``pose`` and at ``other`` (4, 4), and the solver's own noise.
+
+    Each evaluated contact is compared with the nearest of its link's at ``other`` (their links must agree; a patch's
+    corners can come in another order): the largest relative change
+    :math:`|\Delta w| / w` of an engagement weight (with that :math:`w`), the largest turn of a normal [rad] and
+    move of a point [m]; then Q of the same grasp evaluated again with every contact point scaled by
+    :math:`1 + 10^{-15}` (a change far below the rounding's), :math:`|\Delta Q| / Q`: the solver's accuracy.
+    """
+    a = analyzer.grasp(preshape, pose, metrics=False)
+    b = analyzer.grasp(preshape, other, metrics=False)
+    if [c.link for c in a.contacts] != [c.link for c in b.contacts]:
+        return f"contacts differ: {len(a.contacts)} and {len(b.contacts)}"
+    pairs = [(x, _nearest_of_link(x, b.contacts)) for x in a.contacts]  # corners may come in another order
+    weights = [(abs(y.engagement - x.engagement) / x.engagement, x.engagement) for x, y in pairs]
+    turn = max(float(np.linalg.norm(x.normal - y.normal)) for x, y in pairs)
+    move = max(float(np.linalg.norm(x.position - y.position)) for x, y in pairs)
+    g = a.grasp
+    scaled = dataclasses.replace(
+        g,
+        contacts=tuple(dataclasses.replace(c, position=c.position * (1.0 + 1e-15)) for c in g.contacts),
+        patches=tuple(dataclasses.replace(c, position=c.position * (1.0 + 1e-15)) for c in g.patches),
+    )
+    noise = relative_change(a.q, analyzer.evaluate(scaled, metrics=False).q)
+    dw, w = max(weights)
+    return (
+        f"largest |dw|/w {dw:.1e} (w {w:.3g}), normal turn {turn:.1e} rad, point move {move:.1e} m; "
+        f"solver: Q of the same grasp, points scaled by 1 + 1e-15: |dQ|/Q {noise:.1e}"
+    )
+
+
+def _nearest_of_link(contact: Contact, others: tuple[Contact, ...]) -> Contact:
+    """The contact of ``others`` on the link of ``contact`` nearest to it."""
+    same = [c for c in others if c.link == contact.link]
+    return min(same, key=lambda c: float(np.linalg.norm(c.position - contact.position)))
 
 
 def swept(pose: np.ndarray, axis: np.ndarray, amount: float, turn: bool) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pytest
+import trimesh
 
 from egws.closing.separation import EDGE_RADIUS, closest_on_shape, edge_inset, exact_separation
 
@@ -86,3 +87,51 @@ def test_a_rim_over_an_edge_turns_its_normal_over_the_rounding_not_over_the_gap(
     dx = 1e-6
     turn = float(np.linalg.norm(normal(dx) - normal(0.0)))
     assert 0.0 < turn <= dx / (gap + EDGE_RADIUS)
+
+
+def test_a_fingertip_across_a_faceted_wall_finds_the_edge_it_lies_on() -> None:
+    """A fingertip cylinder (r 9.5 mm, 23 mm long) lying across a 24-sided prism of radius 35 mm (a faceted cup
+    wall), its axis along the wall's tangent 0.3 facet past a vertical edge and tilted by 0.02 or 0.2 rad, its core
+    50 um + 1 mm from the wall: coal's witness is the point under the fingertip's end, whose face is not the one
+    the fingertip's lowest point stands over. The pair's distance is the exact distance of the core to the wall,
+    1e-15 m from an independent oracle (Brent's minimisation along every vertical edge: the core meets a convex
+    wall on an edge or a face, and it lies across them here); the alternating rounds alone left it 1.3 to 1.4 mm
+    too far (before the search over the faces and edges near)."""
+    from scipy.optimize import minimize_scalar
+
+    from egws.closing.separation import LocalProjection, project_onto
+    from egws.closing.target import ObjectCollision
+    from egws.mesh import load_object
+
+    radius, sections, r, half = 0.035, 24, 9.5e-3, 0.0115
+    target = ObjectCollision(load_object(trimesh.creation.cylinder(radius=radius, height=0.1, sections=sections)))
+    shape, inset = coal.Cylinder(r, 2.0 * half), edge_inset(coal.Cylinder(r, 2.0 * half))
+    phi = 2.0 * np.pi / sections * 0.3
+    radial, tangent = np.array([np.cos(phi), np.sin(phi), 0.0]), np.array([-np.sin(phi), np.cos(phi), 0.0])
+    vertices = np.asarray(target.obj.vertices)
+    edges = np.unique(np.round(np.arctan2(vertices[:, 1], vertices[:, 0]), 12))
+    for tilt in (0.02, 0.2):
+        axis = np.cos(tilt) * tangent + np.sin(tilt) * np.array([0.0, 0.0, 1.0])
+        M = np.eye(4)
+        M[:3, :3] = np.column_stack([np.cross(axis, radial), radial, axis])
+        M[:3, 3] = radial * (radius + 5e-5 + r)
+
+        def distance(p: np.ndarray, M: np.ndarray = M) -> float:
+            local = closest_on_shape(shape, M[:3, :3].T @ (p - M[:3, 3]), inset)
+            return float(np.linalg.norm(M[:3, :3] @ local + M[:3, 3] - p))
+
+        exact = min(
+            minimize_scalar(
+                lambda z, a=a: distance(np.array([radius * np.cos(a), radius * np.sin(a), z])),
+                bounds=(-0.05, 0.05),
+                method="bounded",
+                options={"xatol": 1e-13},
+            ).fun
+            for a in edges
+        )
+        end = M[:3, :3] @ np.array([0.0, -r, half]) + M[:3, 3]
+        witness, _ = project_onto(target, end, _unit(end), 0.01)
+        project = LocalProjection(target, witness, 1e-4 + 4.0 * EDGE_RADIUS)
+        point, out = exact_separation(shape, M, witness, _unit(witness), project)
+        assert float(np.linalg.norm(out)) == pytest.approx(exact, abs=1e-15)
+        assert distance(point) == pytest.approx(exact, abs=1e-15)

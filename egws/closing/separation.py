@@ -22,8 +22,11 @@ composition contracts the error by about :math:`d / (d + R)` per round (gap :mat
 curvature :math:`R`), so a few rounds reach the rounding of the coordinates where the problem is well posed. Where
 it is not (a flat face over a face, a cylinder nearly parallel to an edge) the point is then found in closed form:
 over a face of the object, the core's support point along the face's inward normal and its foot on the face
-(:func:`support_point`); on an edge of the object, the edge's point closest to the core, by bisection
-(:func:`_on_edge`). Other shapes (convex meshes) keep coal's witnesses.
+(:func:`~egws.closing.features.support_point`); on an edge of the object, the edge's point closest to the core, by
+bisection (:func:`~egws.closing.features.on_edge`). Where the support point's foot leaves the face (a link lying
+across a curved object) and where the edge's point is one of its ends (a vertex), the faces and edges near are
+searched for the least distance (:func:`~egws.closing.features.nearest_feature`). Other shapes (convex meshes) keep
+coal's witnesses.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import numpy as np
 
 from ..arrays import FloatArray
 from ..proximity import closest_on_triangles
+from .features import nearest_feature, on_edge, support_point
 from .target import ObjectCollision
 
 __all__ = [
@@ -49,7 +53,6 @@ __all__ = [
     "edge_inset",
     "exact_separation",
     "project_onto",
-    "support_point",
 ]
 
 #: Radius [m] to which the edges of a box or a cylinder link are rounded for its contact normal: the normal of a
@@ -60,10 +63,6 @@ EDGE_RADIUS = 1e-3
 #: Largest number of alternating-projection rounds; the loop stops earlier once the object's point moves by less
 #: than :data:`POLISH_STEP`.
 POLISH_ROUNDS = 2
-
-#: Largest number of regula-falsi steps for the closest point along an edge of the object (:func:`_on_edge`); it
-#: stops once the bracket is below 1e-15 of the edge or the slope is exactly 0.
-EDGE_BISECTIONS = 60
 
 #: A round that moves the object's point by less than this [m] ends the polish (the rounding of coordinates of a
 #: decimetre is about 1e-17 m).
@@ -160,82 +159,50 @@ def exact_separation(
     if edge is None:  # over a face: the core's lowest point, where the rounds converge slowly (a face nearly parallel)
         out = x - c
         lowest = _on_face(shape, M, inset, (c, out), project)
+        if lowest is None and isinstance(project, LocalProjection):  # its foot on another face: every feature near
+            near = (*project.triangles(project.facets), float(np.linalg.norm(out)))
+            lowest = nearest_feature(shape, M, inset, core, near)
         if lowest is not None:
             c, out = lowest
     else:
-        c = _on_edge(core, edge)
-        on_core = core(c)
-        if on_core is None:
+        pair = _over_edge(shape, M, inset, core, (edge, project))
+        if pair is None:
             return None
-        out = on_core - c
+        c, out = pair
     if float(np.linalg.norm(out)) == 0.0:
         return None
     return c, out
 
 
-def _on_edge(core: Callable[[FloatArray], FloatArray | None], edge: FloatArray) -> FloatArray:
-    r"""The point (3,) of the segment ``edge`` (2, 3) [m] closest to the core (``core`` maps a point to its closest).
+def _over_edge(
+    shape: coal.CollisionGeometry,
+    M: FloatArray,
+    inset: float,
+    core: Callable[[FloatArray], FloatArray | None],
+    where: tuple[FloatArray, Projector],
+) -> tuple[FloatArray, FloatArray] | None:
+    """The object's point (3,) on an edge (2, 3) [m] closest to the core and the direction (3,) toward the core.
 
-    :math:`f(s) = |e(s) - \Pi_L(e(s))|` is convex along :math:`e(s) = a + s (b - a)`, with
-    :math:`f'(s) = (e(s) - \Pi_L(e(s))) \cdot (b - a) / f(s)`: the root of :math:`f'` in :math:`[0, 1]` by
-    regula falsi (Illinois), to the rounding of the coordinates, whatever point the rounds had reached along the
-    edge.
+    ``where`` holds the edge the rounds ended on and the projection. At one of the edge's ends (a vertex), where
+    another edge or a face meeting there may take over, the faces and edges holding it are searched too
+    (:func:`~egws.closing.features.nearest_feature`, with a :class:`LocalProjection`), so that the point passes a
+    vertex continuously (a fingertip's rim along a cylinder's rim had its closest point jump by 0.2 mm there, and Q
+    by 20 %).
     """
-    a, b = edge
-    axis = b - a
-    if float(np.dot(axis, axis)) == 0.0:
-        return np.asarray(a, dtype=float)
-
-    def slope(s: float) -> float:
-        p = a + s * axis
-        on = core(p)
-        return 0.0 if on is None else float(np.dot(p - on, axis))
-
-    lo, hi = 0.0, 1.0
-    f_lo, f_hi = slope(lo), slope(hi)
-    if f_lo >= 0.0:
-        return np.asarray(a, dtype=float)
-    if f_hi <= 0.0:
-        return np.asarray(b, dtype=float)
-    side = 0
-    for _ in range(EDGE_BISECTIONS):  # regula falsi, Illinois: f' is monotone (f convex), a root in (lo, hi)
-        s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not lo < s < hi:
-            s = 0.5 * (lo + hi)
-        f = slope(s)
-        if f == 0.0 or hi - lo <= 1e-15:
-            return a + s * axis
-        if f < 0.0:
-            lo, f_lo = s, f
-            f_hi = 0.5 * f_hi if side == -1 else f_hi
-            side = -1
-        else:
-            hi, f_hi = s, f
-            f_lo = 0.5 * f_lo if side == 1 else f_lo
-            side = 1
-        if hi - lo <= 1e-15:
-            break
-    return a + (lo if -f_lo < f_hi else hi) * axis
-
-
-def support_point(shape: coal.CollisionGeometry, d: FloatArray, inset: float = 0.0) -> FloatArray | None:
-    r"""The point (3,) [m] of a shape's core (shrunk by ``inset``) farthest along ``d`` (3,), in its frame, or None.
-
-    Box: :math:`\mathrm{sign}(d) \odot (h - \rho)`. Cylinder: :math:`(r - \rho)\, d_{xy} / |d_{xy}|` and
-    :math:`\mathrm{sign}(d_z) (l - \rho)`. Capsule: :math:`(0, 0, \mathrm{sign}(d_z)\, l) + r\, d / |d|`;
-    sphere: :math:`r\, d / |d|`. A tie (a component of :math:`d` exactly 0) takes the middle of the tied feature.
-    None for other shapes.
-    """
-    if isinstance(shape, coal.Box):
-        return np.sign(d) * (np.asarray(shape.halfSide, dtype=float) - inset)
-    if isinstance(shape, coal.Cylinder):
-        radial = float(np.hypot(d[0], d[1]))
-        scale = (float(shape.radius) - inset) / radial if radial > 0.0 else 0.0
-        return np.array([d[0] * scale, d[1] * scale, np.sign(d[2]) * (float(shape.halfLength) - inset)])
-    if isinstance(shape, coal.Capsule | coal.Sphere):
-        half = float(shape.halfLength) if isinstance(shape, coal.Capsule) else 0.0
-        return np.array([0.0, 0.0, np.sign(d[2]) * half]) + float(shape.radius) * d / float(np.linalg.norm(d))
-    return None
+    edge, project = where
+    c = on_edge(core, edge)
+    on_core = core(c)
+    if on_core is None:
+        return None
+    out = on_core - c
+    at_end = bool(np.array_equal(c, edge[0]) or np.array_equal(c, edge[1]))
+    if at_end and isinstance(project, LocalProjection):  # at a vertex: the faces and edges meeting there
+        star = nearest_feature(
+            shape, M, inset, core, (*project.triangles(project.holding(c)), float(np.linalg.norm(out)))
+        )
+        if star is not None:
+            return star
+    return c, out
 
 
 def _on_face(
@@ -250,7 +217,7 @@ def _on_face(
     ``pair`` holds the rounds' point on the face (3,) and the direction (3,) from it, :math:`n` normalised; None
     when the new point leaves the face (the rounds' pair stands then).
     Against a plane the closest point of a convex core is its support point along :math:`-n`
-    (:func:`support_point`), exactly, however nearly parallel a flat side of it lies.
+    (:func:`~egws.closing.features.support_point`), exactly, however nearly parallel a flat side of it lies.
     """
     R, t = M[:3, :3], M[:3, 3]
     c, out = pair
@@ -296,6 +263,18 @@ class LocalProjection:
         self.target, self.centre, self.radius = target, np.asarray(centre, dtype=float), float(radius)
         _, near = target._near_triangles(self.centre[None, :], np.array([self.radius]))
         self.facets = target.facet_of_triangle[near]
+
+    def triangles(self, facets: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        """The corners (k, 3, 3) [m] and outward unit normals (k, 3) of the object's ``facets`` (k,)."""
+        return self.target.triangles[facets], np.asarray(self.target.obj.normals, dtype=float)[facets]
+
+    def holding(self, point: FloatArray) -> np.ndarray:
+        """The searched facets (k,) within 1e-12 m of ``point`` (3,) [m] (those meeting at a vertex or an edge)."""
+        facets = self.facets
+        if not len(facets):
+            return facets
+        on, _, _ = closest_on_triangles(self.target.obj, np.broadcast_to(point, (len(facets), 3)), facets)
+        return facets[np.linalg.norm(on - point, axis=1) <= 1e-12]
 
     def __call__(self, x: FloatArray, outward: FloatArray, bound: float) -> ProjectedPoint:
         """The :data:`ProjectedPoint` of ``x`` (3,) [m] (facets holding it equally: the one closest to ``outward``)."""
