@@ -163,10 +163,11 @@ def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type
 def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[no-untyped-def]
     """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding,
     with the default analyzer (engaged): none loses force closure, the median change is below 1e-8 relative and the
-    largest below 1e-5 (measured on 2026-12-23: 51 grasps, median 4e-9, largest 1.4e-6 on a cup grasp of
-    Q = 1.2e-4 N at the edge of force closure, 3e-7 on the next; before the exact separation of egws.closing.separation
-    the largest was 1.2e-4, a normal over a facet edge turning by a witness error / gap; benchmarks/bench_continuity.py
-    has the 1000-candidate figures, docs/closing.md what remains above 1e-6)."""
+    largest within the issue's 1e-6 (measured on 2026-12-24: 51 grasps, median 3.6e-9, largest 8.5e-7 on a cup grasp
+    of Q = 2.0e-4 N at the edge of force closure, 9e-8 on the next; 1.4e-6 on 2026-12-23, before the nearest-feature
+    search of egws.closing.features; before the exact separation of egws.closing.separation the largest was 1.2e-4, a
+    normal over a facet edge turning by a witness error / gap; benchmarks/bench_continuity.py has the 1000-candidate
+    figures, docs/closing.md what remains above 1e-6 there)."""
     changes = []
     for name in ("box", "cylinder", "cup", "arbitrary"):
         analyzer = GraspAnalyzer(hand, object_path(name))
@@ -183,7 +184,7 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
             assert r2.force_closure
             changes.append(relative_change(r1.q, r2.q))  # relative to the larger: a force-closure Q can be 0
     assert len(changes) >= 40
-    assert float(np.median(changes)) <= 1e-8 and max(changes) <= 1e-5
+    assert float(np.median(changes)) <= 1e-8 and max(changes) <= 1e-6
     assert TOL.gap_root <= 1e-12
 
 
