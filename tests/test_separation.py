@@ -135,3 +135,20 @@ def test_a_fingertip_across_a_faceted_wall_finds_the_edge_it_lies_on() -> None:
         point, out = exact_separation(shape, M, witness, _unit(witness), project)
         assert float(np.linalg.norm(out)) == pytest.approx(exact, abs=1e-15)
         assert distance(point) == pytest.approx(exact, abs=1e-15)
+
+
+def test_an_edges_bound_lies_below_its_distance_to_the_core() -> None:
+    """A unit sphere as the core (Pi(p) = p / |p|) and the segment from (2, -3, 0) to (2, 3, 0): the distance along
+    it is |e(s)| - 1, least (1) at (2, 0, 0), which on_edge finds; the tangents at the ends (value sqrt(13) - 1,
+    slopes -+18 / sqrt(13)) meet at s = 1/2 at sqrt(13) - 1 - 9 / sqrt(13) = 0.10685, the bound, below 1. A segment
+    moving away from the core from its first end is bounded by that end's distance, exactly."""
+    from egws.closing.features import edge_bound, on_edge
+
+    def core(p: np.ndarray) -> np.ndarray:
+        return p / np.linalg.norm(p)
+
+    a, b = np.array([2.0, -3.0, 0.0]), np.array([2.0, 3.0, 0.0])
+    np.testing.assert_allclose(on_edge(core, np.array([a, b])), [2.0, 0.0, 0.0], atol=1e-12)
+    assert edge_bound(core, a, b) == pytest.approx(np.sqrt(13.0) - 1.0 - 9.0 / np.sqrt(13.0), rel=1e-12)
+    away = np.array([2.0, 0.0, 0.0]), np.array([2.0, 3.0, 0.0])
+    assert edge_bound(core, *away) == pytest.approx(1.0, rel=1e-15)

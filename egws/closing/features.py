@@ -102,16 +102,16 @@ def nearest_feature(
 ) -> tuple[FloatArray, FloatArray] | None:
     r"""The object's point (3,) closest to the core over the searched facets, and the direction (3,), or None.
 
-    ``near`` holds the projection, the facets searched (input indices, (k,): the projection's own, those within its
-    radius of coal's point, or those holding a point) and the gap :math:`d_r` [m] a feature must beat. A convex
-    core's distance to a triangle is reached in its interior or on an edge: in the interior it is the height
-    :math:`h_f = (x_f - a_f) \cdot n_f` of the core's support point :math:`x_f` along :math:`-n_f`
-    (:func:`support_point`) when its foot lies inside the triangle (direction :math:`h_f n_f`); on an edge it is
-    that of the edge's point closest to the core (:func:`on_edge`; direction toward the core, the rounded link's
-    normal there). The smallest of these is the exact distance of the core to those facets. It settles what the
-    rounds leave where a link lies across a curved object (a fingertip along a faceted wall, whose lowest point over
-    the rounds' facet stands over another one, where the rounds converge slowly along the fingertip). An edge is
-    searched only when a lower bound of its distance (:func:`edge_bound`) is below the best so far.
+    ``M`` (4, 4) places the shape in the object frame, ``core`` is :math:`\Pi_L` there; ``near`` holds the searched
+    facets' corners (k, 3, 3) [m] and outward unit normals (k, 3), and the gap :math:`d_r` [m] a feature must beat
+    (the caller's pair). A convex core's distance to a triangle is reached in its interior or on an edge: in the
+    interior it is the height :math:`h_f = (x_f - a_f) \cdot n_f` of the core's support point :math:`x_f` along
+    :math:`-n_f` (:func:`support_point`) when its foot lies inside the triangle (direction :math:`h_f n_f`); on an
+    edge it is that of the edge's point closest to the core (:func:`on_edge`; direction toward the core, the rounded
+    link's normal there). The smallest of these is the exact distance of the core to those facets. It settles what
+    the rounds leave where a link lies across a curved object (a fingertip along a faceted wall, whose lowest point
+    over the rounds' facet stands over another one, where the rounds converge slowly along the fingertip). An edge
+    is searched only when a lower bound of its distance (:func:`edge_bound`) is below the best so far.
     """
     triangles, normals, best = near
     R, t = M[:3, :3], M[:3, 3]
