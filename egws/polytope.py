@@ -25,8 +25,9 @@ if TYPE_CHECKING:
 #: Relative tolerance on singular values, offsets and residuals, against the largest point norm.
 TOLERANCE = TOL.hull
 
-#: Largest number of ray-facet products formed at once by :meth:`Polytope.scales`.
-CHUNK = 4_000_000
+#: Largest number of ray-facet products formed at once by :meth:`Polytope.scales` (2 MB of float64, which stay in
+#: cache: 4,000,000 at once made the bounds of a 200k-facet screening 2.4 times slower).
+CHUNK = 250_000
 
 
 class DegenerateHull(EgwsError):

@@ -14,6 +14,11 @@ boundary point :math:`s_f d_f` to :math:`P`. The search ends when no unsolved fa
 The first points are the twelve axis rays :math:`\pm a\, e_i`; their hull is a cross-polytope whose ray scale has
 the closed form :math:`1 / \sum_i \max(d_i / a^+_i, -d_i / a^-_i)`, so the first round needs no hull. When every
 axis scale is positive, :math:`K` contains a neighbourhood of the origin: that certifies force closure.
+
+Every round drops the facets whose bound already exceeds :math:`U (1 + \epsilon)` *before* the hull bounds are
+computed, so the hull's matrix product runs over the facets that can still be the minimum only (on a 200k-facet
+scan, after the first round, typically a few per cent of them): the bounds that decide anything, hence the facets
+solved and the result, are those of bounding every facet.
 """
 
 from __future__ import annotations
@@ -77,6 +82,9 @@ def axis_rays(directions: FloatArray) -> FloatArray:
 def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: FloatArray) -> FloatArray:
     r"""Ray scales in :math:`\mathrm{conv}\{a^+_i e_i, -a^-_i e_i\}`: :math:`1 / \sum_i \max(d_i/a^+_i, -d_i/a^-_i)`.
 
+    The gauge is evaluated as two matrix-vector products,
+    :math:`\max(x/a^+, -x/a^-) = x\,(1/a^+ - 1/a^-)/2 + |x|\,(1/a^+ + 1/a^-)/2`.
+
     Parameters
     ----------
     directions
@@ -86,8 +94,21 @@ def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: Float
     """
     D = np.asarray(directions, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        gauge = np.where(D > 0.0, D / plus, -D / minus).sum(axis=1)
+        up, down = 1.0 / np.asarray(plus, dtype=float), 1.0 / np.asarray(minus, dtype=float)
+        gauge = D @ (0.5 * (up - down)) + np.abs(D) @ (0.5 * (up + down))
         return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
+
+
+def smallest(values: FloatArray, take: int) -> np.ndarray:
+    """Positions of the ``take`` smallest ``values``, ties by position: a stable argsort's first ``take``, shape (k,).
+
+    A partial partition finds the ``take``-th value, so only the values up to it are sorted.
+    """
+    if take >= len(values):
+        return np.argsort(values, kind="stable")
+    kth = values[np.argpartition(values, take - 1)[:take]].max()
+    upto = np.flatnonzero(values <= kth)
+    return upto[np.argsort(values[upto], kind="stable")[:take]]
 
 
 def unit_axis_scales(screening: Screening, cap: float) -> FloatArray | None:
@@ -146,13 +167,12 @@ def screen_weakest(
     alive = np.arange(len(D))
     best, solved, rounds, take = np.inf, 12, 0, FIRST_ROUND
     while True:
-        keep = (lower <= best * (1.0 + tie)) & np.isnan(scales[alive])
-        alive, lower = alive[keep], lower[keep]
+        alive, lower = _open(alive, lower, scales, best * (1.0 + tie))
         if alive.size == 0:
             break
         rounds += 1
         final = alive.size <= DIRECT
-        chosen = alive if final else alive[np.argsort(lower, kind="stable")[:take]]
+        chosen = alive if final else alive[smallest(lower, take)]
         values = solve_scales(template, D[chosen])
         scales[chosen] = values
         solved += len(chosen)
@@ -161,8 +181,21 @@ def screen_weakest(
             break
         points.append(D[chosen] * np.minimum(values, template.cap)[:, None])
         take = ROUND
-        try:
-            lower = np.maximum(lower, compute_polytope(np.vstack(points)).scales(D[alive]))
-        except DegenerateHull:
-            pass  # keep the previous bounds; every round still solves new facets, so the search ends
+        alive, lower = _open(alive, lower, scales, best * (1.0 + tie))  # the hull bounds only where they can tell
+        if alive.size:
+            lower = _hull_bounds(points, D[alive], lower)
     return Screening(scales, solved, rounds, True, axis, length)
+
+
+def _open(alive: np.ndarray, lower: FloatArray, scales: FloatArray, bound: float) -> tuple[np.ndarray, FloatArray]:
+    """The facets of ``alive`` not yet solved whose lower bound does not exceed ``bound`` [N], and their bounds."""
+    keep = (lower <= bound) & np.isnan(scales[alive])
+    return alive[keep], lower[keep]
+
+
+def _hull_bounds(points: list[FloatArray], D: FloatArray, lower: FloatArray) -> FloatArray:
+    """``lower`` raised to the ray scales of ``D`` (shape (n, 6)) in the hull of ``points`` (and the origin)."""
+    try:
+        return np.maximum(lower, compute_polytope(np.vstack(points)).scales(D))
+    except DegenerateHull:
+        return lower  # keep the previous bounds; every round still solves new facets, so the search ends
