@@ -2,7 +2,9 @@ r"""Closest points of a triangle mesh: distances [m] and angle-weighted pseudo-n
 
 For points :math:`p` the closest point :math:`q^\star` over the triangles of positive area, its distance and the
 pseudo-normal :math:`m = \sum_f \alpha_f n_f` of the facets meeting there (Baerentzen and Aanaes, 2005); the checks
-of :mod:`egws.surface` build on them. Per-object data (9 floats a facet) is computed once and cached by identity.
+of :mod:`egws.surface` build on them. Per-object data (9 floats a facet) is computed once and cached by identity;
+on a mesh of more than :data:`LOCAL_FACETS` facets it includes a k-d tree of the centroids, so a point's candidate
+facets come from a ball around it instead of a bound on every facet.
 """
 
 from __future__ import annotations
@@ -11,13 +13,16 @@ import math
 import threading
 import weakref
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .arrays import FloatArray, frozen
 from .mesh import ObjectModel, load_object
 from .tolerances import TOL
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 #: Facets within this fraction of the object's size (its bounding-box diagonal) of the nearest one meet at the
 #: point (edges, vertices) (dimensionless).
@@ -32,6 +37,10 @@ PAIR_BLOCK = 1 << 16
 #: How many objects keep their precomputed surface data (least recently used dropped first).
 CACHE_SIZE = 16
 
+#: Above this many facets a point's candidates come from a k-d tree of the centroids (:func:`_local_candidates`):
+#: bounding all 200k facets of a scan took about 4 ms a point, the ball a fraction of a millisecond.
+LOCAL_FACETS = 20_000
+
 
 @dataclass(frozen=True)
 class _Surface:
@@ -44,6 +53,7 @@ class _Surface:
     radii: FloatArray  # (F',) largest vertex distance from the centroid [m]
     size: float  # bounding-box diagonal L [m]
     spread: float  # RMS vertex distance from the origin [m]
+    tree: cKDTree | None  # of the centroids, above LOCAL_FACETS facets
 
 
 _CACHE: dict[int, tuple[weakref.ref[ObjectModel], _Surface]] = {}
@@ -51,6 +61,8 @@ _CACHE_LOCK = threading.Lock()
 
 
 def _build_surface(obj: ObjectModel) -> _Surface:
+    from scipy.spatial import cKDTree
+
     index = np.flatnonzero(obj.valid)
     faces = obj.faces[index]
     centroids = obj.centroids[index]
@@ -69,6 +81,7 @@ def _build_surface(obj: ObjectModel) -> _Surface:
         radii=frozen(radii),
         size=float(np.linalg.norm(np.ptp(vertices, axis=0))),
         spread=float(np.sqrt(np.mean(np.einsum("ij,ij->i", vertices, vertices)))),
+        tree=cKDTree(centroids, balanced_tree=False, compact_nodes=False) if index.size > LOCAL_FACETS else None,
     )
 
 
@@ -207,6 +220,27 @@ def _candidates(surf: _Surface, p: FloatArray, snap: float) -> tuple[np.ndarray,
     return rows, facets
 
 
+def _local_candidates(surf: _Surface, tree: cKDTree, p: FloatArray, snap: float) -> tuple[np.ndarray, np.ndarray]:
+    r""":func:`_candidates` from the k-d ``tree`` of the centroids, searched within :math:`u + r_{\max} + 2\,\delta`.
+
+    The ball holds the facets whose centroid lies that close to the point, with :math:`u` the distance to the
+    nearest centroid and :math:`r_{\max}` the largest facet radius: a facet outside it has
+    :math:`\|p - c_f\| - r_f > u + 2\,\delta`, so :func:`_candidates` drops it too. The bound of :func:`_candidates`
+    then filters the ball; within a row the facets keep their order, so every result (the facets meeting at the
+    point, their pseudo-normal, the first minimiser) is the same.
+    """
+    upper, _ = tree.query(p)
+    balls = tree.query_ball_point(p, upper + float(surf.radii.max()) + 2.0 * snap, return_sorted=True)
+    rows = np.repeat(np.arange(len(p)), [len(b) for b in balls])
+    facets = np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])
+    q = p[rows]
+    centres = surf.stacked[:, : surf.index.size].T[facets]
+    lower = np.linalg.norm(q - centres, axis=1) - surf.radii[facets]
+    plane = np.abs(np.einsum("ij,ji->i", q, surf.stacked[:, surf.index.size + facets]) - surf.offsets[facets])
+    keep = np.maximum(lower, plane) <= upper[rows] + 2.0 * snap
+    return rows[keep], facets[keep]
+
+
 def _run_starts(rows: np.ndarray) -> np.ndarray:
     """Positions where a new value starts in the sorted ``rows``, shape (number of distinct rows,)."""
     return np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
@@ -215,7 +249,8 @@ def _run_starts(rows: np.ndarray) -> np.ndarray:
 def _closest_block(obj: ObjectModel, surf: _Surface, p: FloatArray) -> tuple[FloatArray, ...]:
     """:func:`closest_points` for one block of points: distances, points, facets, pseudo-normals, outside."""
     snap = RELATIVE_SNAP * surf.size
-    rows, facets = _candidates(surf, p, snap)
+    tree = surf.tree
+    rows, facets = _candidates(surf, p, snap) if tree is None else _local_candidates(surf, tree, p, snap)
     dist = np.empty(rows.size)
     for start in range(0, rows.size, PAIR_BLOCK):  # distances only, a bounded number of pairs at a time
         part = slice(start, start + PAIR_BLOCK)
