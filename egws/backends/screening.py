@@ -75,8 +75,16 @@ class Screening:
 
 def axis_rays(directions: FloatArray) -> FloatArray:
     r"""The twelve rays :math:`\pm a e_i`, shape (12, 6), with :math:`a` the median length of ``directions``."""
-    length = float(np.median(np.linalg.norm(directions, axis=1))) if len(directions) else 1.0
+    length = median_length(directions) if len(directions) else 1.0
     return np.vstack([np.eye(6), -np.eye(6)]) * (length if length > 0.0 else 1.0)
+
+
+def median_length(directions: FloatArray) -> float:
+    """The median of the rows' lengths (shape (F, 6), F > 0), from a partial partition of the squared lengths."""
+    squared = np.einsum("ij,ij->i", directions, directions)
+    half = len(squared) // 2
+    middle = [half] if len(squared) % 2 else [half - 1, half]
+    return float(np.sqrt(np.partition(squared, middle)[middle]).mean())
 
 
 def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: FloatArray) -> FloatArray:
