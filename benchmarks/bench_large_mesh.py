@@ -4,11 +4,17 @@ The object is a generated blob: a UV sphere of about 200,000 facets on the semi-
 object (0.067, 0.053, 0.043 m), deformed by a smooth egg-like factor and by 0.2 mm of seeded radial noise, as a
 scan would be; the 2k-facet blob is the same shape at a coarser grid. Both are written as OBJ files into a temporary
 folder. Each stage is timed in this process (medians of ``--repeats``) except ``egws simulate``, run as a
-subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time, and the plans, whose CPU per
-sample is the difference of the CPU time (user + system, of a child ``egws plan --workers 1``) at two sample counts
-divided by the difference of the counts, so the fixed costs (imports, loading, building the scene) cancel; a sample
-is one candidate of each of the hand's preshapes (four for the Barrett), the same on both meshes, so the ratio is
-that of the CPU per candidate.
+subprocess under ``/usr/bin/time -v`` for its peak resident memory and wall time, and the plans.
+
+The plans' CPU per candidate: a child ``egws plan --workers 1`` runs at two sample counts (``--samples A,B``,
+default 5 and 45); its CPU time (user + system, of the whole plan) at B minus that at A, divided by B - A, is the
+CPU of one more sample, and the fixed costs (imports, loading, building the scene) cancel. A sample is one candidate
+of each of the hand's preshapes (four for the Barrett), the same candidates on both meshes, so the ratio is that of
+the CPU per candidate. The counts are far apart because the small mesh's fixed costs (about 2 CPU s) are larger
+than ten of its samples and moved by up to half a second between identical runs on the shared machine (load 5 to
+6): at 5 -> 15 that moved its figure by tens of percent. The rounds are paired: each round runs the four plans back to back (large A, small A, large B, small B),
+so a change of the machine's load falls on both meshes alike; the ratio printed is that of the medians over the
+rounds, and each round's own ratio is listed beside it, with the load average before and after.
 
 ``egws simulate`` runs on the large blob and on a 50k-facet one: up to 60,000 facets it solves every facet's exact
 cone force (its loads may sit on any facet); above, only the forces its load selection reads
@@ -24,8 +30,7 @@ Run: python benchmarks/bench_large_mesh.py [--facets N] [--repeats R] [--samples
 [--plan-repeats K]
 
 ``--only plan`` writes the two blobs and measures the plans only (the other stages are skipped); ``--plan-repeats K``
-measures both meshes' plans K times in turn and prints the medians (and each round's ratio: on a shared machine the
-small mesh's difference of two CPU times moves by tens of percent).
+runs K paired rounds (default 3) and prints the medians and each round's ratio.
 """
 
 from __future__ import annotations
@@ -92,15 +97,20 @@ def child_cpu(command: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def plan_cpu_per_sample(path: Path, samples: tuple[int, int]) -> float:
-    """CPU [s] of one more ``--samples`` of ``egws plan`` (one candidate per preshape), one worker."""
-    cpu = [child_cpu(["egws", "plan", "--object", str(path), "--samples", str(n), "--workers", "1"]) for n in samples]
-    return (cpu[1] - cpu[0]) / (samples[1] - samples[0])
+def plan_command(path: Path, samples: int) -> list[str]:
+    """The ``egws plan`` run whose CPU is measured: ``samples`` candidates per preshape, one worker."""
+    return ["egws", "plan", "--object", str(path), "--samples", str(samples), "--workers", "1"]
+
+
+def plan_round(paths: dict[str, Path], samples: tuple[int, int]) -> dict[str, float]:
+    """CPU [s] of one more sample of each mesh's plan, the four plans of a round run back to back."""
+    cpu = {(label, n): child_cpu(plan_command(path, n)) for n in samples for label, path in paths.items()}
+    return {label: (cpu[label, samples[1]] - cpu[label, samples[0]]) / (samples[1] - samples[0]) for label in paths}
 
 
 def plan_ratio(paths: dict[str, Path], samples: tuple[int, int], repeats: int) -> tuple[dict[str, float], list[float]]:
-    """Median CPU per sample [s] of each mesh's plans over ``repeats`` rounds (meshes in turn), each round's ratio."""
-    rounds = [{label: plan_cpu_per_sample(path, samples) for label, path in paths.items()} for _ in range(repeats)]
+    """Median CPU per sample [s] of each mesh over ``repeats`` paired rounds, and each round's large/small ratio."""
+    rounds = [plan_round(paths, samples) for _ in range(repeats)]
     per = {label: statistics.median(r[label] for r in rounds) for label in paths}
     return per, [r["large"] / r["small"] for r in rounds]
 
@@ -132,11 +142,11 @@ def main() -> None:
     parser.add_argument("--facets", type=int, default=200_000, help="facets of the large blob (default 200000)")
     parser.add_argument("--small", type=int, default=2_000, help="facets of the small blob (default 2000)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats of the in-process stages (default 3)")
-    parser.add_argument("--samples", default="5,15", help="two plan sample counts (default 5,15)")
+    parser.add_argument("--samples", default="5,45", help="two plan sample counts (default 5,45)")
     parser.add_argument("--medium", type=int, default=50_000, help="facets of the blob simulated too (default 50000)")
     parser.add_argument("--no-simulate", action="store_true", help="skip egws simulate")
     parser.add_argument("--only", choices=("plan",), help="measure only this stage (plan: the plans' CPU ratio)")
-    parser.add_argument("--plan-repeats", type=int, default=1, help="rounds of the two meshes' plans (default 1)")
+    parser.add_argument("--plan-repeats", type=int, default=3, help="paired rounds of the plans (default 3)")
     args = parser.parse_args()
     samples = tuple(int(x) for x in args.samples.split(","))
     folder = Path(tempfile.mkdtemp(prefix="egws_bench_large_"))
@@ -148,16 +158,13 @@ def main() -> None:
         print(f"{label}: {len(mesh.faces)} facets, {len(mesh.vertices)} vertices -> {paths[label]}")
     if args.only != "plan":
         _stages(args, paths, folder)
+    load = os.getloadavg()[0]
     per, ratios = plan_ratio(paths, samples, args.plan_repeats)
-    rounds = (
-        ""
-        if len(ratios) == 1
-        else f"; medians of {len(ratios)} rounds, whose ratios {', '.join(f'{r:.2f}' for r in ratios)}"
-    )
     print(
         f"egws plan CPU per sample (a candidate per preshape; samples {samples[0]} -> {samples[1]}): "
         f"large {per['large']:.3f} s, small {per['small']:.3f} s, ratio {per['large'] / per['small']:.2f} "
-        f"(target <= 3){rounds}"
+        f"(target <= 3); medians of {len(ratios)} paired round(s), whose ratios "
+        f"{', '.join(f'{r:.2f}' for r in ratios)}; load average {load:.1f} before, {os.getloadavg()[0]:.1f} after"
     )
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
 
