@@ -27,7 +27,7 @@ from .polytope import DegenerateHull, Polytope
 from .result import QualityResult
 from .surface import check_contacts as check_on_surface
 from .tolerances import TOL
-from .tws import TaskWrenchSpace, prune_facets, task_wrench_space
+from .tws import TaskWrenchSpace, prune_facets, scaled_wrenches, task_wrench_space
 from .validation import check_choice, check_cone_edges, check_length
 
 __all__ = ["TIE_TOLERANCE", "TORQUE_LENGTH_RANGE", "QualityProblem", "build_quality_problem", "check_method",
@@ -129,7 +129,8 @@ def build_quality_problem(
         rows = pruning.rows
         notes.extend([pruning.note] if pruning.note else [])
     built = time.perf_counter() - start
-    return QualityProblem(obj, space, backend, limits, tws, space.scale(tws.wrenches), rows, tuple(notes), built)
+    W = scaled_wrenches(obj, ref, space.torque_length)  # space.scale(tws.wrenches), cached on the object
+    return QualityProblem(obj, space, backend, limits, tws, W, rows, tuple(notes), built)
 
 
 def _check_reference(obj: ObjectModel, reference: ArrayLike | None, torque_length: float | None) -> tuple[Any, float]:
@@ -227,9 +228,8 @@ def _shoot(
     if skip:
         notes.append("facet forces not computed: not force closure (all_facets=True computes them)")
     elif ready:
-        outcome = backend.shoot(
-            backend.build(problem.space, problem.wrenches[rows], problem.limits, all_facets=all_facets)
-        )
+        W = problem.wrenches if rows.size == len(problem.wrenches) else problem.wrenches[rows]  # rows sorted, unique
+        outcome = backend.shoot(backend.build(problem.space, W, problem.limits, all_facets=all_facets))
         forces[rows] = outcome.scales
         axes = outcome.axes
         notes.extend(outcome.notes)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import FloatArray, frozen
+from .gws import torque_scaling
 from .mesh import ObjectModel
 from .polytope import DegenerateHull, convex_hull
 
@@ -67,6 +68,19 @@ def task_wrench_space(obj: ObjectModel, reference: FloatArray) -> TaskWrenchSpac
     """The task wrench space of ``obj`` about ``reference`` [m], shape (3,) (cached on the object)."""
     ref = np.asarray(reference, dtype=float)
     return obj.memo(("tws", ref.tobytes()), lambda: _task_wrench_space(obj, ref))
+
+
+def scaled_wrenches(obj: ObjectModel, reference: FloatArray, length: float) -> FloatArray:
+    r"""The task wrenches about ``reference`` [m] torque-scaled by ``length`` [m], :math:`D_L w_f`, shape (F, 6).
+
+    Read-only and cached on the object, as the wrenches are (:func:`~egws.gws.torque_scaling`): a plan's every
+    candidate shoots the same rays, and the copy of a 200k-facet object's costs milliseconds.
+    """
+    ref = np.asarray(reference, dtype=float)
+    return obj.memo(
+        ("scaled tws", ref.tobytes(), float(length)),
+        lambda: frozen(task_wrench_space(obj, ref).wrenches * torque_scaling(length)),
+    )
 
 
 def _task_wrench_space(obj: ObjectModel, reference: FloatArray) -> TaskWrenchSpace:

@@ -1,4 +1,4 @@
-"""The large-mesh shortcuts change no result (issue 19): screening's order of bounds, the k-d tree's closest points."""
+"""The large-mesh shortcuts change no result (issue 19): the screening's order and caches, the k-d tree's search."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import pytest
 import trimesh
 
 from egws import Contact, grasp_quality, load_object, proximity
-from egws.backends.screening import median_length, smallest
+from egws.backends.screening import facet_rays, median_length, smallest
+from egws.gws import torque_scaling
 from egws.polytope import Polytope
+from egws.tws import scaled_wrenches, task_wrench_space
 
 
 def noisy_sphere(subdivisions: int, noise: float = 3e-4, seed: int = 0) -> trimesh.Trimesh:
@@ -93,3 +95,22 @@ def test_screening_on_a_noisy_scan_gives_the_full_solve_and_bounds_few_rows(monk
             assert set(screened.weakest_facets) == set(full.weakest_facets)
             assert all(rows < obj.facet_count for rows in bounded)
     assert closed >= 2
+
+
+def test_facet_rays_are_derived_once_from_read_only_wrenches() -> None:
+    """The same read-only wrenches give the same negated array (no copy per candidate); writeable ones a fresh one."""
+    W = np.random.default_rng(2).normal(size=(50, 6))
+    np.testing.assert_array_equal(facet_rays(W), -W)
+    assert facet_rays(W) is not facet_rays(W)  # writeable: it may change in place, never cached
+    W.setflags(write=False)
+    rays = facet_rays(W)
+    assert rays is facet_rays(W) and not rays.flags.writeable
+    np.testing.assert_array_equal(rays, -W)
+
+
+def test_the_scaled_wrenches_are_the_spaces_scaling_cached_on_the_object() -> None:
+    obj = load_object(noisy_sphere(2))
+    reference = np.asarray(obj.center_of_mass)
+    W = scaled_wrenches(obj, reference, 0.04)
+    np.testing.assert_array_equal(W, task_wrench_space(obj, reference).wrenches * torque_scaling(0.04))
+    assert W is scaled_wrenches(obj, reference, 0.04) and not W.flags.writeable

@@ -29,7 +29,7 @@ from ..gws import GraspWrenchSpace
 from ..limits import ForceLimits
 from ..tolerances import TOL
 from .base import Backend, RayOutcome, RayProblem
-from .screening import screen_weakest, unit_axis_scales
+from .screening import facet_rays, screen_weakest, unit_axis_scales
 from .socp import BATCH, RayTemplate, ray_scales, ray_template
 
 #: Directions sampled over the sphere for the weakest pure force (gravity's worst direction).
@@ -109,7 +109,7 @@ class ConicBackend(Backend):
             limits,
             socp_variables(rows, k),
             rows * sum(blocks),
-            (template, -np.asarray(W, dtype=float), all_facets),
+            (template, facet_rays(W), all_facets),
         )
 
     def solve(self, problem: RayProblem) -> FloatArray:

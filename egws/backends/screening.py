@@ -23,11 +23,15 @@ solved and the result, are those of bounding every facet.
 
 from __future__ import annotations
 
+import threading
+import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
-from ..arrays import FloatArray
+from ..arrays import FloatArray, frozen
 from ..polytope import DegenerateHull, compute_polytope
 from ..tolerances import TOL
 from .socp import RayTemplate, solve_scales
@@ -43,6 +47,11 @@ DIRECT = 32
 
 #: An axis scale below this fraction of the cap does not certify force closure.
 AXIS_FLOOR = 1e-9
+
+#: How many read-only arrays keep what is derived from them (:func:`facet_rays`, the rays' lengths and magnitudes).
+CACHE_SIZE = 8
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -73,9 +82,49 @@ class Screening:
     axis_length: float
 
 
+class _ByIdentity:
+    """Values derived from read-only arrays, cached by the array's identity (weakly, the last :data:`CACHE_SIZE`).
+
+    A plan shoots the same rays (cached on the object, read-only) at every candidate; deriving their negation,
+    magnitudes and median length again costs milliseconds a candidate on a 200k-facet mesh. A writeable array is
+    never cached (it may change in place).
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[tuple[int, str], tuple[weakref.ref[np.ndarray], object]] = {}
+        self._lock = threading.Lock()
+
+    def get(self, array: np.ndarray, kind: str, compute: Callable[[], T]) -> T:
+        """``compute()``, or its value for the same read-only ``array`` and ``kind`` computed before."""
+        if array.flags.writeable:
+            return compute()
+        key = (id(array), kind)
+        with self._lock:
+            hit = self._entries.pop(key, None)
+            if hit is not None and hit[0]() is array:  # a dead reference: the id was reused by a new array
+                self._entries[key] = hit
+                return hit[1]  # type: ignore[return-value]
+        value = compute()
+        with self._lock:
+            self._entries[key] = (weakref.ref(array), value)
+            while len(self._entries) > CACHE_SIZE:
+                del self._entries[next(iter(self._entries))]
+        return value
+
+
+_DERIVED = _ByIdentity()
+
+
+def facet_rays(wrenches: FloatArray) -> FloatArray:
+    r"""The rays :math:`d_f = -w_f`, shape (F, 6), read-only; the same array again for the same read-only wrenches."""
+    W = np.asarray(wrenches, dtype=float)
+    return _DERIVED.get(W, "negated", lambda: frozen(-W))
+
+
 def axis_rays(directions: FloatArray) -> FloatArray:
     r"""The twelve rays :math:`\pm a e_i`, shape (12, 6), with :math:`a` the median length of ``directions``."""
-    length = median_length(directions) if len(directions) else 1.0
+    D = np.asarray(directions, dtype=float)
+    length = _DERIVED.get(D, "median length", lambda: median_length(D)) if len(D) else 1.0
     return np.vstack([np.eye(6), -np.eye(6)]) * (length if length > 0.0 else 1.0)
 
 
@@ -103,7 +152,7 @@ def cross_polytope_scales(directions: FloatArray, plus: FloatArray, minus: Float
     D = np.asarray(directions, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         up, down = 1.0 / np.asarray(plus, dtype=float), 1.0 / np.asarray(minus, dtype=float)
-        gauge = D @ (0.5 * (up - down)) + np.abs(D) @ (0.5 * (up + down))
+        gauge = D @ (0.5 * (up - down)) + _DERIVED.get(D, "magnitudes", lambda: np.abs(D)) @ (0.5 * (up + down))
         return np.where(gauge > 0.0, 1.0 / gauge, np.inf)
 
 
