@@ -12,9 +12,10 @@ CPU of one more sample, and the fixed costs (imports, loading, building the scen
 of each of the hand's preshapes (four for the Barrett), the same candidates on both meshes, so the ratio is that of
 the CPU per candidate. The counts are far apart because the small mesh's fixed costs (about 2 CPU s) are larger
 than ten of its samples and moved by up to half a second between identical runs on the shared machine (load 5 to
-6): at 5 -> 15 that moved its figure by tens of percent. The rounds are paired: each round runs the four plans back to back (large A, small A, large B, small B),
-so a change of the machine's load falls on both meshes alike; the ratio printed is that of the medians over the
-rounds, and each round's own ratio is listed beside it, with the load average before and after.
+6): at 5 -> 15 that moved its figure by tens of percent. The rounds are paired: each round runs the four plans
+back to back (large A, small A, large B, small B), so a change of the machine's load falls on both meshes alike;
+the ratio printed is that of the medians over the rounds, and each round's own ratio is listed beside it, with the
+load average before and after.
 
 ``egws simulate`` runs on the large blob and on a 50k-facet one: up to 60,000 facets it solves every facet's exact
 cone force (its loads may sit on any facet); above, only the forces its load selection reads

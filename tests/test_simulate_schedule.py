@@ -15,10 +15,11 @@ import warnings
 
 import numpy as np
 import pytest
+from _statics import one_joint_per_contact
 
 import egws
 from egws.arrays import frozen
-from egws.contacts import Contact, contact_wrench_maps
+from egws.contacts import Contact
 from egws.exceptions import InvalidInput
 from egws.simulate.schedule import REACH, schedule_limit
 from egws.simulate.statics import GraspStatics, balancing_squeeze, coupled_hold
@@ -32,21 +33,7 @@ def pinch(friction: float = 0.5, tau_max: float = 1.0, a: float = 0.03) -> Grasp
     contacts = tuple(
         Contact((x, 0.0, 0.0), (-np.sign(x), 0.0, 0.0), friction, 1.0, link=f"l{j}") for j, x in enumerate((a, -a))
     )
-    frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in contacts])
-    maps = np.einsum("kwx,kxc->kwc", contact_wrench_maps(contacts, np.zeros(3)), frames)
-    torque_maps = np.zeros((2, 3, 2))
-    torque_maps[0, 0, 0] = torque_maps[1, 0, 1] = LEVER
-    return GraspStatics(
-        contacts=contacts,
-        maps=frozen(maps),
-        torque_maps=frozen(torque_maps),
-        tau_min=frozen(np.zeros(2)),
-        tau_max=frozen(np.full(2, tau_max)),
-        palm=(),
-        palm_max_force=10.0,
-        joint_names=("j0", "j1"),
-        reference=frozen(np.zeros(3)),
-    )
+    return one_joint_per_contact(contacts, LEVER, 0.0, tau_max)
 
 
 def both(t: float) -> np.ndarray:

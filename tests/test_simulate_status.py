@@ -9,11 +9,12 @@ import warnings
 
 import numpy as np
 import pytest
+from _statics import one_joint_per_contact
 
 import egws
 from egws.arrays import frozen
 from egws.cli.common import read_pose
-from egws.contacts import Contact, contact_wrench_maps
+from egws.contacts import Contact
 from egws.objects import object_path
 from egws.simulate import SimSettings, SimulationError
 from egws.simulate.statics import (
@@ -38,21 +39,7 @@ def synthetic_statics(tau_min: float = -1.0) -> GraspStatics:
     (:math:`\tau_j = 0.05 f_{n,j}`), limits :math:`[\tau_{\min}, 1]` N*m, about the origin."""
     a, lever = 0.02, 0.05
     contacts = tuple(Contact((0.0, y, 0.0), (1.0, 0.0, 0.0), 0.5, 1.0, link=f"l{j}") for j, y in enumerate((a, -a)))
-    frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in contacts])
-    maps = np.einsum("kwx,kxc->kwc", contact_wrench_maps(contacts, np.zeros(3)), frames)
-    torque_maps = np.zeros((2, 3, 2))
-    torque_maps[0, 0, 0] = torque_maps[1, 0, 1] = lever
-    return GraspStatics(
-        contacts=contacts,
-        maps=frozen(maps),
-        torque_maps=frozen(torque_maps),
-        tau_min=frozen(np.full(2, tau_min)),
-        tau_max=frozen(np.ones(2)),
-        palm=(),
-        palm_max_force=10.0,
-        joint_names=("j0", "j1"),
-        reference=frozen(np.zeros(3)),
-    )
+    return one_joint_per_contact(contacts, lever, tau_min, 1.0)
 
 
 def test_least_violation_squeeze_of_two_parallel_pushes() -> None:
