@@ -20,6 +20,7 @@ import numpy as np
 
 from egws.planning import make_engine, sample_candidates
 from egws.planning.batch import run_batch
+from egws.planning.distinct import MIN_ANGLE, MIN_DISTANCE, distinct_rows
 from egws.planning.evaluate import AnalyzerSpec, analyzer_for
 from egws.planning.refining import best_closures, refine_top
 from egws.simulate.hold import HoldSettings
@@ -103,6 +104,7 @@ class RateTally:
 
     candidates: int = 0
     passing: int = 0
+    distinct: int = 0
     wall: float = 0.0
     cpu: float = 0.0
     start_wall: float = 0.0
@@ -121,10 +123,13 @@ def measure_object(name: str, obj: str, sizes: tuple[int, int, int], tally: Rate
     start = whole_plan(obj, 1, 0, top)
     run = whole_plan(obj, per_preshape, steps, top)
     table = run.table
-    passing = int(np.sum(np.asarray(table["hold_capacity"]) >= HoldSettings().force))
+    capacity = np.asarray(table["hold_capacity"])
+    passing = int(np.sum(capacity >= HoldSettings().force))
+    distinct = distinct_passing(table)
     fc = int(np.sum(table["force_closure"]))
     tally.candidates += len(table)
     tally.passing += passing
+    tally.distinct += distinct
     tally.wall += run.wall
     tally.cpu += run.cpu
     tally.start_wall += start.wall
@@ -135,12 +140,20 @@ def measure_object(name: str, obj: str, sizes: tuple[int, int, int], tally: Rate
     add_stages(table, run.refined, tally)
     print(
         f"  {name:<10} {len(table)} candidates, {fc} force closure, {passing} predicted to hold "
-        f"{HoldSettings().force:g} N: {run.wall:.1f} s wall = {passing / run.wall:.1f} passing/s; "
+        f"{HoldSettings().force:g} N ({distinct} distinct): {run.wall:.1f} s wall = "
+        f"{passing / run.wall:.1f} passing/s; "
         f"CPU {run.cpu:.1f} s (parent {run.parent:.1f}, workers {run.workers:.1f}, forkserver {run.server:.1f}; "
         f"refining {len(run.refined)}: {run.refine_cpu:.1f}) = {2 * passing / run.cpu:.1f} passing/s on two cores "
         f"of their own; its start-up alone {start.wall:.1f} s wall, {start.cpu:.1f} CPU s"
     )
     return run
+
+
+def distinct_passing(table) -> int:  # type: ignore[no-untyped-def]
+    """How many of the rows predicted to hold are distinct grasps (:mod:`egws.planning.distinct`), best Q first."""
+    rows = np.flatnonzero(np.asarray(table["hold_capacity"]) >= HoldSettings().force)
+    order = rows[np.argsort(-np.asarray(table.q)[rows], kind="stable")]
+    return len(distinct_rows(np.asarray(table["pose"]), order))
 
 
 def add_stages(table, refined: np.ndarray, tally: RateTally) -> None:  # type: ignore[no-untyped-def]
@@ -170,10 +183,16 @@ def report(tally: RateTally) -> None:
         return
     fraction = p / n
     rate = 2 * p / tally.cpu
+    unique = tally.distinct
     print(f"  whole plans ({n / plans:.0f} candidates each, {plans} objects): {p} of {n} candidates pass")
     print(
         f"  rate at this plan size: {p / tally.wall:.1f} passing/s wall ({tally.wall:.1f} s on the shared machine); "
         f"{rate:.1f} passing/s per two CPU cores of their own ({tally.cpu:.1f} CPU s in all processes)"
+    )
+    print(
+        f"  distinct (palm poses more than {1e3 * MIN_DISTANCE:g} mm or {np.degrees(MIN_ANGLE):g} degrees from every "
+        f"better passing one of the object): {unique} of the {p}: {unique / tally.wall:.1f} distinct passing/s wall, "
+        f"{2 * unique / tally.cpu:.1f} per two cores"
     )
     print(
         f"  fixed per plan: start-up {tally.start_cpu / plans:.1f} CPU s, {tally.start_wall / plans:.1f} s wall (the "
@@ -189,10 +208,18 @@ def report(tally: RateTally) -> None:
     other = 1e3 * tally.rows_cpu / tally.rows - sum(stages.values())
     parts = ", ".join(f"{s} {v:.1f}" for s, v in stages.items())
     print(f"  per unrefined row, CPU ms by stage (its CPU split by the stages' wall times): {parts}, other {other:.1f}")
+    verdict(tally, marginal)
+
+
+def verdict(tally: RateTally, marginal: float) -> None:
+    """Whether the distinct passing grasps per two cores meet :data:`TARGET`, and the CPU per candidate it needs."""
+    n = tally.candidates
+    fraction = tally.distinct / n
+    rate = 2 * tally.distinct / tally.cpu
     need = 2.0 * fraction / TARGET
-    verdict = "meets it" if rate >= TARGET else f"misses it by {TARGET / rate:.1f}x"
+    outcome = "meets it" if rate >= TARGET else f"misses it by {TARGET / rate:.1f}x"
     print(
-        f"  target {TARGET:g} passing/s on two cores: at {100 * fraction:.0f} % of candidates passing it needs "
-        f"{1e3 * need:.1f} ms CPU per candidate, fixed costs included; this plan size spends "
-        f"{1e3 * tally.cpu / n:.1f} ({1e3 * marginal:.1f} per candidate beyond the fixed costs): {verdict}"
+        f"  target {TARGET:g} distinct passing/s on two cores: at {100 * fraction:.0f} % of candidates distinct and "
+        f"passing it needs {1e3 * need:.1f} ms CPU per candidate, fixed costs included; this plan size spends "
+        f"{1e3 * tally.cpu / n:.1f} ({1e3 * marginal:.1f} per candidate beyond the fixed costs): {outcome}"
     )
