@@ -139,22 +139,39 @@ def test_shallowest_side_of_a_pair_near_the_top_of_the_box(panda_box) -> None:
 
 
 def test_guided_standoffs_by_hand(panda_box) -> None:
-    """Unless given: a two-finger gripper starts 1 mm off; a hand with more fingers starts 1 mm off or backed off by
+    """Unless given: a two-finger gripper starts 1 mm off; the Barrett (BACKOFF_SHARE 1) always starts backed off by
     MULTI_FINGER_STANDOFF times its opening; a given range is used as it is."""
     from egws.planning.candidates import DEFAULT_STANDOFF
-    from egws.planning.guided import MULTI_FINGER_STANDOFF
+    from egws.planning.guided import BACKOFF_SHARE, MULTI_FINGER_STANDOFF
 
     assert {c.standoff for c in sample_candidates(20, ("parallel",), sampler="guided", scene=panda_box)} == {
         DEFAULT_STANDOFF
     }
+    assert preshape_guide(panda_box, "parallel").backoff == 0.0
     barrett = analyzer_for(AnalyzerSpec(hand="barrett", object="box")).scene
-    opening = preshape_guide(barrett, "spherical").opening
+    guide = preshape_guide(barrett, "spherical")
+    assert guide.backoff == BACKOFF_SHARE["barrett_bh8"] == 1.0
     gaps = np.array([c.standoff for c in sample_candidates(40, ("spherical",), sampler="guided", scene=barrett)])
-    backed = gaps[gaps != DEFAULT_STANDOFF] / opening
-    assert 0 < backed.size < gaps.size
+    backed = gaps / guide.opening
     assert np.all((backed >= MULTI_FINGER_STANDOFF[0]) & (backed <= MULTI_FINGER_STANDOFF[1]))
     given = sample_candidates(5, ("spherical",), sampler="guided", scene=barrett, standoff=(0.002, 0.003))
     assert all(0.002 <= c.standoff <= 0.003 for c in given)
+
+
+def test_backoff_share_of_a_hand_not_listed() -> None:
+    """A three-finger hand not in BACKOFF_SHARE backs off DEFAULT_BACKOFF_SHARE (half) of its candidates: of 2000
+    seeded draws the backed-off count is within 4 standard deviations (sqrt(2000 / 4) = 22) of 1000, each in the
+    range; share 0 never backs off, share 1 always."""
+    from egws.planning.candidates import DEFAULT_STANDOFF
+    from egws.planning.guided import DEFAULT_BACKOFF_SHARE, MULTI_FINGER_STANDOFF, Guide, guided_standoff
+
+    assert DEFAULT_BACKOFF_SHARE == 0.5
+    for share, low, high in ((0.5, 1000 - 90, 1000 + 90), (0.0, 0, 0), (1.0, 2000, 2000)):
+        guide = Guide(0.0, 3, 0.2, share)
+        gaps = np.array([guided_standoff(guide, np.random.default_rng((7, k))) for k in range(2000)])
+        backed = gaps[gaps != DEFAULT_STANDOFF] / 0.2
+        assert low <= backed.size <= high
+        assert np.all((backed >= MULTI_FINGER_STANDOFF[0]) & (backed <= MULTI_FINGER_STANDOFF[1]))
 
 
 def test_offset_line_slides_along_the_shifted_line(panda_box) -> None:

@@ -57,8 +57,15 @@ ANTIPODAL_TRIES = 8
 #: Sides (approach directions normal to an antipodal pair) compared by :meth:`ObjectGuide.shallowest_side`.
 SIDES = 8
 
-#: Back-off range of half the candidates of a hand with more than two fingers, as fractions of its opening.
+#: Back-off range of the backed-off candidates of a hand with more than two fingers, as fractions of its opening.
 MULTI_FINGER_STANDOFF = (0.05, 0.15)
+
+#: Share of a hand's guided candidates that start backed off (:func:`guided_standoff`), by :attr:`Hand.name`,
+#: measured; a hand with more than two fingers not listed here backs off :data:`DEFAULT_BACKOFF_SHARE` of them.
+BACKOFF_SHARE: dict[str, float] = {"barrett_bh8": 1.0}
+
+#: Share of the guided candidates of a hand with more than two fingers (not in :data:`BACKOFF_SHARE`) backed off.
+DEFAULT_BACKOFF_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -73,18 +80,23 @@ class Guide:
         Number of fingers.
     opening
         Largest distance between fingertips at the start configuration [m] (bounds an antipodal pair's width).
+    backoff
+        Share of the candidates that start backed off (:func:`guided_standoff`), in [0, 1]; 0 for a gripper.
     """
 
     closing_angle: float
     fingers: int
     opening: float
+    backoff: float = DEFAULT_BACKOFF_SHARE
 
 
 def preshape_guide(scene: Any, name: str) -> Guide:
     """The :class:`Guide` of a preshape of the scene's hand: how its fingertips move as the fingers start to close.
 
     The closing axis is the major principal direction of the fingertips' displacements, in the approach frame's xy
-    plane, between the start configuration and a small closing step (0.1 rad or m on the fastest joint).
+    plane, between the start configuration and a small closing step (0.1 rad or m on the fastest joint). The
+    back-off share is the hand's in :data:`BACKOFF_SHARE` (by its name), else :data:`DEFAULT_BACKOFF_SHARE`; 0 for a
+    two-finger gripper.
     """
     hand = scene.hand
     plan = scene.closing_plan(name)
@@ -99,25 +111,32 @@ def preshape_guide(scene: Any, name: str) -> Guide:
     _, vectors = np.linalg.eigh(motion.T @ motion)
     major = vectors[:, -1]
     opening = max(float(np.linalg.norm(a - b)) for a in tips[0] for b in tips[0])
-    return Guide(float(math.atan2(major[1], major[0])), len(tips[0]), opening)
+    fingers = len(tips[0])
+    backoff = 0.0 if fingers == 2 else BACKOFF_SHARE.get(hand.name, DEFAULT_BACKOFF_SHARE)
+    return Guide(float(math.atan2(major[1], major[0])), fingers, opening, backoff)
 
 
 def guided_standoff(guide: Guide, rng: np.random.Generator) -> float:
     r"""The start gap :math:`\epsilon` [m] of a guided candidate whose standoff is not given.
 
     A two-finger gripper starts at :data:`~egws.planning.candidates.DEFAULT_STANDOFF`: its jaws reach across the
-    object only when its fingertips start at it. A hand with more fingers starts there for half its candidates and,
-    for the other half, backed off by :math:`\epsilon \sim U[\epsilon_0, \epsilon_1] w` (:data:`MULTI_FINGER_STANDOFF`,
-    :math:`w` the opening, the largest fingertip distance at the start configuration). Long fingers that start
-    splayed (the Barrett's) close behind the object's middle from 1 mm and only pull it toward a palm that never
-    touches (no force along the approach, no force closure); backed off they close around the middle. Fingers that
-    start curled forward (the Allegro's) do best at the object. A measurement, not a derivation: on the benchmark's
-    eight objects (``benchmarks/bench_hold.py``, 10 guided candidates per preshape, seed 1, 2026-12-23) the Barrett
-    (pinch, spherical, cylindrical) reached force closure on 38 % of the candidates from 1 mm and 62 % backed off
-    by 0.05 to 0.15 of its 0.3 m opening; the Allegro (power, tripod, flexion) on 49 % and 20 %; the Panda on 29 %
-    from 1 mm, 3 % from 1 to 3 cm.
+    object only when its fingertips start at it. A hand with more fingers starts there for a share
+    :math:`1 - s` of its candidates and, for the share :math:`s` = ``guide.backoff``, backed off by
+    :math:`\epsilon \sim U[\epsilon_0, \epsilon_1] w` (:data:`MULTI_FINGER_STANDOFF`, :math:`w` the opening, the
+    largest fingertip distance at the start configuration). Long fingers that start splayed (the Barrett's) close
+    behind the object's middle from 1 mm and only pull it toward a palm that never touches (no force along the
+    approach, no force closure); backed off they close around the middle. Fingers that start curled forward (the
+    Allegro's) do best at the object. Measurements, not derivations: on the benchmark's eight objects
+    (``benchmarks/bench_hold.py``, 10 guided candidates per preshape, seed 1, 2026-12-23) the Barrett (pinch,
+    spherical, cylindrical) reached force closure on 38 % of the candidates from 1 mm and 62 % backed off by 0.05
+    to 0.15 of its 0.3 m opening; the Allegro (power, tripod, flexion) on 49 % and 20 %; the Panda on 29 % from
+    1 mm, 3 % from 1 to 3 cm. Predicted to hold 1 N along the six axes (20 per preshape, seed 5, 2026-12-23), the
+    Barrett's candidates passed at 29 % from 1 mm and 51 % backed off, 7.0 and 10.9 passing grasps per CPU second:
+    it backs off all its candidates (:data:`BACKOFF_SHARE`); the Allegro's flexion passed at 44 % from 1 mm and
+    17 % backed off by 0.1 to 0.2 of its opening (12 per object on the four shipped objects, seed 2): it keeps
+    the even share.
     """
-    if guide.fingers == 2 or rng.random() < 0.5:
+    if guide.fingers == 2 or rng.random() < 1.0 - guide.backoff:
         return DEFAULT_STANDOFF
     lo, hi = MULTI_FINGER_STANDOFF
     return (lo + (hi - lo) * rng.random()) * guide.opening
