@@ -12,7 +12,9 @@ Parts, all in one run:
   pass the hold test at 0.1 kg x 10 m/s^2, per wall second and per two CPU cores of their own (the CPU of every
   process: this one, the workers, the forkserver), the fixed costs of a plan (its start-up, measured as the same
   plan on 3 candidates, and the refinement), each further candidate's CPU by stage, and by how much the target
-  is missed (:mod:`_hold_rate`). Target >= 50/s.
+  is missed (:mod:`_hold_rate`). Target >= 50/s, counted on distinct grasps: of an object's passing rows, best Q
+  first, those whose palm pose is more than 5 mm or 10 degrees from every one counted before
+  (:mod:`egws.planning.distinct`); the raw count is printed beside it.
 - ``sim``: the hold test in MuJoCo (2 processes) of each object's 10 best (by Q) force-closure grasps at 0.1 kg:
   the simulated pass rate (target >= 90 %), and predicted vs simulated per push (confusion matrix; target >= 90 %).
 - ``discriminating``: per object the mass at which half the force-closure candidates are predicted to pass; there
@@ -25,7 +27,8 @@ Parts, all in one run:
     python benchmarks/bench_hold.py --skip-closure --skip-sim --passing 0.2 --samples 40 --objects box,cylinder,cup
 
 ``--passing F`` sets the discriminating mass where a fraction F of the force-closure candidates is predicted to hold
-(default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top.
+(default 0.5, the issue's); ``--skip-sim`` leaves out the 0.1 kg simulation of the top; ``--disc-objects`` runs the
+discriminating part on some objects only (the others still run every other part).
 
 Run time: the closure part about 2 minutes at ``--closure 10`` on a loaded machine; the plan part about 50 CPU s
 per object at 1002 candidates (2 to 3 minutes of wall at a load average of 7 to 10), ``--disc-top 0 --skip-sim``
@@ -66,6 +69,7 @@ class Sizes(NamedTuple):
     passing: float  # discriminating mass: this fraction of the force-closure candidates is predicted to hold
     sim: bool  # the 0.1 kg simulation of the top
     disc_top: int  # best grasps per ranking simulated at the discriminating mass (0: no discriminating part)
+    disc_objects: frozenset[str] | None = None  # the objects of the discriminating part (None: every object)
 
 
 def real_like_meshes(directory: Path) -> dict[str, Path]:
@@ -235,6 +239,9 @@ def main() -> None:
         help="discriminating mass: the one at which this fraction of the force-closure candidates is predicted to hold",
     )
     parser.add_argument("--skip-sim", action="store_true", help="skip the 0.1 kg simulation of the top (sim part)")
+    parser.add_argument(
+        "--disc-objects", default=None, help="comma-separated objects of the discriminating part (default: all)"
+    )
     args = parser.parse_args()
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -245,7 +252,10 @@ def main() -> None:
         if not args.skip_closure:
             closure_rates(objects, args.closure)
         if not args.closure_only:
-            sizes = Sizes(args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim, args.disc_top)
+            chosen = frozenset(args.disc_objects.split(",")) if args.disc_objects else None
+            sizes = Sizes(
+                args.samples, args.refine_steps, args.top, args.passing, not args.skip_sim, args.disc_top, chosen
+            )
             run_plans(objects, sizes)
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
@@ -266,8 +276,9 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
         for name, obj in objects.items():
             run = measure_object(name, obj, (samples, steps, top), rate)
             fc = np.flatnonzero(run.table["force_closure"])
-            if fc.size and (sizes.sim or sizes.disc_top):
-                simulate_object(pool, (name, run.spec), run.table, fc, sizes, (tally, disc))
+            mine = sizes if sizes.disc_objects is None or name in sizes.disc_objects else sizes._replace(disc_top=0)
+            if fc.size and (mine.sim or mine.disc_top):
+                simulate_object(pool, (name, run.spec), run.table, fc, mine, (tally, disc))
     report(rate)
     if tally["top"]:
         held = 100 * np.mean(tally["top"])
@@ -275,9 +286,10 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
         print(f"  {confusion(tally['pushes'])}")
     if not sizes.disc_top:
         return
+    among = "" if sizes.disc_objects is None else f" (on {', '.join(sorted(sizes.disc_objects))} only)"
     print(
         f"\n== discriminating: each object at the mass where {100 * sizes.passing:.0f} % of its force-closure "
-        "candidates are predicted to hold"
+        f"candidates are predicted to hold{among}"
     )
     for k, outcome in disc.items():
         print(f"  top {sizes.disc_top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
