@@ -52,6 +52,7 @@ import numpy as np
 
 from egws.planning import sample_candidates
 from egws.planning.batch import run_batch
+from egws.planning.distinct import distinct_rows
 from egws.planning.evaluate import AnalyzerSpec, analyzer_for
 from egws.simulate.hold import HoldSettings
 
@@ -122,6 +123,16 @@ def closure_rates(objects: dict[str, str], count: int) -> None:
         print(f"  {name:<10} " + "  ".join(cells))
     for (hand, sampler), rates in totals.items():
         print(f"  mean {hand} {sampler}: {100 * np.mean(rates):.0f} % (min {100 * min(rates):.0f} %)")
+    for hand, target in (("barrett", 40.0), ("panda", 25.0)):
+        rates = totals.get((hand, "guided"))
+        if rates:
+            mean = 100 * float(np.mean(rates))
+            print(f"  target: {hand} guided force closure >= {target:g} % on the mean: {verdict(mean, target)}")
+
+
+def verdict(value: float, target: float) -> str:
+    """``value`` [%] against a lower bound ``target`` [%]: met, or missed by how many points."""
+    return f"{value:.1f} %, met" if value >= target else f"{value:.1f} %, missed by {target - value:.1f} points"
 
 
 def simulate_one(spec: AnalyzerSpec, preshape: str, pose: np.ndarray, mass: float) -> list[tuple[bool, bool]]:
@@ -145,9 +156,9 @@ def simulate_rows(pool: ProcessPoolExecutor, spec: AnalyzerSpec, table, rows, ma
 
 
 def best(table, key: np.ndarray, count: int) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """The ``count`` force-closure rows of largest ``key``."""
+    """The ``count`` force-closure rows of largest ``key``, distinct (:mod:`egws.planning.distinct`)."""
     rows = np.flatnonzero(table["force_closure"])
-    return rows[np.argsort(-key[rows], kind="stable")][:count]
+    return distinct_rows(np.asarray(table["pose"]), rows[np.argsort(-key[rows], kind="stable")])[:count]
 
 
 def rank_rows(spec: AnalyzerSpec, grasps: list[tuple[str, np.ndarray]]) -> list[tuple[float, float]]:
@@ -180,9 +191,8 @@ def overlap(ranked: dict[str, np.ndarray], closures: int, top: int) -> str:
     """How many rows the rankings' top sets share, and how many distinct rows they hold."""
     sets = [{int(r) for r in rows} for rows in ranked.values()]
     common, union = set.intersection(*sets), set.union(*sets)
-    return (
-        f"    {closures} force-closure candidates; the top-{top} sets share {len(common)} rows, {len(union)} distinct"
-    )
+    shared = f"the top-{top} sets share {len(common)} rows, {len(union)} rows in all"
+    return f"    {closures} force-closure candidates; {shared}"
 
 
 def difference(disc: dict[str, list[bool]]) -> str:
@@ -211,7 +221,7 @@ def confusion(pairs: list[tuple[bool, bool]]) -> str:
     agree = (tp + tn) / max(len(p), 1)
     return (
         f"pushes {len(p)}: predicted pass & held {tp}, predicted pass & broke {fp}, predicted fail & held {fn}, "
-        f"predicted fail & broke {tn}; agreement {100 * agree:.1f} %"
+        f"predicted fail & broke {tn}; agreement {100 * agree:.1f} % (target >= 90 %: {verdict(100 * agree, 90.0)})"
     )
 
 
@@ -282,7 +292,10 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
     report(rate)
     if tally["top"]:
         held = 100 * np.mean(tally["top"])
-        print(f"\n== sim: top {top} by Q per object at 0.1 kg: {held:.0f} % of {len(tally['top'])} hold")
+        print(
+            f"\n== sim: top {top} distinct by Q per object at 0.1 kg: {held:.0f} % of {len(tally['top'])} hold "
+            f"(target >= 90 %: {verdict(held, 90.0)})"
+        )
         print(f"  {confusion(tally['pushes'])}")
     if not sizes.disc_top:
         return
@@ -292,7 +305,10 @@ def run_plans(objects: dict[str, str], sizes: Sizes) -> None:
         f"candidates are predicted to hold{among}"
     )
     for k, outcome in disc.items():
-        print(f"  top {sizes.disc_top} by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold in MuJoCo")
+        print(
+            f"  top {sizes.disc_top} distinct by {k:<9}: {100 * np.mean(outcome):.0f} % of {len(outcome)} hold "
+            "in MuJoCo"
+        )
     print(f"  {difference(disc)}")
     print(f"  {exclusive(tally.get('disc rows', {}))}")
     print(f"  {confusion(tally['disc pushes'])}")
@@ -306,7 +322,10 @@ def tally_top(futures: list, tally: dict) -> None:  # type: ignore[type-arg]
     held = [all(s for _, s in r) for r in results]
     tally["top"] += held
     if held:
-        print(f"    top {len(held)} by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold in MuJoCo")
+        print(
+            f"    top {len(held)} distinct by Q at {HoldSettings().mass:g} kg: {100 * np.mean(held):.0f} % hold "
+            "in MuJoCo"
+        )
 
 
 def simulate_object(pool, named, table, fc, sizes: Sizes, tallies: tuple[dict, dict]) -> None:  # type: ignore[no-untyped-def]
@@ -337,7 +356,9 @@ def simulate_object(pool, named, table, fc, sizes: Sizes, tallies: tuple[dict, d
         tally.setdefault("disc rows", {}).setdefault(k, {}).update(
             {(name, int(r)): held for r, held in zip(rows, outcome, strict=True)}
         )
-        print(f"    at {half:.3g} kg, top {len(outcome)} by {k}: {100 * np.mean(outcome):.0f} % hold in MuJoCo")
+        print(
+            f"    at {half:.3g} kg, top {len(outcome)} distinct by {k}: {100 * np.mean(outcome):.0f} % hold in MuJoCo"
+        )
 
 
 def exclusive(by_key: dict[str, dict[tuple[str, int], bool]]) -> str:
