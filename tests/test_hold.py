@@ -130,7 +130,7 @@ def test_simulated_squeeze_presses_every_contact_fully_engaged(box_pinch, monkey
     from dataclasses import replace
     from types import SimpleNamespace
 
-    import egws.simulate.statics as statics_module
+    import egws.simulate.squeezing as squeezing_module
     from egws.simulate.hold import simulate_hold
     from egws.simulate.statics import grasp_statics
 
@@ -146,7 +146,7 @@ def test_simulated_squeeze_presses_every_contact_fully_engaged(box_pinch, monkey
         seen.append(statics)
         raise Stop
 
-    monkeypatch.setattr(statics_module, "balancing_squeeze", capture)
+    monkeypatch.setattr(squeezing_module, "balancing_squeeze", capture)
     with pytest.raises(Stop):
         simulate_hold(analyzer, grasp, faded, HoldSettings())
     unfaded = grasp_statics(

@@ -93,7 +93,7 @@ def test_squeeze_balances_and_holds(pinch) -> None:
     """Net wrench ~ 0, torques within the limits, friction within 0.7 of the cone; MuJoCo settles < 0.1 mm."""
     from egws.simulate.model import build_model
     from egws.simulate.servo import Simulator
-    from egws.simulate.statics import balancing_squeeze
+    from egws.simulate.squeezing import balancing_squeeze
 
     analyzer, grasp, predictions, statics = pinch
     squeeze = balancing_squeeze(statics, cone_fraction=0.7)
@@ -116,7 +116,7 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     from egws.simulate.loads import facet_load
     from egws.simulate.model import build_model
     from egws.simulate.servo import Simulator
-    from egws.simulate.statics import balancing_squeeze
+    from egws.simulate.squeezing import balancing_squeeze
 
     analyzer, grasp, predictions, statics = pinch
     settings = SimSettings()
@@ -156,7 +156,8 @@ def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
     from egws.simulate.check import Predictions, _feed_forward, _loads
     from egws.simulate.model import build_model
     from egws.simulate.servo import Simulator
-    from egws.simulate.statics import balancing_squeeze, coupled_hold, grasp_statics
+    from egws.simulate.squeezing import balancing_squeeze
+    from egws.simulate.statics import coupled_hold, grasp_statics
 
     (case,) = [c for c in CASES if c.label == label]
     with warnings.catch_warnings():
@@ -224,7 +225,8 @@ def test_simulated_statics_engage_every_contact(pinch) -> None:
     from types import SimpleNamespace
 
     from egws.simulate.check import _simulated_statics, _touching_statics
-    from egws.simulate.statics import balancing_squeeze, grasp_statics
+    from egws.simulate.squeezing import balancing_squeeze
+    from egws.simulate.statics import grasp_statics
 
     analyzer, grasp, predictions, statics = pinch
     faded = tuple(replace(c, engagement=0.5) if i == 0 else c for i, c in enumerate(predictions.contacts))
@@ -316,7 +318,7 @@ def test_links_near_the_object_are_reported(pinch) -> None:
     from egws.simulate.check import _unexpected
     from egws.simulate.model import build_model
     from egws.simulate.servo import Simulator
-    from egws.simulate.statics import balancing_squeeze
+    from egws.simulate.squeezing import balancing_squeeze
 
     analyzer, grasp, predictions, statics = pinch
     settings = SimSettings()
@@ -380,7 +382,7 @@ def test_probe_friction_is_the_contacts_friction(pinch) -> None:
     state (settled under 0.5) is the same either way."""
     from egws.simulate.model import build_model
     from egws.simulate.servo import Simulator
-    from egws.simulate.statics import balancing_squeeze
+    from egws.simulate.squeezing import balancing_squeeze
 
     analyzer, grasp, predictions, statics = pinch
     settings = SimSettings()

@@ -22,7 +22,8 @@ from egws.arrays import frozen
 from egws.contacts import Contact
 from egws.exceptions import InvalidInput
 from egws.simulate.schedule import REACH, schedule_limit
-from egws.simulate.statics import GraspStatics, balancing_squeeze, coupled_hold
+from egws.simulate.squeezing import balancing_squeeze
+from egws.simulate.statics import GraspStatics, coupled_hold
 
 LEVER = 0.05
 PUSH = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])

@@ -17,13 +17,8 @@ from egws.cli.common import read_pose
 from egws.contacts import Contact
 from egws.objects import object_path
 from egws.simulate import SimSettings, SimulationError
-from egws.simulate.statics import (
-    GraspStatics,
-    balancing_squeeze,
-    best_squeeze,
-    grasp_statics,
-    least_violation_squeeze,
-)
+from egws.simulate.squeezing import balancing_squeeze, best_squeeze, least_violation_squeeze
+from egws.simulate.statics import GraspStatics, grasp_statics
 
 #: A force-closure spherical grasp of the shipped cylinder (Barrett, +-1 N*m, friction 0.5; a planner candidate)
 #: with no balancing squeeze: no internal force presses all of its contacts within 0.7 of their cones.

@@ -326,7 +326,7 @@ def _paper_torque_sensitivity(
 def hold_torques(analyzer: Any, grasp: Any, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Any:
     r"""The balancing squeeze: joint torques [N*m] that hold the object with the largest margin when nothing pushes.
 
-    The SOCP of :func:`egws.simulate.statics.balancing_squeeze` (no physics engine), reused through
+    The SOCP of :func:`egws.simulate.squeezing.balancing_squeeze` (no physics engine), reused through
     :func:`egws.simulate.squeeze`; ``hold_torques(...).joint_torques`` is ``{joint: N*m}``, a command for the hand.
     """
     from ..simulate import squeeze

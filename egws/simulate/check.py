@@ -2,7 +2,7 @@ r"""The physics check of one closed grasp: egws's predictions for each load agai
 
 Steps: evaluate the grasp under every force model of :data:`~egws.simulate.loads.FORCE_MODELS` -> choose the loads
 -> build the MuJoCo model (:func:`~egws.simulate.model.build_model`) -> settle under the balancing squeeze
-(:func:`~egws.simulate.statics.balancing_squeeze`) -> for each load bisect the force at which the object moves
+(:func:`~egws.simulate.squeezing.balancing_squeeze`) -> for each load bisect the force at which the object moves
 ``break_distance`` or turns ``break_angle`` (and, with ``feed_forward``, again with the coupled joint torques
 :math:`\tau(s)` of :func:`~egws.simulate.statics.coupled_hold` fed forward, under the feed-forward break criterion).
 """
@@ -26,7 +26,8 @@ from .report import LoadResult, SimulationReport
 from .schedule import schedule_limit
 from .servo import Bisection, Settled, Simulator, bisect
 from .settings import SimSettings
-from .statics import GraspStatics, Hold, Squeeze, best_squeeze, coupled_hold, grasp_statics
+from .squeezing import Squeeze, best_squeeze
+from .statics import GraspStatics, Hold, coupled_hold, grasp_statics
 
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
@@ -39,7 +40,7 @@ Progress = Callable[[int, int, str], None]
 def squeeze(analyzer: GraspAnalyzer, grasp: Grasp, cone_fraction: float = 0.7, torque_fraction: float = 1.0) -> Squeeze:
     r"""The squeeze of a closed grasp: joint torques [N*m] that hold it when nothing pushes.
 
-    Needs no physics engine: :func:`~egws.simulate.statics.best_squeeze` on the analyzer's contacts of ``grasp``
+    Needs no physics engine: :func:`~egws.simulate.squeezing.best_squeeze` on the analyzer's contacts of ``grasp``
     (its friction and palm bound; every contact fully engaged, as a pressed link touches), within
     ``cone_fraction`` of the friction cones and ``torque_fraction`` of the torque limits: the balancing SOCP, or
     the least-violation squeeze when no internal force presses every contact (``Squeeze.kind`` says which).

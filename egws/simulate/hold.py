@@ -301,7 +301,8 @@ def simulate_hold(
     from .model import build_model
     from .servo import Simulator
     from .settings import SimSettings
-    from .statics import balancing_squeeze, grasp_statics
+    from .squeezing import balancing_squeeze
+    from .statics import grasp_statics
 
     require_mujoco()
     if not evaluation.contacts:

@@ -14,7 +14,7 @@ from ..arrays import FloatArray
 from .loads import FORCE_MODELS, Load, load_dict, ratios
 from .servo import Bisection
 from .settings import SimSettings
-from .statics import Squeeze
+from .squeezing import Squeeze
 
 #: What ``SimulationReport.status`` can be: status -> what happened. ``egws simulate`` exits with
 #: :data:`EXIT_CODES` of it.

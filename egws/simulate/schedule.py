@@ -33,7 +33,7 @@ import numpy as np
 from ..arrays import FloatArray
 from ..exceptions import InvalidInput, SolverFailed
 from ..solvers import solve
-from .statics import GraspStatics, _cones, _joint_torques, _net_wrench, _used_joints
+from .statics import GraspStatics, cone_constraints, joint_torques, net_wrench, used_joints
 
 #: How far past :math:`s^\star` the schedule is followed before :func:`schedule_limit` calls it unbounded.
 REACH = 4.0
@@ -68,13 +68,13 @@ def _segment_max(
 ) -> float | None:
     """The largest feasible load on ``bounds`` = (lo, hi) [N] with the clamping of its middle; None if infeasible."""
     lo, hi = bounds
-    used = _used_joints(statics)
+    used = used_joints(statics)
     middle = start + 0.5 * (lo + hi) * slope
     k = len(statics.contacts)
     forces, s = cp.Variable((k, 3)), cp.Variable()
-    tau = _joint_torques(statics, forces)
-    constraints = [_net_wrench(statics, forces) == -s * np.asarray(wrench, dtype=float), s >= lo, s <= hi]
-    constraints += _cones(statics, forces, 1.0)
+    tau = joint_torques(statics, forces)
+    constraints = [net_wrench(statics, forces) == -s * np.asarray(wrench, dtype=float), s >= lo, s <= hi]
+    constraints += cone_constraints(statics, forces, 1.0)
     constraints += [forces[i, 0] <= cap for i, cap in statics.normal_caps.items()] if caps else []
     for j in used.tolist():
         t_min, t_max = float(statics.tau_min[j]), float(statics.tau_max[j])
@@ -143,7 +143,7 @@ def schedule_limit(
         raise InvalidInput(f"scale must be a positive force and slack >= 0, got {scale!r} and {slack!r}")
     slope = (end - start) / scale
     lo = 0.0
-    for hi in _breakpoints(start, slope, statics, _used_joints(statics), REACH * scale):
+    for hi in _breakpoints(start, slope, statics, used_joints(statics), REACH * scale):
         best = _segment_max(statics, wrench, start, slope, (lo, hi), slack, caps)
         if best is None:
             return lo

@@ -14,7 +14,7 @@ the answer by factors and are fixed on purpose:
 - **a slow ramp and a hold** (``load_ramp``, ``hold_time``): a load applied in a few milliseconds overshoots by
   16 to 37 %; the ramp of 0.05 s and the hold of 0.4 s make the check quasi-static.
 - **a balancing squeeze**: egws's closed grasp is not in equilibrium under equal joint torques; the servo targets
-  hold the preload of :func:`~egws.simulate.statics.balancing_squeeze`, whose contact forces sum to zero.
+  hold the preload of :func:`~egws.simulate.squeezing.balancing_squeeze`, whose contact forces sum to zero.
 
 The feed-forward check (the coupled statics' joint torques fed to the hand) has its own controller and break
 criterion, because it tests the statics *at the grasp's configuration*:
