@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from egws.exceptions import Interrupted
+
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads process groups from /proc")
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,7 +96,7 @@ PLAN = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "2000", 
 def test_plan_interrupted_by_ctrl_c_says_one_line_and_leaves_no_process(tmp_path: Path) -> None:
     with egws(PLAN, tmp_path) as process:
         code, err = interrupt(process, "ctrl-c")
-    assert code == 130
+    assert code == 130, err
     assert re.fullmatch(r"egws: interrupted after \d+ of 2000 candidates; nothing written\n", err), err
 
 
@@ -104,7 +106,7 @@ def test_dataset_terminated_says_how_many_chunks_were_written(tmp_path: Path) ->
     args = ["dataset", "box", "--grasp", "spherical", "--samples-per-object", "2000", "--chunk-size", "4"]
     with egws([*args, "--workers", "2", "--out", str(out)], tmp_path) as process:
         code, err = interrupt(process, "term")
-    assert code == 143
+    assert code == 143, err
     match = re.fullmatch(rf"egws: interrupted; (\d+) chunks written to {re.escape(str(out))}, rerun to resume\n", err)
     assert match, err
     assert int(match[1]) == len(list(out.glob("part-*.parquet")))
@@ -140,3 +142,69 @@ def test_workers_keep_the_parents_environment() -> None:
     with worker_pool(2, warm_up, (None,)) as pool:
         assert pool.submit(os.getenv, "PYTHONSAFEPATH").result(timeout=120) is None
     assert "PYTHONSAFEPATH" not in os.environ
+
+
+def _run_raising(first: BaseException, then: BaseException):  # noqa: ANN202
+    """A command's ``run`` that raises ``first``, and ``then`` while ``first`` is being handled."""
+
+    def run(*_: object) -> int:
+        try:
+            raise first
+        finally:
+            raise then  # noqa: B012
+
+    return run
+
+
+@pytest.mark.parametrize(
+    ("first", "then", "status", "line"),
+    [
+        (Interrupted("interrupted after 3 of 9 candidates"), BrokenPipeError(), 130, "interrupted after 3 of 9"),
+        (KeyboardInterrupt(), BrokenPipeError(), 130, "interrupted"),
+    ],
+)
+def test_a_pipe_broken_while_ctrl_c_stops_the_workers_is_still_the_interrupt(
+    first, then, status, line, monkeypatch, capsys
+) -> None:
+    """Ctrl-C reaches the workers too; a pipe to one that broke while the parent stopped them (a BrokenPipeError
+    whose context is the interrupt) is the interrupt, 130 with its one line, not the exit 0 of a reader of stdout
+    gone (``egws ... | head``)."""
+    import importlib
+
+    from egws.cli import main
+
+    monkeypatch.setattr(importlib.import_module("egws.cli.reproduce"), "run", _run_raising(first, then))
+    assert main(["reproduce"]) == status
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and line in err, err
+
+
+def test_stopping_a_pool_whose_wakeup_pipe_broke_still_stops_its_workers() -> None:
+    """``stop_pool`` terminates every worker even when the executor's shutdown raises an OSError (its manager
+    thread closed the wake-up pipe after seeing a worker die)."""
+    from egws.planning.engines import stop_pool
+
+    class Worker:
+        def __init__(self) -> None:
+            self.calls: list[str] = []
+
+        def terminate(self) -> None:
+            self.calls.append("terminate")
+
+        def join(self, _timeout: float | None = None) -> None:
+            self.calls.append("join")
+
+        def is_alive(self) -> bool:
+            return False
+
+    class Pool:
+        def __init__(self) -> None:
+            self._processes = {1: Worker(), 2: Worker()}
+
+        def shutdown(self, **_: object) -> None:
+            raise BrokenPipeError("the wake-up pipe is closed")
+
+    pool = Pool()
+    workers = list(pool._processes.values())
+    stop_pool(pool)  # type: ignore[arg-type]
+    assert [w.calls for w in workers] == [["terminate", "join"]] * 2

@@ -133,6 +133,12 @@ def _terminate_as_interrupt(received: list[int]) -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _interrupted(exn: KeyboardInterrupt, received: list[int]) -> int:
+    """One line saying what was kept (an :class:`~egws.exceptions.Interrupted` says it), and 130 or 143."""
+    sys.stderr.write(f"egws: {exn if isinstance(exn, Interrupted) else 'interrupted'}\n")
+    return 128 + (received[0] if received else signal.SIGINT)
+
+
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     """Entry point of the ``egws`` command.
 
@@ -165,14 +171,15 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
             status: int = args.run(args, out or sys.stdout)
         return status
     except KeyboardInterrupt as exn:  # the workers are stopped by then (Engine.abort); what was kept, in one line
-        sys.stderr.write(f"egws: {exn if isinstance(exn, Interrupted) else 'interrupted'}\n")
-        return 128 + (received[0] if received else signal.SIGINT)
+        return _interrupted(exn, received)
     except (EgwsError, MemoryError) as exn:
         message = str(exn) if not isinstance(exn, MemoryError) else "out of memory; try a smaller problem"
         sys.stderr.write(f"egws: error: {message}\n")
         return 2 if isinstance(exn, InvalidInput) else 1  # bad input, or a computation that failed
-    except BrokenPipeError:  # the reader went away (egws ... | head): not an error of ours
-        sys.stderr.close()
+    except BrokenPipeError as exn:
+        if isinstance(exn.__context__, KeyboardInterrupt):  # a pipe to the stopped workers broke during Ctrl-C
+            return _interrupted(exn.__context__, received)
+        sys.stderr.close()  # the reader went away (egws ... | head): not an error of ours
         return 0
     finally:
         warnings.showwarning = previous

@@ -265,7 +265,10 @@ def stop_pool(pool: ProcessPoolExecutor, grace: float = 5.0) -> None:
     executor's ``_processes`` (Python 3.11 to 3.13 have no public way to stop running workers).
     """
     processes = list(pool._processes.values())
-    pool.shutdown(wait=False, cancel_futures=True)
+    try:
+        pool.shutdown(wait=False, cancel_futures=True)
+    except OSError:  # the pool's wake-up pipe closed under it (its manager saw a worker die): terminate them anyway
+        pass
     for process in processes:
         process.terminate()
     for process in processes:
