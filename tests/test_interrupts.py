@@ -93,6 +93,11 @@ def interrupt(process: subprocess.Popen[str], how: str) -> tuple[int, str]:
 PLAN = ["plan", "--object", "box", "--grasp", "spherical", "--samples", "2000", "--workers", "2", "--json"]
 
 
+@pytest.mark.skipif(
+    signal.getsignal(signal.SIGINT) is signal.SIG_IGN,
+    reason="SIGINT is ignored in this process (started as a background job without job control), and its children "
+    "inherit that: Ctrl-C cannot reach them",
+)
 def test_plan_interrupted_by_ctrl_c_says_one_line_and_leaves_no_process(tmp_path: Path) -> None:
     with egws(PLAN, tmp_path) as process:
         code, err = interrupt(process, "ctrl-c")
