@@ -264,8 +264,10 @@ def sim_settings(args: argparse.Namespace):  # noqa: ANN201 (a SimSettings)
 
 def main(argv: list[str] | None = None) -> int:
     """Run the validation and print the tables."""
+    from egws.simulate.settings import CONTACT_MODES, FEED_FORWARD_FRICTIONS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--contacts", choices=("probe", "geometry"), default="probe")
+    parser.add_argument("--contacts", choices=CONTACT_MODES, default="probe")
     parser.add_argument("--squeeze-cone-fraction", type=float, default=None)
     parser.add_argument("--no-feed-forward", action="store_true")
     parser.add_argument("--break-mm", type=float, default=None, help="break distance [mm] (default 2)")
@@ -274,7 +276,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ff-break-deg", type=float, default=None, help="feed-forward break angle [deg] (0.5)")
     parser.add_argument("--ff-stiffness", type=float, default=None, help="feed-forward stiffness [N*m/rad] (10)")
     parser.add_argument(
-        "--ff-friction", choices=("model", "full"), default=None, help="feed-forward probes' friction (model)"
+        "--ff-friction",
+        choices=tuple(FEED_FORWARD_FRICTIONS),
+        default=None,
+        help="feed-forward probes' friction (model)",
     )
     parser.add_argument("--cases", nargs="*", default=None, help="subset of the case labels' objects, e.g. box cup")
     parser.add_argument("--planner", action="store_true", help="validate on planned, refined grasps (issue 20)")

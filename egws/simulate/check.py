@@ -302,8 +302,9 @@ def _run_load(
     measured = bisect(plain, guess, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor)
     if not feed_forward:
         return LoadResult(load, measured, None, *scales)
-    forward = _feed_forward(simulator, fed, squeeze, load, settings, statics[1])
-    trial = statics[1] if settings.feed_forward_friction == "model" and simulator.sim.probes else statics[2]
+    _, engaged, full_friction = statics
+    forward = _feed_forward(simulator, fed, squeeze, load, settings, engaged)
+    trial = engaged if settings.feed_forward_friction == "model" and simulator.sim.probes else full_friction
     return LoadResult(load, measured, forward, *scales, *fed_schedule(trial, fed, squeeze, load, settings))
 
 
