@@ -7,7 +7,7 @@ In one run, on a cylinder of radius 0.03 m and height 0.1 m (``trimesh.creation.
   spherical closing and its Q, median of ``--repeats`` runs each;
 - 512 sections subdivided ``--subdivisions`` times (5: 2,097,152 facets, 1,048,578 vertices), one run each: the
   mesh's load, the collision model with and without the flat-star thinning of the hull's input
-  (:data:`egws.closing.target.HULL_THINNING`), the closing and Q, and the process's peak memory.
+  (:data:`egws.closing.hull.HULL_THINNING`), the closing and Q, and the process's peak memory.
 
 Size first: 2M facets hold 2M x 3 x 3 float64 corners (144 MB) per copy of the triangles, and the object model
 keeps several such arrays; expect a few GB of peak memory and about a minute on a quiet 2-core machine.
@@ -29,6 +29,7 @@ from pathlib import Path
 import trimesh
 
 import egws
+import egws.closing.hull as hull
 import egws.closing.target as target
 from egws.mesh import load_object
 
@@ -53,14 +54,15 @@ def run(path: Path, repeats: int, hand: egws.Hand, label: str) -> None:
     """Print the load, collision-model, closing and Q lines of one mesh file."""
     load_s, obj = timed(lambda: load_object(path), repeats)
     print(f"{label}: {obj.facet_count} facets; load {load_s:.2f} s")
-    for thinning in (target.HULL_THINNING, None):
+    default = hull.HULL_THINNING
+    for thinning in (default, None):
         if thinning is None:
-            target.HULL_THINNING = 10**12
+            hull.HULL_THINNING = 10**12
         build_s, collision = timed(lambda: target.ObjectCollision(obj), repeats)
         corners = "no hull" if collision.hull is None else f"{collision.hull.num_points} hull corners"
         which = "without thinning" if thinning is None else f"thinning past {thinning:,} corners"
         print(f"  collision model ({which}): {build_s:.2f} s, {corners}")
-    target.HULL_THINNING = 50_000
+    hull.HULL_THINNING = default
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", egws.EgwsWarning)
         start = time.perf_counter()

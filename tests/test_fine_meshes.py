@@ -11,7 +11,8 @@ import pytest
 import trimesh
 
 from egws.closing import ClosingScene
-from egws.closing.target import COAL_MAX_NEIGHBORS, ObjectCollision, _convex_hull, _most_neighbors
+from egws.closing.hull import COAL_MAX_NEIGHBORS, _convex_hull, _most_neighbors
+from egws.closing.target import ObjectCollision
 from egws.hand import Hand
 from egws.mesh import load_object
 
@@ -95,7 +96,7 @@ def test_flat_interior_drops_only_points_inside_flat_closed_stars() -> None:
     (open stars) and drops only its inner corners; a sphere (curved everywhere) has no flat corner."""
     from scipy.spatial import ConvexHull
 
-    from egws.closing.target import flat_interior
+    from egws.closing.hull import flat_interior
 
     box = trimesh.creation.box(extents=(0.04, 0.06, 0.1))
     for _ in range(3):
@@ -119,14 +120,14 @@ def test_flat_interior_drops_only_points_inside_flat_closed_stars() -> None:
 def test_a_large_mesh_builds_its_hull_from_the_thinned_corners(monkeypatch: pytest.MonkeyPatch) -> None:
     """Past :data:`HULL_THINNING` corners, the object's hull is built without the flat-star corners: for a
     subdivided box (thinning forced on) the same 8 corners as without it."""
-    import egws.closing.target as target
+    import egws.closing.hull as hull
 
     box = trimesh.creation.box(extents=(0.04, 0.06, 0.1))
     for _ in range(3):
         box = box.subdivide()
     obj = load_object(box)
     full = ObjectCollision(obj).hull
-    monkeypatch.setattr(target, "HULL_THINNING", 0)
+    monkeypatch.setattr(hull, "HULL_THINNING", 0)
     thinned = ObjectCollision(obj).hull
     assert full is not None and thinned is not None
     points = [{tuple(np.round(h.point(i), 12)) for i in range(h.num_points)} for h in (full, thinned)]
