@@ -15,8 +15,9 @@ from ..exceptions import InvalidHand, InvalidInput
 from .axis import approach_rotation, check_palm_axis
 from .close import CLOSE, close_preshape
 from .files import HandSource
-from .fingers import Finger, FingerChains, frame_id
+from .fingers import Finger, FingerChains
 from .joints import JointSpace
+from .lookups import LinkLookups
 from .palm import PalmApproach
 from .preshape import FLEXION, Preshape, PreshapeFactory, flexion_preshape
 from .state import CachedKinematics
@@ -27,7 +28,7 @@ from .urdf import package_dirs as _package_dirs
 __all__ = ["Hand"]
 
 
-class Hand(CachedKinematics, PalmApproach):
+class Hand(CachedKinematics, PalmApproach, LinkLookups):
     r"""A robot hand: a Pinocchio model, its collision geometry, its fingers, torque limits and preshapes.
 
     Works for any URDF whose actuated joints have one degree of freedom (revolute, continuous, prismatic).
@@ -396,29 +397,3 @@ class Hand(CachedKinematics, PalmApproach):
     def joints_outside_limits(self, q: np.ndarray | Sequence[float], tol: float = 1e-12) -> tuple[str, ...]:
         """Return the joints of ``q`` more than ``tol`` [rad] outside their position limits (joint order)."""
         return self._joints.outside_limits(q, tol)
-
-    # ------------------------------------------------------------------------------------ links and frames
-
-    def finger_of(self, link: str) -> Finger | None:
-        """Return the finger that moves ``link``, None for the palm, links fixed to it and links of no finger.
-
-        Raises LinkNotFound when ``link`` is not a link (for the Barrett, ``bh_base_link``, ``palm`` and
-        ``f3_knuckle`` give None).
-        """
-        return self._chains.finger_of(link)
-
-    def moving_finger(self, link: str) -> Finger | None:
-        """Like :meth:`finger_of`, but InvalidHand for a link moved by joints of no finger."""
-        return self._chains.moving_finger(link)
-
-    def link_of_geometry(self, geometry: int | str) -> str:
-        """Return the link carrying a collision object (index in :attr:`geometry` or name); else LinkNotFound."""
-        return self._chains.geometry_link(self._geometry, geometry)
-
-    def frame_id(self, frame: str) -> int:
-        """Return a frame's index, a link first; LinkNotFound(kind="frame") listing the frames if absent."""
-        return frame_id(self._model, frame)
-
-    def link_frame_id(self, link: str) -> int:
-        """Return a link's body-frame index; LinkNotFound(kind="link") listing the links if absent."""
-        return self._chains.link_id(link)
