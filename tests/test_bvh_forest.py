@@ -124,6 +124,28 @@ def test_the_centroid_tree_finds_the_triangles_of_the_full_test(cup, monkeypatch
         np.testing.assert_array_equal(a, b)
 
 
+def test_a_large_object_shares_the_centroid_tree_of_its_surface_data(cup, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Above both sizes, the collision queries use :func:`egws.proximity.surface_data`'s tree of the same
+    centroids (one tree per object) and find what testing every triangle finds."""
+    import egws.closing.target as target
+    import egws.proximity as proximity
+
+    obj, _, one, _ = cup
+    rng = np.random.default_rng(7)
+    points = np.asarray(obj.centroids)[rng.choice(obj.facet_count, 12)] + rng.normal(0.0, 0.004, (12, 3))
+    bounds = rng.uniform(0.0, 0.01, 12)
+    normal = np.array([0.0, 0.6, 0.8])
+    expected = one.closest_points(points, bounds, normal)
+    monkeypatch.setattr(target, "TREE_TRIANGLES", 0)
+    monkeypatch.setattr(proximity, "LOCAL_FACETS", 0)
+    monkeypatch.setattr(proximity, "_CACHE", {})
+    shared = ObjectCollision(obj)
+    got = shared.closest_points(points, bounds, normal)
+    assert shared._tree is not None and shared._tree is proximity.surface_data(obj).tree
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_normal_uncertainty_reads_only_the_creases_within_the_radius() -> None:
     """The box's crease uncertainty at random points: equal to the formula over every crease written out here.
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..arrays import FloatArray
 from ..mesh import ObjectModel
-from ..proximity import closest_on_triangles
+from ..proximity import closest_on_triangles, surface_data
 from .forest import BVHForest
 from .hull import object_hull
 
@@ -213,8 +213,9 @@ class ObjectCollision:
             return p, t
         from scipy.spatial import cKDTree
 
-        if self._tree is None:
-            self._tree = cKDTree(self._centroid)
+        if self._tree is None:  # proximity's tree holds the same centroids (the valid facets, in order) above its size
+            shared = surface_data(self.obj).tree
+            self._tree = shared if shared is not None else cKDTree(self._centroid)
         reach = float(self._reach.max())
         found = self._tree.query_ball_point(points, np.maximum(limits, 0.0) + reach)
         p = np.repeat(np.arange(len(points)), [len(f) for f in found])
