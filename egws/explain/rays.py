@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.optimize
 
 from ..arrays import FloatArray, frozen
 from ..backends.conic import default_cap
@@ -270,13 +269,15 @@ def facet_weights(E: FloatArray, a: FloatArray, b: float, point: FloatArray, sca
     SolverFailed
         No tolerance represents the point to within :math:`10^{-7}` of ``scale``.
     """
+    from scipy.optimize import nnls  # imported here: scipy.optimize costs about 0.5 s of every `egws evaluate`
+
     residual = np.inf
     for tol in ON_FACET:
         on = np.flatnonzero(np.abs(E @ a - b) <= tol * max(scale, 1.0))
         if on.size == 0:
             continue
         system = np.vstack([E[on].T, np.ones((1, len(on)))])
-        weights, residual = scipy.optimize.nnls(system, np.concatenate([point, [1.0]]))
+        weights, residual = nnls(system, np.concatenate([point, [1.0]]))
         if residual <= 1e-7 * max(scale, 1.0):
             flat = np.zeros(len(E))
             flat[on] = weights
