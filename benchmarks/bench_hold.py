@@ -50,6 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from egws.cli import terminate_as_interrupt
 from egws.planning import sample_candidates
 from egws.planning.batch import run_batch
 from egws.planning.distinct import distinct_rows
@@ -387,4 +388,5 @@ def exclusive(by_key: dict[str, dict[tuple[str, int], bool]]) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    with terminate_as_interrupt([]):  # `kill` stops the plans' workers and forkserver as Ctrl-C does
+        main()

@@ -18,7 +18,16 @@ from typing import Any, TextIO
 from ..exceptions import EgwsError, Interrupted, InvalidInput
 from .common import CliError, Command, Parser, join_negative_values, value_options
 
-__all__ = ["COMMANDS", "CliError", "Command", "build_parser", "load_command", "main", "read_contacts"]
+__all__ = [
+    "COMMANDS",
+    "CliError",
+    "Command",
+    "build_parser",
+    "load_command",
+    "main",
+    "read_contacts",
+    "terminate_as_interrupt",
+]
 
 #: Command name -> the module that implements it (``"module:NAME"``: the :class:`Command` ``NAME`` of the module).
 COMMANDS: dict[str, str] = {
@@ -111,7 +120,7 @@ def _warning_printer() -> Callable[..., None]:
 
 
 @contextmanager
-def _terminate_as_interrupt(received: list[int]) -> Iterator[None]:
+def terminate_as_interrupt(received: list[int]) -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt for the duration (so ``kill`` stops the workers as Ctrl-C does).
 
     ``received`` gets the signal's number. Outside the main thread (signals cannot be handled there) nothing
@@ -167,7 +176,7 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
     warnings.showwarning = _warning_printer()
     received: list[int] = []
     try:
-        with _terminate_as_interrupt(received):
+        with terminate_as_interrupt(received):
             status: int = args.run(args, out or sys.stdout)
         return status
     except KeyboardInterrupt as exn:  # the workers are stopped by then (Engine.abort); what was kept, in one line
