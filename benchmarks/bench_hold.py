@@ -42,6 +42,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
+import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -388,5 +390,10 @@ def exclusive(by_key: dict[str, dict[tuple[str, int], bool]]) -> str:
 
 
 if __name__ == "__main__":
-    with terminate_as_interrupt([]):  # `kill` stops the plans' workers and forkserver as Ctrl-C does
-        main()
+    received: list[int] = []
+    try:
+        with terminate_as_interrupt(received):  # `kill` stops the plans' workers and forkserver as Ctrl-C does
+            main()
+    except KeyboardInterrupt as exn:
+        sys.stderr.write(f"bench_hold: {exn or 'interrupted'}\n")
+        raise SystemExit(128 + (received[0] if received else signal.SIGINT)) from None
