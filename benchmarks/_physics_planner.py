@@ -77,10 +77,13 @@ def feed_forward_kind(row) -> str:  # noqa: ANN001 (a LoadResult)
     ``"within"`` +-5 % of the fed :math:`s^\star`; ``"slack"``: above it, but within 5 % of what the contacts of the
     feed-forward trials hold in rigid statics under the fed torques with the impedance's slack
     (``fed_schedule_slack``; with full-friction probes near a crease, the friction egws's margin withholds too);
-    ``"above statics"``: beyond that too; ``"below"``: under 0.95 :math:`s^\star` although rigid statics of the
-    simulated contacts holds the fed torques to :math:`s^\star` (``fed_schedule``): the contacts move (roll or slide
-    on a crease) before the statics' limit; ``"below statics"``: under 0.95 :math:`s^\star` and rigid statics agrees;
-    ``"-"`` without a feed-forward run.
+    ``"above statics"``: beyond that too; ``"below statics"``: under 0.95 :math:`s^\star` and so is rigid statics
+    of the simulated contacts under the fed torques (``fed_schedule``). Under 0.95 :math:`s^\star` where that
+    rigid statics holds :math:`s^\star`, MuJoCo's own contacts at the largest load that held say why
+    (``observed_limit``, :mod:`egws.simulate.observed`): ``"below: moved"`` when they hold no more than 1.05 times
+    what MuJoCo held (the contacts rolled, slid or lifted off), ``"below: distribution"`` when they hold 0.95
+    :math:`s^\star` or more (the same contacts and torques could hold it: MuJoCo's forces are another
+    distribution), ``"below: both"`` between, ``"below"`` without them; ``"-"`` without a feed-forward run.
     """
     ratio = row.feed_forward_ratio
     if not np.isfinite(ratio):
@@ -91,7 +94,14 @@ def feed_forward_kind(row) -> str:  # noqa: ANN001 (a LoadResult)
         top = row.fed_schedule_slack / row.fed_statics
         return "slack" if np.isfinite(top) and ratio <= top * (1.0 + FF_TOLERANCE) else "above statics"
     exact = row.fed_schedule / row.fed_statics
-    return "below" if np.isfinite(exact) and exact >= 1.0 - FF_TOLERANCE else "below statics"
+    if not (np.isfinite(exact) and exact >= 1.0 - FF_TOLERANCE):
+        return "below statics"
+    observed = row.observed_limit / row.fed_statics
+    if not np.isfinite(observed):
+        return "below"
+    if observed <= ratio * (1.0 + FF_TOLERANCE):
+        return "below: moved"
+    return "below: distribution" if observed >= 1.0 - FF_TOLERANCE else "below: both"
 
 
 #: What each :func:`feed_forward_kind` means, for the printed counts.
@@ -99,9 +109,30 @@ FF_KINDS = {
     "within": "within +-5 % of the fed s*",
     "slack": "above, up to the rigid statics of the fed schedule with the impedance's slack",
     "above statics": "above that rigid statics too",
-    "below": "below 0.95 s*, where rigid statics of the fed schedule holds s*",
+    "below: moved": "below 0.95 s*; MuJoCo's contacts there hold no more (rolled, slid, lifted off)",
+    "below: distribution": "below 0.95 s*; MuJoCo's contacts there hold >= 0.95 s* (another force distribution)",
+    "below: both": "below 0.95 s*; MuJoCo's contacts there hold part of the shortfall",
+    "below": "below 0.95 s*, where rigid statics of the fed schedule holds s* (MuJoCo's contacts not read)",
     "below statics": "below 0.95 s*, and so is rigid statics of the fed schedule",
 }
+
+
+def feed_forward_misses(reports: list) -> list[str]:
+    """One line per load outside +-5 %: the feed-forward, what MuJoCo's contacts hold there, the largest normal
+    turn and the contacts lost, and its :func:`feed_forward_kind`."""
+    lines = []
+    for report in reports:
+        for row in report.loads:
+            kind = feed_forward_kind(row)
+            if kind in ("-", "within"):
+                continue
+            lost = ", ".join(report.contacts[i][0] for i in row.observed_lost) or "none"
+            lines.append(
+                f"  {report.label}, {row.load.label}: feed-forward {row.feed_forward_ratio:.3f} s*, MuJoCo's contacts "
+                f"hold {row.observed_limit / row.fed_statics:.3f} s* (largest turn {np.degrees(row.observed_turn):.1f}"
+                f" deg, lost {lost}): {kind}"
+            )
+    return ["", "feed-forward misses (at the largest load held):", *lines] if lines else []
 
 
 def feed_forward_kinds(rows: list) -> list[str]:

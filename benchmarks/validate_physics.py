@@ -33,7 +33,13 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
-from _physics_planner import PLANNER_OBJECTS, PLANNER_PRESHAPES, feed_forward_kinds, planner_reports
+from _physics_planner import (
+    PLANNER_OBJECTS,
+    PLANNER_PRESHAPES,
+    feed_forward_kinds,
+    feed_forward_misses,
+    planner_reports,
+)
 
 #: The grasps: labels of :data:`egws.reproduce.CASES`.
 CASE_LABELS = (
@@ -88,7 +94,7 @@ def summary(reports: list, models: dict[str, str]) -> str:
     gap = float(np.max(np.abs(statics[ok] - coupled[ok]) / coupled[ok])) if ok.any() else float("nan")
     lines += ["", f"coupled statics SOCP (feed-forward torques) against egws's coupled s_f: max relative gap {gap:.1e}"]
     lines += feed_forward_table(rows)
-    lines += feed_forward_kinds(rows)
+    lines += feed_forward_kinds(rows) + feed_forward_misses(reports)
     lines += ["", *per_object(reports), "", *misses(reports)]
     return "\n".join(lines)
 

@@ -115,6 +115,7 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     from egws.simulate.check import _run_load
     from egws.simulate.loads import facet_load
     from egws.simulate.model import build_model
+    from egws.simulate.observed import observed_statics
     from egws.simulate.servo import Simulator
     from egws.simulate.squeezing import balancing_squeeze
 
@@ -127,7 +128,15 @@ def test_feed_forward_holds_the_coupled_force(pinch) -> None:
     squeeze = balancing_squeeze(statics)
     sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
     simulator = Simulator(sim, squeeze.torques, settings)
-    result = _run_load(simulator, (statics, statics, statics), squeeze, load, True, settings)
+
+    def rebuild(state):  # noqa: ANN001, ANN202
+        return observed_statics(analyzer.hand, grasp, statics, state, statics.palm_max_force)
+
+    result = _run_load(simulator, (statics, statics, statics), squeeze, load, True, settings, rebuild)
+    # MuJoCo's contacts at the largest load that held: every probe touches, hardly turned, and their own statics
+    # holds the statics' s* (the feed-forward is within +-5 %, so the contacts neither moved nor redistributed)
+    assert result.observed_lost == () and result.observed_turn < np.radians(1.0)
+    assert 0.95 <= result.observed_limit / result.fed_statics <= 1.05
     assert result.statics == pytest.approx(load.predicted["coupled"], rel=1e-6)  # the SOCP is egws's s_f
     assert result.simulated_statics == result.statics == result.fed_statics  # no crease, nothing fading
     assert result.feed_forward_ratio == pytest.approx(result.feed_forward_q_ratio)
@@ -174,7 +183,7 @@ def test_feed_forward_is_within_five_percent_on_every_load(label: str) -> None:
     simulator = Simulator(sim, squeeze.torques, settings)
     ratios = {}
     for load in _loads(predictions, "weakest+faces", np.array([0.0, 0.0, -1.0])):
-        fed = _feed_forward(simulator, coupled_hold(statics, load.wrench), squeeze, load, settings, statics)
+        fed, _ = _feed_forward(simulator, coupled_hold(statics, load.wrench), squeeze, load, settings, statics)
         assert fed is not None
         ratios[load.label] = fed.force / load.predicted["coupled"]
     assert len(ratios) >= 7
@@ -412,3 +421,31 @@ def test_probe_friction_is_the_contacts_friction(pinch) -> None:
         simulator.set_probe_friction(np.ones(len(sim.probes) + 1))
     with pytest.raises(InvalidInput, match="feed_forward_friction"):
         SimSettings(feed_forward_friction="half")
+
+
+def test_contact_state_reproduces_the_servo_torques_and_balances(pinch) -> None:
+    """At rest under the squeeze, and at the end of a trial run with ``observe`` (a 1 uN push), MuJoCo's probe
+    forces read back (object frame, on the object) push into the object, balance (no load: net force ~ 0) and make
+    the servos' torques through the hand's Jacobians at MuJoCo's joints (J^T f)."""
+    from egws.simulate.model import build_model
+    from egws.simulate.observed import observed_statics
+    from egws.simulate.servo import Simulator
+    from egws.simulate.squeezing import balancing_squeeze
+
+    analyzer, grasp, predictions, statics = pinch
+    settings = SimSettings()
+    sim = build_model(analyzer.hand, grasp, analyzer.object, predictions.contacts, 0.5, settings)
+    simulator = Simulator(sim, balancing_squeeze(statics).torques, settings)
+    at_rest = simulator.contact_state(simulator.settled.state)
+    assert simulator.holds(np.zeros(3), np.array([0.0, 0.0, 1.0]), 1e-6, observe=True)
+    for state in (at_rest, simulator.observed):
+        assert set(state.probes.tolist()) == set(range(len(predictions.contacts)))
+        assert np.max(state.turns(statics)) < np.radians(1.0)
+        rebuilt = observed_statics(analyzer.hand, grasp, statics, state, statics.palm_max_force)
+        frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in rebuilt.contacts])
+        local = np.einsum("kxc,kx->kc", frames, state.forces)  # contact-frame components
+        assert np.all(local[:, 0] > 0.0)
+        np.testing.assert_allclose(rebuilt.wrench(local)[:3], 0.0, atol=1e-3 * np.abs(state.forces).sum())
+        # to 0.02 N*m, as the settled servos hold the squeeze (test_squeeze_balances_and_holds; at rest the spread
+        # joints differ by about 0.012 N*m, the other six by under 0.003)
+        np.testing.assert_allclose(rebuilt.torques(local), state.torques, atol=0.02)

@@ -126,7 +126,9 @@ def test_a_rigid_palm_drops_the_structural_cap() -> None:
 def test_feed_forward_kinds_read_the_result_against_rigid_statics() -> None:
     """The planner benchmark's reading of a feed-forward result (s* = 10 N): 10.2 N is within 5 %; 12 N above it
     but under 1.05 x the slack schedule's 11.8 N is the controller's slack; 13 N above 1.05 x 11 N is beyond rigid
-    statics; 5 N with the exact schedule at 10 N is below rigid statics' limit, with it at 5 N agrees with it."""
+    statics; 5 N with the exact schedule at 5 N agrees with it. 5 N with the exact schedule at 10 N is below rigid
+    statics' limit, read on MuJoCo's contacts at the largest load held: they hold 5.2 N (under 1.05 x 5 N: the
+    contacts moved), 9.8 N (at least 0.95 s*: another distribution), 7.5 N (both), or were not read."""
     import sys
     from pathlib import Path
     from types import SimpleNamespace
@@ -134,18 +136,23 @@ def test_feed_forward_kinds_read_the_result_against_rigid_statics() -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     from _physics_planner import feed_forward_kind, feed_forward_kinds
 
-    def row(ratio: float, exact: float = 10.0, slack: float = 10.0, full: float = 10.0) -> SimpleNamespace:
+    def row(
+        ratio: float, exact: float = 10.0, slack: float = 10.0, full: float = 10.0, observed: float = float("nan")
+    ) -> SimpleNamespace:
         return SimpleNamespace(
             feed_forward_ratio=ratio,
             fed_statics=10.0,
             fed_schedule=exact,
             fed_schedule_slack=slack,
             simulated_statics=full,
+            observed_limit=observed,
         )
 
     rows = [row(1.02), row(1.2, slack=11.8, full=12.0), row(1.3, slack=11.0), row(0.5), row(0.5, exact=5.0)]
     kinds = [feed_forward_kind(r) for r in rows]
     assert kinds == ["within", "slack", "above statics", "below", "below statics"]
+    read = [feed_forward_kind(row(0.5, observed=v)) for v in (5.2, 9.8, 7.5)]
+    assert read == ["below: moved", "below: distribution", "below: both"]
     assert feed_forward_kind(row(float("nan"))) == "-"
     lines = feed_forward_kinds([*rows, row(float("nan"))])
     assert lines[-1].startswith("consistent with rigid statics") and "2/5 (40 %)" in lines[-1]

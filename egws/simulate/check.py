@@ -21,6 +21,7 @@ from ..exceptions import InvalidInput, SolverFailed
 from ._mujoco import SimulationError, require_mujoco
 from .loads import PRIMARY, Load, check_selection, facet_load, gravity_load, select_facets
 from .model import build_model
+from .observed import ContactState, Rebuild, observed_limit, observed_statics
 from .predictions import Predictions
 from .report import LoadResult, SimulationReport
 from .schedule import schedule_limit
@@ -191,8 +192,12 @@ def simulate(
     results = []
     if progress is not None:
         progress(0, len(chosen), "settled" if status == "settled" else status)
+
+    def rebuild(state: ContactState) -> GraspStatics:
+        return observed_statics(predictions.hand, grasp, touching, state, predictions.palm_max_force)
+
     for k, load in enumerate(chosen):
-        results.append(_run_load(simulator, every, squeeze, load, feed_forward, settings))
+        results.append(_run_load(simulator, every, squeeze, load, feed_forward, settings, rebuild))
         if progress is not None:
             progress(k + 1, len(chosen), load.label)
     clock.append(time.perf_counter())
@@ -281,12 +286,15 @@ def _run_load(
     load: Load,
     feed_forward: bool,
     settings: SimSettings,
+    rebuild: Rebuild | None = None,
 ) -> LoadResult:
     r"""One load: its coupled statics, and (once the grasp has settled) its breaking force, bisected.
 
     ``statics`` are egws's (the prediction's), those of its contacts fully engaged (:func:`_touching_statics`,
     whose torques the feed-forward check feeds) and those with the full friction too (:func:`_simulated_statics`,
-    whose :math:`s^\star` is only reported).
+    whose :math:`s^\star` is only reported). With ``rebuild`` (the statics of MuJoCo's contacts,
+    :func:`~egws.simulate.observed.observed_statics`) the feed-forward's largest held load is run once more and
+    its contacts read (:func:`_observed`).
     """
     model, fed, simulated = _holds(statics, load)
     scales = (model.scale, simulated.scale, fed.scale)
@@ -303,9 +311,32 @@ def _run_load(
     if not feed_forward:
         return LoadResult(load, measured, None, *scales)
     _, engaged, full_friction = statics
-    forward = _feed_forward(simulator, fed, squeeze, load, settings, engaged)
+    forward, state = _feed_forward(simulator, fed, squeeze, load, settings, engaged)
     trial = engaged if settings.feed_forward_friction == "model" and simulator.sim.probes else full_friction
-    return LoadResult(load, measured, forward, *scales, *fed_schedule(trial, fed, squeeze, load, settings))
+    observed = _observed(state, engaged, rebuild, squeeze, fed, load, forward)
+    return LoadResult(load, measured, forward, *scales, *fed_schedule(trial, fed, squeeze, load, settings), *observed)
+
+
+def _observed(
+    state: ContactState | None,
+    engaged: GraspStatics,
+    rebuild: Rebuild | None,
+    squeeze: Squeeze,
+    hold: Hold,
+    load: Load,
+    forward: Bisection | None,
+) -> tuple[float, float, tuple[int, ...]]:
+    r"""``(observed_limit, observed_turn, observed_lost)`` of :class:`LoadResult` from MuJoCo's contacts ``state``.
+
+    At the feed-forward's largest held load: the largest load rigid statics on those contacts balances along the
+    fed schedule (:func:`~egws.simulate.observed.observed_limit`) [N], the largest turn of a contact's normal
+    from egws's [rad], and the egws contacts none of whose probe's rows touch. ``(nan, nan, ())`` without them.
+    """
+    if state is None or rebuild is None or forward is None or not len(state.probes):
+        return float("nan"), float("nan"), ()
+    limit = observed_limit(rebuild(state), state, squeeze, hold, forward.low, load.wrench)
+    lost = tuple(sorted(set(range(len(engaged.contacts))) - {int(i) for i in state.probes}))
+    return limit, float(np.max(state.turns(engaged))), lost
 
 
 def fed_schedule(
@@ -337,24 +368,28 @@ def fed_schedule(
 
 def _feed_forward(
     simulator: Simulator, hold: Hold, squeeze: Squeeze, load: Load, settings: SimSettings, fed: GraspStatics
-) -> Bisection | None:
+) -> tuple[Bisection | None, ContactState | None]:
     r"""The breaking force with the coupled torques :math:`\tau(s)` fed forward, bracketed from :math:`s^\star`.
 
     ``hold`` is the statics ``fed``'s; with ``settings.feed_forward_friction == "model"`` each probe has its
     contact's friction in ``fed`` during these trials (:meth:`~egws.simulate.servo.Simulator.set_probe_friction`).
-    ``None`` when :math:`s^\star` is not a positive finite force.
+    Also MuJoCo's contacts at the end of the largest load that held (one more trial; probe mode), or ``None``.
+    ``(None, None)`` when :math:`s^\star` is not a positive finite force.
     """
     if not (np.isfinite(hold.scale) and hold.scale > 0.0):
-        return None
+        return None, None
 
-    def forward(force: float) -> bool:
-        return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force))
+    def forward(force: float, observe: bool = False) -> bool:
+        return simulator.holds(load.point, load.direction, force, hold.feed_forward(squeeze, force), observe)
 
     if settings.feed_forward_friction == "model":
         simulator.set_probe_friction(fed.friction)
     try:
-        return bisect(
+        found = bisect(
             forward, hold.scale, settings.bisection_tolerance, settings.max_bracket_steps, settings.bracket_factor
         )
+        held = found.low > 0.0 and np.isfinite(found.high) and bool(simulator.sim.probes)
+        state = simulator.observed if held and forward(found.low, observe=True) else None
+        return found, state
     finally:
         simulator.set_probe_friction(None)

@@ -65,6 +65,16 @@ class LoadResult:
         and with the impedance's torque at a joint deflected by the break angle. A feed-forward force between
         ``fed_statics`` and ``fed_schedule_slack`` is rigid statics with the controller's slack; one below
         ``fed_statics`` where ``fed_schedule`` holds it is not rigid statics. ``nan`` without feed-forward.
+    observed_limit
+        What rigid statics says MuJoCo's own contacts hold at the feed-forward's largest held load [N]
+        (:func:`egws.simulate.observed.observed_limit`: their points and normals, the servos' torques, the fed
+        schedule's slope). Near the feed-forward force the contacts moved (rolled, slid, lifted off); near
+        ``fed_statics`` or above, MuJoCo chose another force distribution than egws's. ``nan`` without it
+        (no feed-forward, geometry contacts, or nothing held).
+    observed_turn
+        The largest angle [rad] between a MuJoCo contact's normal there and its egws contact's.
+    observed_lost
+        The egws contacts (indices) whose probe does not touch the object there.
     """
 
     load: Load
@@ -75,6 +85,9 @@ class LoadResult:
     fed_statics: float = float("nan")
     fed_schedule: float = float("nan")
     fed_schedule_slack: float = float("nan")
+    observed_limit: float = float("nan")
+    observed_turn: float = float("nan")
+    observed_lost: tuple[int, ...] = ()
 
     @property
     def force(self) -> float:
@@ -123,6 +136,9 @@ class LoadResult:
             "fed_statics": _number(self.fed_statics),
             "fed_schedule": _number(self.fed_schedule),
             "fed_schedule_slack": _number(self.fed_schedule_slack),
+            "observed_limit": _number(self.observed_limit),
+            "observed_turn": _number(self.observed_turn),
+            "observed_lost": list(self.observed_lost),
         }
 
 

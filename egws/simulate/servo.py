@@ -28,6 +28,7 @@ from ..arrays import FloatArray
 from ..exceptions import InvalidInput
 from ._mujoco import require_mujoco
 from .model import SimModel
+from .observed import ContactState
 from .settings import SimSettings
 
 #: Corrections of the servo targets while the grasp settles, spread over the second half of ``settle_time``.
@@ -98,6 +99,8 @@ class Simulator:
         self._spec = self._mj.mjtState.mjSTATE_INTEGRATION
         self._settled: Settled | None = None
         self._probe_friction: FloatArray | None = None
+        #: The probes' contacts at the last unbroken check of the last trial run with ``observe=True``.
+        self.observed: ContactState | None = None
 
     @property
     def settled(self) -> Settled:
@@ -166,7 +169,12 @@ class Simulator:
         )
 
     def holds(
-        self, point: FloatArray, direction: FloatArray, magnitude: float, feed_forward: FloatArray | None = None
+        self,
+        point: FloatArray,
+        direction: FloatArray,
+        magnitude: float,
+        feed_forward: FloatArray | None = None,
+        observe: bool = False,
     ) -> bool:
         r"""Whether the grasp holds the force ``magnitude * direction`` [N] at ``point`` (object frame) [m].
 
@@ -181,6 +189,9 @@ class Simulator:
         feed_forward
             Joint torques :math:`\tau(s)` [N*m] the hand exerts once the load has ramped in (the impedance of the
             module docstring, with the feed-forward break criterion), or ``None`` (the servos hold their targets).
+        observe
+            Keep the probes' contacts at the trial's last check that had not broken (the end of the hold when it
+            holds) in :attr:`observed` (:meth:`contact_state`).
         """
         mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
         rest = self.settled
@@ -198,6 +209,9 @@ class Simulator:
         total = ramp_steps + max(1, round(s.hold_time / s.timestep))
         point = np.asarray(point, dtype=float)
         xfrc, xpos, xmat, xipos = d.xfrc_applied[body], d.xpos[body], d.xmat[body], d.xipos[body]
+        last = np.zeros(mj.mj_stateSize(m, self._spec)) if observe else None
+        kept = False  # whether ``last`` holds a state of this trial
+        self.observed = None if observe else self.observed
         for k in range(total):
             r = min(1.0, (k + 1) / ramp_steps)
             fx, fy, fz = r * force
@@ -209,9 +223,61 @@ class Simulator:
                 torque = self.squeeze + r * change + s.feed_forward_stiffness * (rest.joints - q)
                 d.ctrl[actuators] = q + torque / s.kp
             mj.mj_step(m, d)
-            if k % BREAK_CHECK == 0 and self._broken(rest, *limit):
-                return False
-        return not self._broken(rest, *limit)
+            if k % BREAK_CHECK == 0:
+                if self._broken(rest, *limit):
+                    self._observe(last if kept else None)
+                    return False
+                if last is not None:
+                    mj.mj_getState(m, d, last, self._spec)
+                    kept = True
+        held = not self._broken(rest, *limit)
+        if last is not None and held:
+            mj.mj_getState(m, d, last, self._spec)
+        self._observe(last)
+        return held
+
+    def _observe(self, state: FloatArray | None) -> None:
+        """Keep :meth:`contact_state` of ``state`` in :attr:`observed` (nothing when ``state`` is None)."""
+        if state is not None:
+            self.observed = self.contact_state(state)
+
+    def contact_state(self, state: FloatArray | None = None) -> ContactState:
+        r"""The probes' contacts with the object (``mj_contactForce``) at ``state`` (default: the data's now).
+
+        Points, inward normals and the forces on the object are in the object's own frame:
+        :math:`R^T (x - x_O)` and :math:`R^T v` with the object body's pose :math:`(x_O, R)`. Probe mode (no rows
+        without probes).
+        """
+        mj, m, d = self._mj, self.sim.model, self.data
+        if state is not None:
+            mj.mj_setState(m, d, state, self._spec)
+            mj.mj_forward(m, d)
+        body = self.sim.object_body
+        R, origin = d.xmat[body].reshape(3, 3).copy(), d.xpos[body].copy()
+        probe_of = {g: i for i, g in enumerate(self.sim.probes)}
+        rows: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []
+        wrench = np.zeros(6)
+        for j in range(d.ncon):
+            contact = d.contact[j]
+            # MuJoCo's frame normal points from geom1 to geom2, and its force acts on geom2 along the frame
+            sign = 1.0 if contact.geom1 in probe_of else -1.0
+            probe = probe_of.get(contact.geom1 if sign > 0 else contact.geom2)
+            if probe is None:
+                continue
+            mj.mj_contactForce(m, d, j, wrench)
+            frame = contact.frame.reshape(3, 3)
+            rows.append(
+                (probe, R.T @ (contact.pos - origin), sign * (R.T @ frame[0]), sign * (R.T @ (frame.T @ wrench[:3])))
+            )
+        probes, points, normals, forces = zip(*rows, strict=True) if rows else ((), (), (), ())
+        return ContactState(
+            probes=np.array(probes, dtype=int),
+            positions=np.array(points, dtype=float).reshape(-1, 3),
+            normals=np.array(normals, dtype=float).reshape(-1, 3),
+            forces=np.array(forces, dtype=float).reshape(-1, 3),
+            joints=d.qpos[self.sim.qpos].copy(),
+            torques=self._servo_torques(),
+        )
 
     def _broken(self, rest: Settled, distance: float, angle: float) -> bool:
         d, body = self.data, self.sim.object_body
