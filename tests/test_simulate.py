@@ -428,7 +428,7 @@ def test_contact_state_reproduces_the_servo_torques_and_balances(pinch) -> None:
     forces read back (object frame, on the object) push into the object, balance (no load: net force ~ 0) and make
     the servos' torques through the hand's Jacobians at MuJoCo's joints (J^T f)."""
     from egws.simulate.model import build_model
-    from egws.simulate.observed import observed_statics
+    from egws.simulate.observed import observed_statics, torque_residual
     from egws.simulate.servo import Simulator
     from egws.simulate.squeezing import balancing_squeeze
 
@@ -449,3 +449,4 @@ def test_contact_state_reproduces_the_servo_torques_and_balances(pinch) -> None:
         # to 0.02 N*m, as the settled servos hold the squeeze (test_squeeze_balances_and_holds; at rest the spread
         # joints differ by about 0.012 N*m, the other six by under 0.003)
         np.testing.assert_allclose(rebuilt.torques(local), state.torques, atol=0.02)
+        assert torque_residual(rebuilt, state) == pytest.approx(np.max(np.abs(rebuilt.torques(local) - state.torques)))

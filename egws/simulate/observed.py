@@ -21,7 +21,9 @@ schedule's slope:
 
     \tau(s) = \tau_{obs} + \frac{s - s_{obs}}{s^\star}\,(\tau^\star - \tau_0),
 
-solved by :func:`~egws.simulate.schedule.schedule_limit` with a slack of :data:`TORQUE_SLACK`. Near the
+solved by :func:`~egws.simulate.schedule.schedule_limit` with a slack of :data:`TORQUE_SLACK` plus what MuJoCo's
+own forces miss the servos' torques by (:func:`torque_residual`: the joints' passive forces, the soft contacts),
+so that MuJoCo's forces are a solution at the load they held. Near the
 feed-forward's own breaking force it is the contacts that moved; near :math:`s^\star` (or above) it is the
 distribution.
 """
@@ -37,7 +39,7 @@ import numpy as np
 from ..arrays import FloatArray
 from ..exceptions import InvalidInput, SolverFailed
 from .schedule import schedule_limit
-from .statics import GraspStatics, grasp_statics
+from .statics import GraspStatics, grasp_statics, used_joints
 
 if TYPE_CHECKING:
     from ..closing import Grasp
@@ -125,6 +127,19 @@ def observed_statics(
     return grasp_statics(hand, moved, contacts, np.inf, statics.reference, palm_max_force)
 
 
+def torque_residual(observed: GraspStatics, state: ContactState) -> float:
+    r"""The largest :math:`|J^T f_{MuJoCo} - \tau_{obs}|_j` [N*m] over the joints the contacts load.
+
+    ``observed`` is :func:`observed_statics` of ``state`` (one contact per row of ``state``).
+    """
+    frames = np.stack([np.column_stack([c.normal, *c.frame()]) for c in observed.contacts])
+    local = np.einsum("kxc,kx->kc", frames, np.asarray(state.forces))
+    used = used_joints(observed)
+    if not used.size:
+        return 0.0
+    return float(np.max(np.abs(observed.torques(local) - np.asarray(state.torques))[used]))
+
+
 def observed_limit(
     observed: GraspStatics, state: ContactState, squeeze: Squeeze, hold: Hold, load_force: float, wrench: FloatArray
 ) -> float:
@@ -139,8 +154,9 @@ def observed_limit(
         return float("nan")
     slope = np.asarray(hold.torques) - np.asarray(squeeze.torques)
     start = np.asarray(state.torques, dtype=float) - (load_force / hold.scale) * slope
+    slack = TORQUE_SLACK + torque_residual(observed, state)
     try:
-        return schedule_limit(observed, start, start + slope, hold.scale, wrench, slack=TORQUE_SLACK, caps=False)
+        return schedule_limit(observed, start, start + slope, hold.scale, wrench, slack=slack, caps=False)
     except SolverFailed:
         return float("nan")
 
