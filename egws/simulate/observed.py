@@ -22,7 +22,7 @@ schedule's slope:
     \tau(s) = \tau_{obs} + \frac{s - s_{obs}}{s^\star}\,(\tau^\star - \tau_0),
 
 solved by :func:`~egws.simulate.schedule.schedule_limit` with a slack of :data:`TORQUE_SLACK` plus what MuJoCo's
-own forces miss the servos' torques by (:func:`torque_residual`: the joints' passive forces, the soft contacts),
+own forces miss the servos' torques by (:func:`torque_residual`: a joint at its limit, the soft contacts),
 so that MuJoCo's forces are a solution at the load they held. Near the
 feed-forward's own breaking force it is the contacts that moved; near :math:`s^\star` (or above) it is the
 distribution.
