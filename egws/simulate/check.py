@@ -313,8 +313,11 @@ def _run_load(
     _, engaged, full_friction = statics
     forward, state = _feed_forward(simulator, fed, squeeze, load, settings, engaged)
     trial = engaged if settings.feed_forward_friction == "model" and simulator.sim.probes else full_friction
-    observed = _observed(state, engaged, rebuild, squeeze, fed, load, forward)
-    return LoadResult(load, measured, forward, *scales, *fed_schedule(trial, fed, squeeze, load, settings), *observed)
+    limit, turn, lost = _observed(state, engaged, rebuild, squeeze, fed, load, forward)
+    schedule = fed_schedule(trial, fed, squeeze, load, settings)
+    return LoadResult(
+        load, measured, forward, *scales, *schedule, observed_limit=limit, observed_turn=turn, observed_lost=lost
+    )
 
 
 def _observed(
