@@ -190,14 +190,11 @@ class Simulator:
             Joint torques :math:`\tau(s)` [N*m] the hand exerts once the load has ramped in (the impedance of the
             module docstring, with the feed-forward break criterion), or ``None`` (the servos hold their targets).
         observe
-            Keep the probes' contacts at the trial's last check that had not broken (the end of the hold when it
-            holds) in :attr:`observed` (:meth:`contact_state`).
+            Keep the probes' contacts at the trial's last check that had not broken (within 1 ms of the end of the
+            hold when it holds) in :attr:`observed` (:meth:`contact_state`).
         """
         mj, m, d, s = self._mj, self.sim.model, self.data, self.settings
-        rest = self.settled
-        mj.mj_setState(m, d, rest.state, self._spec)
-        d.ctrl[:] = rest.ctrl
-        mj.mj_forward(m, d)
+        rest = self._restart()
         body, actuators, qpos = self.sim.object_body, self.sim.actuators, self.sim.qpos
         force = magnitude * np.asarray(direction, dtype=float)
         fed = feed_forward is not None
@@ -209,9 +206,8 @@ class Simulator:
         total = ramp_steps + max(1, round(s.hold_time / s.timestep))
         point = np.asarray(point, dtype=float)
         xfrc, xpos, xmat, xipos = d.xfrc_applied[body], d.xpos[body], d.xmat[body], d.xipos[body]
-        last = np.zeros(mj.mj_stateSize(m, self._spec)) if observe else None
+        last = np.zeros(mj.mj_stateSize(m, self._spec)) if observe else None  # the last unbroken check's state
         kept = False  # whether ``last`` holds a state of this trial
-        self.observed = None if observe else self.observed
         for k in range(total):
             r = min(1.0, (k + 1) / ramp_steps)
             fx, fy, fz = r * force
@@ -225,21 +221,25 @@ class Simulator:
             mj.mj_step(m, d)
             if k % BREAK_CHECK == 0:
                 if self._broken(rest, *limit):
-                    self._observe(last if kept else None)
-                    return False
+                    return self._observed(False, last if kept else None, observe)
                 if last is not None:
                     mj.mj_getState(m, d, last, self._spec)
                     kept = True
-        held = not self._broken(rest, *limit)
-        if last is not None and held:
-            mj.mj_getState(m, d, last, self._spec)
-        self._observe(last)
-        return held
+        return self._observed(not self._broken(rest, *limit), last if kept else None, observe)
 
-    def _observe(self, state: FloatArray | None) -> None:
-        """Keep :meth:`contact_state` of ``state`` in :attr:`observed` (nothing when ``state`` is None)."""
-        if state is not None:
-            self.observed = self.contact_state(state)
+    def _restart(self) -> Settled:
+        """Put the data back at the settled state (and its servo targets); the settled grasp."""
+        rest = self.settled
+        self._mj.mj_setState(self.sim.model, self.data, rest.state, self._spec)
+        self.data.ctrl[:] = rest.ctrl
+        self._mj.mj_forward(self.sim.model, self.data)
+        return rest
+
+    def _observed(self, held: bool, state: FloatArray | None, observe: bool) -> bool:
+        """``held``; with ``observe``, :meth:`contact_state` of ``state`` kept in :attr:`observed` first."""
+        if observe:
+            self.observed = None if state is None else self.contact_state(state)
+        return held
 
     def contact_state(self, state: FloatArray | None = None) -> ContactState:
         r"""The probes' contacts with the object (``mj_contactForce``) at ``state`` (default: the data's now).
