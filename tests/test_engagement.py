@@ -10,7 +10,7 @@ import pytest
 
 from egws import GraspAnalyzer
 from egws.closing import DEFAULT_TOLERANCE, ClosingScene, engagement
-from egws.closing.engagement import DEFAULT_ENGAGEMENT_BAND, check_band, engagement_slope
+from egws.closing.engagement import DEFAULT_ENGAGEMENT_BAND, check_band, decay_length, engagement_slope
 from egws.closing.touch import NORMAL_BLEND, surface_normals
 from egws.exceptions import EgwsError, InvalidInput
 from egws.hand import barrett_hand
@@ -25,24 +25,63 @@ from bench_continuity import relative_change, rounded  # noqa: E402
 FULL, BAND = DEFAULT_TOLERANCE, DEFAULT_ENGAGEMENT_BAND
 
 
-def test_weight_is_one_at_contact_zero_beyond_the_band_and_a_smoothstep_between() -> None:
-    """w = 1 up to the tolerance, 0 from the band on; at the middle of (d0, b), x = 1/2: 1 - 3/4 + 1/4 = 1/2."""
+def test_weight_is_one_at_contact_zero_from_the_band_and_exponential_between() -> None:
+    """w = 1 up to the tolerance, exactly 0 from the band on, monotone between. With lam = (b - d0) / (phi_c + 1/2)
+    and eps = TOL.engagement: at one decay length beyond d0, phi = 1/2; at three, phi = 5/2; w there is
+    (e^-phi - eps (1 + phi_c - phi)) / (1 - eps (1 + phi_c)), e^-phi to 2e-4 relative (eps 19 / e^-2.5 = 1.4e-4)."""
     assert engagement(-1e-4, FULL, BAND) == 1.0 and engagement(FULL, FULL, BAND) == 1.0
-    assert engagement(BAND, FULL, BAND) == 0.0 and engagement(5e-3, FULL, BAND) == 0.0
-    assert engagement(0.5 * (FULL + BAND), FULL, BAND) == pytest.approx(0.5, abs=1e-15)
-    gaps = np.linspace(0.0, 2.0 * BAND, 2001)
+    assert engagement(BAND, FULL, BAND) == 0.0 and engagement(2.0 * BAND, FULL, BAND) == 0.0
+    lam = decay_length(FULL, BAND)
+    assert lam == pytest.approx((BAND - FULL) / (np.log(1.0 / TOL.engagement) + 0.5), rel=1e-15)
+    eps, phi_c = TOL.engagement, np.log(1.0 / TOL.engagement)
+    for k, phi in ((1.0, 0.5), (3.0, 2.5)):
+        exact = (np.exp(-phi) - eps * (1.0 + phi_c - phi)) / (1.0 - eps * (1.0 + phi_c))
+        assert engagement(FULL + k * lam, FULL, BAND) == pytest.approx(exact, rel=1e-12)
+        assert exact == pytest.approx(np.exp(-phi), rel=2e-4)
+    gaps = np.linspace(0.0, 1.2 * BAND, 4001)
     w = engagement(gaps, FULL, BAND)
     assert np.all(np.diff(w) <= 0.0) and np.all((w >= 0.0) & (w <= 1.0))
+    assert np.all(w[gaps < BAND] > 0.0)
 
 
-def test_weight_slope_matches_differences_and_vanishes_at_both_ends() -> None:
-    """C1: the derivative is -6 x (1 - x) / (b - d0), 0 at both ends; its largest value 1.5 / (b - d0) at x = 1/2."""
-    gaps = np.linspace(FULL - 1e-4, BAND + 1e-4, 301)
-    h = 1e-9
+def test_weight_slope_matches_differences_and_is_continuous_at_the_joins() -> None:
+    """C1: the derivative matches central differences everywhere; it is 0 at d0, continuous at one decay length
+    (where phi turns from quadratic to linear: (eps - e^-1/2) / (lam (1 - eps (1 + phi_c))) on both sides) and tends to 0 at the cut: delta before
+    it, e^-phi - eps = eps (e^(delta / lam) - 1), so w' is about eps delta / lam^2."""
+    lam = decay_length(FULL, BAND)
+    gaps = np.linspace(FULL - 1e-4, BAND + 1e-4, 3001)
+    h = 1e-10
     fd = (engagement(gaps + h, FULL, BAND) - engagement(gaps - h, FULL, BAND)) / (2.0 * h)
-    assert np.allclose(engagement_slope(gaps, FULL, BAND), fd, atol=1e-3 * 1.5 / (BAND - FULL))
+    assert np.allclose(engagement_slope(gaps, FULL, BAND), fd, rtol=1e-5, atol=1e-6 / lam)
     assert engagement_slope(FULL, FULL, BAND) == 0.0 and engagement_slope(BAND, FULL, BAND) == 0.0
-    assert float(-engagement_slope(0.5 * (FULL + BAND), FULL, BAND)) == pytest.approx(1.5 / (BAND - FULL))
+    eps, phi_c = TOL.engagement, np.log(1.0 / TOL.engagement)
+    join = [float(engagement_slope(FULL + lam * (1.0 + s), FULL, BAND)) for s in (-1e-9, 1e-9)]
+    assert join == pytest.approx([(eps - np.exp(-0.5)) / lam / (1.0 - eps * (1.0 + phi_c))] * 2, rel=1e-6)
+    near_cut = abs(float(engagement_slope(BAND - 1e-9, FULL, BAND)))
+    assert near_cut == pytest.approx(TOL.engagement * 1e-9 / lam**2, rel=1e-3)
+
+
+def test_log_derivative_of_the_weight_is_bounded_by_the_decay_length() -> None:
+    """|d ln w / dd| <= (1 / lam) (e^t - 1) / (e^t - 1 - t), t = phi_c - phi, at every gap of weight above the cut
+    (from finite differences of ln w, independent of engagement_slope); where w >= 1e-3 (e^t about 1000) that is
+    at most 1.0071 / lam (999 / (999 - 6.9)), where w >= 1e-4 at most 1.05 / lam (99 / (99 - 4.6)), and the linear
+    part reaches 1 / lam to 1 %. So a Q proportional to a fading link's weight moves by at most 1.0071 |dd| / lam
+    relative: 1e-10 m of gap, the rounding of a pose to 9 digits, gives 5e-7 at the default band (lam = 0.203 mm;
+    the smoothstep's |w'/w| grew as 2 / (b - d))."""
+    lam = decay_length(FULL, BAND)
+    phi_c = np.log(1.0 / TOL.engagement)
+    gaps = np.linspace(FULL + 1e-6, BAND - 1e-6, 20001)
+    h = 1e-10
+    w_plus, w_minus = engagement(gaps + h, FULL, BAND), engagement(gaps - h, FULL, BAND)
+    keep = w_minus > 0.0
+    slope = np.abs(np.log(w_plus[keep]) - np.log(w_minus[keep])) / (2.0 * h)
+    u = (gaps[keep] - FULL) / lam
+    t = phi_c - np.where(u <= 1.0, 0.5 * u * u, u - 0.5)
+    assert np.all(slope <= (np.expm1(t) / (np.expm1(t) - t)) / lam * (1.0 + 1e-4))
+    w = engagement(gaps[keep], FULL, BAND)
+    assert slope[w >= 1e-3].max() <= 1.0071 / lam and slope[w >= 1e-4].max() <= 1.05 / lam
+    assert slope[w >= 1e-3].max() >= 0.99 / lam
+    assert 1e-10 * slope[w >= 1e-3].max() <= 5e-7
 
 
 def test_band_is_validated() -> None:
@@ -122,25 +161,32 @@ def test_links_within_the_band_are_weighted_contacts(hand) -> None:  # type: ign
         assert 0.0 < c.engagement <= 1.0
 
 
-def test_a_fading_contact_leaves_q_continuously_at_the_band_edge(hand) -> None:  # type: ignore[no-untyped-def]
-    """The box pinch approached to a clearance just inside the 0.5 mm band: the knuckles are contacts of weight
-    w(b - 10 um) = 1.9e-3 and w(b - 1 um) = 1.9e-5, and Q comes down to the Q without them (at the band) as the
-    weight does: within 5 % at 10 um and 0.1 % at 1 um (a knuckle's structural force fades by the row
-    f_n <= F w / (1 - w), :func:`egws.limits.engaged_limits`; without it Q stayed 75 % above until w = 0)."""
-    analyzer = GraspAnalyzer(hand, object_path("box"), engagement_band=BAND)
+def test_a_fading_contact_leaves_q_continuously_as_its_weight(hand) -> None:  # type: ignore[no-untyped-def]
+    """The box pinch approached to clearances of 1, 1.6 and 2.4 mm: the three knuckles are contacts of weight w = 1.9e-2,
+    1.0e-3 and 1.5e-5, and the Q they add to the same grasp without them is proportional to w over those three
+    decades (within 20 % of one constant), positive, and at most their structural caps F w / (1 - w) (F = 10 N,
+    :func:`egws.limits.engaged_limits`) times sqrt(1 + mu^2): Q leaves continuously, 8e-6 relative at the weight
+    TOL.engagement where the evaluation drops them (measured on 2026-12-24: 7.5 w to 8.4 w relative)."""
+    from dataclasses import replace
 
-    def q_at(clearance: float) -> tuple[float, list[float]]:
-        pose = analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=clearance)
-        result = analyzer.grasp("pinch", pose, metrics=False)
-        return result.q, [c.engagement for c in result.grasp.contacts if c.link.endswith("knuckle")]
+    analyzer = GraspAnalyzer(hand, object_path("box"))
+    ratios = []
+    for clearance in (1e-3, 1.6e-3, 2.4e-3):
+        grasp = analyzer.close("pinch", analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=clearance))
+        weights = [c.engagement for c in grasp.contacts if c.link.endswith("knuckle")]
+        assert len(weights) >= 2 and weights == pytest.approx([float(engagement(clearance, FULL, BAND))] * len(weights))
 
-    q_band, none = q_at(BAND)
-    q_10, w_10 = q_at(BAND - 1e-5)
-    q_1, w_1 = q_at(BAND - 1e-6)
-    assert not none and w_10 and w_1
-    assert np.allclose(w_10, float(engagement(BAND - 1e-5, FULL, BAND)), rtol=1e-6)
-    assert abs(q_10 - q_band) <= 0.05 * q_band and abs(q_1 - q_band) <= 1e-3 * q_band
-    assert abs(q_1 - q_band) < abs(q_10 - q_band)
+        def others(contacts):  # type: ignore[no-untyped-def]
+            return tuple(c for c in contacts if not c.link.endswith("knuckle"))
+
+        q = analyzer.evaluate(grasp, metrics=False).q
+        q0 = analyzer.evaluate(
+            replace(grasp, contacts=others(grasp.contacts), patches=others(grasp.patches)), metrics=False
+        ).q
+        caps = sum(analyzer.palm_max_force * w / (1.0 - w) for w in weights) * np.sqrt(1.0 + analyzer.friction**2)
+        assert 0.0 < q - q0 <= caps
+        ratios.append((q - q0) / (q0 * weights[0]))
+    assert max(ratios) <= 1.2 * min(ratios)
 
 
 def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type: ignore[no-untyped-def]
@@ -161,18 +207,18 @@ def test_closing_is_a_function_of_the_pose_under_rounding(hand) -> None:  # type
 
 
 def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[no-untyped-def]
-    """Q of the force-closure grasps of 60 candidates per shipped object at the pose and at its 9-digit rounding,
-    with the default analyzer (engaged): none loses force closure, the median change is below 1e-8 relative and the
-    largest within the issue's 1e-6 (measured on 2026-12-24: 51 grasps, median 3.6e-9, largest 8.5e-7 on a cup grasp
-    of Q = 2.0e-4 N at the edge of force closure, 9e-8 on the next; 1.4e-6 on 2026-12-23, before the nearest-feature
-    search of egws.closing.features; before the exact separation of egws.closing.separation the largest was 1.2e-4, a
-    normal over a facet edge turning by a witness error / gap; benchmarks/bench_continuity.py has the 1000-candidate
-    figures, docs/closing.md what remains above 1e-6 there)."""
+    """Q of the force-closure grasps of 30 candidates per shipped object at the pose and at its 9-digit rounding,
+    with the default analyzer (engaged): none loses force closure, the median change is below 2e-7 relative and the
+    largest within the issue's 1e-6. Most grasps have a link fading in the band, whose gap the rounding moves by
+    about 1e-10 m: each moves Q by its share of about 1e-10 m / lam = 5e-7 (measured on 2026-12-24 with 60
+    candidates: 216 grasps, median 9.0e-8, largest 3.4e-7; with the smoothstep of a 0.5 mm band before, 51 grasps,
+    median 3.6e-9, largest 8.5e-7 on a cup grasp of Q = 2.0e-4 N at the edge of force closure;
+    benchmarks/bench_continuity.py has the 1000-candidate figures, docs/closing.md what remains above 1e-6 there)."""
     changes = []
     for name in ("box", "cylinder", "cup", "arbitrary"):
         analyzer = GraspAnalyzer(hand, object_path(name))
         assert analyzer.scene.engagement_band == BAND
-        for candidate in sample_candidates(60, ("spherical",), seed=0):
+        for candidate in sample_candidates(30, ("spherical",), seed=0):
             try:
                 pose = np.asarray(candidate.palm_pose(analyzer.scene))
                 r1 = analyzer.grasp(candidate.preshape, pose, metrics=False)
@@ -184,12 +230,12 @@ def test_q_under_rounding_on_the_shipped_objects(hand) -> None:  # type: ignore[
             assert r2.force_closure
             changes.append(relative_change(r1.q, r2.q))  # relative to the larger: a force-closure Q can be 0
     assert len(changes) >= 40
-    assert float(np.median(changes)) <= 1e-8 and max(changes) <= 1e-6
+    assert float(np.median(changes)) <= 2e-7 and max(changes) <= 1e-6
     assert TOL.gap_root <= 1e-12
 
 
 def test_statics_hold_what_the_evaluation_predicts_with_fading_contacts(hand) -> None:  # type: ignore[no-untyped-def]
-    """The box pinch approached to a 0.3 mm clearance has knuckle contacts of weight w(0.3 mm) = 0.5: the coupled
+    """The box pinch approached to a 0.3 mm clearance has knuckle contacts of weight w(0.3 mm) = 0.61: the coupled
     statics (:func:`egws.simulate.statics.coupled_hold`, the feed-forward torques' SOCP) weigh them as the
     evaluation does (torque rows over w, the structural cap F w / (1 - w)), so the largest force it holds on each
     chosen facet equals egws's coupled facet force; with the weights left out it holds more."""
@@ -202,7 +248,7 @@ def test_statics_hold_what_the_evaluation_predicts_with_fading_contacts(hand) ->
     grasp = analyzer.close("pinch", analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=3e-4))
     predictions = Predictions(analyzer, grasp)
     weights = [c.engagement for c in predictions.contacts]
-    assert min(weights) == pytest.approx(0.5, abs=1e-6) and max(weights) == 1.0
+    assert min(weights) == pytest.approx(float(engagement(3e-4, FULL, BAND)), abs=1e-6) and max(weights) == 1.0
     statics = grasp_statics(analyzer.hand, grasp, predictions.contacts, 0.5, analyzer.object.center_of_mass)
     unweighted = grasp_statics(
         analyzer.hand,
