@@ -204,7 +204,7 @@ def main() -> None:
     parser.add_argument("--roll-span", type=float, default=2.0)
     parser.add_argument("--points", type=int, default=41)
     parser.add_argument("--worst", type=int, default=3, help="grasps listed per object, largest change first")
-    parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the Settings default (0.5 mm)")
+    parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the Settings default (2 mm)")
     args = parser.parse_args()
     if args.part in ("rounding", "all"):
         rounding_part(args)

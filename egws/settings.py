@@ -108,7 +108,7 @@ class Settings:
         The closing's engagement band [m] (docs/closing.md): every link closer than it to the object is a
         contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm tolerance, 0 at
         the band), each finger stops at an exact gap, so that Q is continuous in the pose. ``None`` resolves to
-        the force model's default (:attr:`~egws.force_models.ForceModel.engagement_band`: coupled 0.5 mm, paper
+        the force model's default (:attr:`~egws.force_models.ForceModel.engagement_band`: coupled 2 mm, paper
         0); 0 turns it off (the hard rule: the links within the tolerance, of weight 1).
     gravity
         Whether a planner row also computes the allowable mass against gravity along -z [kg].

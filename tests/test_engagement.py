@@ -66,7 +66,7 @@ def test_log_derivative_of_the_weight_is_bounded_by_the_decay_length() -> None:
     (from finite differences of ln w, independent of engagement_slope); where w >= 1e-3 (e^t about 1000) that is
     at most 1.0071 / lam (999 / (999 - 6.9)), where w >= 1e-4 at most 1.05 / lam (99 / (99 - 4.6)), and the linear
     part reaches 1 / lam to 1 %. So a Q proportional to a fading link's weight moves by at most 1.0071 |dd| / lam
-    relative: 1e-10 m of gap, the rounding of a pose to 9 digits, gives 5e-7 at the default band (lam = 0.203 mm;
+    relative: 1e-10 m of gap, the rounding of a pose to 9 digits, gives 7.6e-7 at the default band (lam = 0.133 mm;
     the smoothstep's |w'/w| grew as 2 / (b - d))."""
     lam = decay_length(FULL, BAND)
     phi_c = np.log(1.0 / TOL.engagement)
@@ -81,7 +81,7 @@ def test_log_derivative_of_the_weight_is_bounded_by_the_decay_length() -> None:
     w = engagement(gaps[keep], FULL, BAND)
     assert slope[w >= 1e-3].max() <= 1.0071 / lam and slope[w >= 1e-4].max() <= 1.05 / lam
     assert slope[w >= 1e-3].max() >= 0.99 / lam
-    assert 1e-10 * slope[w >= 1e-3].max() <= 5e-7
+    assert 1e-10 * slope[w >= 1e-3].max() <= 7.6e-7
 
 
 def test_band_is_validated() -> None:
@@ -162,16 +162,18 @@ def test_links_within_the_band_are_weighted_contacts(hand) -> None:  # type: ign
 
 
 def test_a_fading_contact_leaves_q_continuously_as_its_weight(hand) -> None:  # type: ignore[no-untyped-def]
-    """The box pinch approached to clearances of 1, 1.6 and 2.4 mm: the three knuckles are contacts of weight w = 1.9e-2,
-    1.0e-3 and 1.5e-5, and the Q they add to the same grasp without them is proportional to w over those three
-    decades (within 20 % of one constant), positive, and at most their structural caps F w / (1 - w) (F = 10 N,
-    :func:`egws.limits.engaged_limits`) times sqrt(1 + mu^2): Q leaves continuously, 8e-6 relative at the weight
-    TOL.engagement where the evaluation drops them (measured on 2026-12-24: 7.5 w to 8.4 w relative)."""
+    """The box pinch approached to clearances of d0 + k lam (k = 4, 7, 10 decay lengths): the three knuckles are
+    contacts of weight w = e^-(k - 1/2) (3e-2, 1.5e-3, 7.5e-5), and the Q they add to the same grasp without them is
+    proportional to w over those three decades (within 20 % of one constant), positive, and at most their structural
+    caps F w / (1 - w) (F = 10 N, :func:`egws.limits.engaged_limits`) times sqrt(1 + mu^2): Q leaves continuously,
+    about 8e-6 relative at the weight TOL.engagement where the evaluation drops them (measured on 2026-12-24 with the
+    3 mm band: 7.5 w to 8.4 w relative)."""
     from dataclasses import replace
 
     analyzer = GraspAnalyzer(hand, object_path("box"))
+    lam = decay_length(FULL, BAND)
     ratios = []
-    for clearance in (1e-3, 1.6e-3, 2.4e-3):
+    for clearance in (FULL + 4.0 * lam, FULL + 7.0 * lam, FULL + 10.0 * lam):
         grasp = analyzer.close("pinch", analyzer.scene.approach_pose("pinch", (0.0, 0.0, -1.0), clearance=clearance))
         weights = [c.engagement for c in grasp.contacts if c.link.endswith("knuckle")]
         assert len(weights) >= 2 and weights == pytest.approx([float(engagement(clearance, FULL, BAND))] * len(weights))

@@ -354,7 +354,7 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="M",
         help="links within M [m] of the object are contacts weighted by their gap, each finger stopping at an exact "
-        "gap, so that Q is continuous in the pose (default: 0.0005 for the coupled model, 0 for the paper's; "
+        "gap, so that Q is continuous in the pose (default: 0.002 for the coupled model, 0 for the paper's; "
         "0: off, contacts within 0.1 mm only, of weight 1)",
     )
 

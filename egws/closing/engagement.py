@@ -62,12 +62,14 @@ __all__ = [
 CUT_EXPONENT = float(np.log(1.0 / TOL.engagement))
 
 #: Default engagement band :math:`b` [m]: a link farther than this from the object takes no load. With the contact
-#: tolerance (0.1 mm) it gives the decay length :math:`\lambda = (b - d_0) / (\varphi_c + 1/2)` = 0.203 mm
+#: tolerance (0.1 mm) it gives the decay length :math:`\lambda = (b - d_0) / (\varphi_c + 1/2)` = 0.133 mm
 #: (:func:`decay_length`): rounding a pose to 9 significant digits moves a link's gap by about 1e-10 m (6e-11 to
-#: 7e-11 m on the grasps measured in docs/closing.md), so a Q that hangs on a fading link moves by at most 4.9e-7
-#: relative, half the 1e-6 issue 20 asks. The weight is 0.5 at 0.34 mm, 0.019 at 1 mm (a knuckle left at the
-#: approach clearance, :data:`~egws.closing.DEFAULT_CLEARANCE`), 1e-3 at 1.6 mm and 1e-6 at 2.77 mm.
-DEFAULT_ENGAGEMENT_BAND = 3e-3
+#: 7e-11 m on the grasps measured in docs/closing.md), so a Q that hangs on a fading link moves by at most 7.5e-7
+#: relative, within the 1e-6 issue 20 asks. The weight is 0.5 at 0.26 mm, 0.08 at 0.5 mm, 1.9e-3 at 1 mm (a
+#: knuckle left at the approach clearance, :data:`~egws.closing.DEFAULT_CLEARANCE`) and 1e-6 at 1.85 mm. A 3 mm
+#: band (0.203 mm) brought the planner validation's probe contacts from 86 % to 74 % of loads within +-25 %
+#: (docs/closing.md): links a millimetre away weighed too much.
+DEFAULT_ENGAGEMENT_BAND = 2e-3
 
 #: A closing finger stops where its first link's gap equals this fraction of the tolerance (found by a converged
 #: root-find, :func:`egws.closing.simulation.close_fingers`): the final joint values are a function of the pose.

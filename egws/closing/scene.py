@@ -97,7 +97,7 @@ class ClosingScene:
         object is a contact, weighted by :math:`w(d)` of its gap :math:`d` (1 within the tolerance, 0 at :math:`b`,
         smooth between; :attr:`GraspContact.engagement`), so that the contacts, and Q, change continuously with the
         pose. ``None`` (the default here; the physical analyzer passes
-        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND`, 0.5 mm): the links within the tolerance, of weight 1.
+        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND`, 2 mm): the links within the tolerance, of weight 1.
         It must exceed the closing's tolerance.
     """
 
