@@ -21,10 +21,12 @@ at most 5 %.
 
 The closing of the physical model stops each finger where its first link's gap reaches half the tolerance (a
 converged root-find) and weighs every link within the engagement band (docs/closing.md), the default;
-``--engagement-band 0`` measures the hard rule (contacts within the 0.1 mm tolerance, of weight 1).
+``--engagement-band 0`` measures the hard rule (contacts within the 0.1 mm tolerance, of weight 1), and
+``--engagement-law exponential`` the law whose logarithmic slope is bounded (its 2 mm band).
 The default run (1000 candidates, 4 objects, sweeps) took about 4 minutes of CPU on 2026-12-23, and 16 minutes of
-wall time for the rounding part on the shared 2-core machine at a load average of 5 to 9: estimate before running
-more.
+wall time for the rounding part on the shared 2-core machine at a load average of 5 to 9; the exponential law's
+rounding part took 60, 111, 139 and 199 s per object on 2026-12-24 at a load of 2 to 4 (most of its candidates are
+force closure, each evaluated twice): estimate before running more.
 """
 
 from __future__ import annotations
@@ -76,11 +78,13 @@ def relative_change(a: float, b: float) -> float:
     return abs(b - a) / top if top > 0.0 else 0.0
 
 
-def band_option(args: argparse.Namespace) -> dict[str, float]:
-    """The analyzer's engagement band from ``--engagement-band`` [m] (absent: the Settings default; 0: off)."""
-    if args.engagement_band is None:
-        return {}
-    return {"engagement_band": float(args.engagement_band)}
+def band_option(args: argparse.Namespace) -> dict[str, float | str]:
+    """The analyzer's engagement law and band from ``--engagement-law`` and ``--engagement-band`` [m] (absent: the
+    law's default band; 0: off)."""
+    out: dict[str, float | str] = {"engagement_law": args.engagement_law}
+    if args.engagement_band is not None:
+        out["engagement_band"] = float(args.engagement_band)
+    return out
 
 
 def rounding_part(args: argparse.Namespace) -> None:
@@ -204,7 +208,8 @@ def main() -> None:
     parser.add_argument("--roll-span", type=float, default=2.0)
     parser.add_argument("--points", type=int, default=41)
     parser.add_argument("--worst", type=int, default=3, help="grasps listed per object, largest change first")
-    parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the Settings default (2 mm)")
+    parser.add_argument("--engagement-band", default=None, help="[m]; 0: off; default: the law's (0.5 mm, 2 mm)")
+    parser.add_argument("--engagement-law", choices=("smoothstep", "exponential"), default="smoothstep")
     args = parser.parse_args()
     if args.part in ("rounding", "all"):
         rounding_part(args)

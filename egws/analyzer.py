@@ -92,7 +92,9 @@ class GraspAnalyzer:
         if self.size_note is not None:
             warnings.warn(self.size_note, EgwsWarning, stacklevel=2)
         self.engagement_band = self.settings.engagement_band
-        self._scene = ClosingScene(self.hand, self.object, engagement_band=self.engagement_band)
+        self._scene = ClosingScene(
+            self.hand, self.object, engagement_band=self.engagement_band, engagement_law=self.settings.engagement_law
+        )
         self._bound = FORCE_BOUNDS[self.settings.bounds]()
         self._state = self.hand.state()
 

@@ -131,7 +131,7 @@ FORCE_MODELS: dict[str, ForceModel] = {
         torque_models=TORQUE_MODEL_NAMES,
         patches=True,
         limits=_coupled_limits,
-        engagement_band=2e-3,
+        engagement_band=5e-4,
     ),
 }
 

@@ -108,8 +108,13 @@ class Settings:
         The closing's engagement band [m] (docs/closing.md): every link closer than it to the object is a
         contact whose capacity is weighted by a smooth function of its gap (1 within the 0.1 mm tolerance, 0 at
         the band), each finger stops at an exact gap, so that Q is continuous in the pose. ``None`` resolves to
-        the force model's default (:attr:`~egws.force_models.ForceModel.engagement_band`: coupled 2 mm, paper
-        0); 0 turns it off (the hard rule: the links within the tolerance, of weight 1).
+        the force model's default (:attr:`~egws.force_models.ForceModel.engagement_band`: coupled 0.5 mm, paper
+        0); 0 turns it off (the hard rule: the links within the tolerance, of weight 1). With the exponential
+        law, ``None`` resolves to that law's band (2 mm) where the force model engages.
+    engagement_law
+        The weight law of the band (:data:`~egws.closing.engagement.ENGAGEMENT_LAWS`): ``"smoothstep"`` (the
+        default) or ``"exponential"``, whose logarithmic slope is bounded (a Q hanging on a fading link moves by at
+        most :math:`|\Delta d| / \lambda` relative; docs/closing.md says what it costs).
     gravity
         Whether a planner row also computes the allowable mass against gravity along -z [kg].
     """
@@ -135,6 +140,7 @@ class Settings:
     palm_max_force: float = PALM_MAX_FORCE
     crease_radius: float = CREASE_RADIUS
     engagement_band: float | None = None
+    engagement_law: str = "smoothstep"
     gravity: bool = True
 
     def __post_init__(self) -> None:
@@ -157,8 +163,11 @@ class Settings:
         self._set("bounds", check_choice(self.bounds, "bounds", BOUND_NAMES))
         self._set("patches", model.patches if self.patches is None else _flag(self.patches, "patches"))
         self._set("palm_max_force", positive_scalar(self.palm_max_force, "palm_max_force", unit="N"))
+        self._set("engagement_law", _law(self.engagement_law))
         band = model.engagement_band if self.engagement_band is None else self.engagement_band
-        self._set("engagement_band", _band(band))
+        self._set(
+            "engagement_band", _band(_law_band(self.engagement_law) if self.engagement_band is None and band else band)
+        )
         self._set("crease_radius", positive_scalar(self.crease_radius, "crease_radius", unit="m", allow_zero=True))
         self._set("gravity", _flag(self.gravity, "gravity"))
 
@@ -175,6 +184,8 @@ class Settings:
         if "force_model" in changes:  # a new force model brings its own defaults unless they are given
             changes.setdefault("method", None)
             changes.setdefault("patches", None)
+            changes.setdefault("engagement_band", None)
+        if "engagement_law" in changes:  # a law brings its own band unless one is given
             changes.setdefault("engagement_band", None)
         return replace(self, **changes)
 
@@ -352,6 +363,22 @@ def _band(value: Any) -> float:
 
     band = check_band(value, DEFAULT_TOLERANCE)
     return 0.0 if band is None else band
+
+
+def _law(value: Any) -> str:
+    """The engagement law's name, one of :data:`~egws.closing.engagement.ENGAGEMENT_LAWS`."""
+    if value == "smoothstep":  # the default: no closing import to check it
+        return "smoothstep"
+    from .closing.engagement import ENGAGEMENT_LAWS
+
+    return check_choice(value, "engagement_law", ENGAGEMENT_LAWS)
+
+
+def _law_band(law: str) -> float:
+    """The default band [m] of the engagement law ``law`` (the force model's own for the smoothstep)."""
+    from .closing.engagement import ENGAGEMENT_LAWS
+
+    return ENGAGEMENT_LAWS[law].default_band
 
 
 def _friction(value: Any) -> float:

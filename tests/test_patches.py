@@ -118,12 +118,9 @@ def test_diameter_of_a_rectangle_is_its_diagonal() -> None:
 
 def test_fingertips_on_the_box_touch_along_a_line(pinch: Grasp) -> None:
     """Each fingertip cylinder of the box pinch lies along a face: two contacts at its ends, 23 mm apart (as
-    MuJoCo finds with the link geometry), on the face, with the face's normal; the closest point lies between. The
-    knuckles, about 1 mm above the box top, are contacts of small weight (the engagement band's)."""
-    tips = [c for c in pinch.contacts if c.link.endswith("distal_link")]
-    assert len(tips) == 3 and all(c.engagement == 1.0 for c in tips)
-    assert all(c.link.endswith("knuckle") and c.engagement < 0.05 for c in pinch.contacts if c not in tips)
-    for closest in tips:
+    MuJoCo finds with the link geometry), on the face, with the face's normal; the closest point lies between."""
+    assert len(pinch.contacts) == 3
+    for closest in pinch.contacts:
         ends = [c for c in pinch.patches if c.link == closest.link]
         assert len(ends) == 2 and all(c.finger == closest.finger for c in ends)
         assert np.linalg.norm(ends[0].position - ends[1].position) == pytest.approx(TIP_LENGTH, abs=5e-4)
@@ -203,15 +200,11 @@ def test_the_coupled_model_evaluates_patches_the_paper_model_points(
 ) -> None:
     """Under the coupled model the patch contacts share the finger's torques; the paper model's per-contact bound
     (eq. 4) would give each end the whole torque, so it keeps one closest point per link unless asked."""
-    def tips(contacts):  # type: ignore[no-untyped-def]
-        return [c for c in contacts if c.link.endswith("distal_link")]
-
-    assert len(tips(box.evaluate(pinch).contacts)) == len(tips(pinch.patches)) == 6
+    assert len(box.evaluate(pinch).contacts) == len(pinch.patches) == 6
     paper = GraspAnalyzer(hand, box.object, friction=FRICTION, force_model="paper")
-    assert [c.link for c in tips(paper.evaluate(pinch).contacts)] == [c.link for c in tips(pinch.contacts)]
-    assert len(tips(pinch.contacts)) == 3
+    assert [c.link for c in paper.evaluate(pinch).contacts] == list(pinch.links)
     asked = GraspAnalyzer(hand, box.object, friction=FRICTION, force_model="paper", patches=True)
-    assert len(tips(asked.evaluate(pinch).contacts)) == 6
+    assert len(asked.evaluate(pinch).contacts) == 6
     back = pickle.loads(pickle.dumps(pinch))
     assert back == pinch and back.patches == pinch.patches
 
@@ -239,26 +232,23 @@ def test_box_pinch_sweep_is_continuous(hand: Hand, box: GraspAnalyzer) -> None:
             assert float(np.max(np.abs(np.diff(q_points)) / np.minimum(q_points[:-1], q_points[1:]))) > 0.1
 
 
-def test_links_near_the_object_are_kept_clear_and_listed(hand: Hand, box: GraspAnalyzer, pinch: Grasp) -> None:
+def test_links_near_the_object_are_kept_clear_and_listed(box: GraspAnalyzer, pinch: Grasp) -> None:
     """After approach_pose the Barrett knuckles sit at its 1 mm clearance above the box top, ten contact
-    tolerances away. Without an engagement band (the hard rule) they are not contacts (no load in Q) and are listed
-    in near_links with their gap; egws simulate reports the same links as touching or within its break distance
-    (2 mm = DEFAULT_NEAR) that egws did not count. With the default band they are contacts of weight w(1 mm), and
-    no link is left between the band and DEFAULT_NEAR."""
-    from egws.closing import DEFAULT_CLEARANCE, DEFAULT_NEAR, DEFAULT_TOLERANCE, engagement
-    from egws.closing.engagement import DEFAULT_ENGAGEMENT_BAND
+    tolerances away: not contacts (no load in Q), listed in near_links with their gap; egws simulate reports the
+    same links as touching or within its break distance (2 mm = DEFAULT_NEAR) that egws did not count."""
+    from egws.closing import DEFAULT_CLEARANCE, DEFAULT_NEAR, DEFAULT_TOLERANCE
 
     knuckles = {f"f{k}_knuckle" for k in (1, 2, 3)}
-    hard = GraspAnalyzer(hand, box.object, friction=FRICTION, force_model="coupled", engagement_band=0)
-    binary = hard.close("pinch", case_pose(hard, BOX_PINCH))
-    assert set(binary.near_links) == knuckles and not knuckles & set(binary.links)
-    for gap in binary.near_links.values():
+    assert set(pinch.near_links) == knuckles and not knuckles & set(pinch.links)
+    for gap in pinch.near_links.values():
         assert gap == pytest.approx(DEFAULT_CLEARANCE, abs=1e-9) and gap > 10 * DEFAULT_TOLERANCE - 1e-12
-    gaps = hard.scene.link_distances(binary.q, binary.palm_pose)
-    expected = {link for link, d in gaps.items() if DEFAULT_TOLERANCE < d <= DEFAULT_NEAR} - set(binary.links)
-    assert set(binary.near_links) == expected
-    weight = float(engagement(DEFAULT_CLEARANCE, DEFAULT_TOLERANCE, DEFAULT_ENGAGEMENT_BAND))
-    assert {c.link for c in pinch.contacts} >= knuckles and not pinch.near_links
-    for c in pinch.contacts:
-        if c.link in knuckles:
-            assert c.engagement == pytest.approx(weight, rel=1e-6)
+    gaps = box.scene.link_distances(pinch.q, pinch.palm_pose)
+    expected = {link for link, d in gaps.items() if DEFAULT_TOLERANCE < d <= DEFAULT_NEAR} - set(pinch.links)
+    assert set(pinch.near_links) == expected
+    pytest.importorskip("mujoco")
+    from egws.simulate import simulate
+    from egws.simulate.settings import SimSettings
+
+    assert SimSettings().break_distance == DEFAULT_NEAR
+    report = simulate(box, pinch, loads="none")
+    assert {link for link, _ in report.unexpected} == set(pinch.near_links)

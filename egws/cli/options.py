@@ -15,6 +15,10 @@ from typing import TYPE_CHECKING, Any
 from ..exceptions import InvalidInput
 from .common import CliError, Parser, add_vector_option
 
+#: The names of :data:`egws.closing.engagement.ENGAGEMENT_LAWS`, written out so that building the parser imports no
+#: robot library (a test keeps them equal).
+ENGAGEMENT_LAW_NAMES = ("smoothstep", "exponential")
+
 if TYPE_CHECKING:
     from ..analyzer import GraspAnalyzer
     from ..hand import Hand
@@ -195,6 +199,7 @@ SETTINGS_OPTIONS: tuple[str, ...] = (
     "palm_max_force",
     "crease_radius",
     "engagement_band",
+    "engagement_law",
     "method",
     "gws",
     "cone_edges",
@@ -354,8 +359,15 @@ def add_contact_model_options(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="M",
         help="links within M [m] of the object are contacts weighted by their gap, each finger stopping at an exact "
-        "gap, so that Q is continuous in the pose (default: 0.002 for the coupled model, 0 for the paper's; "
+        "gap, so that Q is continuous in the pose (default: 0.0005 for the coupled model, 0 for the paper's; "
         "0: off, contacts within 0.1 mm only, of weight 1)",
+    )
+    group.add_argument(
+        "--engagement-law",
+        choices=ENGAGEMENT_LAW_NAMES,
+        default="smoothstep",
+        help="the band's weight law: smoothstep (default, 0.5 mm band) or exponential (2 mm band; a Q hanging on a "
+        "fading link moves by at most its gap's change over 0.133 mm, relative)",
     )
 
 

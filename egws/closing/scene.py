@@ -13,10 +13,10 @@ from ..arrays import FloatArray, frozen
 from ..exceptions import InvalidInput
 from ..hand import Hand
 from ..mesh import MeshLike, ObjectModel, load_object
-from ..validation import as_vector, check_count, finite_scalar, positive_scalar, unit_vector
+from ..validation import as_vector, check_choice, check_count, finite_scalar, positive_scalar, unit_vector
 from .approach import slide_to_clearance
 from .collision import HandCollision
-from .engagement import check_band
+from .engagement import DEFAULT_ENGAGEMENT_LAW, ENGAGEMENT_LAWS, check_band
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .plan import ClosingPlan, prepare
 from .poses import check_pose, shifted
@@ -97,8 +97,12 @@ class ClosingScene:
         object is a contact, weighted by :math:`w(d)` of its gap :math:`d` (1 within the tolerance, 0 at :math:`b`,
         smooth between; :attr:`GraspContact.engagement`), so that the contacts, and Q, change continuously with the
         pose. ``None`` (the default here; the physical analyzer passes
-        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND`, 2 mm): the links within the tolerance, of weight 1.
+        :data:`~egws.closing.engagement.DEFAULT_ENGAGEMENT_BAND`, 0.5 mm): the links within the tolerance, of weight 1.
         It must exceed the closing's tolerance.
+    engagement_law
+        The law :math:`w(d)` (a name of :data:`~egws.closing.engagement.ENGAGEMENT_LAWS`): ``"smoothstep"`` (the
+        default) or ``"exponential"``, whose :math:`|d \ln w / dd|` is bounded (use it with its 2 mm band,
+        :data:`~egws.closing.engagement.EXPONENTIAL_BAND`).
     """
 
     def __init__(
@@ -109,10 +113,12 @@ class ClosingScene:
         lazy_distances: bool = True,
         self_collision: bool = True,
         engagement_band: float | None = None,
+        engagement_law: str = DEFAULT_ENGAGEMENT_LAW,
     ) -> None:
         self.lazy_distances = bool(lazy_distances)
         self.self_collision = bool(self_collision)
         self._band = check_band(engagement_band, DEFAULT_TOLERANCE)
+        self._law = check_choice(engagement_law, "engagement_law", ENGAGEMENT_LAWS)
         self._hand = hand
         self._obj = load_object(obj)
         self._key = object_key(self._obj)
@@ -133,6 +139,11 @@ class ClosingScene:
     def engagement_band(self) -> float | None:
         """The engagement band [m], or None (contacts within the tolerance, of weight 1; the paper's closing)."""
         return self._band
+
+    @property
+    def engagement_law(self) -> str:
+        """The engagement law's name (:data:`~egws.closing.engagement.ENGAGEMENT_LAWS`)."""
+        return self._law
 
     @property
     def obj(self) -> ObjectModel:
@@ -352,7 +363,9 @@ class ClosingScene:
         reach = tol if band is None else band
         if band is not None:
             exact_within(self._collision, q, dist, exact, run.place, band)
-        contacts, found = find_contacts(self._collision, q, dist, run.place, T_OB, tol, patches=patches, band=band)
+        contacts, found = find_contacts(
+            self._collision, q, dist, run.place, T_OB, tol, patches=patches, band=band, law=self._law
+        )
         near = near_links(self._collision, q, dist, run.place, reach, max(DEFAULT_NEAR, reach))
         return Grasp(
             preshape=plan.preshape.name,

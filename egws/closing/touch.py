@@ -16,7 +16,7 @@ from ..arrays import FloatArray, frozen
 from ..contacts import tangent_basis
 from ..tolerances import TOL
 from .collision import HandCollision
-from .engagement import engagement
+from .engagement import DEFAULT_ENGAGEMENT_LAW, engagement
 from .grasp import GraspContact
 from .patches import SINGLE_POINT, convex_intersection, diameter, extreme_points, hull, slab_region
 from .separation import EDGE_RADIUS, LocalProjection, core_direction, exact_separation, project_onto
@@ -50,11 +50,12 @@ def find_contacts(
     *,
     patches: bool = True,
     band: float | None = None,
+    law: str = DEFAULT_ENGAGEMENT_LAW,
 ) -> tuple[tuple[GraspContact, ...], tuple[GraspContact, ...]]:
     r"""Contacts of every link engaged with the object at ``q``: closest points, and patches.
 
     Without ``band``, the links within ``tolerance`` [m], each of weight 1; with an engagement band :math:`b`
-    [m], every link closer than :math:`b`, weighted by :func:`~egws.closing.engagement.engagement` of its gap
+    [m], every link closer than :math:`b`, weighted by :func:`~egws.closing.engagement.engagement` (``law``) of its gap
     (:attr:`GraspContact.engagement`, shared by its patch contacts). ``d`` holds the distances (K,) of every
     collision geometry at ``q`` (exact up to the reach, ``band`` or ``tolerance``, lower bounds above:
     :func:`exact_within`). Without ``band`` each contact's normal is the inward normal :math:`-n_f` of the facet it
@@ -80,7 +81,7 @@ def find_contacts(
     )
     for (link, k), separation, facet, point in zip(best.items(), separations, facets.tolist(), on_facets, strict=True):
         finger = collision.finger[k]
-        weight, inward = _engaged(float(d[k]), separation[2], normals[facet], tolerance, band)
+        weight, inward = _engaged(float(d[k]), separation[2], normals[facet], tolerance, band, law)
         closest = GraspContact(link, frozen(point), frozen(inward), facet, finger, float(d[k]), weight)
         points.append(closest)
         if not patches:
@@ -163,7 +164,7 @@ def _closest_geometries(collision: HandCollision, d: np.ndarray, reach: float, i
 
 
 def _engaged(
-    gap: float, outward: FloatArray, facet_normal: FloatArray, tolerance: float, band: float | None
+    gap: float, outward: FloatArray, facet_normal: FloatArray, tolerance: float, band: float | None, law: str
 ) -> tuple[float, FloatArray]:
     """Weight and inward normal (3,) of a link's closest point at ``gap`` [m]: 1 and the facet's without a band.
 
@@ -173,10 +174,10 @@ def _engaged(
     """
     size = float(np.linalg.norm(outward))
     if band is None or size == 0.0:
-        return 1.0 if band is None else float(engagement(gap, tolerance, band)), -facet_normal
+        return 1.0 if band is None else float(engagement(gap, tolerance, band, law)), -facet_normal
     direction = outward / size
     blended = surface_normals((max(gap, 0.0) * direction)[None], facet_normal[None])[0]
-    return float(engagement(gap, tolerance, band)), -blended
+    return float(engagement(gap, tolerance, band, law)), -blended
 
 
 def separation_direction(outward: FloatArray, fallback: FloatArray) -> FloatArray:
