@@ -57,6 +57,7 @@ SETTING_VALUES: dict[str, tuple[str, object] | tuple[str, object, tuple[str, ...
     "--palm-max-force": ("4", 4.0),
     "--crease-radius": ("0", 0.0),
     "--engagement-band": ("0.001", 0.001),
+    "--engagement-law": ("exponential", "exponential"),
     "--method": ("lp", "lp", ("--force-model", "paper")),
     "--gws": ("linf", "linf"),
     "--cone-edges": ("6", 6),
