@@ -23,6 +23,10 @@ The closing of the physical model stops each finger where its first link's gap r
 converged root-find) and weighs every link within the engagement band (docs/closing.md), the default;
 ``--engagement-band 0`` measures the hard rule (contacts within the 0.1 mm tolerance, of weight 1), and
 ``--engagement-law exponential`` the law whose logarithmic slope is bounded (its 2 mm band).
+
+Part ``timing`` (not in ``all``): both laws on the same ``--candidates`` per object, in one run: the median time of
+``GraspAnalyzer.grasp`` (closing and evaluation), the median number of evaluated contacts and the force-closure
+count, and the ratio of the medians.
 The default run (1000 candidates, 4 objects, sweeps) took about 4 minutes of CPU on 2026-12-23, and 16 minutes of
 wall time for the rounding part on the shared 2-core machine at a load average of 5 to 9; the exponential law's
 rounding part took 60, 111, 139 and 199 s per object on 2026-12-24 at a load of 2 to 4 (most of its candidates are
@@ -194,10 +198,37 @@ def sweep_part(args: argparse.Namespace) -> None:
             print(f"{name} sweep of candidate {index} ({args.points} poses): " + "; ".join(line))
 
 
+def timing_part(args: argparse.Namespace) -> None:
+    """Both engagement laws on the same candidates, in one run: median time per grasp, contacts, force closure."""
+    hand = barrett_hand()
+    for name in args.objects.split(","):
+        line = []
+        medians = []
+        for law in ("smoothstep", "exponential"):
+            analyzer = GraspAnalyzer(hand, object_path(name), engagement_law=law)
+            times, contacts, closed = [], [], 0
+            for candidate in sample_candidates(args.candidates, ("spherical",), seed=args.seed):
+                try:
+                    pose = np.asarray(candidate.palm_pose(analyzer.scene))
+                    start = time.perf_counter()
+                    result = analyzer.grasp(candidate.preshape, pose, metrics=False)
+                except EgwsError:
+                    continue
+                times.append(time.perf_counter() - start)
+                contacts.append(len(result.contacts))
+                closed += result.force_closure
+            medians.append(float(np.median(times)))
+            line.append(
+                f"{law} median {1e3 * medians[-1]:.1f} ms, {np.median(contacts):.0f} contacts, "
+                f"{closed} of {len(times)} force closure"
+            )
+        print(f"{name}: " + "; ".join(line) + f"; time ratio {medians[1] / medians[0]:.2f}")
+
+
 def main() -> None:
     """Run the parts asked for."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--part", choices=("rounding", "sweep", "all"), default="all")
+    parser.add_argument("--part", choices=("rounding", "sweep", "timing", "all"), default="all")
     parser.add_argument("--candidates", type=int, default=1000)
     parser.add_argument("--digits", type=int, default=9)
     parser.add_argument("--objects", default=",".join(PAPER_OBJECTS))
@@ -215,6 +246,8 @@ def main() -> None:
         rounding_part(args)
     if args.part in ("sweep", "all"):
         sweep_part(args)
+    if args.part == "timing":
+        timing_part(args)
 
 
 if __name__ == "__main__":
