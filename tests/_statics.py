@@ -1,9 +1,14 @@
-"""Hand-built grasp statics for tests: contacts each on a joint of its own, with a known lever."""
+"""Grasp statics for tests: hand-built ones (contacts each on a joint of its own, with a known lever) and the
+reproduce box pinch's."""
 
 from __future__ import annotations
 
+import warnings
+from typing import Any
+
 import numpy as np
 
+import egws
 from egws.arrays import frozen
 from egws.contacts import Contact, contact_wrench_maps
 from egws.simulate.statics import GraspStatics
@@ -29,3 +34,21 @@ def one_joint_per_contact(contacts: tuple[Contact, ...], lever: float, tau_min: 
         joint_names=tuple(f"j{j}" for j in range(count)),
         reference=frozen(np.zeros(3)),
     )
+
+
+def reproduce_pinch() -> tuple[Any, Any, Any, GraspStatics]:
+    """The reproduce box pinch (Barrett, +-1 N*m, friction 0.5): analyzer, grasp, egws's predictions, statics."""
+    from egws.objects import object_path
+    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
+    from egws.simulate.check import Predictions
+    from egws.simulate.statics import grasp_statics
+
+    case = CASES[0]
+    hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", egws.EgwsWarning)
+        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
+    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
+    predictions = Predictions(analyzer, grasp)
+    statics = grasp_statics(hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
+    return analyzer, grasp, predictions, statics

@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _statics import reproduce_pinch
 
 import egws
 from egws.exceptions import InvalidInput
@@ -24,19 +25,7 @@ mujoco = pytest.importorskip("mujoco")
 @pytest.fixture(scope="module")
 def pinch():
     """The reproduce box pinch (Barrett, +-1 N*m, friction 0.5): analyzer, grasp, egws's evaluations, statics."""
-    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
-    from egws.simulate.check import Predictions
-    from egws.simulate.statics import grasp_statics
-
-    case = CASES[0]
-    hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", egws.EgwsWarning)
-        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
-    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
-    predictions = Predictions(analyzer, grasp)
-    statics = grasp_statics(hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
-    return analyzer, grasp, predictions, statics
+    return reproduce_pinch()
 
 
 def test_import_egws_does_not_import_mujoco() -> None:

@@ -10,15 +10,13 @@ edge), holds the same; the slack can only add; forces that miss the torques by 0
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from _statics import reproduce_pinch
 
-import egws
 from egws.exceptions import InvalidInput
-from egws.objects import object_path
 from egws.simulate import observed as observed_module
 from egws.simulate.observed import ContactState, observed_limit, observed_statics, torque_residual
 
@@ -26,19 +24,11 @@ from egws.simulate.observed import ContactState, observed_limit, observed_static
 @pytest.fixture(scope="module")
 def pinch():
     """The box pinch: hand, grasp, its statics, squeeze and the hold of the push along -x on the facet centre."""
-    from egws.reproduce import CASES, FRICTION, TORQUE_LIMIT, case_pose
-    from egws.simulate.check import Predictions
     from egws.simulate.squeezing import balancing_squeeze
-    from egws.simulate.statics import coupled_hold, grasp_statics
+    from egws.simulate.statics import coupled_hold
 
-    case = CASES[0]
-    hand = egws.barrett_hand(torque_limits=TORQUE_LIMIT)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", egws.EgwsWarning)
-        analyzer = egws.GraspAnalyzer(hand, object_path(case.object), friction=FRICTION)
-    grasp = analyzer.close(case.grasp, case_pose(analyzer, case))
-    predictions = Predictions(analyzer, grasp)
-    statics = grasp_statics(hand, grasp, predictions.contacts, FRICTION, analyzer.object.center_of_mass)
+    analyzer, grasp, _, statics = reproduce_pinch()
+    hand = analyzer.hand
     squeeze = balancing_squeeze(statics)
     wrench = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
     return hand, grasp, statics, squeeze, coupled_hold(statics, wrench), wrench
