@@ -18,7 +18,7 @@ from ..hand import Hand, HandState
 from .patches import ShapeOutline, shape_outline
 from .target import ObjectCollision
 
-__all__ = ["HULL_GJK_TOLERANCE", "HULL_SLACK", "HULL_SLACK_RELATIVE", "HandCollision"]
+__all__ = ["HULL_GJK_TOLERANCE", "HULL_SLACK", "HULL_SLACK_RELATIVE", "PRECISE_GJK_TOLERANCE", "HandCollision"]
 
 #: Margin [m] taken off a distance to the object's convex hull, plus :data:`HULL_SLACK_RELATIVE` of it, so that
 #: it stays a lower bound of coal's distance to the object's triangles despite both queries' GJK accuracy
@@ -40,6 +40,15 @@ FAILED_DISTANCE = -1e300
 
 #: Factor of the GJK tolerance of the retried query (1e-10 for the engaged closing's 1e-12).
 RETRY_FACTOR = 100.0
+
+#: GJK tolerance (relative) of the BVH queries of a closing with an engagement band: its links stop at an exact gap
+#: (a root-find to 1e-12 m), and coal's default 1e-6 leaves errors of about 2e-8 m at a 50 um gap, and jumps of that
+#: size between neighbouring poses. At 1e-10 a link face lying nearly flat on a facet still had its gap wrong by up to
+#: 5e-11 m and its witness point off by up to 1e-6 m along the face (the root-find then met a jump and stopped
+#: off the target); at 1e-12 both are gone at the same cost. At 1e-13 coal's GJK fails now and then (a distance of
+#: -DBL_MAX for a link 50 um away), which :class:`HandCollision` retries at :data:`RETRY_FACTOR` times the
+#: tolerance (benchmarks/bench_continuity.py; run on 2026-12-23).
+PRECISE_GJK_TOLERANCE = 1e-12
 
 
 def _below_hull(d: float) -> float:

@@ -15,7 +15,7 @@ from ..hand import Hand
 from ..mesh import MeshLike, ObjectModel, load_object
 from ..validation import as_vector, check_choice, check_count, finite_scalar, positive_scalar, unit_vector
 from .approach import slide_to_clearance
-from .collision import HandCollision
+from .collision import PRECISE_GJK_TOLERANCE, HandCollision
 from .engagement import DEFAULT_ENGAGEMENT_LAW, ENGAGEMENT_LAWS, check_band
 from .grasp import Grasp, ObjectKey, closing_reason, object_key
 from .plan import ClosingPlan, prepare
@@ -41,15 +41,6 @@ DEFAULT_STEP = math.radians(0.5)
 #: Contact tolerance [m]: a link touches when its distance to the object lies in (0, tolerance]; no link of a
 #: closing finger ever ends closer than 0, and a link placed at the start pose may touch down to -tolerance.
 DEFAULT_TOLERANCE = 1e-4
-
-#: GJK tolerance (relative) of the BVH queries of a closing with an engagement band: its links stop at an exact gap
-#: (a root-find to 1e-12 m), and coal's default 1e-6 leaves errors of about 2e-8 m at a 50 um gap, and jumps of that
-#: size between neighbouring poses. At 1e-10 a link face lying nearly flat on a facet still had its gap wrong by up to
-#: 5e-11 m and its witness point off by up to 1e-6 m along the face (the root-find then met a jump and stopped
-#: off the target); at 1e-12 both are gone at the same cost. At 1e-13 coal's GJK fails now and then (a distance of
-#: -DBL_MAX for a link 50 um away), which :class:`~egws.closing.collision.HandCollision` retries at 100 times the
-#: tolerance (benchmarks/bench_continuity.py; run on 2026-12-23).
-PRECISE_GJK_TOLERANCE = 1e-12
 
 #: Largest number of distance evaluations (steps and bisection halvings) per finger.
 DEFAULT_MAX_STEPS = 2000
