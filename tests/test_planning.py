@@ -221,6 +221,21 @@ def test_dataset_resume_skips_written_rows(tmp_path: Path) -> None:
     assert sorted(set(full["object"])) == ["box", "cup"] and len(set(full.candidate_id)) == 3
 
 
+def test_dataset_from_before_a_setting_was_added_resumes_under_its_old_value(tmp_path: Path) -> None:
+    """Metadata without ``engagement_law`` (written before the setting existed, with the smoothstep) resumes under
+    the smoothstep and is refused under the exponential law, naming the setting."""
+    out = tmp_path / "grasps.parquet"
+    settings = DatasetSettings(preshapes=("pinch",), samples_per_object=1)
+    write_dataset(["box"], out, settings, workers=1)
+    meta = json.loads((out / METADATA).read_text())
+    del meta["settings"]["engagement_law"]
+    (out / METADATA).write_text(json.dumps(meta))
+    again = write_dataset(["box"], out, settings, workers=1)
+    assert (again.written, again.skipped) == (0, 1)
+    with pytest.raises(DatasetMismatch, match="engagement_law='smoothstep' \\(now 'exponential'\\)"):
+        write_dataset(["box"], out, settings.replace(engagement_law="exponential"), workers=1)
+
+
 def test_interrupted_dataset_run_resumes(tmp_path: Path) -> None:
     """A run stopped after its first chunk keeps that chunk; the rerun writes the rest and nothing twice."""
     out = tmp_path / "grasps.parquet"

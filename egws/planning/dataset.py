@@ -40,6 +40,10 @@ METADATA = "_egws_dataset.json"
 #: models.
 FORMAT = 3
 
+#: Settings added since format 3 began, with the value a dataset written before them was made with: a dataset
+#: whose metadata lacks one was written with that value, and resumes under it.
+ADDED_SETTINGS: dict[str, Any] = {"engagement_law": "smoothstep"}
+
 
 class DatasetMismatch(InvalidInput):
     """An existing dataset was written by another egws version, with other settings, or is not a dataset."""
@@ -294,7 +298,7 @@ def _open(root: Path, settings: dict[str, Any]) -> Path:
                 f"{root} was written by egws {found.get('egws_version')} (format {found.get('format')}), this is "
                 f"egws {expected['egws_version']} (format {FORMAT}); write to a new path"
             )
-        old = found.get("settings", {})
+        old = ADDED_SETTINGS | found.get("settings", {})
         changed = [k for k in expected["settings"] if old.get(k) != expected["settings"][k]]
         if changed:
             what = ", ".join(f"{k}={old.get(k)!r} (now {expected['settings'][k]!r})" for k in changed)
