@@ -10,14 +10,13 @@ facets come from a ball around it instead of a bound on every facet.
 from __future__ import annotations
 
 import math
-import threading
-import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .arrays import FloatArray, frozen
+from .caching import IdentityCache
 from .mesh import ObjectModel, load_object
 from .tolerances import TOL
 
@@ -56,8 +55,7 @@ class _Surface:
     tree: cKDTree | None  # of the centroids, above LOCAL_FACETS facets
 
 
-_CACHE: dict[int, tuple[weakref.ref[ObjectModel], _Surface]] = {}
-_CACHE_LOCK = threading.Lock()
+_SURFACES = IdentityCache(CACHE_SIZE)
 
 
 def _build_surface(obj: ObjectModel) -> _Surface:
@@ -87,18 +85,7 @@ def _build_surface(obj: ObjectModel) -> _Surface:
 
 def surface_data(obj: ObjectModel) -> _Surface:
     """The object's precomputed surface data, built once per object (cached by identity, weakly)."""
-    key = id(obj)
-    with _CACHE_LOCK:
-        hit = _CACHE.pop(key, None)
-        if hit is not None and hit[0]() is obj:  # a dead reference means the id was reused by a new object
-            _CACHE[key] = hit  # most recently used last
-            return hit[1]
-    data = _build_surface(obj)
-    with _CACHE_LOCK:
-        _CACHE[key] = (weakref.ref(obj), data)
-        while len(_CACHE) > CACHE_SIZE:
-            del _CACHE[next(iter(_CACHE))]
-    return data
+    return _SURFACES.get(obj, "surface", lambda: _build_surface(obj))
 
 
 def object_size(obj: ObjectModel) -> float:

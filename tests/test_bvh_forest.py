@@ -129,6 +129,7 @@ def test_a_large_object_shares_the_centroid_tree_of_its_surface_data(cup, monkey
     centroids (one tree per object) and find what testing every triangle finds."""
     import egws.closing.target as target
     import egws.proximity as proximity
+    from egws.caching import IdentityCache
 
     obj, _, one, _ = cup
     rng = np.random.default_rng(7)
@@ -138,7 +139,7 @@ def test_a_large_object_shares_the_centroid_tree_of_its_surface_data(cup, monkey
     expected = one.closest_points(points, bounds, normal)
     monkeypatch.setattr(target, "TREE_TRIANGLES", 0)
     monkeypatch.setattr(proximity, "LOCAL_FACETS", 0)
-    monkeypatch.setattr(proximity, "_CACHE", {})
+    monkeypatch.setattr(proximity, "_SURFACES", IdentityCache(proximity.CACHE_SIZE))
     shared = ObjectCollision(obj)
     got = shared.closest_points(points, bounds, normal)
     assert shared._tree is not None and shared._tree is proximity.surface_data(obj).tree

@@ -23,15 +23,12 @@ solved and the result, are those of bounding every facet.
 
 from __future__ import annotations
 
-import threading
-import weakref
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
 
 import numpy as np
 
 from ..arrays import FloatArray, frozen
+from ..caching import IdentityCache
 from ..polytope import DegenerateHull, compute_polytope
 from ..tolerances import TOL
 from .socp import RayTemplate, solve_scales
@@ -50,8 +47,6 @@ AXIS_FLOOR = 1e-9
 
 #: How many read-only arrays keep what is derived from them (:func:`facet_rays`, the rays' lengths and magnitudes).
 CACHE_SIZE = 8
-
-T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -82,37 +77,10 @@ class Screening:
     axis_length: float
 
 
-class _ByIdentity:
-    """Values derived from read-only arrays, cached by the array's identity (weakly, the last :data:`CACHE_SIZE`).
-
-    A plan shoots the same rays (cached on the object, read-only) at every candidate; deriving their negation,
-    magnitudes and median length again costs milliseconds a candidate on a 200k-facet mesh. A writeable array is
-    never cached (it may change in place).
-    """
-
-    def __init__(self) -> None:
-        self._entries: dict[tuple[int, str], tuple[weakref.ref[np.ndarray], object]] = {}
-        self._lock = threading.Lock()
-
-    def get(self, array: np.ndarray, kind: str, compute: Callable[[], T]) -> T:
-        """``compute()``, or its value for the same read-only ``array`` and ``kind`` computed before."""
-        if array.flags.writeable:
-            return compute()
-        key = (id(array), kind)
-        with self._lock:
-            hit = self._entries.pop(key, None)
-            if hit is not None and hit[0]() is array:  # a dead reference: the id was reused by a new array
-                self._entries[key] = hit
-                return hit[1]  # type: ignore[return-value]
-        value = compute()
-        with self._lock:
-            self._entries[key] = (weakref.ref(array), value)
-            while len(self._entries) > CACHE_SIZE:
-                del self._entries[next(iter(self._entries))]
-        return value
-
-
-_DERIVED = _ByIdentity()
+#: What :func:`facet_rays`, :func:`axis_rays` and :func:`cross_polytope_scales` derive from read-only rays: a plan
+#: shoots the same rays (cached on the object) at every candidate, and deriving their negation, magnitudes and median
+#: length again costs milliseconds a candidate on a 200k-facet mesh.
+_DERIVED = IdentityCache(CACHE_SIZE)
 
 
 def facet_rays(wrenches: FloatArray) -> FloatArray:
