@@ -57,7 +57,7 @@ def _breakpoints(
     return [*sorted(set(points)), top]
 
 
-def _segment_max(
+def _segment_problem(
     statics: GraspStatics,
     wrench: FloatArray,
     start: FloatArray,
@@ -65,8 +65,8 @@ def _segment_max(
     bounds: tuple[float, float],
     slack: float,
     caps: bool,
-) -> float | None:
-    """The largest feasible load on ``bounds`` = (lo, hi) [N] with the clamping of its middle; None if infeasible."""
+) -> tuple[cp.Problem, cp.Variable]:
+    """The SOCP of the largest load on ``bounds`` = (lo, hi) [N] with the clamping of its middle, and its load."""
     lo, hi = bounds
     used = used_joints(statics)
     middle = start + 0.5 * (lo + hi) * slope
@@ -85,14 +85,18 @@ def _segment_max(
         else:
             target = start[j] + s * slope[j]
         constraints += [tau[j] >= target - slack, tau[j] <= target + slack, tau[j] >= t_min, tau[j] <= t_max]
-    problem = cp.Problem(cp.Maximize(s), constraints)
+    return cp.Problem(cp.Maximize(s), constraints), s
+
+
+def _segment_max(problem: cp.Problem, load: cp.Variable) -> float | None:
+    """The largest feasible load [N] of a segment's SOCP (:func:`_segment_problem`); None if infeasible."""
     try:
         solve(problem, name="fed schedule SOCP")
     except SolverFailed as exn:
         if exn.status in ("infeasible", "infeasible_inaccurate"):
             return None
         raise
-    return float(np.asarray(s.value))
+    return float(np.asarray(load.value))
 
 
 def schedule_limit(
@@ -144,7 +148,7 @@ def schedule_limit(
     slope = (end - start) / scale
     lo = 0.0
     for hi in _breakpoints(start, slope, statics, used_joints(statics), REACH * scale):
-        best = _segment_max(statics, wrench, start, slope, (lo, hi), slack, caps)
+        best = _segment_max(*_segment_problem(statics, wrench, start, slope, (lo, hi), slack, caps))
         if best is None:
             return lo
         if best < hi * (1.0 - SEGMENT_TOLERANCE):
