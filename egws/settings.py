@@ -165,9 +165,9 @@ class Settings:
         self._set("palm_max_force", positive_scalar(self.palm_max_force, "palm_max_force", unit="N"))
         self._set("engagement_law", _law(self.engagement_law))
         band = model.engagement_band if self.engagement_band is None else self.engagement_band
-        self._set(
-            "engagement_band", _band(_law_band(self.engagement_law) if self.engagement_band is None and band else band)
-        )
+        if self.engagement_band is None and band and self.engagement_law != "smoothstep":
+            band = _law_band(self.engagement_law)  # the force model's band is the smoothstep's (a test says so)
+        self._set("engagement_band", _band(band))
         self._set("crease_radius", positive_scalar(self.crease_radius, "crease_radius", unit="m", allow_zero=True))
         self._set("gravity", _flag(self.gravity, "gravity"))
 
@@ -375,7 +375,7 @@ def _law(value: Any) -> str:
 
 
 def _law_band(law: str) -> float:
-    """The default band [m] of the engagement law ``law`` (the force model's own for the smoothstep)."""
+    """The default band [m] of the engagement law ``law``."""
     from .closing.engagement import ENGAGEMENT_LAWS
 
     return ENGAGEMENT_LAWS[law].default_band
